@@ -1,0 +1,58 @@
+# kinect-perception: build of the firmware library, the executable and the tests.
+cmake_minimum_required(VERSION 3.25)
+project(kinect_perception VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_C_STANDARD 99)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(KP_WERROR "Treat compiler warnings as errors" OFF)
+option(KP_BUILD_TESTS "Build the tests" ON)
+
+find_package(PkgConfig REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(fmt REQUIRED)
+find_package(tomlplusplus REQUIRED)
+find_package(CLI11 QUIET)
+pkg_check_modules(FREENECT REQUIRED IMPORTED_TARGET libfreenect)
+
+set(KP_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wcast-align -Wunused -Woverloaded-virtual
+                -Wnull-dereference -Wformat=2 -Wimplicit-fallthrough)
+if(KP_WERROR)
+  list(APPEND KP_WARNINGS -Werror)
+endif()
+
+# The perception library: every stage, no I/O of its own except the dump reader and the config loader.
+add_library(kp_core STATIC
+  src/depth_model.cpp
+  src/mount.cpp
+  src/floor_fit.cpp
+  src/field_filter.cpp
+  src/labeling.cpp
+  src/circle_fit.cpp
+  src/classifier.cpp
+  src/pipeline.cpp
+  src/config.cpp
+  src/dump_reader.cpp
+  src/pose_log.cpp
+  src/json_output.cpp
+  src/scene_render.cpp
+  src/dump_writer.cpp
+)
+target_include_directories(kp_core PUBLIC include)
+target_compile_options(kp_core PRIVATE ${KP_WARNINGS})
+target_link_libraries(kp_core PUBLIC Eigen3::Eigen fmt::fmt tomlplusplus::tomlplusplus)
+
+add_executable(kinect-perception src/main.cpp)
+target_compile_options(kinect-perception PRIVATE ${KP_WARNINGS})
+target_link_libraries(kinect-perception PRIVATE kp_core)
+if(TARGET CLI11::CLI11)
+  target_link_libraries(kinect-perception PRIVATE CLI11::CLI11)
+endif()
+
+if(KP_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,73 @@
+// Stage 5: classification of clusters by height and socket circle fit (paper section 4.3).
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <vector>
+
+#include "kp/circle_fit.hpp"
+#include "kp/labeling.hpp"
+#include "kp/types.hpp"
+
+namespace kp {
+
+/// Which circle fit decides validity and gives the centre.
+enum class FitMethod : std::uint8_t {
+  kAlgebraic = 0,    ///< the paper's normal equations only
+  kGeometric = 1,    ///< geometric fit with a free radius
+  kKnownRadius = 2,  ///< radius validated by the geometric fit, centre from the known-radius fit
+};
+
+/// Parameters of the classifier; heights are a cluster's highest point above the floor.
+struct ClassifyConfig {
+  int min_pixels = 200;                 ///< smaller clusters are dismissed (px; paper: 200)
+  double min_element_height_mm = 30.0;  ///< lower clusters are floor noise (mm)
+  double pawn_max_mm = 75.0;            ///< pawn (~50) below, two pawns (~100) above (mm)
+  double two_pawns_max_mm = 175.0;      ///< two pawns below, king (~250) above (mm)
+  double king_max_mm = 275.0;           ///< king below, king on one pawn (~300) above (mm)
+  double king_on_pawn_max_mm = 325.0;   ///< king on one pawn below, king on two pawns (~350) above (mm)
+  double slice_min_mm = 20.0;           ///< socket slice for the circle fit, lower bound (mm; paper: 30)
+  double slice_max_mm = 45.0;           ///< socket slice, upper bound (mm; paper: 35)
+  double radius_mm = 100.0;             ///< socket radius (mm; paper: 10 cm)
+  double radius_tolerance_mm = 20.0;    ///< valid if |r - radius| <= this (mm; paper: 2 cm)
+  double max_fit_rms_mm = 10.0;         ///< residual limit of the fit at close range (mm)
+  double max_fit_rms_raw = 1.0;         ///< ... grown to this many raw depth steps at the cluster's range (raw)
+  int min_fit_points = 12;              ///< fewer slice vertices: no fit, not an element (count)
+  double max_element_extent_mm = 300.0; ///< an element's footprint spans at most this in x and y (mm)
+  FitMethod fit_method = FitMethod::kKnownRadius;
+  double robot_min_height_mm = 120.0;   ///< a non-element cluster this tall is the enemy robot (mm)
+};
+
+/// Counters of one classification pass.
+struct ClassifyStats {
+  std::uint32_t clusters = 0;        ///< clusters seen
+  std::uint32_t too_small = 0;       ///< dismissed below min_pixels
+  std::uint32_t too_low = 0;         ///< dismissed below min_element_height
+  std::uint32_t rejected = 0;        ///< neither element nor robot (wall strips, clutter)
+  std::uint32_t truncated = 0;       ///< detections beyond kMaxDetections
+};
+
+/// The height class of a highest point, or nothing below min_element_height.
+std::optional<ElementClass> class_by_height(const ClassifyConfig& cfg, float max_h_mm);
+
+/// Classifies the clusters of one frame into detections; buffers sized at construction.
+class Classifier {
+ public:
+  Classifier(const ClassifyConfig& cfg, double depth_scale_cm, int max_clusters);
+
+  /// Writes detections sorted by range; returns how many.
+  std::size_t classify(std::span<const Run> runs, std::span<const Cluster> clusters, const Vertex* vertices,
+                       const std::optional<Pose2D>& pose, std::span<Detection> out, ClassifyStats& stats);
+
+ private:
+  ClassifyConfig cfg_;
+  double raw_step_per_mm2_;
+  std::vector<Point2f> slice_;
+  std::vector<std::uint32_t> slice_cluster_;
+  std::vector<Point2f> sorted_;
+  std::vector<std::uint32_t> offset_;
+};
+
+}  // namespace kp

@@ -1,0 +1,54 @@
+// The firmware configuration: defaults in code, overridden by one TOML file, every key validated.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "kp/classifier.hpp"
+#include "kp/depth_model.hpp"
+#include "kp/field_filter.hpp"
+#include "kp/floor_fit.hpp"
+#include "kp/labeling.hpp"
+#include "kp/mount.hpp"
+
+namespace kp {
+
+/// Every parameter of the pipeline.
+struct Config {
+  DeviceConstants device;
+  MountConfig mount;
+  FloorConfig floor;
+  FieldFilterConfig field;
+  LabelConfig label;
+  ClassifyConfig classify;
+};
+
+/// One documented scalar parameter of the config file.
+struct ParamSpec {
+  enum class Kind { kDouble, kInt, kBool, kFitMethod };
+  const char* key;   ///< "section.name"
+  Kind kind;
+  void* target;      ///< field in a Config
+  double min;        ///< allowed range (inclusive) for numbers
+  double max;
+  const char* unit;
+  const char* doc;
+};
+
+/// The table of all scalar parameters, pointing into cfg.
+std::vector<ParamSpec> param_specs(Config& cfg);
+
+/// Loads a TOML file over the defaults. On error returns false and sets error to a message that names the key
+/// and the allowed range (or the file, line and column of a syntax error).
+bool load_config_file(const std::string& path, Config& cfg, std::string& error);
+
+/// The same from TOML text (source names it in messages).
+bool load_config_text(const std::string& text, const std::string& source, Config& cfg, std::string& error);
+
+/// Cross-parameter checks (ordering of thresholds and the like); false with a message on failure.
+bool validate_config(const Config& cfg, std::string& error);
+
+/// A documented TOML file holding the defaults: every key with its unit and allowed range.
+std::string default_config_toml();
+
+}  // namespace kp

@@ -1,0 +1,61 @@
+// Stage 3b: keep the vertices of objects standing on the field; builds the binary mask and the point matrix.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <vector>
+
+#include "kp/depth_model.hpp"
+#include "kp/mount.hpp"
+#include "kp/types.hpp"
+
+namespace kp {
+
+/// An axis-aligned box (mm) in the robot frame (self-mask) or the field frame (static map).
+struct Box3 {
+  float x_min = 0, x_max = 0;  ///< mm
+  float y_min = 0, y_max = 0;  ///< mm
+  float z_min = 0, z_max = 0;  ///< mm (heights above the floor)
+  bool contains(float x, float y, float z) const {
+    return x >= x_min && x <= x_max && y >= y_min && y <= y_max && z >= z_min && z <= z_max;
+  }
+};
+
+inline constexpr std::size_t kMaxBoxes = 16;  ///< self-mask and static-map boxes, each at most
+
+/// Parameters of the validity test (paper section 4.1, widened with margins).
+struct FieldFilterConfig {
+  double field_length_mm = 3000.0;  ///< playing area along field x (mm)
+  double field_width_mm = 2100.0;   ///< playing area along field y (mm)
+  double margin_mm = 40.0;          ///< points closer than this to the border are dropped (mm)
+  double floor_margin_mm = 15.0;    ///< points must be this far above the floor (mm; the paper: 0)
+  double max_height_mm = 360.0;     ///< points higher than this are dropped (mm; the paper: 350)
+  double no_pose_max_range_mm = 3500.0;   ///< without a pose: keep x in (0, this] (mm)
+  double no_pose_half_width_mm = 1500.0;  ///< without a pose: keep |y| <= this (mm)
+  double static_map_inflate_mm = 30.0;    ///< static-map boxes grow by this in x and y (pose error, mm)
+  std::vector<Box3> self_mask;   ///< robot-frame boxes of our own robot (gripper, carried pawn)
+  std::vector<Box3> static_map;  ///< field-frame boxes of fixed field parts
+};
+
+/// Counters of one filter pass.
+struct FilterStats {
+  std::uint32_t valid_depth = 0;    ///< pixels with a valid depth
+  std::uint32_t in_height = 0;      ///< ... and within the height band
+  std::uint32_t kept = 0;           ///< ... and in the field, outside the masks: the mask pixels
+  std::uint32_t self_masked = 0;    ///< dropped by the self-mask
+  std::uint32_t static_masked = 0;  ///< dropped by the static map
+};
+
+/// Builds the mask and the organised point matrix; vertices are written for mask pixels only.
+FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, const RobotRays& rays,
+                         const FloorPlane& floor, const FieldFilterConfig& cfg, const std::optional<Pose2D>& pose,
+                         std::uint8_t* mask, Vertex* vertices);
+
+/// Robot-frame (x, y) to field frame with the pose.
+inline void robot_to_field(const Pose2D& pose, float rx, float ry, float cos_h, float sin_h, float& fx, float& fy) {
+  fx = pose.x_mm + cos_h * rx - sin_h * ry;
+  fy = pose.y_mm + sin_h * rx + cos_h * ry;
+}
+
+}  // namespace kp

@@ -1,0 +1,20 @@
+// JSON Lines output of one frame's detections (the replay contract).
+#pragma once
+
+#include <cstdint>
+#include <string_view>
+
+#include <fmt/format.h>
+
+#include "kp/pipeline.hpp"
+
+namespace kp {
+
+/// Appends one JSON object (no newline) for a processed frame.
+void append_frame_json(fmt::memory_buffer& out, std::uint32_t frame_index, const FrameResult& r);
+
+/// Appends the JSON object of a frame that could not be read.
+void append_error_json(fmt::memory_buffer& out, std::uint32_t frame_index, std::uint32_t device_timestamp,
+                       std::string_view error);
+
+}  // namespace kp

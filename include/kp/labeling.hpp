@@ -1,0 +1,90 @@
+// Stage 4: run-length encoding of the mask and union-find labelling with the 3D proximity test (paper 4.2).
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "kp/types.hpp"
+
+namespace kp {
+
+/// Parameters of the labelling.
+struct LabelConfig {
+  double join_tolerance_mm = 20.0;  ///< 4-neighbours join if they differ by at most this per axis (mm; paper: 2 cm)
+  double join_tolerance_raw = 1.5;  ///< ... or by this many raw depth steps at their depth, if larger (raw units)
+  int max_clusters = 4096;          ///< clusters kept per frame; more are counted as overflow (count)
+  int stack_min_pixels = 20;        ///< parts smaller than this are not considered for stacking joins (px)
+  double stack_gap_mm = 40.0;       ///< stacked parts: the upper starts within this of the lower's top (mm)
+  double stack_margin_mm = 60.0;    ///< stacked parts: upper centre within the lower footprint grown by this (mm)
+};
+
+/// A horizontal run of mask pixels whose neighbours all pass the 3D test; end is exclusive.
+struct Run {
+  std::uint16_t row = 0;     ///< image row (px)
+  std::uint16_t begin = 0;   ///< first column (px)
+  std::uint16_t end = 0;     ///< one past the last column (px)
+  std::uint32_t label = 0;   ///< union-find parent during labelling, then the cluster index
+};
+
+/// Statistics of one connected object.
+struct Cluster {
+  std::uint32_t pixels = 0;      ///< mask pixels (px)
+  double sum_x_mm = 0.0;         ///< sum of x over pixels (mm)
+  double sum_y_mm = 0.0;         ///< sum of y over pixels (mm)
+  float min_h_mm = 1e9f;         ///< lowest vertex (mm)
+  float max_h_mm = -1e9f;        ///< highest vertex (mm)
+  float min_x_mm = 1e9f, max_x_mm = -1e9f;  ///< footprint bounding box, robot frame (mm)
+  float min_y_mm = 1e9f, max_y_mm = -1e9f;  ///< footprint bounding box, robot frame (mm)
+  float nearest_x_mm = 0.0f;     ///< vertex nearest to the robot origin (mm)
+  float nearest_y_mm = 0.0f;     ///< vertex nearest to the robot origin (mm)
+  float nearest_d2 = 1e18f;      ///< its squared horizontal distance (mm^2)
+  float mean_x() const { return pixels ? static_cast<float>(sum_x_mm / pixels) : 0.0f; }
+  float mean_y() const { return pixels ? static_cast<float>(sum_y_mm / pixels) : 0.0f; }
+  void add(const Vertex& p);
+  void merge(const Cluster& o);
+};
+
+/// Labels one frame; all buffers are sized at construction.
+class Labeler {
+ public:
+  Labeler(const LabelConfig& cfg, double depth_scale_cm);
+
+  /// Labels the mask; vertices are read for mask pixels only.
+  void label(const std::uint8_t* mask, const Vertex* vertices);
+
+  std::span<const Run> runs() const { return {runs_.data(), runs_.size()}; }
+  std::span<const Cluster> clusters() const { return {clusters_.data(), clusters_.size()}; }
+  std::uint32_t stacked_joins() const { return stacked_joins_; }
+  bool overflow() const { return overflow_; }
+
+  /// The 3D join test of two vertices (paper: at most 2 cm apart in each axis; widened with depth).
+  bool close(const Vertex& a, const Vertex& b) const {
+    const float d = a.depth_mm > b.depth_mm ? a.depth_mm : b.depth_mm;
+    float tol = d * d * tol_raw_per_mm2_;
+    if (tol < tol_mm_) tol = tol_mm_;
+    const float dx = a.x_mm - b.x_mm, dy = a.y_mm - b.y_mm, dh = a.h_mm - b.h_mm;
+    return dx <= tol && dx >= -tol && dy <= tol && dy >= -tol && dh <= tol && dh >= -tol;
+  }
+
+ private:
+  std::uint32_t find(std::uint32_t i);
+  void unite(std::uint32_t a, std::uint32_t b);
+  void join_stacked_parts();
+
+  LabelConfig cfg_;
+  float tol_mm_;
+  float tol_raw_per_mm2_;
+  std::vector<Run> runs_;
+  std::vector<std::uint32_t> row_start_;   ///< first run of each row, plus one past the end
+  std::vector<std::uint32_t> parent_;      ///< union-find over runs
+  std::vector<std::uint32_t> cluster_of_root_;
+  std::vector<Cluster> clusters_;
+  std::vector<std::uint32_t> cparent_;     ///< union-find over clusters for the stacking joins
+  std::vector<std::uint32_t> remap_;
+  std::vector<Cluster> merged_;
+  std::uint32_t stacked_joins_ = 0;
+  bool overflow_ = false;
+};
+
+}  // namespace kp

@@ -1,0 +1,72 @@
+// The paper's pipeline wired stage after stage: depth -> vertices -> floor -> mask -> labels -> detections.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <vector>
+
+#include "kp/classifier.hpp"
+#include "kp/config.hpp"
+#include "kp/depth_model.hpp"
+#include "kp/field_filter.hpp"
+#include "kp/floor_fit.hpp"
+#include "kp/labeling.hpp"
+#include "kp/mount.hpp"
+
+namespace kp {
+
+/// Time spent per stage in one frame (us).
+struct StageTimes {
+  std::uint32_t floor_us = 0;     ///< floor plane fit
+  std::uint32_t filter_us = 0;    ///< conversion, validity test, mask
+  std::uint32_t label_us = 0;     ///< RLE + union-find + stacked joins
+  std::uint32_t classify_us = 0;  ///< slice gathering, circle fits, classes
+  std::uint32_t total_us = 0;     ///< whole frame
+};
+
+/// Everything the pipeline found in one frame.
+struct FrameResult {
+  std::uint32_t device_timestamp = 0;  ///< Kinect timestamp of the frame (60 MHz ticks)
+  std::optional<Pose2D> pose;          ///< pose used for the field filter, if any
+  std::array<Detection, kMaxDetections> detections{};
+  std::size_t count = 0;               ///< valid entries of detections
+  FloorPlane floor;
+  FilterStats filter;
+  ClassifyStats classify;
+  std::uint32_t stacked_joins = 0;     ///< stacked parts joined into one cluster
+  bool label_overflow = false;         ///< more clusters than label.max_clusters
+  StageTimes timing;
+  std::span<const Detection> view() const { return {detections.data(), count}; }
+};
+
+/// Owns every per-frame buffer (sized once here); process() does not allocate.
+class Pipeline {
+ public:
+  explicit Pipeline(const Config& cfg);
+
+  /// Runs all stages on one 640x480 raw frame.
+  const FrameResult& process(const std::uint16_t* raw, std::uint32_t device_timestamp,
+                             const std::optional<Pose2D>& pose);
+
+  const Config& config() const { return cfg_; }
+  const DepthModel& model() const { return model_; }
+  const RobotRays& rays() const { return rays_; }
+  const std::uint8_t* mask() const { return mask_.data(); }
+  const Vertex* vertices() const { return vertices_.data(); }
+  const Labeler& labeler() const { return labeler_; }
+
+ private:
+  Config cfg_;
+  DepthModel model_;
+  RobotRays rays_;
+  FloorFitter floor_;
+  Labeler labeler_;
+  Classifier classifier_;
+  std::vector<std::uint8_t> mask_;
+  std::vector<Vertex> vertices_;
+  FrameResult result_;
+};
+
+}  // namespace kp

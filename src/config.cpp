@@ -1,0 +1,369 @@
+// Config loading with toml++: unknown keys, wrong types and out-of-range values are errors naming the key.
+#include "kp/config.hpp"
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include <fmt/format.h>
+#include <toml++/toml.h>
+
+namespace kp {
+
+namespace {
+
+using K = ParamSpec::Kind;
+
+const char* fit_method_name(FitMethod m) {
+  switch (m) {
+    case FitMethod::kAlgebraic: return "algebraic";
+    case FitMethod::kGeometric: return "geometric";
+    case FitMethod::kKnownRadius: return "known_radius";
+  }
+  return "known_radius";
+}
+
+constexpr const char* kBoxKeys[6] = {"x_min_mm", "x_max_mm", "y_min_mm", "y_max_mm", "z_min_mm", "z_max_mm"};
+
+std::string box_list_toml(const std::vector<Box3>& boxes, const char* name) {
+  std::string s;
+  for (const Box3& b : boxes) {
+    s += fmt::format("[[{}]]\nx_min_mm = {}\nx_max_mm = {}\ny_min_mm = {}\ny_max_mm = {}\nz_min_mm = {}\nz_max_mm = {}\n\n",
+                     name, b.x_min, b.x_max, b.y_min, b.y_max, b.z_min, b.z_max);
+  }
+  return s;
+}
+
+bool load_boxes(const toml::node& node, const char* name, std::vector<Box3>& out, std::string& error) {
+  const toml::array* arr = node.as_array();
+  if (!arr) {
+    error = fmt::format("config: {} must be an array of tables ([[{}]])", name, name);
+    return false;
+  }
+  if (arr->size() > kMaxBoxes) {
+    error = fmt::format("config: {} has {} boxes, at most {} allowed", name, arr->size(), kMaxBoxes);
+    return false;
+  }
+  out.clear();
+  for (std::size_t i = 0; i < arr->size(); ++i) {
+    const toml::table* t = (*arr)[i].as_table();
+    if (!t) {
+      error = fmt::format("config: {}[{}] must be a table", name, i);
+      return false;
+    }
+    float v[6];
+    for (int k = 0; k < 6; ++k) {
+      const toml::node* n = t->get(kBoxKeys[k]);
+      if (!n || !(n->is_integer() || n->is_floating_point())) {
+        error = fmt::format("config: {}[{}].{} missing or not a number (mm, -10000 to 10000)", name, i, kBoxKeys[k]);
+        return false;
+      }
+      const double d = n->value<double>().value_or(0.0);
+      if (!(d >= -10000.0 && d <= 10000.0)) {
+        error = fmt::format("config: {}[{}].{} = {} out of range [-10000, 10000] (mm)", name, i, kBoxKeys[k], d);
+        return false;
+      }
+      v[k] = static_cast<float>(d);
+    }
+    for (const auto& [key, val] : *t) {
+      bool known = false;
+      for (const char* bk : kBoxKeys) known = known || key.str() == bk;
+      if (!known) {
+        error = fmt::format("config: unknown key {}[{}].{}", name, i, key.str());
+        return false;
+      }
+    }
+    for (int k = 0; k < 6; k += 2) {
+      if (v[k] > v[k + 1]) {
+        error = fmt::format("config: {}[{}].{} ({}) must not exceed {} ({})", name, i, kBoxKeys[k], v[k],
+                            kBoxKeys[k + 1], v[k + 1]);
+        return false;
+      }
+    }
+    out.push_back({v[0], v[1], v[2], v[3], v[4], v[5]});
+  }
+  return true;
+}
+
+}  // namespace
+
+std::vector<ParamSpec> param_specs(Config& c) {
+  return {
+      {"device.depth_scale_cm", K::kDouble, &c.device.depth_scale_cm, 30000, 40000, "cm*raw",
+       "depth D = depth_scale_cm / (depth_offset_raw - raw) cm (paper: 34400)"},
+      {"device.depth_offset_raw", K::kDouble, &c.device.depth_offset_raw, 1000, 1200, "raw",
+       "raw value of infinite depth (paper: 1090)"},
+      {"device.focal_px", K::kDouble, &c.device.focal_px, 400, 700, "px", "focal length (paper: 560)"},
+      {"device.cx_px", K::kDouble, &c.device.cx_px, 250, 390, "px", "principal point column (paper: 320)"},
+      {"device.cy_px", K::kDouble, &c.device.cy_px, 170, 310, "px", "principal point row (paper: 240)"},
+      {"device.mirrored", K::kBool, &c.device.mirrored, 0, 1, "-",
+       "true if the driver delivers mirrored images (libfreenect v1 does not)"},
+      {"device.min_depth_mm", K::kDouble, &c.device.min_depth_mm, 300, 2000, "mm", "nearer depths are invalid"},
+      {"device.max_depth_mm", K::kDouble, &c.device.max_depth_mm, 1000, 10000, "mm", "farther depths are invalid"},
+      {"mount.pitch_deg", K::kDouble, &c.mount.pitch_deg, -45, 90, "deg",
+       "tilt of the optical axis below horizontal (paper: 14.5)"},
+      {"mount.roll_deg", K::kDouble, &c.mount.roll_deg, -30, 30, "deg", "roll about the optical axis, left side up"},
+      {"mount.yaw_deg", K::kDouble, &c.mount.yaw_deg, -180, 180, "deg", "yaw, counter-clockwise from robot +x"},
+      {"mount.height_mm", K::kDouble, &c.mount.height_mm, 0, 2000, "mm",
+       "optical centre above the floor (paper: 255)"},
+      {"mount.forward_mm", K::kDouble, &c.mount.forward_mm, -1000, 1000, "mm",
+       "optical centre forward of the robot reference point"},
+      {"mount.lateral_mm", K::kDouble, &c.mount.lateral_mm, -1000, 1000, "mm",
+       "optical centre left of the robot reference point"},
+      {"floor.enabled", K::kBool, &c.floor.enabled, 0, 1, "-",
+       "fit the floor plane in every frame (false: trust the configured mount)"},
+      {"floor.sample_step_px", K::kInt, &c.floor.sample_step_px, 1, 32, "px", "sample every n-th row and column"},
+      {"floor.max_range_mm", K::kDouble, &c.floor.max_range_mm, 500, 10000, "mm", "ignore farther floor samples"},
+      {"floor.search_band_mm", K::kDouble, &c.floor.search_band_mm, 5, 300, "mm",
+       "first pass takes samples this close to the configured floor"},
+      {"floor.final_band_mm", K::kDouble, &c.floor.final_band_mm, 2, 100, "mm", "inlier band of the last pass"},
+      {"floor.iterations", K::kInt, &c.floor.iterations, 1, 20, "count", "trimmed least-squares passes"},
+      {"floor.min_points", K::kInt, &c.floor.min_points, 10, 100000, "count",
+       "fewer inliers: use the configured mount and say so"},
+      {"floor.max_tilt_deg", K::kDouble, &c.floor.max_tilt_deg, 0, 20, "deg",
+       "largest accepted tilt of the fitted floor against the configured mount"},
+      {"floor.max_offset_mm", K::kDouble, &c.floor.max_offset_mm, 0, 500, "mm",
+       "largest accepted height offset of the fitted floor"},
+      {"floor.min_spread_mm", K::kDouble, &c.floor.min_spread_mm, 0, 5000, "mm",
+       "inliers must span this much in x and in y"},
+      {"field.length_mm", K::kDouble, &c.field.field_length_mm, 500, 10000, "mm", "playing area along field x"},
+      {"field.width_mm", K::kDouble, &c.field.field_width_mm, 500, 10000, "mm", "playing area along field y"},
+      {"field.margin_mm", K::kDouble, &c.field.margin_mm, -500, 500, "mm",
+       "drop points this close to the border (absorbs pose error; paper: 0)"},
+      {"field.floor_margin_mm", K::kDouble, &c.field.floor_margin_mm, 0, 100, "mm",
+       "keep points this far above the floor (paper: 0, which lets floor noise in)"},
+      {"field.max_height_mm", K::kDouble, &c.field.max_height_mm, 50, 2000, "mm",
+       "drop higher points (paper: 350; a king on two pawns is 350 high)"},
+      {"field.no_pose_max_range_mm", K::kDouble, &c.field.no_pose_max_range_mm, 100, 10000, "mm",
+       "without a pose keep points up to this far ahead"},
+      {"field.no_pose_half_width_mm", K::kDouble, &c.field.no_pose_half_width_mm, 100, 10000, "mm",
+       "without a pose keep points up to this far to either side"},
+      {"field.static_map_inflate_mm", K::kDouble, &c.field.static_map_inflate_mm, 0, 500, "mm",
+       "grow static-map boxes by this in x and y"},
+      {"label.join_tolerance_mm", K::kDouble, &c.label.join_tolerance_mm, 1, 200, "mm",
+       "neighbours join if within this in every axis (paper: 20)"},
+      {"label.join_tolerance_raw", K::kDouble, &c.label.join_tolerance_raw, 0, 10, "raw",
+       "... or within this many raw depth steps at their depth, if larger"},
+      {"label.max_clusters", K::kInt, &c.label.max_clusters, 16, 100000, "count", "clusters kept per frame"},
+      {"label.stack_min_pixels", K::kInt, &c.label.stack_min_pixels, 1, 100000, "px",
+       "smallest part considered for stacked joins"},
+      {"label.stack_gap_mm", K::kDouble, &c.label.stack_gap_mm, 0, 200, "mm",
+       "stacked parts: upper part starts within this of the lower part's top"},
+      {"label.stack_margin_mm", K::kDouble, &c.label.stack_margin_mm, 0, 300, "mm",
+       "stacked parts: upper centre within the lower footprint grown by this"},
+      {"classify.min_pixels", K::kInt, &c.classify.min_pixels, 1, 100000, "px",
+       "smaller clusters are dismissed (paper: 200)"},
+      {"classify.min_element_height_mm", K::kDouble, &c.classify.min_element_height_mm, 0, 200, "mm",
+       "lower clusters are floor noise"},
+      {"classify.pawn_max_mm", K::kDouble, &c.classify.pawn_max_mm, 10, 1000, "mm",
+       "highest point below this: pawn (~50)"},
+      {"classify.two_pawns_max_mm", K::kDouble, &c.classify.two_pawns_max_mm, 10, 1000, "mm",
+       "... two pawns (~100)"},
+      {"classify.king_max_mm", K::kDouble, &c.classify.king_max_mm, 10, 1000, "mm", "... king or queen (~250)"},
+      {"classify.king_on_pawn_max_mm", K::kDouble, &c.classify.king_on_pawn_max_mm, 10, 1000, "mm",
+       "... king on one pawn (~300); above: king on two pawns (~350)"},
+      {"classify.slice_min_mm", K::kDouble, &c.classify.slice_min_mm, 0, 300, "mm",
+       "socket slice for the circle fit, from (paper: 30)"},
+      {"classify.slice_max_mm", K::kDouble, &c.classify.slice_max_mm, 0, 300, "mm", "... to (paper: 35)"},
+      {"classify.radius_mm", K::kDouble, &c.classify.radius_mm, 10, 500, "mm", "socket radius (paper: 100)"},
+      {"classify.radius_tolerance_mm", K::kDouble, &c.classify.radius_tolerance_mm, 0, 200, "mm",
+       "accepted radius error (paper: 20)"},
+      {"classify.max_fit_rms_mm", K::kDouble, &c.classify.max_fit_rms_mm, 0.1, 200, "mm",
+       "residual limit of the circle fit"},
+      {"classify.max_fit_rms_raw", K::kDouble, &c.classify.max_fit_rms_raw, 0, 10, "raw",
+       "... or this many raw depth steps at the element's range, if larger"},
+      {"classify.min_fit_points", K::kInt, &c.classify.min_fit_points, 3, 100000, "count",
+       "fewer socket-slice vertices: not an element"},
+      {"classify.max_element_extent_mm", K::kDouble, &c.classify.max_element_extent_mm, 50, 2000, "mm",
+       "an element's footprint spans at most this in x and y"},
+      {"classify.fit_method", K::kFitMethod, &c.classify.fit_method, 0, 2, "-",
+       "\"algebraic\" (paper), \"geometric\" or \"known_radius\""},
+      {"classify.robot_min_height_mm", K::kDouble, &c.classify.robot_min_height_mm, 0, 2000, "mm",
+       "a cluster that is no element and at least this tall is the enemy robot; lower ones are dropped"},
+  };
+}
+
+bool validate_config(const Config& c, std::string& error) {
+  const ClassifyConfig& k = c.classify;
+  if (!(k.min_element_height_mm < k.pawn_max_mm && k.pawn_max_mm < k.two_pawns_max_mm &&
+        k.two_pawns_max_mm < k.king_max_mm && k.king_max_mm < k.king_on_pawn_max_mm)) {
+    error =
+        "config: class heights must increase: classify.min_element_height_mm < pawn_max_mm < two_pawns_max_mm < "
+        "king_max_mm < king_on_pawn_max_mm";
+    return false;
+  }
+  if (k.slice_min_mm >= k.slice_max_mm) {
+    error = "config: classify.slice_min_mm must be below classify.slice_max_mm";
+    return false;
+  }
+  if (c.device.min_depth_mm >= c.device.max_depth_mm) {
+    error = "config: device.min_depth_mm must be below device.max_depth_mm";
+    return false;
+  }
+  if (c.field.floor_margin_mm >= c.field.max_height_mm) {
+    error = "config: field.floor_margin_mm must be below field.max_height_mm";
+    return false;
+  }
+  if (2.0 * c.field.margin_mm >= std::min(c.field.field_length_mm, c.field.field_width_mm)) {
+    error = "config: field.margin_mm must be below half of field.length_mm and field.width_mm";
+    return false;
+  }
+  if (c.floor.final_band_mm > c.floor.search_band_mm) {
+    error = "config: floor.final_band_mm must not exceed floor.search_band_mm";
+    return false;
+  }
+  return true;
+}
+
+bool load_config_text(const std::string& text, const std::string& source, Config& cfg, std::string& error) {
+  toml::table root;
+  try {
+    root = toml::parse(text, source);
+  } catch (const toml::parse_error& e) {
+    error = fmt::format("config: {}:{}:{}: {}", source, e.source().begin.line, e.source().begin.column,
+                        e.description());
+    return false;
+  }
+  Config c = cfg;
+  std::vector<ParamSpec> specs = param_specs(c);
+  for (const auto& [section, node] : root) {
+    const std::string sec(section.str());
+    if (sec == "self_mask" || sec == "static_map") {
+      if (!load_boxes(node, sec.c_str(), sec == "self_mask" ? c.field.self_mask : c.field.static_map, error))
+        return false;
+      continue;
+    }
+    const toml::table* t = node.as_table();
+    if (!t) {
+      error = fmt::format("config: unknown top-level key {} (expected a [section])", sec);
+      return false;
+    }
+    for (const auto& [name, val] : *t) {
+      const std::string key = sec + "." + std::string(name.str());
+      ParamSpec* spec = nullptr;
+      for (ParamSpec& s : specs)
+        if (key == s.key) spec = &s;
+      if (!spec) {
+        error = fmt::format("config: unknown key {}", key);
+        return false;
+      }
+      switch (spec->kind) {
+        case K::kDouble: {
+          if (!(val.is_floating_point() || val.is_integer())) {
+            error = fmt::format("config: {} must be a number ({}, {} to {})", key, spec->unit, spec->min, spec->max);
+            return false;
+          }
+          const double d = val.value<double>().value_or(NAN);
+          if (!(d >= spec->min && d <= spec->max)) {
+            error = fmt::format("config: {} = {} out of range [{}, {}] ({})", key, d, spec->min, spec->max, spec->unit);
+            return false;
+          }
+          *static_cast<double*>(spec->target) = d;
+          break;
+        }
+        case K::kInt: {
+          if (!val.is_integer()) {
+            error = fmt::format("config: {} must be an integer ({}, {} to {})", key, spec->unit, spec->min, spec->max);
+            return false;
+          }
+          const auto i = val.value<std::int64_t>().value_or(0);
+          if (!(static_cast<double>(i) >= spec->min && static_cast<double>(i) <= spec->max)) {
+            error = fmt::format("config: {} = {} out of range [{}, {}] ({})", key, i, spec->min, spec->max, spec->unit);
+            return false;
+          }
+          *static_cast<int*>(spec->target) = static_cast<int>(i);
+          break;
+        }
+        case K::kBool: {
+          if (!val.is_boolean()) {
+            error = fmt::format("config: {} must be true or false", key);
+            return false;
+          }
+          *static_cast<bool*>(spec->target) = val.value<bool>().value_or(false);
+          break;
+        }
+        case K::kFitMethod: {
+          const auto s = val.value<std::string>();
+          FitMethod m;
+          if (s == "algebraic") {
+            m = FitMethod::kAlgebraic;
+          } else if (s == "geometric") {
+            m = FitMethod::kGeometric;
+          } else if (s == "known_radius") {
+            m = FitMethod::kKnownRadius;
+          } else {
+            error = fmt::format("config: {} must be one of \"algebraic\", \"geometric\", \"known_radius\"", key);
+            return false;
+          }
+          *static_cast<FitMethod*>(spec->target) = m;
+          break;
+        }
+      }
+    }
+  }
+  if (!validate_config(c, error)) return false;
+  cfg = c;
+  return true;
+}
+
+bool load_config_file(const std::string& path, Config& cfg, std::string& error) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    error = fmt::format("config: cannot open {}", path);
+    return false;
+  }
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return load_config_text(ss.str(), path, cfg, error);
+}
+
+std::string default_config_toml() {
+  Config c;
+  std::vector<ParamSpec> specs = param_specs(c);
+  std::string out =
+      "# kinect-perception configuration: every key, its default, unit and allowed range.\n"
+      "# Generated by `kinect-perception config`; a file may set any subset of these keys.\n";
+  std::string section;
+  for (const ParamSpec& s : specs) {
+    const std::string key(s.key);
+    const std::string sec = key.substr(0, key.find('.'));
+    const std::string name = key.substr(key.find('.') + 1);
+    if (sec != section) {
+      out += fmt::format("\n[{}]\n", sec);
+      section = sec;
+    }
+    std::string value, range;
+    switch (s.kind) {
+      case K::kDouble:
+        value = fmt::format("{}", *static_cast<double*>(s.target));
+        if (value.find_first_of(".e") == std::string::npos) value += ".0";
+        range = fmt::format("{} .. {} {}", s.min, s.max, s.unit);
+        break;
+      case K::kInt:
+        value = fmt::format("{}", *static_cast<int*>(s.target));
+        range = fmt::format("integer {} .. {} {}", s.min, s.max, s.unit);
+        break;
+      case K::kBool:
+        value = *static_cast<bool*>(s.target) ? "true" : "false";
+        range = "true | false";
+        break;
+      case K::kFitMethod:
+        value = fmt::format("\"{}\"", fit_method_name(*static_cast<FitMethod*>(s.target)));
+        range = "\"algebraic\" | \"geometric\" | \"known_radius\"";
+        break;
+    }
+    out += fmt::format("# {} [{}]\n{} = {}\n", s.doc, range, name, value);
+  }
+  out +=
+      "\n# Self-mask: robot-frame boxes (mm; z = height above the floor) of our own robot in view, e.g.\n"
+      "# [[self_mask]]\n# x_min_mm = 0.0\n# x_max_mm = 150.0\n# y_min_mm = -120.0\n# y_max_mm = 120.0\n"
+      "# z_min_mm = 0.0\n# z_max_mm = 400.0\n"
+      "\n# Static map: field-frame boxes (mm) of fixed field parts, grown by field.static_map_inflate_mm, e.g.\n"
+      "# [[static_map]]\n# x_min_mm = 400.0\n# x_max_mm = 422.0\n# y_min_mm = 1700.0\n# y_max_mm = 2100.0\n"
+      "# z_min_mm = 0.0\n# z_max_mm = 100.0\n";
+  out += box_list_toml(c.field.self_mask, "self_mask");
+  out += box_list_toml(c.field.static_map, "static_map");
+  return out;
+}
+
+}  // namespace kp

@@ -1,0 +1,51 @@
+// Stage 1: the paper's depth model D = 34400 / (1090 - raw) cm, X = (u - cx) D / f, Y = -(v - cy) D / f, Z = -D.
+#include "kp/depth_model.hpp"
+
+namespace kp {
+
+std::string_view class_name(ElementClass c) {
+  switch (c) {
+    case ElementClass::kPawn: return "pawn";
+    case ElementClass::kTwoPawns: return "two_pawns";
+    case ElementClass::kKing: return "king";
+    case ElementClass::kKingOnPawn: return "king_on_pawn";
+    case ElementClass::kKingOnTwoPawns: return "king_on_two_pawns";
+    case ElementClass::kRobot: return "robot";
+  }
+  return "unknown";
+}
+
+DepthModel::DepthModel(const DeviceConstants& c) : c_(c), ray_x_(kWidth), ray_y_(kHeight) {
+  for (int raw = 0; raw < 2048; ++raw) {
+    float d = 0.0f;
+    const double denom = c_.depth_offset_raw - raw;
+    if (raw != kRawNoReading && denom > 0.0) {
+      const double depth = 10.0 * c_.depth_scale_cm / denom;  // paper: d' = -raw/34400 + 1090/34400, D = 1/d'
+      if (depth >= c_.min_depth_mm && depth <= c_.max_depth_mm) d = static_cast<float>(depth);
+    }
+    depth_lut_[static_cast<std::size_t>(raw)] = d;
+  }
+  for (int u = 0; u < kWidth; ++u) {
+    const int col = c_.mirrored ? (kWidth - 1 - u) : u;
+    ray_x_[static_cast<std::size_t>(u)] = static_cast<float>((col - c_.cx_px) / c_.focal_px);
+  }
+  for (int v = 0; v < kHeight; ++v) {
+    ray_y_[static_cast<std::size_t>(v)] = static_cast<float>(-(v - c_.cy_px) / c_.focal_px);
+  }
+}
+
+Vec3f DepthModel::camera_ray(int u, int v) const {
+  return {ray_x_[static_cast<std::size_t>(u)], ray_y_[static_cast<std::size_t>(v)], -1.0f};
+}
+
+Vec3f DepthModel::camera_point(int u, int v, std::uint16_t raw) const {
+  const float d = depth_mm(raw);
+  const Vec3f r = camera_ray(u, v);
+  return {r.x * d, r.y * d, r.z * d};
+}
+
+double DepthModel::raw_for_depth(double depth_mm) const {
+  return c_.depth_offset_raw - 10.0 * c_.depth_scale_cm / depth_mm;
+}
+
+}  // namespace kp

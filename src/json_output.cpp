@@ -1,0 +1,64 @@
+// JSON Lines writer into a reused buffer (no allocation once the buffer has grown).
+#include "kp/json_output.hpp"
+
+#include <iterator>
+
+namespace kp {
+
+namespace {
+void append_escaped(fmt::memory_buffer& out, std::string_view s) {
+  for (char c : s) {
+    if (c == '"' || c == '\\') {
+      out.push_back('\\');
+      out.push_back(c);
+    } else if (static_cast<unsigned char>(c) < 0x20) {
+      fmt::format_to(std::back_inserter(out), "\\u{:04x}", static_cast<unsigned>(c));
+    } else {
+      out.push_back(c);
+    }
+  }
+}
+}  // namespace
+
+void append_frame_json(fmt::memory_buffer& out, std::uint32_t frame_index, const FrameResult& r) {
+  auto it = std::back_inserter(out);
+  fmt::format_to(it, "{{\"frame\": {}, \"device_timestamp\": {}, \"detections\": [", frame_index, r.device_timestamp);
+  for (std::size_t i = 0; i < r.count; ++i) {
+    const Detection& d = r.detections[i];
+    fmt::format_to(it, "{}{{\"class\": \"{}\"", i ? ", " : "", class_name(d.cls));
+    if (d.has_field) fmt::format_to(it, ", \"x_mm\": {:.1f}, \"y_mm\": {:.1f}", d.field_x_mm, d.field_y_mm);
+    fmt::format_to(it,
+                   ", \"robot_x_mm\": {:.1f}, \"robot_y_mm\": {:.1f}, \"height_mm\": {:.1f}, \"radius_mm\": {:.1f}, "
+                   "\"pixels\": {}, \"range_mm\": {:.1f}, \"bearing_deg\": {:.2f}, \"fit_rms_mm\": {:.2f}, "
+                   "\"fit_points\": {}",
+                   d.robot_x_mm, d.robot_y_mm, d.height_mm, d.radius_mm, d.pixels, d.range_mm, d.bearing_deg,
+                   d.fit_rms_mm, d.fit_points);
+    if (d.cls == ElementClass::kRobot)
+      fmt::format_to(it, ", \"nearest_x_mm\": {:.1f}, \"nearest_y_mm\": {:.1f}", d.nearest_x_mm, d.nearest_y_mm);
+    out.push_back('}');
+  }
+  fmt::format_to(it, "], \"floor\": {{\"fitted\": {}, \"points\": {}, \"rms_mm\": {:.2f}, \"a\": {:.5f}, "
+                     "\"b\": {:.5f}, \"c_mm\": {:.1f}",
+                 r.floor.fitted ? "true" : "false", r.floor.points, r.floor.rms_mm, r.floor.a, r.floor.b,
+                 r.floor.c_mm);
+  if (!r.floor.fitted) {
+    out.append(std::string_view(", \"fallback\": \""));
+    append_escaped(out, r.floor.fallback_reason);
+    out.push_back('"');
+  }
+  fmt::format_to(it,
+                 "}}, \"mask_pixels\": {}, \"clusters\": {}, \"dismissed_small\": {}, \"rejected\": {}, "
+                 "\"timing_us\": {{\"floor\": {}, \"filter\": {}, \"label\": {}, \"classify\": {}, \"total\": {}}}}}",
+                 r.filter.kept, r.classify.clusters, r.classify.too_small, r.classify.rejected, r.timing.floor_us,
+                 r.timing.filter_us, r.timing.label_us, r.timing.classify_us, r.timing.total_us);
+}
+
+void append_error_json(fmt::memory_buffer& out, std::uint32_t frame_index, std::uint32_t device_timestamp,
+                       std::string_view error) {
+  fmt::format_to(std::back_inserter(out), "{{\"frame\": {}, \"device_timestamp\": {}, \"detections\": [], \"error\": \"",
+                 frame_index, device_timestamp);
+  append_escaped(out, error);
+  out.append(std::string_view("\"}"));
+}
+
+}  // namespace kp

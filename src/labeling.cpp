@@ -1,0 +1,209 @@
+// Stage 4: RLE + union-find labelling (paper section 4.2) and the join of stacked parts (a king's two halves).
+#include "kp/labeling.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace kp {
+
+void Cluster::add(const Vertex& p) {
+  ++pixels;
+  sum_x_mm += p.x_mm;
+  sum_y_mm += p.y_mm;
+  min_h_mm = std::min(min_h_mm, p.h_mm);
+  max_h_mm = std::max(max_h_mm, p.h_mm);
+  min_x_mm = std::min(min_x_mm, p.x_mm);
+  max_x_mm = std::max(max_x_mm, p.x_mm);
+  min_y_mm = std::min(min_y_mm, p.y_mm);
+  max_y_mm = std::max(max_y_mm, p.y_mm);
+  const float d2 = p.x_mm * p.x_mm + p.y_mm * p.y_mm;
+  if (d2 < nearest_d2) {
+    nearest_d2 = d2;
+    nearest_x_mm = p.x_mm;
+    nearest_y_mm = p.y_mm;
+  }
+}
+
+void Cluster::merge(const Cluster& o) {
+  pixels += o.pixels;
+  sum_x_mm += o.sum_x_mm;
+  sum_y_mm += o.sum_y_mm;
+  min_h_mm = std::min(min_h_mm, o.min_h_mm);
+  max_h_mm = std::max(max_h_mm, o.max_h_mm);
+  min_x_mm = std::min(min_x_mm, o.min_x_mm);
+  max_x_mm = std::max(max_x_mm, o.max_x_mm);
+  min_y_mm = std::min(min_y_mm, o.min_y_mm);
+  max_y_mm = std::max(max_y_mm, o.max_y_mm);
+  if (o.nearest_d2 < nearest_d2) {
+    nearest_d2 = o.nearest_d2;
+    nearest_x_mm = o.nearest_x_mm;
+    nearest_y_mm = o.nearest_y_mm;
+  }
+}
+
+Labeler::Labeler(const LabelConfig& cfg, double depth_scale_cm)
+    : cfg_(cfg),
+      tol_mm_(static_cast<float>(cfg.join_tolerance_mm)),
+      // one raw step at depth D is D^2 / (10 * scale_cm) mm (derivative of D = 10 scale / (offset - raw))
+      tol_raw_per_mm2_(static_cast<float>(cfg.join_tolerance_raw / (10.0 * depth_scale_cm))) {
+  runs_.reserve(kPixels);
+  row_start_.resize(kHeight + 1);
+  parent_.resize(kPixels);
+  cluster_of_root_.resize(kPixels);
+  const auto maxc = static_cast<std::size_t>(std::max(1, cfg_.max_clusters));
+  clusters_.reserve(maxc);
+  cparent_.resize(maxc);
+  remap_.resize(maxc);
+  merged_.reserve(maxc);
+}
+
+std::uint32_t Labeler::find(std::uint32_t i) {
+  while (parent_[i] != i) {
+    parent_[i] = parent_[parent_[i]];  // path halving
+    i = parent_[i];
+  }
+  return i;
+}
+
+void Labeler::unite(std::uint32_t a, std::uint32_t b) {
+  a = find(a);
+  b = find(b);
+  if (a == b) return;
+  if (a < b) {
+    parent_[b] = a;
+  } else {
+    parent_[a] = b;
+  }
+}
+
+void Labeler::label(const std::uint8_t* mask, const Vertex* vertices) {
+  runs_.clear();
+  clusters_.clear();
+  overflow_ = false;
+  stacked_joins_ = 0;
+
+  // Run-length encoding; a run also ends where two horizontal neighbours fail the 3D test.
+  for (int v = 0; v < kHeight; ++v) {
+    row_start_[static_cast<std::size_t>(v)] = static_cast<std::uint32_t>(runs_.size());
+    const std::uint8_t* m = mask + v * kWidth;
+    const Vertex* p = vertices + v * kWidth;
+    int u = 0;
+    while (u < kWidth) {
+      if (!m[u]) {
+        ++u;
+        continue;
+      }
+      const int begin = u++;
+      while (u < kWidth && m[u] && close(p[u - 1], p[u])) ++u;
+      const auto idx = static_cast<std::uint32_t>(runs_.size());
+      runs_.push_back({static_cast<std::uint16_t>(v), static_cast<std::uint16_t>(begin), static_cast<std::uint16_t>(u),
+                       idx});
+      parent_[idx] = idx;
+    }
+  }
+  row_start_[kHeight] = static_cast<std::uint32_t>(runs_.size());
+
+  // Joins with the upper neighbour: overlapping runs of consecutive rows, per overlapping column.
+  for (int v = 1; v < kHeight; ++v) {
+    std::uint32_t a = row_start_[static_cast<std::size_t>(v - 1)];
+    const std::uint32_t a_end = row_start_[static_cast<std::size_t>(v)];
+    std::uint32_t b = a_end;
+    const std::uint32_t b_end = row_start_[static_cast<std::size_t>(v + 1)];
+    const Vertex* up = vertices + (v - 1) * kWidth;
+    const Vertex* cur = vertices + v * kWidth;
+    while (a < a_end && b < b_end) {
+      const Run& ra = runs_[a];
+      const Run& rb = runs_[b];
+      const int lo = std::max(ra.begin, rb.begin);
+      const int hi = std::min(ra.end, rb.end);
+      if (lo < hi && find(a) != find(b)) {
+        for (int u = lo; u < hi; ++u) {
+          if (close(up[u], cur[u])) {
+            unite(a, b);
+            break;
+          }
+        }
+      }
+      if (ra.end < rb.end) {
+        ++a;
+      } else {
+        ++b;
+      }
+    }
+  }
+
+  // Resolve the label graph: one cluster per root, with its statistics.
+  const std::size_t max_clusters = clusters_.capacity();
+  constexpr std::uint32_t kNone = 0xffffffffu;
+  for (std::uint32_t r = 0; r < runs_.size(); ++r) {
+    const std::uint32_t root = find(r);
+    if (root == r) {
+      if (clusters_.size() < max_clusters) {
+        cluster_of_root_[r] = static_cast<std::uint32_t>(clusters_.size());
+        clusters_.emplace_back();
+      } else {
+        cluster_of_root_[r] = kNone;
+        overflow_ = true;
+      }
+    }
+    const std::uint32_t c = cluster_of_root_[root];
+    runs_[r].label = c;
+    if (c == kNone) continue;
+    const Vertex* p = vertices + runs_[r].row * kWidth;
+    Cluster& cl = clusters_[c];
+    for (int u = runs_[r].begin; u < runs_[r].end; ++u) cl.add(p[u]);
+  }
+  join_stacked_parts();
+}
+
+// Parts of one object whose footprints overlap on the floor plane, one standing on the other (paper 4.2: the
+// upper and lower parts of a king), become one cluster.
+void Labeler::join_stacked_parts() {
+  const auto n = static_cast<std::uint32_t>(clusters_.size());
+  for (std::uint32_t i = 0; i < n; ++i) cparent_[i] = i;
+  auto cfind = [this](std::uint32_t i) {
+    while (cparent_[i] != i) i = cparent_[i] = cparent_[cparent_[i]];
+    return i;
+  };
+  const float gap = static_cast<float>(cfg_.stack_gap_mm);
+  const float margin = static_cast<float>(cfg_.stack_margin_mm);
+  const auto min_px = static_cast<std::uint32_t>(std::max(0, cfg_.stack_min_pixels));
+  for (std::uint32_t i = 0; i < n; ++i) {
+    const Cluster& ci = clusters_[i];
+    if (ci.pixels < min_px) continue;
+    for (std::uint32_t j = i + 1; j < n; ++j) {
+      const Cluster& cj = clusters_[j];
+      if (cj.pixels < min_px) continue;
+      const Cluster& upper = ci.min_h_mm > cj.min_h_mm ? ci : cj;
+      const Cluster& lower = ci.min_h_mm > cj.min_h_mm ? cj : ci;
+      if (upper.min_h_mm < lower.max_h_mm - gap || upper.min_h_mm > lower.max_h_mm + gap) continue;
+      const float ux = upper.mean_x(), uy = upper.mean_y();
+      if (ux < lower.min_x_mm - margin || ux > lower.max_x_mm + margin || uy < lower.min_y_mm - margin ||
+          uy > lower.max_y_mm + margin)
+        continue;
+      const std::uint32_t ri = cfind(i), rj = cfind(j);
+      if (ri != rj) {
+        cparent_[std::max(ri, rj)] = std::min(ri, rj);
+        ++stacked_joins_;
+      }
+    }
+  }
+  if (stacked_joins_ == 0) return;
+  merged_.clear();
+  for (std::uint32_t i = 0; i < n; ++i) {
+    const std::uint32_t r = cfind(i);
+    if (r == i) {
+      remap_[i] = static_cast<std::uint32_t>(merged_.size());
+      merged_.push_back(clusters_[i]);
+    } else {
+      remap_[i] = remap_[r];  // r < i, already mapped
+      merged_[remap_[r]].merge(clusters_[i]);
+    }
+  }
+  for (Run& run : runs_) {
+    if (run.label < n) run.label = remap_[run.label];
+  }
+  clusters_.swap(merged_);
+}
+
+}  // namespace kp

@@ -1,0 +1,221 @@
+// kinect-perception: command line (replay, simulate, config) around the perception pipeline.
+#include <cstdio>
+#include <memory>
+#include <optional>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+
+#include "kp/config.hpp"
+#include "kp/dump_reader.hpp"
+#include "kp/dump_writer.hpp"
+#include "kp/json_output.hpp"
+#include "kp/pipeline.hpp"
+#include "kp/pose_log.hpp"
+#include "kp/scene_render.hpp"
+
+namespace {
+
+constexpr int kExitOk = 0;
+constexpr int kExitDump = 1;  // unreadable dump
+constexpr int kExitArgs = 2;  // bad arguments or config
+
+struct ReplayArgs {
+  std::string dump_dir;
+  std::string config;
+  std::string pose;
+  std::string pose_log;
+  std::string out;
+};
+
+int run_replay(const ReplayArgs& a) {
+  kp::Config cfg;
+  std::string err;
+  if (!a.config.empty() && !kp::load_config_file(a.config, cfg, err)) {
+    fmt::print(stderr, "kinect-perception: {}\n", err);
+    return kExitArgs;
+  }
+  std::optional<kp::Pose2D> fixed_pose;
+  kp::PoseLog log;
+  if (!a.pose.empty()) {
+    kp::Pose2D p;
+    if (!kp::parse_pose_arg(a.pose, p, err)) {
+      fmt::print(stderr, "kinect-perception: {}\n", err);
+      return kExitArgs;
+    }
+    fixed_pose = p;
+  }
+  if (!a.pose_log.empty() && !log.load(a.pose_log, err)) {
+    fmt::print(stderr, "kinect-perception: {}\n", err);
+    return kExitArgs;
+  }
+  kp::DumpReader dump;
+  if (!dump.open(a.dump_dir, err)) {
+    fmt::print(stderr, "kinect-perception: {}\n", err);
+    return kExitDump;
+  }
+  std::FILE* out = stdout;
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> file(nullptr, &std::fclose);
+  if (!a.out.empty()) {
+    file.reset(std::fopen(a.out.c_str(), "w"));
+    if (!file) {
+      fmt::print(stderr, "kinect-perception: cannot write {}\n", a.out);
+      return kExitArgs;
+    }
+    out = file.get();
+  }
+
+  kp::Pipeline pipeline(cfg);
+  std::vector<std::uint16_t> raw(kp::kPixels);
+  fmt::memory_buffer line;
+  line.reserve(64 * 1024);
+  kp::TimestampUnwrapper unwrap;
+  std::uint32_t frame = 0, failed = 0, fallbacks = 0;
+  const char* last_fallback = "";
+  for (const kp::DumpEntry& e : dump.entries()) {
+    if (e.kind != kp::DumpEntry::Kind::kDepth) continue;  // accelerometer and RGB files: validated, not used yet
+    line.clear();
+    const std::int64_t t = unwrap.unwrap(e.device_timestamp);
+    if (!kp::DumpReader::read_depth(e, raw.data(), err)) {
+      fmt::print(stderr, "kinect-perception: {} (frame {} skipped)\n", err, frame);
+      kp::append_error_json(line, frame, e.device_timestamp, err);
+      ++failed;
+    } else {
+      const std::optional<kp::Pose2D> pose = fixed_pose ? fixed_pose : (a.pose_log.empty() ? std::nullopt : log.at(t));
+      const kp::FrameResult& r = pipeline.process(raw.data(), e.device_timestamp, pose);
+      if (!r.floor.fitted) {
+        ++fallbacks;
+        if (r.floor.fallback_reason != last_fallback)
+          fmt::print(stderr, "kinect-perception: frame {}: using the configured mount for the floor: {}\n", frame,
+                     r.floor.fallback_reason);
+        last_fallback = r.floor.fallback_reason;
+      } else {
+        last_fallback = "";
+      }
+      kp::append_frame_json(line, frame, r);
+    }
+    line.push_back('\n');
+    std::fwrite(line.data(), 1, line.size(), out);
+    ++frame;
+  }
+  std::fflush(out);
+  fmt::print(stderr, "kinect-perception: replayed {} depth frames from {} ({} unreadable, {} on the configured floor)\n",
+             frame, a.dump_dir, failed, fallbacks);
+  return failed ? kExitDump : kExitOk;
+}
+
+struct SimulateArgs {
+  std::string scene_set = "demo";
+  unsigned seed = 1;
+  std::string out;
+  int frames = 10;
+};
+
+int run_simulate(const SimulateArgs& a) {
+  if (a.scene_set != "demo") {
+    fmt::print(stderr, "kinect-perception: unknown scene set '{}' (available: demo)\n", a.scene_set);
+    return kExitArgs;
+  }
+  kp::DumpWriter w;
+  std::string err;
+  if (!w.open(a.out, err)) {
+    fmt::print(stderr, "kinect-perception: {}\n", err);
+    return kExitArgs;
+  }
+  std::mt19937 rng(a.seed);
+  const kp::Scene scene = kp::demo_scene(static_cast<int>(a.seed));
+  std::vector<std::uint16_t> raw(kp::kPixels);
+  for (int k = 0; k < a.frames; ++k) {
+    kp::render_depth(scene, raw.data(), rng);
+    const auto ts = static_cast<std::uint32_t>(2000000u * static_cast<unsigned>(k + 1));
+    const double host = 1700000000.0 + k / 30.0;
+    kp::AccelSample acc;  // level sensor pitched down: gravity along the sensor's -y and z
+    acc.accel_y = static_cast<std::int16_t>(-819.0 * std::cos(scene.mount.pitch_deg * 3.14159265 / 180.0));
+    acc.accel_z = static_cast<std::int16_t>(819.0 * std::sin(scene.mount.pitch_deg * 3.14159265 / 180.0));
+    if (!w.write_depth(raw.data(), host, ts, err) || !w.write_accel(acc, host + 0.001, ts, err)) {
+      fmt::print(stderr, "kinect-perception: {}\n", err);
+      return kExitDump;
+    }
+  }
+  if (!w.close(err)) {
+    fmt::print(stderr, "kinect-perception: {}\n", err);
+    return kExitDump;
+  }
+  std::string truth = fmt::format("{{\"pose\": {{\"x_mm\": {}, \"y_mm\": {}, \"heading_deg\": {:.3f}}}, \"objects\": [",
+                                  scene.pose.x_mm, scene.pose.y_mm, scene.pose.heading_rad * 180.0 / 3.14159265358979);
+  for (std::size_t i = 0; i < scene.truth.size(); ++i) {
+    const kp::TrueObject& o = scene.truth[i];
+    truth += fmt::format("{}{{\"class\": \"{}\", \"x_mm\": {}, \"y_mm\": {}, \"height_mm\": {}}}", i ? ", " : "",
+                         kp::class_name(o.cls), o.x_mm, o.y_mm, o.height_mm);
+  }
+  truth += "]}\n";
+  std::FILE* f = std::fopen((a.out + "/truth.json").c_str(), "w");
+  if (!f || std::fputs(truth.c_str(), f) < 0 || std::fclose(f) != 0) {
+    fmt::print(stderr, "kinect-perception: cannot write {}/truth.json\n", a.out);
+    return kExitDump;
+  }
+  fmt::print(stderr, "kinect-perception: wrote {} frames of scene set '{}' (seed {}) to {}\n", a.frames, a.scene_set,
+             a.seed, a.out);
+  return kExitOk;
+}
+
+int run_config(const std::string& check) {
+  if (check.empty()) {
+    fmt::print("{}", kp::default_config_toml());
+    return kExitOk;
+  }
+  kp::Config cfg;
+  std::string err;
+  if (!kp::load_config_file(check, cfg, err)) {
+    fmt::print(stderr, "kinect-perception: {}\n", err);
+    return kExitArgs;
+  }
+  fmt::print("{}: ok\n", check);
+  return kExitOk;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"kinect-perception: Kinect v1 perception firmware for Eurobot (paper: Greuter et al., 2011)"};
+  app.require_subcommand(1);
+
+  ReplayArgs ra;
+  CLI::App* replay = app.add_subcommand("replay", "Replay a fakenect dump and write detections as JSON Lines");
+  replay->add_option("DUMP_DIR", ra.dump_dir, "fakenect dump directory (INDEX.txt)")->required();
+  replay->add_option("--config", ra.config, "TOML configuration file");
+  CLI::Option* pose = replay->add_option("--pose", ra.pose, "fixed robot pose X_MM,Y_MM,HEADING_DEG (field frame)");
+  CLI::Option* plog =
+      replay->add_option("--pose-log", ra.pose_log, "CSV device_timestamp,x_mm,y_mm,heading_deg, interpolated");
+  pose->excludes(plog);
+  replay->add_option("--out", ra.out, "output file (default: standard output)");
+
+  SimulateArgs sa;
+  CLI::App* simulate = app.add_subcommand("simulate", "Render a synthetic scene set into a fakenect dump");
+  simulate->add_option("--scene-set", sa.scene_set, "scene set name (demo)");
+  simulate->add_option("--seed", sa.seed, "random seed");
+  simulate->add_option("--frames", sa.frames, "frames to render")->check(CLI::Range(1, 10000));
+  simulate->add_option("--out", sa.out, "output directory")->required();
+
+  std::string check;
+  CLI::App* config = app.add_subcommand("config", "Print the documented default configuration, or check a file");
+  config->add_option("--check", check, "TOML file to validate");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    app.exit(e);
+    return kExitArgs;
+  }
+  if (*replay) return run_replay(ra);
+  if (*simulate) return run_simulate(sa);
+  if (*config) return run_config(check);
+  return kExitArgs;
+}
