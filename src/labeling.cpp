@@ -156,6 +156,15 @@ void Labeler::label(const std::uint8_t* mask, const Vertex* vertices) {
   join_stacked_parts();
 }
 
+int Labeler::cluster_at(int u, int v) const {
+  if (u < 0 || u >= kWidth || v < 0 || v >= kHeight) return -1;
+  for (std::uint32_t r = row_start_[static_cast<std::size_t>(v)]; r < row_start_[static_cast<std::size_t>(v) + 1]; ++r) {
+    if (u >= runs_[r].begin && u < runs_[r].end)
+      return runs_[r].label < clusters_.size() ? static_cast<int>(runs_[r].label) : -1;
+  }
+  return -1;
+}
+
 // Parts of one object whose footprints overlap on the floor plane, one standing on the other (paper 4.2: the
 // upper and lower parts of a king), become one cluster.
 void Labeler::join_stacked_parts() {

@@ -1,1 +1,119 @@
+// Unit tests of stage 5: each class boundary, a pawn's socket fit, the enemy robot, a wall strip.
+#include "kp/classifier.hpp"
+
+#include <cmath>
+#include <numbers>
+#include <vector>
+
 #include <gtest/gtest.h>
+
+namespace kp {
+namespace {
+
+TEST(Classifier, HeightBoundaries) {
+  const ClassifyConfig c;
+  EXPECT_FALSE(class_by_height(c, 29.9f).has_value());
+  EXPECT_EQ(class_by_height(c, 30.0f), ElementClass::kPawn);
+  EXPECT_EQ(class_by_height(c, 74.9f), ElementClass::kPawn);
+  EXPECT_EQ(class_by_height(c, 75.0f), ElementClass::kTwoPawns);
+  EXPECT_EQ(class_by_height(c, 174.9f), ElementClass::kTwoPawns);
+  EXPECT_EQ(class_by_height(c, 175.0f), ElementClass::kKing);
+  EXPECT_EQ(class_by_height(c, 274.9f), ElementClass::kKing);
+  EXPECT_EQ(class_by_height(c, 275.0f), ElementClass::kKingOnPawn);
+  EXPECT_EQ(class_by_height(c, 324.9f), ElementClass::kKingOnPawn);
+  EXPECT_EQ(class_by_height(c, 325.0f), ElementClass::kKingOnTwoPawns);
+  EXPECT_EQ(class_by_height(c, 350.0f), ElementClass::kKingOnTwoPawns);
+}
+
+struct Image {
+  std::vector<std::uint8_t> mask = std::vector<std::uint8_t>(kPixels, 0);
+  std::vector<Vertex> vtx = std::vector<Vertex>(kPixels);
+  void set(int u, int v, float x, float y, float h) {
+    const auto i = static_cast<std::size_t>(v * kWidth + u);
+    mask[i] = 1;
+    vtx[i] = {x, y, h, x};
+  }
+  // The visible front half of a cylinder at (cx, cy) seen from the origin: columns = angle, rows = height.
+  void cylinder(int u0, int v0, float cx, float cy, float r, float top, int cols) {
+    const int rows = static_cast<int>(top / 2.0f);
+    for (int k = 0; k < cols; ++k) {
+      const double a = std::numbers::pi * (0.5 + static_cast<double>(k) / (cols - 1));  // 90..270 degrees
+      for (int j = 0; j < rows; ++j)
+        set(u0 + k, v0 + j, cx + r * static_cast<float>(std::cos(a)), cy + r * static_cast<float>(std::sin(a)),
+            top - 2.0f * static_cast<float>(j));
+    }
+  }
+};
+
+std::vector<Detection> run(const Image& im, const ClassifyConfig& cc, ClassifyStats& st,
+                           const std::optional<Pose2D>& pose = std::nullopt) {
+  Labeler l(LabelConfig{}, 34400.0);
+  l.label(im.mask.data(), im.vtx.data());
+  Classifier c(cc, 34400.0, 4096);
+  std::vector<Detection> out(kMaxDetections);
+  out.resize(c.classify(l.runs(), l.clusters(), im.vtx.data(), pose, out, st));
+  return out;
+}
+
+TEST(Classifier, PawnSocketFitGivesTheCentreBehindTheVisibleArc) {
+  Image im;
+  im.cylinder(100, 100, 1200, 300, 100, 50, 60);
+  ClassifyStats st;
+  const auto d = run(im, ClassifyConfig{}, st, Pose2D{500, 400, static_cast<float>(std::numbers::pi / 2)});
+  ASSERT_EQ(d.size(), 1u);
+  EXPECT_EQ(d[0].cls, ElementClass::kPawn);
+  EXPECT_NEAR(d[0].robot_x_mm, 1200, 1.0);
+  EXPECT_NEAR(d[0].robot_y_mm, 300, 1.0);
+  EXPECT_NEAR(d[0].radius_mm, 100, 1.0);
+  EXPECT_NEAR(d[0].height_mm, 50, 1e-3);
+  // field frame: robot at (500, 400) facing +y: robot x -> field +y, robot y -> field -x
+  ASSERT_TRUE(d[0].has_field);
+  EXPECT_NEAR(d[0].field_x_mm, 500 - 300, 1.0);
+  EXPECT_NEAR(d[0].field_y_mm, 400 + 1200, 1.0);
+}
+
+TEST(Classifier, KingOnTwoPawnsAndTheSmallClusterRule) {
+  Image im;
+  im.cylinder(100, 50, 1500, 0, 100, 348, 60);  // 60 x 174 px
+  for (int u = 0; u < 10; ++u)  // a 10 x 15 = 150 px blob: below the paper's 200
+    for (int v = 0; v < 15; ++v) im.set(300 + u, 50 + v, 1500, 600 - 3.0f * u, 60 - 3.0f * v);
+  ClassifyStats st;
+  const auto d = run(im, ClassifyConfig{}, st);
+  ASSERT_EQ(d.size(), 1u);
+  EXPECT_EQ(d[0].cls, ElementClass::kKingOnTwoPawns);
+  EXPECT_EQ(st.too_small, 1u);
+}
+
+TEST(Classifier, ABoxIsTheEnemyRobotAndALowWallStripIsDropped) {
+  Image im;
+  // robot: a flat 400 mm face, 300 mm high, 1500 mm ahead
+  for (int u = 0; u < 80; ++u)
+    for (int v = 0; v < 100; ++v) im.set(200 + u, 100 + v, 1500, 200 - 5.0f * u, 300 - 3.0f * v);
+  // wall strip: 1200 mm long, 60 mm high, 2500 mm ahead
+  for (int u = 0; u < 240; ++u)
+    for (int v = 0; v < 5; ++v) im.set(300 + u, 300 + v, 2500, 600 - 5.0f * u, 60 - 10.0f * v);
+  ClassifyStats st;
+  const auto d = run(im, ClassifyConfig{}, st);
+  ASSERT_EQ(d.size(), 1u);
+  EXPECT_EQ(d[0].cls, ElementClass::kRobot);
+  EXPECT_NEAR(d[0].robot_x_mm, 1500, 1e-3);
+  EXPECT_NEAR(d[0].nearest_x_mm, 1500, 1e-3);
+  EXPECT_EQ(st.rejected, 1u);
+}
+
+TEST(Classifier, PaperModeUsesTheAlgebraicRadius) {
+  Image im;
+  im.cylinder(100, 100, 1200, 300, 100, 50, 60);
+  ClassifyConfig cc;
+  cc.fit_method = FitMethod::kAlgebraic;
+  cc.slice_min_mm = 30;
+  cc.slice_max_mm = 35;
+  ClassifyStats st;
+  const auto d = run(im, cc, st);
+  ASSERT_EQ(d.size(), 1u);
+  EXPECT_EQ(d[0].cls, ElementClass::kPawn);
+  EXPECT_NEAR(d[0].radius_mm, 100, 0.5);
+}
+
+}  // namespace
+}  // namespace kp

@@ -1,1 +1,81 @@
+// Unit tests of the config loader: defaults, the documented sample, and clear errors naming key and range.
+#include "kp/config.hpp"
+
+#include <fstream>
+#include <sstream>
+
 #include <gtest/gtest.h>
+
+namespace kp {
+namespace {
+
+bool load(const std::string& text, Config& c, std::string& err) { return load_config_text(text, "test.toml", c, err); }
+
+TEST(Config, DefaultsAreThePapersValuesAndValid) {
+  Config c;
+  std::string err;
+  EXPECT_TRUE(validate_config(c, err)) << err;
+  EXPECT_EQ(c.device.depth_scale_cm, 34400.0);
+  EXPECT_EQ(c.device.depth_offset_raw, 1090.0);
+  EXPECT_EQ(c.device.focal_px, 560.0);
+  EXPECT_EQ(c.mount.pitch_deg, 14.5);
+  EXPECT_EQ(c.mount.height_mm, 255.0);
+  EXPECT_EQ(c.label.join_tolerance_mm, 20.0);
+  EXPECT_EQ(c.classify.min_pixels, 200);
+  EXPECT_EQ(c.classify.radius_mm, 100.0);
+  EXPECT_EQ(c.classify.radius_tolerance_mm, 20.0);
+}
+
+TEST(Config, TheBoardSampleIsTheGeneratedDefaultAndLoads) {
+  std::ifstream in(std::string(KP_SOURCE_DIR) + "/board/default/config.toml");
+  ASSERT_TRUE(in);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  EXPECT_EQ(ss.str(), default_config_toml()) << "regenerate with: kinect-perception config > board/default/config.toml";
+  Config c;
+  std::string err;
+  EXPECT_TRUE(load(ss.str(), c, err)) << err;
+}
+
+TEST(Config, ValuesOverrideDefaults) {
+  Config c;
+  std::string err;
+  ASSERT_TRUE(load("[mount]\npitch_deg = 20\nheight_mm = 300.5\n[classify]\nfit_method = \"algebraic\"\n"
+                   "[[self_mask]]\nx_min_mm = 0\nx_max_mm = 100\ny_min_mm = -50\ny_max_mm = 50\nz_min_mm = 0\n"
+                   "z_max_mm = 400\n",
+                   c, err))
+      << err;
+  EXPECT_EQ(c.mount.pitch_deg, 20.0);
+  EXPECT_EQ(c.mount.height_mm, 300.5);
+  EXPECT_EQ(c.classify.fit_method, FitMethod::kAlgebraic);
+  ASSERT_EQ(c.field.self_mask.size(), 1u);
+  EXPECT_EQ(c.field.self_mask[0].y_min, -50.0f);
+}
+
+TEST(Config, ErrorsNameTheKeyAndTheRange) {
+  Config c;
+  std::string err;
+  EXPECT_FALSE(load("[mount]\npitch_deg = 95\n", c, err));
+  EXPECT_EQ(err, "config: mount.pitch_deg = 95 out of range [-45, 90] (deg)");
+  EXPECT_FALSE(load("[mount]\npich_deg = 1\n", c, err));
+  EXPECT_EQ(err, "config: unknown key mount.pich_deg");
+  EXPECT_FALSE(load("[label]\nmax_clusters = 2.5\n", c, err));
+  EXPECT_NE(err.find("label.max_clusters must be an integer"), std::string::npos);
+  EXPECT_FALSE(load("[floor]\nenabled = 1\n", c, err));
+  EXPECT_NE(err.find("floor.enabled must be true or false"), std::string::npos);
+  EXPECT_FALSE(load("[classify]\nfit_method = \"dbscan\"\n", c, err));
+  EXPECT_NE(err.find("classify.fit_method"), std::string::npos);
+  EXPECT_FALSE(load("[classify]\npawn_max_mm = 200\n", c, err));
+  EXPECT_NE(err.find("class heights must increase"), std::string::npos);
+  EXPECT_FALSE(load("[mount\n", c, err));
+  EXPECT_NE(err.find("test.toml:1:"), std::string::npos);
+  EXPECT_FALSE(load("[[static_map]]\nx_min_mm = 5\nx_max_mm = 1\ny_min_mm = 0\ny_max_mm = 1\nz_min_mm = 0\n"
+                    "z_max_mm = 1\n",
+                    c, err));
+  EXPECT_NE(err.find("static_map[0].x_min_mm"), std::string::npos);
+  // a failed load leaves the config untouched
+  EXPECT_EQ(c.mount.pitch_deg, 14.5);
+}
+
+}  // namespace
+}  // namespace kp

@@ -1,1 +1,104 @@
+// Unit tests of stage 3b: the validity test keeps objects on the field and nothing else.
+#include "kp/field_filter.hpp"
+
+#include <random>
+#include <vector>
+
 #include <gtest/gtest.h>
+
+#include "kp/scene_render.hpp"
+
+namespace kp {
+namespace {
+
+struct Fixture {
+  DepthModel model{DeviceConstants{}};
+  RobotRays rays{model, MountConfig{}};
+  std::vector<std::uint16_t> raw = std::vector<std::uint16_t>(kPixels);
+  std::vector<std::uint8_t> mask = std::vector<std::uint8_t>(kPixels);
+  std::vector<Vertex> vtx = std::vector<Vertex>(kPixels);
+  void render(const Scene& s) {
+    std::mt19937 rng(1);
+    render_depth(s, raw.data(), rng);
+  }
+  FilterStats run(const FieldFilterConfig& c, const std::optional<Pose2D>& pose) {
+    return filter_field(raw.data(), model, rays, FloorPlane{}, c, pose, mask.data(), vtx.data());
+  }
+};
+
+const Pose2D kPose{1500, 300, 1.5707963f};  // at the red-side border, looking along +y
+
+TEST(FieldFilter, FloorIsDroppedAndAPawnIsKeptWithItsHeights) {
+  Fixture f;
+  Scene s;
+  s.pose = kPose;
+  add_element(s, ElementClass::kPawn, 1500, 1300);
+  f.render(s);
+  const FilterStats st = f.run(FieldFilterConfig{}, kPose);
+  EXPECT_GT(st.valid_depth, 100000u);  // rows beyond 4 m and nearer than 0.5 m have none
+  EXPECT_GT(st.kept, 1000u);
+  float max_h = 0;
+  for (int i = 0; i < kPixels; ++i) {
+    if (!f.mask[static_cast<std::size_t>(i)]) continue;
+    const Vertex& v = f.vtx[static_cast<std::size_t>(i)];
+    max_h = std::max(max_h, v.h_mm);
+    EXPECT_GT(v.h_mm, 15.0f);
+    EXPECT_LE(std::hypot(v.x_mm - 1000.0f, v.y_mm), 112.0f);  // on the pawn (side or top), 1000 mm ahead
+  }
+  EXPECT_NEAR(max_h, 50.0f, 3.0f);
+}
+
+TEST(FieldFilter, OutsideTheFieldAndAboveTheLimitAreDropped) {
+  Fixture f;
+  Scene s;
+  s.pose = kPose;
+  add_element(s, ElementClass::kPawn, 1500, 1300);
+  add_element(s, ElementClass::kPawn, 1500, 2400);  // behind the far border: outside the field
+  s.boxes.push_back({1100, 1300, 60, 60, 0, 800, 0});  // a tall post: only its part below 360 mm is kept
+  f.render(s);
+  f.run(FieldFilterConfig{}, kPose);
+  for (int i = 0; i < kPixels; ++i) {
+    if (!f.mask[static_cast<std::size_t>(i)]) continue;
+    const Vertex& v = f.vtx[static_cast<std::size_t>(i)];
+    EXPECT_LT(v.x_mm, 2100.0f - 300.0f - 40.0f + 1.0f);  // field y 2100 - margin, in robot x
+    EXPECT_LE(v.h_mm, 360.0f);
+  }
+}
+
+TEST(FieldFilter, WithoutAPoseTheRobotFrameRangeApplies) {
+  Fixture f;
+  Scene s;
+  s.pose = kPose;
+  add_element(s, ElementClass::kPawn, 1500, 1300);  // 1000 mm ahead
+  add_element(s, ElementClass::kPawn, 1500, 2000);  // 1700 mm ahead
+  f.render(s);
+  FieldFilterConfig c;
+  c.no_pose_max_range_mm = 1300;
+  f.run(c, std::nullopt);
+  int far = 0, near = 0;
+  for (int i = 0; i < kPixels; ++i) {
+    if (!f.mask[static_cast<std::size_t>(i)]) continue;
+    (f.vtx[static_cast<std::size_t>(i)].x_mm > 1300 ? far : near)++;
+  }
+  EXPECT_EQ(far, 0);
+  EXPECT_GT(near, 1000);
+}
+
+TEST(FieldFilter, SelfMaskAndStaticMapRemoveTheirBoxes) {
+  Fixture f;
+  Scene s;
+  s.pose = kPose;
+  add_element(s, ElementClass::kPawn, 1500, 1300);
+  add_element(s, ElementClass::kPawn, 1800, 1500);
+  f.render(s);
+  FieldFilterConfig c;
+  c.self_mask.push_back({850, 1150, -150, 150, 0, 400});  // the pawn 1000 mm ahead is "our gripper's"
+  c.static_map.push_back({1700, 1900, 1400, 1600, 0, 100});  // field-frame box around the other
+  const FilterStats st = f.run(c, kPose);
+  EXPECT_GT(st.self_masked, 1000u);
+  EXPECT_GT(st.static_masked, 500u);
+  EXPECT_EQ(st.kept, 0u);
+}
+
+}  // namespace
+}  // namespace kp

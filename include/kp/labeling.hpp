@@ -58,6 +58,9 @@ class Labeler {
   std::uint32_t stacked_joins() const { return stacked_joins_; }
   bool overflow() const { return overflow_; }
 
+  /// Cluster index of the mask pixel (u, v), or -1 if it is not a mask pixel.
+  int cluster_at(int u, int v) const;
+
   /// The 3D join test of two vertices (paper: at most 2 cm apart in each axis; widened with depth).
   bool close(const Vertex& a, const Vertex& b) const {
     const float d = a.depth_mm > b.depth_mm ? a.depth_mm : b.depth_mm;
