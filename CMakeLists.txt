@@ -40,6 +40,7 @@ add_library(kp_core STATIC
   src/json_output.cpp
   src/scene_render.cpp
   src/dump_writer.cpp
+  src/scoring.cpp
 )
 target_include_directories(kp_core PUBLIC include)
 target_compile_options(kp_core PRIVATE ${KP_WARNINGS})

@@ -1,1 +1,153 @@
+// End-to-end through the executable: simulate -> replay contract, exit statuses, bad input messages.
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
 #include <gtest/gtest.h>
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Result {
+  int status = -1;
+  std::string output;  // stdout and stderr
+};
+
+Result run(const std::string& args) {
+  Result r;
+  const std::string cmd = std::string(KP_BINARY) + " " + args + " 2>&1";
+  std::FILE* p = ::popen(cmd.c_str(), "r");
+  if (!p) return r;
+  char buf[4096];
+  std::size_t n;
+  while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) r.output.append(buf, n);
+  const int st = ::pclose(p);
+  r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  return r;
+}
+
+std::size_t count(const std::string& s, const std::string& what) {
+  std::size_t n = 0;
+  for (std::size_t pos = s.find(what); pos != std::string::npos; pos = s.find(what, pos + 1)) ++n;
+  return n;
+}
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+class Cli : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = fs::temp_directory_path() / ("kp_cli_" + std::to_string(::getpid()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    const Result r = run("simulate --scene-set demo --seed 1 --frames 4 --out " + (dir_ / "demo").string());
+    ASSERT_EQ(r.status, 0) << r.output;
+  }
+  static void TearDownTestSuite() { fs::remove_all(dir_); }
+  static fs::path dir_;
+};
+fs::path Cli::dir_;
+
+TEST_F(Cli, ReplayWritesOneJsonLinePerFrameWithTheDemoElements) {
+  const fs::path out = dir_ / "out.jsonl";
+  const Result r = run("replay " + (dir_ / "demo").string() + " --pose 1500,150,90 --out " + out.string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  const std::string j = slurp(out);
+  EXPECT_EQ(count(j, "\n"), 4u);
+  for (int k = 0; k < 4; ++k) EXPECT_EQ(count(j, "{\"frame\": " + std::to_string(k) + ", \"device_timestamp\": "), 1u);
+  EXPECT_EQ(count(j, "\"device_timestamp\": 2000000,"), 1u);
+  // the demo scene: 3 pawns, two pawns, king, king on pawn, robot in each frame
+  EXPECT_EQ(count(j, "\"class\": \"pawn\""), 4u * 3u);
+  EXPECT_EQ(count(j, "\"class\": \"two_pawns\""), 4u);
+  EXPECT_EQ(count(j, "\"class\": \"king\""), 4u);
+  EXPECT_EQ(count(j, "\"class\": \"king_on_pawn\""), 4u);
+  EXPECT_EQ(count(j, "\"class\": \"robot\""), 4u);
+  EXPECT_EQ(count(j, "\"x_mm\": "), 4u * 7u);  // field frame present with a pose
+  EXPECT_EQ(count(j, "\"timing_us\": {"), 4u);
+}
+
+TEST_F(Cli, WithoutAPoseOnlyRobotFrameCentres) {
+  const Result r = run("replay " + (dir_ / "demo").string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_EQ(count(r.output, "\"x_mm\": "), 0u);
+  EXPECT_GT(count(r.output, "\"robot_x_mm\": "), 4u);
+}
+
+TEST_F(Cli, PoseLogIsInterpolatedToFrames) {
+  const fs::path log = dir_ / "pose.csv";
+  std::ofstream(log) << "device_timestamp,x_mm,y_mm,heading_deg\n2000000,1500,150,90\n8000000,1500,150,90\n";
+  const Result r = run("replay " + (dir_ / "demo").string() + " --pose-log " + log.string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  const std::string key = "\"class\": \"king\", \"x_mm\": ";
+  int kings = 0;
+  for (std::size_t pos = r.output.find(key); pos != std::string::npos; pos = r.output.find(key, pos + 1)) {
+    EXPECT_NEAR(std::strtod(r.output.c_str() + pos + key.size(), nullptr), 1300.0, 15.0);  // the king's field x
+    ++kings;
+  }
+  EXPECT_EQ(kings, 4);
+}
+
+TEST_F(Cli, BadArgumentsAndConfigExit2WithTheKeyAndRange) {
+  EXPECT_EQ(run("").status, 2);
+  EXPECT_EQ(run("replay").status, 2);
+  EXPECT_EQ(run("replay " + (dir_ / "demo").string() + " --bogus").status, 2);
+  const fs::path log = dir_ / "p2.csv";
+  std::ofstream(log) << "2000000,0,0,0\n";
+  EXPECT_EQ(run("replay " + (dir_ / "demo").string() + " --pose 1,2,3 --pose-log " + log.string()).status, 2);
+  Result r = run("replay " + (dir_ / "demo").string() + " --pose 1,2");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.output.find("X_MM,Y_MM,HEADING_DEG"), std::string::npos);
+  const fs::path cfg = dir_ / "bad.toml";
+  std::ofstream(cfg) << "[mount]\npitch_deg = 95\n";
+  r = run("replay " + (dir_ / "demo").string() + " --config " + cfg.string());
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.output.find("mount.pitch_deg = 95 out of range [-45, 90] (deg)"), std::string::npos) << r.output;
+  r = run("config --check " + cfg.string());
+  EXPECT_EQ(r.status, 2);
+}
+
+TEST_F(Cli, UnreadableDumpExits1AndACorruptFrameLosesNothingElse) {
+  Result r = run("replay " + (dir_ / "missing").string());
+  EXPECT_EQ(r.status, 1);
+  EXPECT_NE(r.output.find("is not a directory"), std::string::npos);
+  // copy the demo and corrupt its second frame's pixel values
+  const fs::path bad = dir_ / "bad";
+  fs::copy(dir_ / "demo", bad);
+  std::string second;
+  std::istringstream idx(slurp(bad / "INDEX.txt"));
+  std::string line;
+  int depth = 0;
+  while (std::getline(idx, line))
+    if (line[0] == 'd' && ++depth == 2) second = line;
+  {
+    std::fstream f(bad / second, std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(17 + 1000);
+    f.write("\xff\xff", 2);
+  }
+  r = run("replay " + bad.string() + " --pose 1500,150,90");
+  EXPECT_EQ(r.status, 1);
+  EXPECT_EQ(count(r.output, "\"error\": \"dump: "), 1u);
+  EXPECT_EQ(count(r.output, "\"class\": \"king\""), 3u);  // the other three frames are all there
+  EXPECT_NE(r.output.find("above the 11-bit maximum 2047"), std::string::npos);
+}
+
+TEST(CliConfig, PrintsTheDocumentedDefaults) {
+  const Result r = run("config");
+  EXPECT_EQ(r.status, 0);
+  EXPECT_NE(r.output.find("pitch_deg = 14.5"), std::string::npos);
+  EXPECT_NE(r.output.find("[classify]"), std::string::npos);
+}
+
+}  // namespace
