@@ -11,7 +11,8 @@ double circle_rms(std::span<const Point2f> pts, double cx, double cy, double r) 
   if (pts.empty()) return 0.0;
   double ss = 0.0;
   for (const Point2f& p : pts) {
-    const double e = std::hypot(p.x - cx, p.y - cy) - r;
+    const double dx = p.x - cx, dy = p.y - cy;
+    const double e = std::sqrt(dx * dx + dy * dy) - r;
     ss += e * e;
   }
   return std::sqrt(ss / static_cast<double>(pts.size()));
@@ -58,7 +59,7 @@ CircleFit fit_circle_geometric(std::span<const Point2f> pts, const CircleFit& in
     Eigen::Vector3d jte = Eigen::Vector3d::Zero();
     for (const Point2f& p : pts) {
       const double dx = p.x - f.cx, dy = p.y - f.cy;
-      const double dist = std::hypot(dx, dy);
+      const double dist = std::sqrt(dx * dx + dy * dy);
       if (dist < 1e-9) continue;
       const Eigen::Vector3d j(-dx / dist, -dy / dist, -1.0);  // d(dist - r) / d(cx, cy, r)
       const double e = dist - f.r;
@@ -90,7 +91,7 @@ CircleFit fit_circle_known_radius(std::span<const Point2f> pts, double radius, d
     Eigen::Vector2d jte = Eigen::Vector2d::Zero();
     for (const Point2f& p : pts) {
       const double dx = p.x - f.cx, dy = p.y - f.cy;
-      const double dist = std::hypot(dx, dy);
+      const double dist = std::sqrt(dx * dx + dy * dy);
       if (dist < 1e-9) continue;
       const Eigen::Vector2d j(-dx / dist, -dy / dist);
       jtj.noalias() += j * j.transpose();

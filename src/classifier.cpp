@@ -7,6 +7,19 @@
 
 namespace kp {
 
+std::string_view verdict_name(Verdict v) {
+  switch (v) {
+    case Verdict::kElement: return "element";
+    case Verdict::kTooLow: return "too_low";
+    case Verdict::kFewFitPoints: return "few_fit_points";
+    case Verdict::kTooWide: return "too_wide";
+    case Verdict::kFitFailed: return "fit_failed";
+    case Verdict::kRadius: return "radius";
+    case Verdict::kResidual: return "residual";
+  }
+  return "unknown";
+}
+
 std::optional<ElementClass> class_by_height(const ClassifyConfig& cfg, float max_h_mm) {
   const double h = max_h_mm;
   if (h < cfg.min_element_height_mm) return std::nullopt;
@@ -23,12 +36,16 @@ Classifier::Classifier(const ClassifyConfig& cfg, double depth_scale_cm, int max
       slice_(kPixels),
       slice_cluster_(kPixels),
       sorted_(kPixels),
-      offset_(static_cast<std::size_t>(std::max(1, max_clusters)) + 2) {}
+      offset_(static_cast<std::size_t>(std::max(1, max_clusters)) + 2),
+      thinned_(static_cast<std::size_t>(std::max(3, cfg.max_fit_points))) {
+  verdicts_.reserve(static_cast<std::size_t>(std::max(1, max_clusters)));
+}
 
 std::size_t Classifier::classify(std::span<const Run> runs, std::span<const Cluster> clusters,
                                  const Vertex* vertices, const std::optional<Pose2D>& pose,
                                  std::span<Detection> out, ClassifyStats& stats) {
   stats = {};
+  verdicts_.clear();
   stats.clusters = static_cast<std::uint32_t>(clusters.size());
   const std::size_t nc = std::min(clusters.size(), offset_.size() - 2);
   const auto min_px = static_cast<std::uint32_t>(std::max(0, cfg_.min_pixels));
@@ -62,19 +79,37 @@ std::size_t Classifier::classify(std::span<const Run> runs, std::span<const Clus
       ++stats.too_small;
       continue;
     }
+    ClusterVerdict cv;
+    cv.cluster = static_cast<std::uint32_t>(c);
+    cv.x_mm = cl.mean_x();
+    cv.y_mm = cl.mean_y();
+    cv.max_h_mm = cl.max_h_mm;
+    cv.min_h_mm = cl.min_h_mm;
+    cv.extent_x_mm = cl.max_x_mm - cl.min_x_mm;
+    cv.extent_y_mm = cl.max_y_mm - cl.min_y_mm;
+    cv.pixels = cl.pixels;
     const std::optional<ElementClass> hc = class_by_height(cfg_, cl.max_h_mm);
     if (!hc) {
       ++stats.too_low;
+      cv.verdict = Verdict::kTooLow;
+      verdicts_.push_back(cv);
       continue;
     }
-    const std::span<const Point2f> pts(sorted_.data() + offset_[c], offset_[c + 1] - offset_[c]);
+    std::span<const Point2f> pts(sorted_.data() + offset_[c], offset_[c + 1] - offset_[c]);
+    cv.fit_points = static_cast<std::uint32_t>(pts.size());
+    if (pts.size() > thinned_.size()) {  // thin evenly: the fits cost grows with the points, the accuracy hardly
+      const double step = static_cast<double>(pts.size()) / static_cast<double>(thinned_.size());
+      for (std::size_t k = 0; k < thinned_.size(); ++k) thinned_[k] = pts[static_cast<std::size_t>(k * step)];
+      pts = std::span<const Point2f>(thinned_.data(), thinned_.size());
+    }
     Detection d;
-    bool element = false;
     const float ext_x = cl.max_x_mm - cl.min_x_mm, ext_y = cl.max_y_mm - cl.min_y_mm;
-    if (pts.size() >= static_cast<std::size_t>(cfg_.min_fit_points) && ext_x <= cfg_.max_element_extent_mm &&
-        ext_y <= cfg_.max_element_extent_mm) {
-      // Initial circle: the paper's algebraic fit, else the slice centroid pushed back by one radius.
-      const CircleFit alg = fit_circle_algebraic(pts);
+    if (pts.size() < static_cast<std::size_t>(cfg_.min_fit_points)) {
+      cv.verdict = Verdict::kFewFitPoints;
+    } else if (ext_x > cfg_.max_element_extent_mm || ext_y > cfg_.max_element_extent_mm) {
+      cv.verdict = Verdict::kTooWide;
+    } else {
+      // Start the known-radius fit one radius behind the visible arc (its centroid lies ~0.6 r in front).
       double mx = 0.0, my = 0.0;
       for (const Point2f& p : pts) {
         mx += p.x;
@@ -83,40 +118,63 @@ std::size_t Classifier::classify(std::span<const Run> runs, std::span<const Clus
       mx /= static_cast<double>(pts.size());
       my /= static_cast<double>(pts.size());
       const double dist = std::max(1.0, std::hypot(mx, my));
-      CircleFit init;
-      init.ok = true;
-      init.cx = mx + cfg_.radius_mm * 0.6 * mx / dist;  // the visible arc's centroid lies ~0.6 r in front
-      init.cy = my + cfg_.radius_mm * 0.6 * my / dist;
-      init.r = cfg_.radius_mm;
-      const CircleFit known = fit_circle_known_radius(pts, cfg_.radius_mm, init.cx, init.cy);
-      CircleFit geo_init = known;
-      const CircleFit geo = fit_circle_geometric(pts, geo_init);
-      const CircleFit& chosen =
-          cfg_.fit_method == FitMethod::kAlgebraic ? alg : (cfg_.fit_method == FitMethod::kGeometric ? geo : known);
-      const double radius =
-          cfg_.fit_method == FitMethod::kAlgebraic ? alg.r : (geo.ok ? geo.r : 0.0);
+      const CircleFit known = fit_circle_known_radius(pts, cfg_.radius_mm, mx + cfg_.radius_mm * 0.6 * mx / dist,
+                                                      my + cfg_.radius_mm * 0.6 * my / dist);
+      CircleFit chosen;
+      double radius = 0.0;
+      if (cfg_.fit_method == FitMethod::kAlgebraic) {
+        chosen = fit_circle_algebraic(pts);  // the paper's normal equations, section 4.3
+        radius = chosen.r;
+      } else if (cfg_.fit_method == FitMethod::kGeometric) {
+        chosen = fit_circle_geometric(pts, known);
+        radius = chosen.r;
+      } else {
+        // Centre from the known radius; the radius check on the silhouette: the slice's extent across the line
+        // of sight is 2 r, measured from pixel directions, which depth noise hardly moves (a fitted radius from
+        // a front arc does not survive 2-3 cm of depth noise at 2.5 m).
+        chosen = known;
+        const double bx = mx / dist, by = my / dist;
+        float lo = 1e9f, hi = -1e9f;
+        for (const Point2f& p : pts) {
+          const auto l = static_cast<float>(-by * p.x + bx * p.y);
+          lo = std::min(lo, l);
+          hi = std::max(hi, l);
+        }
+        radius = 0.5 * (hi - lo);
+      }
       const double range = std::hypot(chosen.cx, chosen.cy);
-      const double max_rms =
-          std::max(cfg_.max_fit_rms_mm, cfg_.max_fit_rms_raw * range * range * raw_step_per_mm2_);
-      if (chosen.ok && std::fabs(radius - cfg_.radius_mm) <= cfg_.radius_tolerance_mm && chosen.rms <= max_rms) {
-        element = true;
+      const double max_rms = std::max(cfg_.max_fit_rms_mm, cfg_.max_fit_rms_raw * range * range * raw_step_per_mm2_);
+      cv.radius_mm = static_cast<float>(radius);
+      cv.rms_mm = static_cast<float>(chosen.rms);
+      cv.max_rms_mm = static_cast<float>(max_rms);
+      if (!chosen.ok) {
+        cv.verdict = Verdict::kFitFailed;
+      } else if (std::fabs(radius - cfg_.radius_mm) > cfg_.radius_tolerance_mm) {
+        cv.verdict = Verdict::kRadius;
+      } else if (chosen.rms > max_rms) {
+        cv.verdict = Verdict::kResidual;
+      } else {
+        cv.verdict = Verdict::kElement;
         d.cls = *hc;
         d.robot_x_mm = static_cast<float>(chosen.cx);
         d.robot_y_mm = static_cast<float>(chosen.cy);
         d.radius_mm = static_cast<float>(radius);
         d.fit_rms_mm = static_cast<float>(chosen.rms);
-        d.fit_points = static_cast<std::uint32_t>(pts.size());
+        d.fit_points = cv.fit_points;
       }
     }
-    if (!element) {
+    if (cv.verdict != Verdict::kElement) {
       if (cl.max_h_mm < cfg_.robot_min_height_mm) {
         ++stats.rejected;
+        verdicts_.push_back(cv);
         continue;
       }
+      cv.robot = true;
       d.cls = ElementClass::kRobot;
       d.robot_x_mm = cl.mean_x();
       d.robot_y_mm = cl.mean_y();
     }
+    verdicts_.push_back(cv);
     d.height_mm = cl.max_h_mm;
     d.pixels = cl.pixels;
     d.nearest_x_mm = cl.nearest_x_mm;

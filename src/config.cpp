@@ -174,6 +174,8 @@ std::vector<ParamSpec> param_specs(Config& c) {
        "... or this many raw depth steps at the element's range, if larger"},
       {"classify.min_fit_points", K::kInt, &c.classify.min_fit_points, 3, 100000, "count",
        "fewer socket-slice vertices: not an element"},
+      {"classify.max_fit_points", K::kInt, &c.classify.max_fit_points, 3, 100000, "count",
+       "more socket-slice vertices are thinned evenly to this many"},
       {"classify.max_element_extent_mm", K::kDouble, &c.classify.max_element_extent_mm, 50, 2000, "mm",
        "an element's footprint spans at most this in x and y"},
       {"classify.fit_method", K::kFitMethod, &c.classify.fit_method, 0, 2, "-",

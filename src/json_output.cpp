@@ -53,6 +53,22 @@ void append_frame_json(fmt::memory_buffer& out, std::uint32_t frame_index, const
                  r.timing.filter_us, r.timing.label_us, r.timing.classify_us, r.timing.total_us);
 }
 
+void append_verdicts_json(fmt::memory_buffer& out, std::span<const ClusterVerdict> verdicts) {
+  auto it = std::back_inserter(out);
+  out.append(std::string_view(", \"clusters_debug\": ["));
+  for (std::size_t i = 0; i < verdicts.size(); ++i) {
+    const ClusterVerdict& v = verdicts[i];
+    fmt::format_to(it,
+                   "{}{{\"verdict\": \"{}\", \"robot\": {}, \"robot_x_mm\": {:.1f}, \"robot_y_mm\": {:.1f}, "
+                   "\"height_mm\": {:.1f}, \"min_height_mm\": {:.1f}, \"extent_x_mm\": {:.1f}, \"extent_y_mm\": {:.1f}, "
+                   "\"pixels\": {}, \"fit_points\": {}, \"radius_mm\": {:.1f}, "
+                   "\"rms_mm\": {:.2f}, \"max_rms_mm\": {:.2f}}}",
+                   i ? ", " : "", verdict_name(v.verdict), v.robot ? "true" : "false", v.x_mm, v.y_mm, v.max_h_mm,
+                   v.min_h_mm, v.extent_x_mm, v.extent_y_mm, v.pixels, v.fit_points, v.radius_mm, v.rms_mm, v.max_rms_mm);
+  }
+  out.push_back(']');
+}
+
 void append_error_json(fmt::memory_buffer& out, std::uint32_t frame_index, std::uint32_t device_timestamp,
                        std::string_view error) {
   fmt::format_to(std::back_inserter(out), "{{\"frame\": {}, \"device_timestamp\": {}, \"detections\": [], \"error\": \"",

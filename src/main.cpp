@@ -29,6 +29,7 @@ struct ReplayArgs {
   std::string pose;
   std::string pose_log;
   std::string out;
+  bool debug = false;
 };
 
 int run_replay(const ReplayArgs& a) {
@@ -96,6 +97,11 @@ int run_replay(const ReplayArgs& a) {
         last_fallback = "";
       }
       kp::append_frame_json(line, frame, r);
+      if (a.debug) {  // reopen the object to add every cluster's verdict
+        line.resize(line.size() - 1);
+        kp::append_verdicts_json(line, pipeline.classifier().verdicts());
+        line.push_back('}');
+      }
     }
     line.push_back('\n');
     std::fwrite(line.data(), 1, line.size(), out);
@@ -192,6 +198,7 @@ int main(int argc, char** argv) {
       replay->add_option("--pose-log", ra.pose_log, "CSV device_timestamp,x_mm,y_mm,heading_deg, interpolated");
   pose->excludes(plog);
   replay->add_option("--out", ra.out, "output file (default: standard output)");
+  replay->add_flag("--debug", ra.debug, "add every cluster of at least classify.min_pixels with why it was kept or dropped");
 
   SimulateArgs sa;
   CLI::App* simulate = app.add_subcommand("simulate", "Render a synthetic scene set into a fakenect dump");

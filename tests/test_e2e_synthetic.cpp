@@ -1,5 +1,8 @@
 // End-to-end: rendered dumps with known elements, noise and mount error, through the whole pipeline.
 #include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
 #include <cmath>
 #include <numbers>
 #include <random>
@@ -18,13 +21,14 @@ constexpr float kDeg = static_cast<float>(std::numbers::pi / 180.0);
 
 // Places elements in front of a robot at (150, 1050) looking along +x, 0.7-2.8 m away, inside the field and
 // not hidden behind one another.
-Scene paper_like_scene(const std::vector<ElementClass>& classes, unsigned seed) {
+Scene paper_like_scene(const std::vector<ElementClass>& classes, unsigned seed, float min_range = 700.0f,
+                       float max_range = 2800.0f) {
   Scene s;
   s.pose = {150.0f, 1050.0f, 0.0f};
-  s.noise_sigma_raw = 0.5;
+  s.noise_sigma_raw = 0.9;  // the real sensor's sd on a clean plane (kinect-v1.md: 0.93 raw units)
   add_border_walls(s);
   std::mt19937 rng(seed);
-  std::uniform_real_distribution<float> range(700.0f, 2800.0f), bearing(-24.0f * kDeg, 24.0f * kDeg);
+  std::uniform_real_distribution<float> range(min_range, max_range), bearing(-24.0f * kDeg, 24.0f * kDeg);
   struct Placed {
     float r, b, half, h;
   };
@@ -72,18 +76,33 @@ struct Totals {
 };
 
 Totals run_set(const std::vector<ElementClass>& classes, const Config& cfg, const MountConfig& true_mount,
-               int scenes, int frames) {
+               int scenes, int frames, float min_range = 700.0f, float max_range = 2800.0f, double sigma = 0.9) {
   Totals t;
   Pipeline p(cfg);
   std::vector<std::uint16_t> raw(kPixels);
   for (int k = 0; k < scenes; ++k) {
-    Scene s = paper_like_scene(classes, 100u + static_cast<unsigned>(k));
+    Scene s = paper_like_scene(classes, 100u + static_cast<unsigned>(k), min_range, max_range);
     s.mount = true_mount;
+    s.noise_sigma_raw = sigma;
     std::mt19937 rng(7u + static_cast<unsigned>(k));
     for (int f = 0; f < frames; ++f) {
       render_depth(s, raw.data(), rng);
       const FrameResult& r = p.process(raw.data(), 0, s.pose);
-      t.add(score_frame(r.view(), s.truth));
+      const FrameScore fs = score_frame(r.view(), s.truth);
+      t.add(fs);
+      if (std::getenv("KP_DEBUG_MISSES")) {
+        for (std::size_t i = 0; i < s.truth.size(); ++i) {
+          if (fs.match_of_truth[i] >= 0) continue;
+          const float rx = s.truth[i].x_mm - s.pose.x_mm, ry = s.truth[i].y_mm - s.pose.y_mm;  // heading 0
+          std::printf("miss at robot (%.0f, %.0f):\n", rx, ry);
+          for (const ClusterVerdict& v : p.classifier().verdicts())
+            if (std::hypot(v.x_mm - rx, v.y_mm - ry) < 700)
+              std::printf("  %s px %u h %.0f-%.0f ext %.0fx%.0f fitpts %u r %.1f rms %.1f/%.1f at (%.0f, %.0f)\n",
+                          std::string(verdict_name(v.verdict)).c_str(), v.pixels, v.min_h_mm, v.max_h_mm,
+                          v.extent_x_mm, v.extent_y_mm, v.fit_points,
+                          v.radius_mm, v.rms_mm, v.max_rms_mm, v.x_mm, v.y_mm);
+        }
+      }
     }
   }
   return t;
@@ -161,6 +180,47 @@ TEST(E2ESynthetic, WallStripsInsideTheFieldAreNotDetections) {
   }
   EXPECT_EQ(t.false_positives, 0u);
   EXPECT_EQ(t.matched, t.truths);
+}
+
+// The paper's method against ours, by range, with the mount off: prints the table README quotes and checks it.
+TEST(E2ESynthetic, PaperMethodVersusOursByRange) {
+  Config paper;  // the paper's choices: fixed 2 cm joins, algebraic fit, 30-35 mm slice
+  paper.label.join_tolerance_raw = 0.0;
+  paper.classify.fit_method = FitMethod::kAlgebraic;
+  paper.classify.slice_min_mm = 30;
+  paper.classify.slice_max_mm = 35;
+  Config fixed_tol;  // ours with the paper's fixed 2 cm joins
+  fixed_tol.label.join_tolerance_raw = 0.0;
+  Config algebraic;  // ours with the paper's algebraic fit
+  algebraic.classify.fit_method = FitMethod::kAlgebraic;
+  const std::pair<float, float> ranges[] = {{700, 1500}, {1500, 2500}, {2500, 3400}};
+  std::printf("10 pawns, 3 scenes x 2 frames per cell, mount off by 0.4/0.3 deg and 4 mm: recall (median error)\n");
+  double far_ours = 0.0;
+  for (double sigma : {0.9, 1.4}) {
+    for (auto [name, cfg] : {std::pair{"ours", Config{}}, std::pair{"paper", paper},
+                             std::pair{"ours, fixed 2 cm", fixed_tol}, std::pair{"ours, algebraic", algebraic}}) {
+      std::printf("sigma %.1f raw  %-18s", sigma, name);
+      for (int k = 0; k < 3; ++k) {
+        Totals t = run_set(kTenPawns, cfg, mount_off(), 3, 2, ranges[k].first, ranges[k].second, sigma);
+        const double recall = 100.0 * t.class_correct / t.truths;
+        std::printf("  %4.0f-%4.0f mm: %5.1f %% (%4.1f mm)", ranges[k].first, ranges[k].second, recall,
+                    t.median_error());
+        EXPECT_EQ(t.false_positives, 0u) << name;
+        if (std::string(name) == "ours") {
+          EXPECT_GE(recall, sigma < 1.0 ? 100.0 : 95.0) << "sigma " << sigma << " range " << k;
+          EXPECT_LT(t.median_error(), 5.0f);
+        }
+        if (k == 2 && std::string(name) == "ours") far_ours = recall;
+        if (k == 2 && (std::string(name) == "paper" || std::string(name) == "ours, algebraic")) {
+          EXPECT_LT(recall, 90.0) << name << " sigma " << sigma;  // the algebraic fit is what fails far away
+        }
+        if (k == 2 && sigma > 1.0 && std::string(name) == "ours, fixed 2 cm") {
+          EXPECT_LT(recall, far_ours);  // with more noise the fixed 2 cm joins split far pawns
+        }
+      }
+      std::printf("\n");
+    }
+  }
 }
 
 TEST(E2ESynthetic, EnemyRobotIsOneDetectionNextToElements) {

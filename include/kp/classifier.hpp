@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <optional>
 #include <span>
+#include <string_view>
 #include <vector>
 
 #include "kp/circle_fit.hpp"
@@ -17,7 +18,7 @@ namespace kp {
 enum class FitMethod : std::uint8_t {
   kAlgebraic = 0,    ///< the paper's normal equations only
   kGeometric = 1,    ///< geometric fit with a free radius
-  kKnownRadius = 2,  ///< radius validated by the geometric fit, centre from the known-radius fit
+  kKnownRadius = 2,  ///< radius checked on the silhouette width, centre from the known-radius geometric fit
 };
 
 /// Parameters of the classifier; heights are a cluster's highest point above the floor.
@@ -33,8 +34,9 @@ struct ClassifyConfig {
   double radius_mm = 100.0;             ///< socket radius (mm; paper: 10 cm)
   double radius_tolerance_mm = 20.0;    ///< valid if |r - radius| <= this (mm; paper: 2 cm)
   double max_fit_rms_mm = 10.0;         ///< residual limit of the fit at close range (mm)
-  double max_fit_rms_raw = 1.0;         ///< ... grown to this many raw depth steps at the cluster's range (raw)
+  double max_fit_rms_raw = 1.6;         ///< ... grown to this many raw depth steps at the cluster's range (raw)
   int min_fit_points = 12;              ///< fewer slice vertices: no fit, not an element (count)
+  int max_fit_points = 400;             ///< more slice vertices are thinned evenly to this many (count)
   double max_element_extent_mm = 300.0; ///< an element's footprint spans at most this in x and y (mm)
   FitMethod fit_method = FitMethod::kKnownRadius;
   double robot_min_height_mm = 120.0;   ///< a non-element cluster this tall is the enemy robot (mm)
@@ -49,6 +51,36 @@ struct ClassifyStats {
   std::uint32_t truncated = 0;       ///< detections beyond kMaxDetections
 };
 
+/// Why a cluster of at least min_pixels became what it became (for debugging a setup).
+enum class Verdict : std::uint8_t {
+  kElement = 0,      ///< a game element
+  kTooLow = 1,       ///< highest point below min_element_height: dropped
+  kFewFitPoints = 2, ///< too few socket-slice vertices for a fit
+  kTooWide = 3,      ///< footprint wider than max_element_extent
+  kFitFailed = 4,    ///< the circle fit did not converge
+  kRadius = 5,       ///< fitted radius outside radius +- tolerance
+  kResidual = 6,     ///< fit residual above the limit
+};
+
+/// The classifier's record of one cluster.
+struct ClusterVerdict {
+  std::uint32_t cluster = 0;   ///< index into the labeler's clusters
+  Verdict verdict = Verdict::kElement;  ///< the element test's outcome
+  bool robot = false;          ///< not an element, but tall enough: reported as the enemy robot
+  float x_mm = 0, y_mm = 0;    ///< footprint centroid, robot frame (mm)
+  float max_h_mm = 0;          ///< highest point (mm)
+  float min_h_mm = 0;          ///< lowest point (mm)
+  float extent_x_mm = 0;       ///< footprint bounding box size along robot x (mm)
+  float extent_y_mm = 0;       ///< footprint bounding box size along robot y (mm)
+  std::uint32_t pixels = 0;    ///< pixels
+  std::uint32_t fit_points = 0;  ///< socket-slice vertices
+  float radius_mm = 0;         ///< fitted radius (mm)
+  float rms_mm = 0;            ///< fit residual (mm)
+  float max_rms_mm = 0;        ///< the residual limit at its range (mm)
+};
+
+std::string_view verdict_name(Verdict v);
+
 /// The height class of a highest point, or nothing below min_element_height.
 std::optional<ElementClass> class_by_height(const ClassifyConfig& cfg, float max_h_mm);
 
@@ -61,6 +93,9 @@ class Classifier {
   std::size_t classify(std::span<const Run> runs, std::span<const Cluster> clusters, const Vertex* vertices,
                        const std::optional<Pose2D>& pose, std::span<Detection> out, ClassifyStats& stats);
 
+  /// What happened to each cluster of at least min_pixels in the last frame.
+  std::span<const ClusterVerdict> verdicts() const { return {verdicts_.data(), verdicts_.size()}; }
+
  private:
   ClassifyConfig cfg_;
   double raw_step_per_mm2_;
@@ -68,6 +103,8 @@ class Classifier {
   std::vector<std::uint32_t> slice_cluster_;
   std::vector<Point2f> sorted_;
   std::vector<std::uint32_t> offset_;
+  std::vector<Point2f> thinned_;
+  std::vector<ClusterVerdict> verdicts_;
 };
 
 }  // namespace kp

@@ -12,7 +12,7 @@ namespace kp {
 /// Parameters of the labelling.
 struct LabelConfig {
   double join_tolerance_mm = 20.0;  ///< 4-neighbours join if they differ by at most this per axis (mm; paper: 2 cm)
-  double join_tolerance_raw = 1.5;  ///< ... or by this many raw depth steps at their depth, if larger (raw units)
+  double join_tolerance_raw = 2.0;  ///< ... or by this many raw depth steps at their depth, if larger (raw units)
   int max_clusters = 4096;          ///< clusters kept per frame; more are counted as overflow (count)
   int stack_min_pixels = 20;        ///< parts smaller than this are not considered for stacking joins (px)
   double stack_gap_mm = 40.0;       ///< stacked parts: the upper starts within this of the lower's top (mm)

@@ -56,6 +56,7 @@ class Pipeline {
   const std::uint8_t* mask() const { return mask_.data(); }
   const Vertex* vertices() const { return vertices_.data(); }
   const Labeler& labeler() const { return labeler_; }
+  const Classifier& classifier() const { return classifier_; }
 
  private:
   Config cfg_;
