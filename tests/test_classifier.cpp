@@ -37,7 +37,8 @@ struct Image {
   void cylinder(int u0, int v0, float cx, float cy, float r, float top, int cols) {
     const int rows = static_cast<int>(top / 2.0f);
     for (int k = 0; k < cols; ++k) {
-      const double a = std::numbers::pi * (0.5 + static_cast<double>(k) / (cols - 1));  // 90..270 degrees
+      // the half facing the origin: from 90 to 270 degrees around the direction away from the sensor
+      const double a = std::atan2(cy, cx) + std::numbers::pi * (0.5 + static_cast<double>(k) / (cols - 1));
       for (int j = 0; j < rows; ++j)
         set(u0 + k, v0 + j, cx + r * static_cast<float>(std::cos(a)), cy + r * static_cast<float>(std::sin(a)),
             top - 2.0f * static_cast<float>(j));
