@@ -1,9 +1,8 @@
 // Circle fits: algebraic (paper section 4.3, normal equations), geometric and known-radius Gauss-Newton.
 #include "kp/circle_fit.hpp"
 
-#include <cmath>
-
 #include <Eigen/Dense>
+#include <cmath>
 
 namespace kp {
 

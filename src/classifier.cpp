@@ -9,13 +9,20 @@ namespace kp {
 
 std::string_view verdict_name(Verdict v) {
   switch (v) {
-    case Verdict::kElement: return "element";
-    case Verdict::kTooLow: return "too_low";
-    case Verdict::kFewFitPoints: return "few_fit_points";
-    case Verdict::kTooWide: return "too_wide";
-    case Verdict::kFitFailed: return "fit_failed";
-    case Verdict::kRadius: return "radius";
-    case Verdict::kResidual: return "residual";
+    case Verdict::kElement:
+      return "element";
+    case Verdict::kTooLow:
+      return "too_low";
+    case Verdict::kFewFitPoints:
+      return "few_fit_points";
+    case Verdict::kTooWide:
+      return "too_wide";
+    case Verdict::kFitFailed:
+      return "fit_failed";
+    case Verdict::kRadius:
+      return "radius";
+    case Verdict::kResidual:
+      return "residual";
   }
   return "unknown";
 }
@@ -97,7 +104,8 @@ std::size_t Classifier::classify(std::span<const Run> runs, std::span<const Clus
     }
     std::span<const Point2f> pts(sorted_.data() + offset_[c], offset_[c + 1] - offset_[c]);
     cv.fit_points = static_cast<std::uint32_t>(pts.size());
-    if (pts.size() > thinned_.size()) {  // thin evenly: the fits cost grows with the points, the accuracy hardly
+    if (pts.size() >
+        thinned_.size()) {  // thin evenly: the fits cost grows with the points, the accuracy hardly
       const double step = static_cast<double>(pts.size()) / static_cast<double>(thinned_.size());
       for (std::size_t k = 0; k < thinned_.size(); ++k) thinned_[k] = pts[static_cast<std::size_t>(k * step)];
       pts = std::span<const Point2f>(thinned_.data(), thinned_.size());
@@ -118,8 +126,8 @@ std::size_t Classifier::classify(std::span<const Run> runs, std::span<const Clus
       mx /= static_cast<double>(pts.size());
       my /= static_cast<double>(pts.size());
       const double dist = std::max(1.0, std::hypot(mx, my));
-      const CircleFit known = fit_circle_known_radius(pts, cfg_.radius_mm, mx + cfg_.radius_mm * 0.6 * mx / dist,
-                                                      my + cfg_.radius_mm * 0.6 * my / dist);
+      const CircleFit known = fit_circle_known_radius(
+          pts, cfg_.radius_mm, mx + cfg_.radius_mm * 0.6 * mx / dist, my + cfg_.radius_mm * 0.6 * my / dist);
       CircleFit chosen;
       double radius = 0.0;
       if (cfg_.fit_method == FitMethod::kAlgebraic) {
@@ -129,9 +137,9 @@ std::size_t Classifier::classify(std::span<const Run> runs, std::span<const Clus
         chosen = fit_circle_geometric(pts, known);
         radius = chosen.r;
       } else {
-        // Centre from the known radius; the radius check on the silhouette: the slice's extent across the line
-        // of sight is 2 r, measured from pixel directions, which depth noise hardly moves (a fitted radius from
-        // a front arc does not survive 2-3 cm of depth noise at 2.5 m).
+        // Centre from the known radius; the radius check on the silhouette: the slice's extent across the
+        // line of sight is 2 r, measured from pixel directions, which depth noise hardly moves (a fitted
+        // radius from a front arc does not survive 2-3 cm of depth noise at 2.5 m).
         chosen = known;
         const double bx = mx / dist, by = my / dist;
         float lo = 1e9f, hi = -1e9f;
@@ -143,7 +151,8 @@ std::size_t Classifier::classify(std::span<const Run> runs, std::span<const Clus
         radius = 0.5 * (hi - lo);
       }
       const double range = std::hypot(chosen.cx, chosen.cy);
-      const double max_rms = std::max(cfg_.max_fit_rms_mm, cfg_.max_fit_rms_raw * range * range * raw_step_per_mm2_);
+      const double max_rms =
+          std::max(cfg_.max_fit_rms_mm, cfg_.max_fit_rms_raw * range * range * raw_step_per_mm2_);
       cv.radius_mm = static_cast<float>(radius);
       cv.rms_mm = static_cast<float>(chosen.rms);
       cv.max_rms_mm = static_cast<float>(max_rms);

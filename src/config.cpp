@@ -1,12 +1,12 @@
 // Config loading with toml++: unknown keys, wrong types and out-of-range values are errors naming the key.
 #include "kp/config.hpp"
 
+#include <fmt/format.h>
+#include <toml++/toml.h>
+
 #include <cmath>
 #include <fstream>
 #include <sstream>
-
-#include <fmt/format.h>
-#include <toml++/toml.h>
 
 namespace kp {
 
@@ -16,9 +16,12 @@ using K = ParamSpec::Kind;
 
 const char* fit_method_name(FitMethod m) {
   switch (m) {
-    case FitMethod::kAlgebraic: return "algebraic";
-    case FitMethod::kGeometric: return "geometric";
-    case FitMethod::kKnownRadius: return "known_radius";
+    case FitMethod::kAlgebraic:
+      return "algebraic";
+    case FitMethod::kGeometric:
+      return "geometric";
+    case FitMethod::kKnownRadius:
+      return "known_radius";
   }
   return "known_radius";
 }
@@ -28,8 +31,10 @@ constexpr const char* kBoxKeys[6] = {"x_min_mm", "x_max_mm", "y_min_mm", "y_max_
 std::string box_list_toml(const std::vector<Box3>& boxes, const char* name) {
   std::string s;
   for (const Box3& b : boxes) {
-    s += fmt::format("[[{}]]\nx_min_mm = {}\nx_max_mm = {}\ny_min_mm = {}\ny_max_mm = {}\nz_min_mm = {}\nz_max_mm = {}\n\n",
-                     name, b.x_min, b.x_max, b.y_min, b.y_max, b.z_min, b.z_max);
+    s += fmt::format(
+        "[[{}]]\nx_min_mm = {}\nx_max_mm = {}\ny_min_mm = {}\ny_max_mm = {}\nz_min_mm = {}\nz_max_mm = "
+        "{}\n\n",
+        name, b.x_min, b.x_max, b.y_min, b.y_max, b.z_min, b.z_max);
   }
   return s;
 }
@@ -55,12 +60,14 @@ bool load_boxes(const toml::node& node, const char* name, std::vector<Box3>& out
     for (int k = 0; k < 6; ++k) {
       const toml::node* n = t->get(kBoxKeys[k]);
       if (!n || !(n->is_integer() || n->is_floating_point())) {
-        error = fmt::format("config: {}[{}].{} missing or not a number (mm, -10000 to 10000)", name, i, kBoxKeys[k]);
+        error = fmt::format("config: {}[{}].{} missing or not a number (mm, -10000 to 10000)", name, i,
+                            kBoxKeys[k]);
         return false;
       }
       const double d = n->value<double>().value_or(0.0);
       if (!(d >= -10000.0 && d <= 10000.0)) {
-        error = fmt::format("config: {}[{}].{} = {} out of range [-10000, 10000] (mm)", name, i, kBoxKeys[k], d);
+        error =
+            fmt::format("config: {}[{}].{} = {} out of range [-10000, 10000] (mm)", name, i, kBoxKeys[k], d);
         return false;
       }
       v[k] = static_cast<float>(d);
@@ -98,12 +105,16 @@ std::vector<ParamSpec> param_specs(Config& c) {
       {"device.cy_px", K::kDouble, &c.device.cy_px, 170, 310, "px", "principal point row (paper: 240)"},
       {"device.mirrored", K::kBool, &c.device.mirrored, 0, 1, "-",
        "true if the driver delivers mirrored images (libfreenect v1 does not)"},
-      {"device.min_depth_mm", K::kDouble, &c.device.min_depth_mm, 300, 2000, "mm", "nearer depths are invalid"},
-      {"device.max_depth_mm", K::kDouble, &c.device.max_depth_mm, 1000, 10000, "mm", "farther depths are invalid"},
+      {"device.min_depth_mm", K::kDouble, &c.device.min_depth_mm, 300, 2000, "mm",
+       "nearer depths are invalid"},
+      {"device.max_depth_mm", K::kDouble, &c.device.max_depth_mm, 1000, 10000, "mm",
+       "farther depths are invalid"},
       {"mount.pitch_deg", K::kDouble, &c.mount.pitch_deg, -45, 90, "deg",
        "tilt of the optical axis below horizontal (paper: 14.5)"},
-      {"mount.roll_deg", K::kDouble, &c.mount.roll_deg, -30, 30, "deg", "roll about the optical axis, left side up"},
-      {"mount.yaw_deg", K::kDouble, &c.mount.yaw_deg, -180, 180, "deg", "yaw, counter-clockwise from robot +x"},
+      {"mount.roll_deg", K::kDouble, &c.mount.roll_deg, -30, 30, "deg",
+       "roll about the optical axis, left side up"},
+      {"mount.yaw_deg", K::kDouble, &c.mount.yaw_deg, -180, 180, "deg",
+       "yaw, counter-clockwise from robot +x"},
       {"mount.height_mm", K::kDouble, &c.mount.height_mm, 0, 2000, "mm",
        "optical centre above the floor (paper: 255)"},
       {"mount.forward_mm", K::kDouble, &c.mount.forward_mm, -1000, 1000, "mm",
@@ -112,11 +123,14 @@ std::vector<ParamSpec> param_specs(Config& c) {
        "optical centre left of the robot reference point"},
       {"floor.enabled", K::kBool, &c.floor.enabled, 0, 1, "-",
        "fit the floor plane in every frame (false: trust the configured mount)"},
-      {"floor.sample_step_px", K::kInt, &c.floor.sample_step_px, 1, 32, "px", "sample every n-th row and column"},
-      {"floor.max_range_mm", K::kDouble, &c.floor.max_range_mm, 500, 10000, "mm", "ignore farther floor samples"},
+      {"floor.sample_step_px", K::kInt, &c.floor.sample_step_px, 1, 32, "px",
+       "sample every n-th row and column"},
+      {"floor.max_range_mm", K::kDouble, &c.floor.max_range_mm, 500, 10000, "mm",
+       "ignore farther floor samples"},
       {"floor.search_band_mm", K::kDouble, &c.floor.search_band_mm, 5, 300, "mm",
        "first pass takes samples this close to the configured floor"},
-      {"floor.final_band_mm", K::kDouble, &c.floor.final_band_mm, 2, 100, "mm", "inlier band of the last pass"},
+      {"floor.final_band_mm", K::kDouble, &c.floor.final_band_mm, 2, 100, "mm",
+       "inlier band of the last pass"},
       {"floor.iterations", K::kInt, &c.floor.iterations, 1, 20, "count", "trimmed least-squares passes"},
       {"floor.min_points", K::kInt, &c.floor.min_points, 10, 100000, "count",
        "fewer inliers: use the configured mount and say so"},
@@ -126,7 +140,8 @@ std::vector<ParamSpec> param_specs(Config& c) {
        "largest accepted height offset of the fitted floor"},
       {"floor.min_spread_mm", K::kDouble, &c.floor.min_spread_mm, 0, 5000, "mm",
        "inliers must span this much in x and in y"},
-      {"field.length_mm", K::kDouble, &c.field.field_length_mm, 500, 10000, "mm", "playing area along field x"},
+      {"field.length_mm", K::kDouble, &c.field.field_length_mm, 500, 10000, "mm",
+       "playing area along field x"},
       {"field.width_mm", K::kDouble, &c.field.field_width_mm, 500, 10000, "mm", "playing area along field y"},
       {"field.margin_mm", K::kDouble, &c.field.margin_mm, -500, 500, "mm",
        "drop points this close to the border (absorbs pose error; paper: 0)"},
@@ -159,7 +174,8 @@ std::vector<ParamSpec> param_specs(Config& c) {
        "highest point below this: pawn (~50)"},
       {"classify.two_pawns_max_mm", K::kDouble, &c.classify.two_pawns_max_mm, 10, 1000, "mm",
        "... two pawns (~100)"},
-      {"classify.king_max_mm", K::kDouble, &c.classify.king_max_mm, 10, 1000, "mm", "... king or queen (~250)"},
+      {"classify.king_max_mm", K::kDouble, &c.classify.king_max_mm, 10, 1000, "mm",
+       "... king or queen (~250)"},
       {"classify.king_on_pawn_max_mm", K::kDouble, &c.classify.king_on_pawn_max_mm, 10, 1000, "mm",
        "... king on one pawn (~300); above: king on two pawns (~350)"},
       {"classify.slice_min_mm", K::kDouble, &c.classify.slice_min_mm, 0, 300, "mm",
@@ -190,7 +206,8 @@ bool validate_config(const Config& c, std::string& error) {
   if (!(k.min_element_height_mm < k.pawn_max_mm && k.pawn_max_mm < k.two_pawns_max_mm &&
         k.two_pawns_max_mm < k.king_max_mm && k.king_max_mm < k.king_on_pawn_max_mm)) {
     error =
-        "config: class heights must increase: classify.min_element_height_mm < pawn_max_mm < two_pawns_max_mm < "
+        "config: class heights must increase: classify.min_element_height_mm < pawn_max_mm < "
+        "two_pawns_max_mm < "
         "king_max_mm < king_on_pawn_max_mm";
     return false;
   }
@@ -252,12 +269,14 @@ bool load_config_text(const std::string& text, const std::string& source, Config
       switch (spec->kind) {
         case K::kDouble: {
           if (!(val.is_floating_point() || val.is_integer())) {
-            error = fmt::format("config: {} must be a number ({}, {} to {})", key, spec->unit, spec->min, spec->max);
+            error = fmt::format("config: {} must be a number ({}, {} to {})", key, spec->unit, spec->min,
+                                spec->max);
             return false;
           }
           const double d = val.value<double>().value_or(NAN);
           if (!(d >= spec->min && d <= spec->max)) {
-            error = fmt::format("config: {} = {} out of range [{}, {}] ({})", key, d, spec->min, spec->max, spec->unit);
+            error = fmt::format("config: {} = {} out of range [{}, {}] ({})", key, d, spec->min, spec->max,
+                                spec->unit);
             return false;
           }
           *static_cast<double*>(spec->target) = d;
@@ -265,12 +284,14 @@ bool load_config_text(const std::string& text, const std::string& source, Config
         }
         case K::kInt: {
           if (!val.is_integer()) {
-            error = fmt::format("config: {} must be an integer ({}, {} to {})", key, spec->unit, spec->min, spec->max);
+            error = fmt::format("config: {} must be an integer ({}, {} to {})", key, spec->unit, spec->min,
+                                spec->max);
             return false;
           }
           const auto i = val.value<std::int64_t>().value_or(0);
           if (!(static_cast<double>(i) >= spec->min && static_cast<double>(i) <= spec->max)) {
-            error = fmt::format("config: {} = {} out of range [{}, {}] ({})", key, i, spec->min, spec->max, spec->unit);
+            error = fmt::format("config: {} = {} out of range [{}, {}] ({})", key, i, spec->min, spec->max,
+                                spec->unit);
             return false;
           }
           *static_cast<int*>(spec->target) = static_cast<int>(i);
@@ -294,7 +315,8 @@ bool load_config_text(const std::string& text, const std::string& source, Config
           } else if (s == "known_radius") {
             m = FitMethod::kKnownRadius;
           } else {
-            error = fmt::format("config: {} must be one of \"algebraic\", \"geometric\", \"known_radius\"", key);
+            error =
+                fmt::format("config: {} must be one of \"algebraic\", \"geometric\", \"known_radius\"", key);
             return false;
           }
           *static_cast<FitMethod*>(spec->target) = m;
@@ -360,7 +382,8 @@ std::string default_config_toml() {
       "\n# Self-mask: robot-frame boxes (mm; z = height above the floor) of our own robot in view, e.g.\n"
       "# [[self_mask]]\n# x_min_mm = 0.0\n# x_max_mm = 150.0\n# y_min_mm = -120.0\n# y_max_mm = 120.0\n"
       "# z_min_mm = 0.0\n# z_max_mm = 400.0\n"
-      "\n# Static map: field-frame boxes (mm) of fixed field parts, grown by field.static_map_inflate_mm, e.g.\n"
+      "\n# Static map: field-frame boxes (mm) of fixed field parts, grown by field.static_map_inflate_mm, "
+      "e.g.\n"
       "# [[static_map]]\n# x_min_mm = 400.0\n# x_max_mm = 422.0\n# y_min_mm = 1700.0\n# y_max_mm = 2100.0\n"
       "# z_min_mm = 0.0\n# z_max_mm = 100.0\n";
   out += box_list_toml(c.field.self_mask, "self_mask");

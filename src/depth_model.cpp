@@ -1,16 +1,23 @@
-// Stage 1: the paper's depth model D = 34400 / (1090 - raw) cm, X = (u - cx) D / f, Y = -(v - cy) D / f, Z = -D.
+// Stage 1: the paper's depth model D = 34400 / (1090 - raw) cm, X = (u - cx) D / f, Y = -(v - cy) D / f, Z =
+// -D.
 #include "kp/depth_model.hpp"
 
 namespace kp {
 
 std::string_view class_name(ElementClass c) {
   switch (c) {
-    case ElementClass::kPawn: return "pawn";
-    case ElementClass::kTwoPawns: return "two_pawns";
-    case ElementClass::kKing: return "king";
-    case ElementClass::kKingOnPawn: return "king_on_pawn";
-    case ElementClass::kKingOnTwoPawns: return "king_on_two_pawns";
-    case ElementClass::kRobot: return "robot";
+    case ElementClass::kPawn:
+      return "pawn";
+    case ElementClass::kTwoPawns:
+      return "two_pawns";
+    case ElementClass::kKing:
+      return "king";
+    case ElementClass::kKingOnPawn:
+      return "king_on_pawn";
+    case ElementClass::kKingOnTwoPawns:
+      return "king_on_two_pawns";
+    case ElementClass::kRobot:
+      return "robot";
   }
   return "unknown";
 }

@@ -2,6 +2,7 @@
 #include "kp/dump_reader.hpp"
 
 #include <fcntl.h>
+#include <fmt/format.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -9,8 +10,6 @@
 #include <cerrno>
 #include <charconv>
 #include <cstring>
-
-#include <fmt/format.h>
 
 namespace kp {
 
@@ -100,7 +99,8 @@ bool DumpReader::open(const std::string& dir, std::string& error) {
     return false;
   }
   if (static_cast<std::size_t>(st.st_size) > kMaxIndexBytes) {
-    error = fmt::format("dump: {} is {} bytes, larger than the {} allowed", index, st.st_size, kMaxIndexBytes);
+    error =
+        fmt::format("dump: {} is {} bytes, larger than the {} allowed", index, st.st_size, kMaxIndexBytes);
     return false;
   }
   std::string text(static_cast<std::size_t>(st.st_size), '\0');
@@ -130,8 +130,9 @@ bool DumpReader::open(const std::string& dir, std::string& error) {
     }
     DumpEntry e;
     if (name.find('/') != std::string::npos || !parse_dump_name(name, e)) {
-      error = fmt::format("dump: {}:{}: '{}' is not a fakenect file name (d-<time>-<ts>.pgm, r-...ppm, a-...dump)",
-                          index, line, name);
+      error = fmt::format(
+          "dump: {}:{}: '{}' is not a fakenect file name (d-<time>-<ts>.pgm, r-...ppm, a-...dump)", index,
+          line, name);
       return false;
     }
     e.line = line;
@@ -143,13 +144,13 @@ bool DumpReader::open(const std::string& dir, std::string& error) {
     }
     const auto size = static_cast<std::size_t>(fst.st_size);
     if (e.kind == DumpEntry::Kind::kDepth && size != kDepthFileBytes) {
-      error = fmt::format("dump: {}:{}: {} is {} bytes, a depth file has {} (17-byte header + 640x480x2)", index, line,
-                          e.path, size, kDepthFileBytes);
+      error = fmt::format("dump: {}:{}: {} is {} bytes, a depth file has {} (17-byte header + 640x480x2)",
+                          index, line, e.path, size, kDepthFileBytes);
       return false;
     }
     if (e.kind == DumpEntry::Kind::kAccel && size != kAccelFileBytes) {
-      error = fmt::format("dump: {}:{}: {} is {} bytes, an accelerometer file has {}", index, line, e.path, size,
-                          kAccelFileBytes);
+      error = fmt::format("dump: {}:{}: {} is {} bytes, an accelerometer file has {}", index, line, e.path,
+                          size, kAccelFileBytes);
       return false;
     }
     if (e.kind == DumpEntry::Kind::kDepth) ++depth_count_;
@@ -194,8 +195,9 @@ bool DumpReader::read_depth(const DumpEntry& e, std::uint16_t* out, std::string&
   if (bad) {
     for (int i = 0; i < 640 * 480; ++i) {
       if (out[i] > 2047) {
-        error = fmt::format("dump: {}: pixel ({}, {}) is {}, above the 11-bit maximum 2047 (not a raw depth dump?)",
-                            e.path, i % 640, i / 640, out[i]);
+        error = fmt::format(
+            "dump: {}: pixel ({}, {}) is {}, above the 11-bit maximum 2047 (not a raw depth dump?)", e.path,
+            i % 640, i / 640, out[i]);
         return false;
       }
     }
@@ -215,9 +217,9 @@ bool DumpReader::read_accel(const DumpEntry& e, AccelSample& out, std::string& e
   out.accel_y = i16(2);
   out.accel_z = i16(4);
   out.tilt_angle = static_cast<std::int8_t>(b[6]);
-  out.tilt_status = static_cast<std::int32_t>(static_cast<std::uint32_t>(b[8]) | (static_cast<std::uint32_t>(b[9]) << 8) |
-                                              (static_cast<std::uint32_t>(b[10]) << 16) |
-                                              (static_cast<std::uint32_t>(b[11]) << 24));
+  out.tilt_status = static_cast<std::int32_t>(
+      static_cast<std::uint32_t>(b[8]) | (static_cast<std::uint32_t>(b[9]) << 8) |
+      (static_cast<std::uint32_t>(b[10]) << 16) | (static_cast<std::uint32_t>(b[11]) << 24));
   return true;
 }
 

@@ -1,6 +1,7 @@
 // Writes fakenect dumps: exact 17-byte header, little-endian pixels, accelerometer records, INDEX.txt last.
 #include "kp/dump_writer.hpp"
 
+#include <fmt/format.h>
 #include <sys/stat.h>
 
 #include <bit>
@@ -8,8 +9,6 @@
 #include <cstdio>
 #include <cstring>
 #include <vector>
-
-#include <fmt/format.h>
 
 namespace kp {
 
@@ -28,8 +27,8 @@ bool DumpWriter::open(const std::string& dir, std::string& error) {
   return true;
 }
 
-bool DumpWriter::write_file(const std::string& name, const void* a, std::size_t na, const void* b, std::size_t nb,
-                            std::string& error) {
+bool DumpWriter::write_file(const std::string& name, const void* a, std::size_t na, const void* b,
+                            std::size_t nb, std::string& error) {
   const std::string path = dir_ + "/" + name;
   std::FILE* f = std::fopen(path.c_str(), "wb");
   bool ok = f && std::fwrite(a, 1, na, f) == na && (nb == 0 || std::fwrite(b, 1, nb, f) == nb);
@@ -38,7 +37,8 @@ bool DumpWriter::write_file(const std::string& name, const void* a, std::size_t 
   return ok;
 }
 
-bool DumpWriter::write_depth(const std::uint16_t* raw, double host_time_s, std::uint32_t ts, std::string& error) {
+bool DumpWriter::write_depth(const std::uint16_t* raw, double host_time_s, std::uint32_t ts,
+                             std::string& error) {
   const std::string name = fmt::format("d-{:.6f}-{}.pgm", host_time_s, ts);
   std::vector<std::uint16_t> le(raw, raw + 640 * 480);
   if constexpr (std::endian::native == std::endian::big) {

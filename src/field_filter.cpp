@@ -1,4 +1,5 @@
-// Stage 3b: per-pixel validity (paper section 4.1): height above the fitted floor, inside the field, not masked.
+// Stage 3b: per-pixel validity (paper section 4.1): height above the fitted floor, inside the field, not
+// masked.
 #include "kp/field_filter.hpp"
 
 #include <cmath>
@@ -8,8 +9,8 @@
 namespace kp {
 
 FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, const RobotRays& rays,
-                         const FloorPlane& floor, const FieldFilterConfig& cfg, const std::optional<Pose2D>& pose,
-                         std::uint8_t* mask, Vertex* vertices) {
+                         const FloorPlane& floor, const FieldFilterConfig& cfg,
+                         const std::optional<Pose2D>& pose, std::uint8_t* mask, Vertex* vertices) {
   FilterStats st;
   const float inv_norm = 1.0f / std::sqrt(1.0f + floor.a * floor.a + floor.b * floor.b);
   const float h_lo = static_cast<float>(cfg.floor_margin_mm);

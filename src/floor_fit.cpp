@@ -1,10 +1,9 @@
 // Stage 3a: iteratively trimmed least-squares plane z = a x + b y + c over sampled pixels near the floor.
 #include "kp/floor_fit.hpp"
 
+#include <Eigen/Dense>
 #include <cmath>
 #include <numbers>
-
-#include <Eigen/Dense>
 
 namespace kp {
 

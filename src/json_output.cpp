@@ -22,23 +22,27 @@ void append_escaped(fmt::memory_buffer& out, std::string_view s) {
 
 void append_frame_json(fmt::memory_buffer& out, std::uint32_t frame_index, const FrameResult& r) {
   auto it = std::back_inserter(out);
-  fmt::format_to(it, "{{\"frame\": {}, \"device_timestamp\": {}, \"detections\": [", frame_index, r.device_timestamp);
+  fmt::format_to(it, "{{\"frame\": {}, \"device_timestamp\": {}, \"detections\": [", frame_index,
+                 r.device_timestamp);
   for (std::size_t i = 0; i < r.count; ++i) {
     const Detection& d = r.detections[i];
     fmt::format_to(it, "{}{{\"class\": \"{}\"", i ? ", " : "", class_name(d.cls));
     if (d.has_field) fmt::format_to(it, ", \"x_mm\": {:.1f}, \"y_mm\": {:.1f}", d.field_x_mm, d.field_y_mm);
-    fmt::format_to(it,
-                   ", \"robot_x_mm\": {:.1f}, \"robot_y_mm\": {:.1f}, \"height_mm\": {:.1f}, \"radius_mm\": {:.1f}, "
-                   "\"pixels\": {}, \"range_mm\": {:.1f}, \"bearing_deg\": {:.2f}, \"fit_rms_mm\": {:.2f}, "
-                   "\"fit_points\": {}",
-                   d.robot_x_mm, d.robot_y_mm, d.height_mm, d.radius_mm, d.pixels, d.range_mm, d.bearing_deg,
-                   d.fit_rms_mm, d.fit_points);
+    fmt::format_to(
+        it,
+        ", \"robot_x_mm\": {:.1f}, \"robot_y_mm\": {:.1f}, \"height_mm\": {:.1f}, \"radius_mm\": {:.1f}, "
+        "\"pixels\": {}, \"range_mm\": {:.1f}, \"bearing_deg\": {:.2f}, \"fit_rms_mm\": {:.2f}, "
+        "\"fit_points\": {}",
+        d.robot_x_mm, d.robot_y_mm, d.height_mm, d.radius_mm, d.pixels, d.range_mm, d.bearing_deg,
+        d.fit_rms_mm, d.fit_points);
     if (d.cls == ElementClass::kRobot)
-      fmt::format_to(it, ", \"nearest_x_mm\": {:.1f}, \"nearest_y_mm\": {:.1f}", d.nearest_x_mm, d.nearest_y_mm);
+      fmt::format_to(it, ", \"nearest_x_mm\": {:.1f}, \"nearest_y_mm\": {:.1f}", d.nearest_x_mm,
+                     d.nearest_y_mm);
     out.push_back('}');
   }
-  fmt::format_to(it, "], \"floor\": {{\"fitted\": {}, \"points\": {}, \"rms_mm\": {:.2f}, \"a\": {:.5f}, "
-                     "\"b\": {:.5f}, \"c_mm\": {:.1f}",
+  fmt::format_to(it,
+                 "], \"floor\": {{\"fitted\": {}, \"points\": {}, \"rms_mm\": {:.2f}, \"a\": {:.5f}, "
+                 "\"b\": {:.5f}, \"c_mm\": {:.1f}",
                  r.floor.fitted ? "true" : "false", r.floor.points, r.floor.rms_mm, r.floor.a, r.floor.b,
                  r.floor.c_mm);
   if (!r.floor.fitted) {
@@ -46,11 +50,12 @@ void append_frame_json(fmt::memory_buffer& out, std::uint32_t frame_index, const
     append_escaped(out, r.floor.fallback_reason);
     out.push_back('"');
   }
-  fmt::format_to(it,
-                 "}}, \"mask_pixels\": {}, \"clusters\": {}, \"dismissed_small\": {}, \"rejected\": {}, "
-                 "\"timing_us\": {{\"floor\": {}, \"filter\": {}, \"label\": {}, \"classify\": {}, \"total\": {}}}}}",
-                 r.filter.kept, r.classify.clusters, r.classify.too_small, r.classify.rejected, r.timing.floor_us,
-                 r.timing.filter_us, r.timing.label_us, r.timing.classify_us, r.timing.total_us);
+  fmt::format_to(
+      it,
+      "}}, \"mask_pixels\": {}, \"clusters\": {}, \"dismissed_small\": {}, \"rejected\": {}, "
+      "\"timing_us\": {{\"floor\": {}, \"filter\": {}, \"label\": {}, \"classify\": {}, \"total\": {}}}}}",
+      r.filter.kept, r.classify.clusters, r.classify.too_small, r.classify.rejected, r.timing.floor_us,
+      r.timing.filter_us, r.timing.label_us, r.timing.classify_us, r.timing.total_us);
 }
 
 void append_verdicts_json(fmt::memory_buffer& out, std::span<const ClusterVerdict> verdicts) {
@@ -58,21 +63,24 @@ void append_verdicts_json(fmt::memory_buffer& out, std::span<const ClusterVerdic
   out.append(std::string_view(", \"clusters_debug\": ["));
   for (std::size_t i = 0; i < verdicts.size(); ++i) {
     const ClusterVerdict& v = verdicts[i];
-    fmt::format_to(it,
-                   "{}{{\"verdict\": \"{}\", \"robot\": {}, \"robot_x_mm\": {:.1f}, \"robot_y_mm\": {:.1f}, "
-                   "\"height_mm\": {:.1f}, \"min_height_mm\": {:.1f}, \"extent_x_mm\": {:.1f}, \"extent_y_mm\": {:.1f}, "
-                   "\"pixels\": {}, \"fit_points\": {}, \"radius_mm\": {:.1f}, "
-                   "\"rms_mm\": {:.2f}, \"max_rms_mm\": {:.2f}}}",
-                   i ? ", " : "", verdict_name(v.verdict), v.robot ? "true" : "false", v.x_mm, v.y_mm, v.max_h_mm,
-                   v.min_h_mm, v.extent_x_mm, v.extent_y_mm, v.pixels, v.fit_points, v.radius_mm, v.rms_mm, v.max_rms_mm);
+    fmt::format_to(
+        it,
+        "{}{{\"verdict\": \"{}\", \"robot\": {}, \"robot_x_mm\": {:.1f}, \"robot_y_mm\": {:.1f}, "
+        "\"height_mm\": {:.1f}, \"min_height_mm\": {:.1f}, \"extent_x_mm\": {:.1f}, \"extent_y_mm\": {:.1f}, "
+        "\"pixels\": {}, \"fit_points\": {}, \"radius_mm\": {:.1f}, "
+        "\"rms_mm\": {:.2f}, \"max_rms_mm\": {:.2f}}}",
+        i ? ", " : "", verdict_name(v.verdict), v.robot ? "true" : "false", v.x_mm, v.y_mm, v.max_h_mm,
+        v.min_h_mm, v.extent_x_mm, v.extent_y_mm, v.pixels, v.fit_points, v.radius_mm, v.rms_mm,
+        v.max_rms_mm);
   }
   out.push_back(']');
 }
 
 void append_error_json(fmt::memory_buffer& out, std::uint32_t frame_index, std::uint32_t device_timestamp,
                        std::string_view error) {
-  fmt::format_to(std::back_inserter(out), "{{\"frame\": {}, \"device_timestamp\": {}, \"detections\": [], \"error\": \"",
-                 frame_index, device_timestamp);
+  fmt::format_to(std::back_inserter(out),
+                 "{{\"frame\": {}, \"device_timestamp\": {}, \"detections\": [], \"error\": \"", frame_index,
+                 device_timestamp);
   append_escaped(out, error);
   out.append(std::string_view("\"}"));
 }

@@ -1,4 +1,5 @@
-// Stage 4: RLE + union-find labelling (paper section 4.2) and the join of stacked parts (a king's two halves).
+// Stage 4: RLE + union-find labelling (paper section 4.2) and the join of stacked parts (a king's two
+// halves).
 #include "kp/labeling.hpp"
 
 #include <algorithm>
@@ -96,8 +97,8 @@ void Labeler::label(const std::uint8_t* mask, const Vertex* vertices) {
       const int begin = u++;
       while (u < kWidth && m[u] && close(p[u - 1], p[u])) ++u;
       const auto idx = static_cast<std::uint32_t>(runs_.size());
-      runs_.push_back({static_cast<std::uint16_t>(v), static_cast<std::uint16_t>(begin), static_cast<std::uint16_t>(u),
-                       idx});
+      runs_.push_back({static_cast<std::uint16_t>(v), static_cast<std::uint16_t>(begin),
+                       static_cast<std::uint16_t>(u), idx});
       parent_[idx] = idx;
     }
   }
@@ -158,7 +159,8 @@ void Labeler::label(const std::uint8_t* mask, const Vertex* vertices) {
 
 int Labeler::cluster_at(int u, int v) const {
   if (u < 0 || u >= kWidth || v < 0 || v >= kHeight) return -1;
-  for (std::uint32_t r = row_start_[static_cast<std::size_t>(v)]; r < row_start_[static_cast<std::size_t>(v) + 1]; ++r) {
+  for (std::uint32_t r = row_start_[static_cast<std::size_t>(v)];
+       r < row_start_[static_cast<std::size_t>(v) + 1]; ++r) {
     if (u >= runs_[r].begin && u < runs_[r].end)
       return runs_[r].label < clusters_.size() ? static_cast<int>(runs_[r].label) : -1;
   }

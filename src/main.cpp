@@ -1,13 +1,13 @@
 // kinect-perception: command line (replay, simulate, config) around the perception pipeline.
+#include <fmt/format.h>
+
+#include <CLI/CLI.hpp>
 #include <cstdio>
 #include <memory>
 #include <optional>
 #include <random>
 #include <string>
 #include <vector>
-
-#include <CLI/CLI.hpp>
-#include <fmt/format.h>
 
 #include "kp/config.hpp"
 #include "kp/dump_reader.hpp"
@@ -77,7 +77,8 @@ int run_replay(const ReplayArgs& a) {
   std::uint32_t frame = 0, failed = 0, fallbacks = 0;
   const char* last_fallback = "";
   for (const kp::DumpEntry& e : dump.entries()) {
-    if (e.kind != kp::DumpEntry::Kind::kDepth) continue;  // accelerometer and RGB files: validated, not used yet
+    if (e.kind != kp::DumpEntry::Kind::kDepth)
+      continue;  // accelerometer and RGB files: validated, not used yet
     line.clear();
     const std::int64_t t = unwrap.unwrap(e.device_timestamp);
     if (!kp::DumpReader::read_depth(e, raw.data(), err)) {
@@ -85,13 +86,14 @@ int run_replay(const ReplayArgs& a) {
       kp::append_error_json(line, frame, e.device_timestamp, err);
       ++failed;
     } else {
-      const std::optional<kp::Pose2D> pose = fixed_pose ? fixed_pose : (a.pose_log.empty() ? std::nullopt : log.at(t));
+      const std::optional<kp::Pose2D> pose =
+          fixed_pose ? fixed_pose : (a.pose_log.empty() ? std::nullopt : log.at(t));
       const kp::FrameResult& r = pipeline.process(raw.data(), e.device_timestamp, pose);
       if (!r.floor.fitted) {
         ++fallbacks;
         if (r.floor.fallback_reason != last_fallback)
-          fmt::print(stderr, "kinect-perception: frame {}: using the configured mount for the floor: {}\n", frame,
-                     r.floor.fallback_reason);
+          fmt::print(stderr, "kinect-perception: frame {}: using the configured mount for the floor: {}\n",
+                     frame, r.floor.fallback_reason);
         last_fallback = r.floor.fallback_reason;
       } else {
         last_fallback = "";
@@ -108,8 +110,10 @@ int run_replay(const ReplayArgs& a) {
     ++frame;
   }
   std::fflush(out);
-  fmt::print(stderr, "kinect-perception: replayed {} depth frames from {} ({} unreadable, {} on the configured floor)\n",
-             frame, a.dump_dir, failed, fallbacks);
+  fmt::print(
+      stderr,
+      "kinect-perception: replayed {} depth frames from {} ({} unreadable, {} on the configured floor)\n",
+      frame, a.dump_dir, failed, fallbacks);
   return failed ? kExitDump : kExitOk;
 }
 
@@ -150,12 +154,13 @@ int run_simulate(const SimulateArgs& a) {
     fmt::print(stderr, "kinect-perception: {}\n", err);
     return kExitDump;
   }
-  std::string truth = fmt::format("{{\"pose\": {{\"x_mm\": {}, \"y_mm\": {}, \"heading_deg\": {:.3f}}}, \"objects\": [",
-                                  scene.pose.x_mm, scene.pose.y_mm, scene.pose.heading_rad * 180.0 / 3.14159265358979);
+  std::string truth =
+      fmt::format("{{\"pose\": {{\"x_mm\": {}, \"y_mm\": {}, \"heading_deg\": {:.3f}}}, \"objects\": [",
+                  scene.pose.x_mm, scene.pose.y_mm, scene.pose.heading_rad * 180.0 / 3.14159265358979);
   for (std::size_t i = 0; i < scene.truth.size(); ++i) {
     const kp::TrueObject& o = scene.truth[i];
-    truth += fmt::format("{}{{\"class\": \"{}\", \"x_mm\": {}, \"y_mm\": {}, \"height_mm\": {}}}", i ? ", " : "",
-                         kp::class_name(o.cls), o.x_mm, o.y_mm, o.height_mm);
+    truth += fmt::format("{}{{\"class\": \"{}\", \"x_mm\": {}, \"y_mm\": {}, \"height_mm\": {}}}",
+                         i ? ", " : "", kp::class_name(o.cls), o.x_mm, o.y_mm, o.height_mm);
   }
   truth += "]}\n";
   std::FILE* f = std::fopen((a.out + "/truth.json").c_str(), "w");
@@ -163,8 +168,8 @@ int run_simulate(const SimulateArgs& a) {
     fmt::print(stderr, "kinect-perception: cannot write {}/truth.json\n", a.out);
     return kExitDump;
   }
-  fmt::print(stderr, "kinect-perception: wrote {} frames of scene set '{}' (seed {}) to {}\n", a.frames, a.scene_set,
-             a.seed, a.out);
+  fmt::print(stderr, "kinect-perception: wrote {} frames of scene set '{}' (seed {}) to {}\n", a.frames,
+             a.scene_set, a.seed, a.out);
   return kExitOk;
 }
 
@@ -190,15 +195,18 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
 
   ReplayArgs ra;
-  CLI::App* replay = app.add_subcommand("replay", "Replay a fakenect dump and write detections as JSON Lines");
+  CLI::App* replay =
+      app.add_subcommand("replay", "Replay a fakenect dump and write detections as JSON Lines");
   replay->add_option("DUMP_DIR", ra.dump_dir, "fakenect dump directory (INDEX.txt)")->required();
   replay->add_option("--config", ra.config, "TOML configuration file");
-  CLI::Option* pose = replay->add_option("--pose", ra.pose, "fixed robot pose X_MM,Y_MM,HEADING_DEG (field frame)");
-  CLI::Option* plog =
-      replay->add_option("--pose-log", ra.pose_log, "CSV device_timestamp,x_mm,y_mm,heading_deg, interpolated");
+  CLI::Option* pose =
+      replay->add_option("--pose", ra.pose, "fixed robot pose X_MM,Y_MM,HEADING_DEG (field frame)");
+  CLI::Option* plog = replay->add_option("--pose-log", ra.pose_log,
+                                         "CSV device_timestamp,x_mm,y_mm,heading_deg, interpolated");
   pose->excludes(plog);
   replay->add_option("--out", ra.out, "output file (default: standard output)");
-  replay->add_flag("--debug", ra.debug, "add every cluster of at least classify.min_pixels with why it was kept or dropped");
+  replay->add_flag("--debug", ra.debug,
+                   "add every cluster of at least classify.min_pixels with why it was kept or dropped");
 
   SimulateArgs sa;
   CLI::App* simulate = app.add_subcommand("simulate", "Render a synthetic scene set into a fakenect dump");
@@ -208,7 +216,8 @@ int main(int argc, char** argv) {
   simulate->add_option("--out", sa.out, "output directory")->required();
 
   std::string check;
-  CLI::App* config = app.add_subcommand("config", "Print the documented default configuration, or check a file");
+  CLI::App* config =
+      app.add_subcommand("config", "Print the documented default configuration, or check a file");
   config->add_option("--check", check, "TOML file to validate");
 
   try {

@@ -1,10 +1,9 @@
 // Stage 2: mount compensation, precomputed as one robot-frame ray per pixel.
 #include "kp/mount.hpp"
 
+#include <Eigen/Geometry>
 #include <cmath>
 #include <numbers>
-
-#include <Eigen/Geometry>
 
 namespace kp {
 
@@ -15,13 +14,18 @@ Eigen::Matrix3d mount_rotation(const MountConfig& m) {
   base << 0, 0, -1,  //
       -1, 0, 0,      //
       0, 1, 0;
-  const Eigen::Matrix3d pitch = Eigen::AngleAxisd(m.pitch_deg * kDeg, Eigen::Vector3d::UnitY()).toRotationMatrix();
-  const Eigen::Matrix3d roll = Eigen::AngleAxisd(m.roll_deg * kDeg, Eigen::Vector3d::UnitX()).toRotationMatrix();
-  const Eigen::Matrix3d yaw = Eigen::AngleAxisd(m.yaw_deg * kDeg, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const Eigen::Matrix3d pitch =
+      Eigen::AngleAxisd(m.pitch_deg * kDeg, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  const Eigen::Matrix3d roll =
+      Eigen::AngleAxisd(m.roll_deg * kDeg, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  const Eigen::Matrix3d yaw =
+      Eigen::AngleAxisd(m.yaw_deg * kDeg, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   return yaw * pitch * roll * base;
 }
 
-Eigen::Vector3d mount_translation(const MountConfig& m) { return {m.forward_mm, m.lateral_mm, m.height_mm}; }
+Eigen::Vector3d mount_translation(const MountConfig& m) {
+  return {m.forward_mm, m.lateral_mm, m.height_mm};
+}
 
 RobotRays::RobotRays(const DepthModel& model, const MountConfig& mount) : rays_(kPixels) {
   const Eigen::Matrix3f r = mount_rotation(mount).cast<float>();

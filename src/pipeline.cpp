@@ -8,7 +8,8 @@ namespace kp {
 namespace {
 using Clock = std::chrono::steady_clock;
 std::uint32_t us_since(Clock::time_point t0) {
-  return static_cast<std::uint32_t>(std::chrono::duration_cast<std::chrono::microseconds>(Clock::now() - t0).count());
+  return static_cast<std::uint32_t>(
+      std::chrono::duration_cast<std::chrono::microseconds>(Clock::now() - t0).count());
 }
 }  // namespace
 

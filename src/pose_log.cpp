@@ -1,13 +1,13 @@
 // Pose log parsing and interpolation; messages name the file and line.
 #include "kp/pose_log.hpp"
 
+#include <fmt/format.h>
+
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
 #include <numbers>
 #include <sstream>
-
-#include <fmt/format.h>
 
 namespace kp {
 
@@ -89,7 +89,8 @@ bool PoseLog::parse(const std::string& text, const std::string& source, std::str
     bool ok = p.size() == 4;
     for (std::size_t i = 0; ok && i < 4; ++i) ok = parse_number(p[i], v[i]);
     if (!ok || v[0] < 0 || v[0] > 4294967295.0 || v[0] != std::floor(v[0])) {
-      error = fmt::format("pose log: {}:{}: expected device_timestamp,x_mm,y_mm,heading_deg, got '{}'", source, n, line);
+      error = fmt::format("pose log: {}:{}: expected device_timestamp,x_mm,y_mm,heading_deg, got '{}'",
+                          source, n, line);
       return false;
     }
     Sample s;

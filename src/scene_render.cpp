@@ -1,4 +1,5 @@
-// Ray casting of floor, cylinders and boxes with the paper's depth model inverted: raw = offset - 10 scale / D.
+// Ray casting of floor, cylinders and boxes with the paper's depth model inverted: raw = offset - 10 scale /
+// D.
 #include "kp/scene_render.hpp"
 
 #include <cmath>
@@ -19,15 +20,22 @@ void add_element(Scene& s, ElementClass c, float x, float y) {
       s.cylinders.push_back({x, y, 100.0f, 0.0f, 100.0f});
       s.truth.push_back({c, x, y, 100.0f});
       return;
-    case ElementClass::kKing: pawns_below = 0; break;
-    case ElementClass::kKingOnPawn: pawns_below = 1; break;
-    case ElementClass::kKingOnTwoPawns: pawns_below = 2; break;
-    case ElementClass::kRobot: return;
+    case ElementClass::kKing:
+      pawns_below = 0;
+      break;
+    case ElementClass::kKingOnPawn:
+      pawns_below = 1;
+      break;
+    case ElementClass::kKingOnTwoPawns:
+      pawns_below = 2;
+      break;
+    case ElementClass::kRobot:
+      return;
   }
   base = 50.0f * static_cast<float>(pawns_below);
-  s.cylinders.push_back({x, y, 100.0f, 0.0f, base + 50.0f});      // pawns below + the king's own base
-  s.cylinders.push_back({x, y, 40.0f, base + 50.0f, base + 200.0f});  // figure
-  s.cylinders.push_back({x, y, 60.0f, base + 200.0f, base + 250.0f}); // head
+  s.cylinders.push_back({x, y, 100.0f, 0.0f, base + 50.0f});           // pawns below + the king's own base
+  s.cylinders.push_back({x, y, 40.0f, base + 50.0f, base + 200.0f});   // figure
+  s.cylinders.push_back({x, y, 60.0f, base + 200.0f, base + 250.0f});  // head
   s.truth.push_back({c, x, y, base + 250.0f});
 }
 

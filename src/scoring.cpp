@@ -1,4 +1,5 @@
-// One-to-one matching of detections to true objects, nearest pairs first (the paper: an element is detected or not).
+// One-to-one matching of detections to true objects, nearest pairs first (the paper: an element is detected
+// or not).
 #include "kp/scoring.hpp"
 
 #include <algorithm>

@@ -1,12 +1,13 @@
-// Unit tests of the circle fits: exact circles, noisy front arcs (the paper's fit underestimates), degeneracy.
-#include "kp/circle_fit.hpp"
+// Unit tests of the circle fits: exact circles, noisy front arcs (the paper's fit underestimates),
+// degeneracy.
+#include <gtest/gtest.h>
 
 #include <cmath>
 #include <numbers>
 #include <random>
 #include <vector>
 
-#include <gtest/gtest.h>
+#include "kp/circle_fit.hpp"
 
 namespace kp {
 namespace {

@@ -1,11 +1,11 @@
 // Unit tests of stage 5: each class boundary, a pawn's socket fit, the enemy robot, a wall strip.
-#include "kp/classifier.hpp"
+#include <gtest/gtest.h>
 
 #include <cmath>
 #include <numbers>
 #include <vector>
 
-#include <gtest/gtest.h>
+#include "kp/classifier.hpp"
 
 namespace kp {
 namespace {
@@ -40,8 +40,8 @@ struct Image {
       // the half facing the origin: from 90 to 270 degrees around the direction away from the sensor
       const double a = std::atan2(cy, cx) + std::numbers::pi * (0.5 + static_cast<double>(k) / (cols - 1));
       for (int j = 0; j < rows; ++j)
-        set(u0 + k, v0 + j, cx + r * static_cast<float>(std::cos(a)), cy + r * static_cast<float>(std::sin(a)),
-            top - 2.0f * static_cast<float>(j));
+        set(u0 + k, v0 + j, cx + r * static_cast<float>(std::cos(a)),
+            cy + r * static_cast<float>(std::sin(a)), top - 2.0f * static_cast<float>(j));
     }
   }
 };
@@ -76,7 +76,7 @@ TEST(Classifier, PawnSocketFitGivesTheCentreBehindTheVisibleArc) {
 TEST(Classifier, KingOnTwoPawnsAndTheSmallClusterRule) {
   Image im;
   im.cylinder(100, 50, 1500, 0, 100, 348, 60);  // 60 x 174 px
-  for (int u = 0; u < 10; ++u)  // a 10 x 15 = 150 px blob: below the paper's 200
+  for (int u = 0; u < 10; ++u)                  // a 10 x 15 = 150 px blob: below the paper's 200
     for (int v = 0; v < 15; ++v) im.set(300 + u, 50 + v, 1500, 600 - 3.0f * u, 60 - 3.0f * v);
   ClassifyStats st;
   const auto d = run(im, ClassifyConfig{}, st);

@@ -1,15 +1,17 @@
 // Unit tests of the config loader: defaults, the documented sample, and clear errors naming key and range.
-#include "kp/config.hpp"
+#include <gtest/gtest.h>
 
 #include <fstream>
 #include <sstream>
 
-#include <gtest/gtest.h>
+#include "kp/config.hpp"
 
 namespace kp {
 namespace {
 
-bool load(const std::string& text, Config& c, std::string& err) { return load_config_text(text, "test.toml", c, err); }
+bool load(const std::string& text, Config& c, std::string& err) {
+  return load_config_text(text, "test.toml", c, err);
+}
 
 TEST(Config, DefaultsAreThePapersValuesAndValid) {
   Config c;
@@ -31,7 +33,8 @@ TEST(Config, TheBoardSampleIsTheGeneratedDefaultAndLoads) {
   ASSERT_TRUE(in);
   std::stringstream ss;
   ss << in.rdbuf();
-  EXPECT_EQ(ss.str(), default_config_toml()) << "regenerate with: kinect-perception config > board/default/config.toml";
+  EXPECT_EQ(ss.str(), default_config_toml())
+      << "regenerate with: kinect-perception config > board/default/config.toml";
   Config c;
   std::string err;
   EXPECT_TRUE(load(ss.str(), c, err)) << err;
@@ -40,10 +43,11 @@ TEST(Config, TheBoardSampleIsTheGeneratedDefaultAndLoads) {
 TEST(Config, ValuesOverrideDefaults) {
   Config c;
   std::string err;
-  ASSERT_TRUE(load("[mount]\npitch_deg = 20\nheight_mm = 300.5\n[classify]\nfit_method = \"algebraic\"\n"
-                   "[[self_mask]]\nx_min_mm = 0\nx_max_mm = 100\ny_min_mm = -50\ny_max_mm = 50\nz_min_mm = 0\n"
-                   "z_max_mm = 400\n",
-                   c, err))
+  ASSERT_TRUE(
+      load("[mount]\npitch_deg = 20\nheight_mm = 300.5\n[classify]\nfit_method = \"algebraic\"\n"
+           "[[self_mask]]\nx_min_mm = 0\nx_max_mm = 100\ny_min_mm = -50\ny_max_mm = 50\nz_min_mm = 0\n"
+           "z_max_mm = 400\n",
+           c, err))
       << err;
   EXPECT_EQ(c.mount.pitch_deg, 20.0);
   EXPECT_EQ(c.mount.height_mm, 300.5);
@@ -69,9 +73,10 @@ TEST(Config, ErrorsNameTheKeyAndTheRange) {
   EXPECT_NE(err.find("class heights must increase"), std::string::npos);
   EXPECT_FALSE(load("[mount\n", c, err));
   EXPECT_NE(err.find("test.toml:1:"), std::string::npos);
-  EXPECT_FALSE(load("[[static_map]]\nx_min_mm = 5\nx_max_mm = 1\ny_min_mm = 0\ny_max_mm = 1\nz_min_mm = 0\n"
-                    "z_max_mm = 1\n",
-                    c, err));
+  EXPECT_FALSE(
+      load("[[static_map]]\nx_min_mm = 5\nx_max_mm = 1\ny_min_mm = 0\ny_max_mm = 1\nz_min_mm = 0\n"
+           "z_max_mm = 1\n",
+           c, err));
   EXPECT_NE(err.find("static_map[0].x_min_mm"), std::string::npos);
   // a failed load leaves the config untouched
   EXPECT_EQ(c.mount.pitch_deg, 14.5);

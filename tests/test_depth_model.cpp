@@ -1,7 +1,7 @@
 // Unit tests of stage 1: the paper's depth model against hand-computed values.
-#include "kp/depth_model.hpp"
-
 #include <gtest/gtest.h>
+
+#include "kp/depth_model.hpp"
 
 namespace kp {
 namespace {
@@ -28,7 +28,7 @@ TEST(DepthModel, CameraFrameConventions) {
   const Vec3f c = m.camera_point(320, 240, 600);
   EXPECT_NEAR(c.x, 0.0f, 1e-4);
   EXPECT_NEAR(c.y, 0.0f, 1e-4);
-  EXPECT_NEAR(c.z, -702.04f, 1e-2);  // looking along -Z
+  EXPECT_NEAR(c.z, -702.04f, 1e-2);               // looking along -Z
   const Vec3f r = m.camera_point(420, 140, 600);  // right of and above the centre
   EXPECT_NEAR(r.x, 100.0 * 702.04 / 560.0, 1e-2);
   EXPECT_NEAR(r.y, 100.0 * 702.04 / 560.0, 1e-2);

@@ -1,6 +1,6 @@
-// Unit tests of the dump reader: a written dump reads back; every kind of corruption is named, not crashed on.
-#include "kp/dump_reader.hpp"
-
+// Unit tests of the dump reader: a written dump reads back; every kind of corruption is named, not crashed
+// on.
+#include <gtest/gtest.h>
 #include <unistd.h>
 
 #include <cstdio>
@@ -9,8 +9,7 @@
 #include <string>
 #include <vector>
 
-#include <gtest/gtest.h>
-
+#include "kp/dump_reader.hpp"
 #include "kp/dump_writer.hpp"
 #include "kp/types.hpp"
 

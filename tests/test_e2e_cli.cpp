@@ -1,4 +1,5 @@
 // End-to-end through the executable: simulate -> replay contract, exit statuses, bad input messages.
+#include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -8,8 +9,6 @@
 #include <fstream>
 #include <sstream>
 #include <string>
-
-#include <gtest/gtest.h>
 
 namespace {
 
@@ -66,7 +65,8 @@ TEST_F(Cli, ReplayWritesOneJsonLinePerFrameWithTheDemoElements) {
   ASSERT_EQ(r.status, 0) << r.output;
   const std::string j = slurp(out);
   EXPECT_EQ(count(j, "\n"), 4u);
-  for (int k = 0; k < 4; ++k) EXPECT_EQ(count(j, "{\"frame\": " + std::to_string(k) + ", \"device_timestamp\": "), 1u);
+  for (int k = 0; k < 4; ++k)
+    EXPECT_EQ(count(j, "{\"frame\": " + std::to_string(k) + ", \"device_timestamp\": "), 1u);
   EXPECT_EQ(count(j, "\"device_timestamp\": 2000000,"), 1u);
   // the demo scene: 3 pawns, two pawns, king, king on pawn, robot in each frame
   EXPECT_EQ(count(j, "\"class\": \"pawn\""), 4u * 3u);
@@ -93,7 +93,8 @@ TEST_F(Cli, PoseLogIsInterpolatedToFrames) {
   const std::string key = "\"class\": \"king\", \"x_mm\": ";
   int kings = 0;
   for (std::size_t pos = r.output.find(key); pos != std::string::npos; pos = r.output.find(key, pos + 1)) {
-    EXPECT_NEAR(std::strtod(r.output.c_str() + pos + key.size(), nullptr), 1300.0, 15.0);  // the king's field x
+    EXPECT_NEAR(std::strtod(r.output.c_str() + pos + key.size(), nullptr), 1300.0,
+                15.0);  // the king's field x
     ++kings;
   }
   EXPECT_EQ(kings, 4);
@@ -113,7 +114,8 @@ TEST_F(Cli, BadArgumentsAndConfigExit2WithTheKeyAndRange) {
   std::ofstream(cfg) << "[mount]\npitch_deg = 95\n";
   r = run("replay " + (dir_ / "demo").string() + " --config " + cfg.string());
   EXPECT_EQ(r.status, 2);
-  EXPECT_NE(r.output.find("mount.pitch_deg = 95 out of range [-45, 90] (deg)"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("mount.pitch_deg = 95 out of range [-45, 90] (deg)"), std::string::npos)
+      << r.output;
   r = run("config --check " + cfg.string());
   EXPECT_EQ(r.status, 2);
 }

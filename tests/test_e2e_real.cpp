@@ -1,10 +1,11 @@
-// End-to-end on real Kinect v1 frames (../shared/data/real-kinect): replay, table-top block, bugarena objects.
+// End-to-end on real Kinect v1 frames (../shared/data/real-kinect): replay, table-top block, bugarena
+// objects.
+#include <gtest/gtest.h>
+
 #include <filesystem>
 #include <set>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "kp/config.hpp"
 #include "kp/dump_reader.hpp"
@@ -35,7 +36,8 @@ std::vector<std::uint16_t> frame(const std::string& dump) {
 }
 
 TEST(E2EReal, EveryFrameReplaysWithDefaultAndFittedSettings) {
-  ASSERT_TRUE(fs::is_directory(kReal)) << kReal << " missing: the real frames live in ../shared beside the repo";
+  ASSERT_TRUE(fs::is_directory(kReal))
+      << kReal << " missing: the real frames live in ../shared beside the repo";
   int dumps = 0;
   Pipeline paper{Config{}};
   Pipeline bug{load("bugarena.toml")};

@@ -1,14 +1,14 @@
 // End-to-end: rendered dumps with known elements, noise and mount error, through the whole pipeline.
+#include <gtest/gtest.h>
+
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <string>
-#include <cmath>
 #include <numbers>
 #include <random>
+#include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "kp/pipeline.hpp"
 #include "kp/scene_render.hpp"
@@ -42,9 +42,11 @@ Scene paper_like_scene(const std::vector<ElementClass>& classes, unsigned seed, 
       const float h = c == ElementClass::kPawn ? 50.0f : (c == ElementClass::kTwoPawns ? 100.0f : 300.0f);
       bool ok = true;
       for (const Placed& p : placed) {
-        const float dx = x - (s.pose.x_mm + p.r * std::cos(p.b)), dy = y - (s.pose.y_mm + p.r * std::sin(p.b));
+        const float dx = x - (s.pose.x_mm + p.r * std::cos(p.b)),
+                    dy = y - (s.pose.y_mm + p.r * std::sin(p.b));
         if (std::hypot(dx, dy) < 300.0f) ok = false;
-        if (std::fabs(b - p.b) < half + p.half) {  // same line of sight: the nearer one must be low and far enough
+        if (std::fabs(b - p.b) <
+            half + p.half) {  // same line of sight: the nearer one must be low and far enough
           const Placed& nearer = p.r < r ? p : Placed{r, b, half, h};
           const float ratio = std::max(r, p.r) / std::min(r, p.r);
           if (nearer.h > 100.0f || ratio < 1.6f) ok = false;
@@ -76,7 +78,8 @@ struct Totals {
 };
 
 Totals run_set(const std::vector<ElementClass>& classes, const Config& cfg, const MountConfig& true_mount,
-               int scenes, int frames, float min_range = 700.0f, float max_range = 2800.0f, double sigma = 0.9) {
+               int scenes, int frames, float min_range = 700.0f, float max_range = 2800.0f,
+               double sigma = 0.9) {
   Totals t;
   Pipeline p(cfg);
   std::vector<std::uint16_t> raw(kPixels);
@@ -97,10 +100,11 @@ Totals run_set(const std::vector<ElementClass>& classes, const Config& cfg, cons
           std::printf("miss at robot (%.0f, %.0f):\n", rx, ry);
           for (const ClusterVerdict& v : p.classifier().verdicts())
             if (std::hypot(v.x_mm - rx, v.y_mm - ry) < 700)
-              std::printf("  %s px %u h %.0f-%.0f ext %.0fx%.0f fitpts %u r %.1f rms %.1f/%.1f at (%.0f, %.0f)\n",
-                          std::string(verdict_name(v.verdict)).c_str(), v.pixels, v.min_h_mm, v.max_h_mm,
-                          v.extent_x_mm, v.extent_y_mm, v.fit_points,
-                          v.radius_mm, v.rms_mm, v.max_rms_mm, v.x_mm, v.y_mm);
+              std::printf(
+                  "  %s px %u h %.0f-%.0f ext %.0fx%.0f fitpts %u r %.1f rms %.1f/%.1f at (%.0f, %.0f)\n",
+                  std::string(verdict_name(v.verdict)).c_str(), v.pixels, v.min_h_mm, v.max_h_mm,
+                  v.extent_x_mm, v.extent_y_mm, v.fit_points, v.radius_mm, v.rms_mm, v.max_rms_mm, v.x_mm,
+                  v.y_mm);
         }
       }
     }
@@ -120,8 +124,9 @@ const std::vector<ElementClass> kTenPawns(10, ElementClass::kPawn);
 const std::vector<ElementClass> kEightPawnsTwoKings = {
     ElementClass::kPawn, ElementClass::kPawn, ElementClass::kPawn, ElementClass::kPawn, ElementClass::kPawn,
     ElementClass::kPawn, ElementClass::kPawn, ElementClass::kPawn, ElementClass::kKing, ElementClass::kKing};
-const std::vector<ElementClass> kKingsAndStacks = {ElementClass::kKing, ElementClass::kKing, ElementClass::kKingOnPawn,
-                                                   ElementClass::kKingOnTwoPawns, ElementClass::kTwoPawns};
+const std::vector<ElementClass> kKingsAndStacks = {ElementClass::kKing, ElementClass::kKing,
+                                                   ElementClass::kKingOnPawn, ElementClass::kKingOnTwoPawns,
+                                                   ElementClass::kTwoPawns};
 
 TEST(E2ESynthetic, PaperTestsAllFoundWithExactMount) {
   for (const auto* set : {&kTenPawns, &kEightPawnsTwoKings, &kKingsAndStacks}) {
@@ -182,7 +187,8 @@ TEST(E2ESynthetic, WallStripsInsideTheFieldAreNotDetections) {
   EXPECT_EQ(t.matched, t.truths);
 }
 
-// The paper's method against ours, by range, with the mount off: prints the table README quotes and checks it.
+// The paper's method against ours, by range, with the mount off: prints the table README quotes and checks
+// it.
 TEST(E2ESynthetic, PaperMethodVersusOursByRange) {
   Config paper;  // the paper's choices: fixed 2 cm joins, algebraic fit, 30-35 mm slice
   paper.label.join_tolerance_raw = 0.0;
@@ -194,11 +200,13 @@ TEST(E2ESynthetic, PaperMethodVersusOursByRange) {
   Config algebraic;  // ours with the paper's algebraic fit
   algebraic.classify.fit_method = FitMethod::kAlgebraic;
   const std::pair<float, float> ranges[] = {{700, 1500}, {1500, 2500}, {2500, 3400}};
-  std::printf("10 pawns, 3 scenes x 2 frames per cell, mount off by 0.4/0.3 deg and 4 mm: recall (median error)\n");
+  std::printf(
+      "10 pawns, 3 scenes x 2 frames per cell, mount off by 0.4/0.3 deg and 4 mm: recall (median error)\n");
   double far_ours = 0.0;
   for (double sigma : {0.9, 1.4}) {
-    for (auto [name, cfg] : {std::pair{"ours", Config{}}, std::pair{"paper", paper},
-                             std::pair{"ours, fixed 2 cm", fixed_tol}, std::pair{"ours, algebraic", algebraic}}) {
+    for (auto [name, cfg] :
+         {std::pair{"ours", Config{}}, std::pair{"paper", paper}, std::pair{"ours, fixed 2 cm", fixed_tol},
+          std::pair{"ours, algebraic", algebraic}}) {
       std::printf("sigma %.1f raw  %-18s", sigma, name);
       for (int k = 0; k < 3; ++k) {
         Totals t = run_set(kTenPawns, cfg, mount_off(), 3, 2, ranges[k].first, ranges[k].second, sigma);

@@ -1,11 +1,10 @@
 // Unit tests of stage 3b: the validity test keeps objects on the field and nothing else.
-#include "kp/field_filter.hpp"
+#include <gtest/gtest.h>
 
 #include <random>
 #include <vector>
 
-#include <gtest/gtest.h>
-
+#include "kp/field_filter.hpp"
 #include "kp/scene_render.hpp"
 
 namespace kp {
@@ -53,7 +52,7 @@ TEST(FieldFilter, OutsideTheFieldAndAboveTheLimitAreDropped) {
   Scene s;
   s.pose = kPose;
   add_element(s, ElementClass::kPawn, 1500, 1300);
-  add_element(s, ElementClass::kPawn, 1500, 2400);  // behind the far border: outside the field
+  add_element(s, ElementClass::kPawn, 1500, 2400);     // behind the far border: outside the field
   s.boxes.push_back({1100, 1300, 60, 60, 0, 800, 0});  // a tall post: only its part below 360 mm is kept
   f.render(s);
   f.run(FieldFilterConfig{}, kPose);
@@ -92,7 +91,7 @@ TEST(FieldFilter, SelfMaskAndStaticMapRemoveTheirBoxes) {
   add_element(s, ElementClass::kPawn, 1800, 1500);
   f.render(s);
   FieldFilterConfig c;
-  c.self_mask.push_back({850, 1150, -150, 150, 0, 400});  // the pawn 1000 mm ahead is "our gripper's"
+  c.self_mask.push_back({850, 1150, -150, 150, 0, 400});     // the pawn 1000 mm ahead is "our gripper's"
   c.static_map.push_back({1700, 1900, 1400, 1600, 0, 100});  // field-frame box around the other
   const FilterStats st = f.run(c, kPose);
   EXPECT_GT(st.self_masked, 1000u);

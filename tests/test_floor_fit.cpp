@@ -1,13 +1,12 @@
 // Unit tests of stage 3a: the floor plane absorbs mount error, ignores objects, and falls back when it must.
-#include "kp/floor_fit.hpp"
+#include <gtest/gtest.h>
 
 #include <cmath>
 #include <random>
 #include <string>
 #include <vector>
 
-#include <gtest/gtest.h>
-
+#include "kp/floor_fit.hpp"
 #include "kp/scene_render.hpp"
 
 namespace kp {

@@ -1,9 +1,9 @@
 // Unit tests of stage 4: runs split by the 3D test, joins across rows, label collisions, stacked parts.
-#include "kp/labeling.hpp"
+#include <gtest/gtest.h>
 
 #include <vector>
 
-#include <gtest/gtest.h>
+#include "kp/labeling.hpp"
 
 namespace kp {
 namespace {

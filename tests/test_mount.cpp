@@ -1,15 +1,17 @@
 // Unit tests of stage 2: mount compensation against the paper's anchors and hand-rotated points.
-#include "kp/mount.hpp"
+#include <gtest/gtest.h>
 
 #include <cmath>
 #include <numbers>
 
-#include <gtest/gtest.h>
+#include "kp/mount.hpp"
 
 namespace kp {
 namespace {
 
-constexpr int idx(int u, int v) { return v * kWidth + u; }
+constexpr int idx(int u, int v) {
+  return v * kWidth + u;
+}
 
 TEST(Mount, CentrePixelSeesTheFloor986mmAhead) {
   const DepthModel m(DeviceConstants{});

@@ -1,10 +1,10 @@
 // Unit tests of the pose log: interpolation, heading wrap, clamping, timestamp wrap, malformed lines.
-#include "kp/pose_log.hpp"
+#include <gtest/gtest.h>
 
 #include <cmath>
 #include <numbers>
 
-#include <gtest/gtest.h>
+#include "kp/pose_log.hpp"
 
 namespace kp {
 namespace {
@@ -14,15 +14,16 @@ constexpr double kDeg = std::numbers::pi / 180.0;
 TEST(PoseLog, InterpolatesLinearlyAndAlongTheShorterArc) {
   PoseLog log;
   std::string err;
-  ASSERT_TRUE(log.parse("device_timestamp,x_mm,y_mm,heading_deg\n1000,0,0,350\n3000,200,-100,10\n", "p.csv", err))
+  ASSERT_TRUE(
+      log.parse("device_timestamp,x_mm,y_mm,heading_deg\n1000,0,0,350\n3000,200,-100,10\n", "p.csv", err))
       << err;
   const auto p = log.at(2000);
   ASSERT_TRUE(p);
   EXPECT_NEAR(p->x_mm, 100, 1e-3);
   EXPECT_NEAR(p->y_mm, -50, 1e-3);
   EXPECT_NEAR(std::remainder(p->heading_rad, 2 * std::numbers::pi), 0.0, 1e-5);  // 350 -> 10 passes 0
-  EXPECT_NEAR(log.at(0)->x_mm, 0, 1e-6);       // before the log: first pose
-  EXPECT_NEAR(log.at(99999)->x_mm, 200, 1e-6);  // after: last
+  EXPECT_NEAR(log.at(0)->x_mm, 0, 1e-6);                                         // before the log: first pose
+  EXPECT_NEAR(log.at(99999)->x_mm, 200, 1e-6);                                   // after: last
 }
 
 TEST(PoseLog, TimestampsWrapAt32Bits) {

@@ -13,11 +13,11 @@ struct Point2f {
 
 /// Result of a circle fit.
 struct CircleFit {
-  bool ok = false;     ///< false: too few points or a singular system
-  double cx = 0.0;     ///< centre x (mm)
-  double cy = 0.0;     ///< centre y (mm)
-  double r = 0.0;      ///< radius (mm)
-  double rms = 0.0;    ///< RMS of the geometric residuals |p - c| - r (mm)
+  bool ok = false;   ///< false: too few points or a singular system
+  double cx = 0.0;   ///< centre x (mm)
+  double cy = 0.0;   ///< centre y (mm)
+  double r = 0.0;    ///< radius (mm)
+  double rms = 0.0;  ///< RMS of the geometric residuals |p - c| - r (mm)
 };
 
 /// The paper's fit (section 4.3): rows A + B(-x) + C(-y) = -(x^2 + y^2), normal equations A^T A x = A^T b,

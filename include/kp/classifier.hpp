@@ -34,49 +34,49 @@ struct ClassifyConfig {
   double radius_mm = 100.0;             ///< socket radius (mm; paper: 10 cm)
   double radius_tolerance_mm = 20.0;    ///< valid if |r - radius| <= this (mm; paper: 2 cm)
   double max_fit_rms_mm = 10.0;         ///< residual limit of the fit at close range (mm)
-  double max_fit_rms_raw = 1.6;         ///< ... grown to this many raw depth steps at the cluster's range (raw)
-  int min_fit_points = 12;              ///< fewer slice vertices: no fit, not an element (count)
-  int max_fit_points = 400;             ///< more slice vertices are thinned evenly to this many (count)
-  double max_element_extent_mm = 300.0; ///< an element's footprint spans at most this in x and y (mm)
+  double max_fit_rms_raw = 1.6;  ///< ... grown to this many raw depth steps at the cluster's range (raw)
+  int min_fit_points = 12;       ///< fewer slice vertices: no fit, not an element (count)
+  int max_fit_points = 400;      ///< more slice vertices are thinned evenly to this many (count)
+  double max_element_extent_mm = 300.0;  ///< an element's footprint spans at most this in x and y (mm)
   FitMethod fit_method = FitMethod::kKnownRadius;
-  double robot_min_height_mm = 120.0;   ///< a non-element cluster this tall is the enemy robot (mm)
+  double robot_min_height_mm = 120.0;  ///< a non-element cluster this tall is the enemy robot (mm)
 };
 
 /// Counters of one classification pass.
 struct ClassifyStats {
-  std::uint32_t clusters = 0;        ///< clusters seen
-  std::uint32_t too_small = 0;       ///< dismissed below min_pixels
-  std::uint32_t too_low = 0;         ///< dismissed below min_element_height
-  std::uint32_t rejected = 0;        ///< neither element nor robot (wall strips, clutter)
-  std::uint32_t truncated = 0;       ///< detections beyond kMaxDetections
+  std::uint32_t clusters = 0;   ///< clusters seen
+  std::uint32_t too_small = 0;  ///< dismissed below min_pixels
+  std::uint32_t too_low = 0;    ///< dismissed below min_element_height
+  std::uint32_t rejected = 0;   ///< neither element nor robot (wall strips, clutter)
+  std::uint32_t truncated = 0;  ///< detections beyond kMaxDetections
 };
 
 /// Why a cluster of at least min_pixels became what it became (for debugging a setup).
 enum class Verdict : std::uint8_t {
-  kElement = 0,      ///< a game element
-  kTooLow = 1,       ///< highest point below min_element_height: dropped
-  kFewFitPoints = 2, ///< too few socket-slice vertices for a fit
-  kTooWide = 3,      ///< footprint wider than max_element_extent
-  kFitFailed = 4,    ///< the circle fit did not converge
-  kRadius = 5,       ///< fitted radius outside radius +- tolerance
-  kResidual = 6,     ///< fit residual above the limit
+  kElement = 0,       ///< a game element
+  kTooLow = 1,        ///< highest point below min_element_height: dropped
+  kFewFitPoints = 2,  ///< too few socket-slice vertices for a fit
+  kTooWide = 3,       ///< footprint wider than max_element_extent
+  kFitFailed = 4,     ///< the circle fit did not converge
+  kRadius = 5,        ///< fitted radius outside radius +- tolerance
+  kResidual = 6,      ///< fit residual above the limit
 };
 
 /// The classifier's record of one cluster.
 struct ClusterVerdict {
-  std::uint32_t cluster = 0;   ///< index into the labeler's clusters
+  std::uint32_t cluster = 0;            ///< index into the labeler's clusters
   Verdict verdict = Verdict::kElement;  ///< the element test's outcome
-  bool robot = false;          ///< not an element, but tall enough: reported as the enemy robot
-  float x_mm = 0, y_mm = 0;    ///< footprint centroid, robot frame (mm)
-  float max_h_mm = 0;          ///< highest point (mm)
-  float min_h_mm = 0;          ///< lowest point (mm)
-  float extent_x_mm = 0;       ///< footprint bounding box size along robot x (mm)
-  float extent_y_mm = 0;       ///< footprint bounding box size along robot y (mm)
-  std::uint32_t pixels = 0;    ///< pixels
-  std::uint32_t fit_points = 0;  ///< socket-slice vertices
-  float radius_mm = 0;         ///< fitted radius (mm)
-  float rms_mm = 0;            ///< fit residual (mm)
-  float max_rms_mm = 0;        ///< the residual limit at its range (mm)
+  bool robot = false;                   ///< not an element, but tall enough: reported as the enemy robot
+  float x_mm = 0, y_mm = 0;             ///< footprint centroid, robot frame (mm)
+  float max_h_mm = 0;                   ///< highest point (mm)
+  float min_h_mm = 0;                   ///< lowest point (mm)
+  float extent_x_mm = 0;                ///< footprint bounding box size along robot x (mm)
+  float extent_y_mm = 0;                ///< footprint bounding box size along robot y (mm)
+  std::uint32_t pixels = 0;             ///< pixels
+  std::uint32_t fit_points = 0;         ///< socket-slice vertices
+  float radius_mm = 0;                  ///< fitted radius (mm)
+  float rms_mm = 0;                     ///< fit residual (mm)
+  float max_rms_mm = 0;                 ///< the residual limit at its range (mm)
 };
 
 std::string_view verdict_name(Verdict v);

@@ -26,10 +26,10 @@ struct Config {
 /// One documented scalar parameter of the config file.
 struct ParamSpec {
   enum class Kind { kDouble, kInt, kBool, kFitMethod };
-  const char* key;   ///< "section.name"
+  const char* key;  ///< "section.name"
   Kind kind;
-  void* target;      ///< field in a Config
-  double min;        ///< allowed range (inclusive) for numbers
+  void* target;  ///< field in a Config
+  double min;    ///< allowed range (inclusive) for numbers
   double max;
   const char* unit;
   const char* doc;

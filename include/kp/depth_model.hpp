@@ -11,14 +11,14 @@ namespace kp {
 
 /// Per-device constants of the Kinect v1 depth model (defaults: the paper's).
 struct DeviceConstants {
-  double depth_scale_cm = 34400.0;  ///< D = depth_scale_cm / (depth_offset_raw - raw) (cm * raw units)
-  double depth_offset_raw = 1090.0; ///< raw value at infinite depth (raw units)
-  double focal_px = 560.0;          ///< focal length (px)
-  double cx_px = 320.0;             ///< principal point column (px)
-  double cy_px = 240.0;             ///< principal point row (px)
-  bool mirrored = false;            ///< true if the driver delivers horizontally mirrored images
-  double min_depth_mm = 500.0;      ///< depths below this are invalid (mm)
-  double max_depth_mm = 4000.0;     ///< depths above this are invalid (mm)
+  double depth_scale_cm = 34400.0;   ///< D = depth_scale_cm / (depth_offset_raw - raw) (cm * raw units)
+  double depth_offset_raw = 1090.0;  ///< raw value at infinite depth (raw units)
+  double focal_px = 560.0;           ///< focal length (px)
+  double cx_px = 320.0;              ///< principal point column (px)
+  double cy_px = 240.0;              ///< principal point row (px)
+  bool mirrored = false;             ///< true if the driver delivers horizontally mirrored images
+  double min_depth_mm = 500.0;       ///< depths below this are invalid (mm)
+  double max_depth_mm = 4000.0;      ///< depths above this are invalid (mm)
 };
 
 /// Lookup tables: depth per raw value and a camera-frame ray per pixel (camera X right, Y up, looking -Z).

@@ -16,19 +16,19 @@ inline constexpr std::size_t kAccelFileBytes = 12;
 struct DumpEntry {
   enum class Kind : std::uint8_t { kDepth, kRgb, kAccel };
   Kind kind = Kind::kDepth;
-  std::string name;                  ///< file name as listed
-  std::string path;                  ///< DIR/name
-  int line = 0;                      ///< 1-based INDEX.txt line
-  double host_time_s = 0.0;          ///< wall-clock time of recording (s)
+  std::string name;                    ///< file name as listed
+  std::string path;                    ///< DIR/name
+  int line = 0;                        ///< 1-based INDEX.txt line
+  double host_time_s = 0.0;            ///< wall-clock time of recording (s)
   std::uint32_t device_timestamp = 0;  ///< Kinect timestamp (60 MHz ticks, wraps)
 };
 
 /// Raw freenect_raw_tilt_state as fakenect-record writes it.
 struct AccelSample {
-  std::int16_t accel_x = 0;   ///< counts (819 per g)
-  std::int16_t accel_y = 0;   ///< counts
-  std::int16_t accel_z = 0;   ///< counts
-  std::int8_t tilt_angle = 0; ///< motor angle (0.5 degree units)
+  std::int16_t accel_x = 0;      ///< counts (819 per g)
+  std::int16_t accel_y = 0;      ///< counts
+  std::int16_t accel_z = 0;      ///< counts
+  std::int8_t tilt_angle = 0;    ///< motor angle (0.5 degree units)
   std::int32_t tilt_status = 0;  ///< 0 stopped, 1 limit, 4 moving
   /// True when all three axes read zero (models 1473 / Kinect for Windows without audio firmware).
   bool all_zero() const { return accel_x == 0 && accel_y == 0 && accel_z == 0; }

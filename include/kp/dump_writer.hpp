@@ -12,8 +12,10 @@ namespace kp {
 class DumpWriter {
  public:
   bool open(const std::string& dir, std::string& error);
-  bool write_depth(const std::uint16_t* raw, double host_time_s, std::uint32_t device_timestamp, std::string& error);
-  bool write_accel(const AccelSample& a, double host_time_s, std::uint32_t device_timestamp, std::string& error);
+  bool write_depth(const std::uint16_t* raw, double host_time_s, std::uint32_t device_timestamp,
+                   std::string& error);
+  bool write_accel(const AccelSample& a, double host_time_s, std::uint32_t device_timestamp,
+                   std::string& error);
   /// Writes INDEX.txt; the dump is complete only after this.
   bool close(std::string& error);
 

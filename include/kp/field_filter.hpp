@@ -26,16 +26,16 @@ inline constexpr std::size_t kMaxBoxes = 16;  ///< self-mask and static-map boxe
 
 /// Parameters of the validity test (paper section 4.1, widened with margins).
 struct FieldFilterConfig {
-  double field_length_mm = 3000.0;  ///< playing area along field x (mm)
-  double field_width_mm = 2100.0;   ///< playing area along field y (mm)
-  double margin_mm = 40.0;          ///< points closer than this to the border are dropped (mm)
-  double floor_margin_mm = 15.0;    ///< points must be this far above the floor (mm; the paper: 0)
-  double max_height_mm = 360.0;     ///< points higher than this are dropped (mm; the paper: 350)
+  double field_length_mm = 3000.0;        ///< playing area along field x (mm)
+  double field_width_mm = 2100.0;         ///< playing area along field y (mm)
+  double margin_mm = 40.0;                ///< points closer than this to the border are dropped (mm)
+  double floor_margin_mm = 15.0;          ///< points must be this far above the floor (mm; the paper: 0)
+  double max_height_mm = 360.0;           ///< points higher than this are dropped (mm; the paper: 350)
   double no_pose_max_range_mm = 3500.0;   ///< without a pose: keep x in (0, this] (mm)
   double no_pose_half_width_mm = 1500.0;  ///< without a pose: keep |y| <= this (mm)
   double static_map_inflate_mm = 30.0;    ///< static-map boxes grow by this in x and y (pose error, mm)
-  std::vector<Box3> self_mask;   ///< robot-frame boxes of our own robot (gripper, carried pawn)
-  std::vector<Box3> static_map;  ///< field-frame boxes of fixed field parts
+  std::vector<Box3> self_mask;            ///< robot-frame boxes of our own robot (gripper, carried pawn)
+  std::vector<Box3> static_map;           ///< field-frame boxes of fixed field parts
 };
 
 /// Counters of one filter pass.
@@ -49,11 +49,12 @@ struct FilterStats {
 
 /// Builds the mask and the organised point matrix; vertices are written for mask pixels only.
 FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, const RobotRays& rays,
-                         const FloorPlane& floor, const FieldFilterConfig& cfg, const std::optional<Pose2D>& pose,
-                         std::uint8_t* mask, Vertex* vertices);
+                         const FloorPlane& floor, const FieldFilterConfig& cfg,
+                         const std::optional<Pose2D>& pose, std::uint8_t* mask, Vertex* vertices);
 
 /// Robot-frame (x, y) to field frame with the pose.
-inline void robot_to_field(const Pose2D& pose, float rx, float ry, float cos_h, float sin_h, float& fx, float& fy) {
+inline void robot_to_field(const Pose2D& pose, float rx, float ry, float cos_h, float sin_h, float& fx,
+                           float& fy) {
   fx = pose.x_mm + cos_h * rx - sin_h * ry;
   fy = pose.y_mm + sin_h * rx + cos_h * ry;
 }

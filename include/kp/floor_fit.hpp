@@ -12,16 +12,16 @@ namespace kp {
 
 /// Parameters of the floor fit.
 struct FloorConfig {
-  bool enabled = true;             ///< false: always use the configured mount
-  int sample_step_px = 4;          ///< sample every n-th column and row (px)
-  double max_range_mm = 3500.0;    ///< ignore samples farther than this, horizontally (mm)
-  double search_band_mm = 60.0;    ///< first pass: samples within this of the configured floor (mm)
-  double final_band_mm = 12.0;     ///< last pass: inliers within this of the fitted plane (mm)
-  int iterations = 4;              ///< passes, the band shrinking geometrically (count)
-  int min_points = 300;            ///< fewer inliers: fall back to the configured mount (count)
-  double max_tilt_deg = 2.0;       ///< the fit may differ from the mount by this much tilt (degrees)
-  double max_offset_mm = 40.0;     ///< ... and this much height at the inliers' centre (mm)
-  double min_spread_mm = 400.0;    ///< inliers must span this much forward and sideways (mm)
+  bool enabled = true;           ///< false: always use the configured mount
+  int sample_step_px = 4;        ///< sample every n-th column and row (px)
+  double max_range_mm = 3500.0;  ///< ignore samples farther than this, horizontally (mm)
+  double search_band_mm = 60.0;  ///< first pass: samples within this of the configured floor (mm)
+  double final_band_mm = 12.0;   ///< last pass: inliers within this of the fitted plane (mm)
+  int iterations = 4;            ///< passes, the band shrinking geometrically (count)
+  int min_points = 300;          ///< fewer inliers: fall back to the configured mount (count)
+  double max_tilt_deg = 2.0;     ///< the fit may differ from the mount by this much tilt (degrees)
+  double max_offset_mm = 40.0;   ///< ... and this much height at the inliers' centre (mm)
+  double min_spread_mm = 400.0;  ///< inliers must span this much forward and sideways (mm)
 };
 
 /// Fits h = 0 to the floor in one frame; buffers sized once at construction.

@@ -1,11 +1,11 @@
 // JSON Lines output of one frame's detections (the replay contract).
 #pragma once
 
+#include <fmt/format.h>
+
 #include <cstdint>
 #include <span>
 #include <string_view>
-
-#include <fmt/format.h>
 
 #include "kp/pipeline.hpp"
 

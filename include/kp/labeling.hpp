@@ -11,34 +11,37 @@ namespace kp {
 
 /// Parameters of the labelling.
 struct LabelConfig {
-  double join_tolerance_mm = 20.0;  ///< 4-neighbours join if they differ by at most this per axis (mm; paper: 2 cm)
-  double join_tolerance_raw = 2.0;  ///< ... or by this many raw depth steps at their depth, if larger (raw units)
-  int max_clusters = 4096;          ///< clusters kept per frame; more are counted as overflow (count)
-  int stack_min_pixels = 20;        ///< parts smaller than this are not considered for stacking joins (px)
-  double stack_gap_mm = 40.0;       ///< stacked parts: the upper starts within this of the lower's top (mm)
-  double stack_margin_mm = 60.0;    ///< stacked parts: upper centre within the lower footprint grown by this (mm)
+  double join_tolerance_mm =
+      20.0;  ///< 4-neighbours join if they differ by at most this per axis (mm; paper: 2 cm)
+  double join_tolerance_raw =
+      2.0;                     ///< ... or by this many raw depth steps at their depth, if larger (raw units)
+  int max_clusters = 4096;     ///< clusters kept per frame; more are counted as overflow (count)
+  int stack_min_pixels = 20;   ///< parts smaller than this are not considered for stacking joins (px)
+  double stack_gap_mm = 40.0;  ///< stacked parts: the upper starts within this of the lower's top (mm)
+  double stack_margin_mm =
+      60.0;  ///< stacked parts: upper centre within the lower footprint grown by this (mm)
 };
 
 /// A horizontal run of mask pixels whose neighbours all pass the 3D test; end is exclusive.
 struct Run {
-  std::uint16_t row = 0;     ///< image row (px)
-  std::uint16_t begin = 0;   ///< first column (px)
-  std::uint16_t end = 0;     ///< one past the last column (px)
-  std::uint32_t label = 0;   ///< union-find parent during labelling, then the cluster index
+  std::uint16_t row = 0;    ///< image row (px)
+  std::uint16_t begin = 0;  ///< first column (px)
+  std::uint16_t end = 0;    ///< one past the last column (px)
+  std::uint32_t label = 0;  ///< union-find parent during labelling, then the cluster index
 };
 
 /// Statistics of one connected object.
 struct Cluster {
-  std::uint32_t pixels = 0;      ///< mask pixels (px)
-  double sum_x_mm = 0.0;         ///< sum of x over pixels (mm)
-  double sum_y_mm = 0.0;         ///< sum of y over pixels (mm)
-  float min_h_mm = 1e9f;         ///< lowest vertex (mm)
-  float max_h_mm = -1e9f;        ///< highest vertex (mm)
+  std::uint32_t pixels = 0;                 ///< mask pixels (px)
+  double sum_x_mm = 0.0;                    ///< sum of x over pixels (mm)
+  double sum_y_mm = 0.0;                    ///< sum of y over pixels (mm)
+  float min_h_mm = 1e9f;                    ///< lowest vertex (mm)
+  float max_h_mm = -1e9f;                   ///< highest vertex (mm)
   float min_x_mm = 1e9f, max_x_mm = -1e9f;  ///< footprint bounding box, robot frame (mm)
   float min_y_mm = 1e9f, max_y_mm = -1e9f;  ///< footprint bounding box, robot frame (mm)
-  float nearest_x_mm = 0.0f;     ///< vertex nearest to the robot origin (mm)
-  float nearest_y_mm = 0.0f;     ///< vertex nearest to the robot origin (mm)
-  float nearest_d2 = 1e18f;      ///< its squared horizontal distance (mm^2)
+  float nearest_x_mm = 0.0f;                ///< vertex nearest to the robot origin (mm)
+  float nearest_y_mm = 0.0f;                ///< vertex nearest to the robot origin (mm)
+  float nearest_d2 = 1e18f;                 ///< its squared horizontal distance (mm^2)
   float mean_x() const { return pixels ? static_cast<float>(sum_x_mm / pixels) : 0.0f; }
   float mean_y() const { return pixels ? static_cast<float>(sum_y_mm / pixels) : 0.0f; }
   void add(const Vertex& p);
@@ -79,11 +82,11 @@ class Labeler {
   float tol_mm_;
   float tol_raw_per_mm2_;
   std::vector<Run> runs_;
-  std::vector<std::uint32_t> row_start_;   ///< first run of each row, plus one past the end
-  std::vector<std::uint32_t> parent_;      ///< union-find over runs
+  std::vector<std::uint32_t> row_start_;  ///< first run of each row, plus one past the end
+  std::vector<std::uint32_t> parent_;     ///< union-find over runs
   std::vector<std::uint32_t> cluster_of_root_;
   std::vector<Cluster> clusters_;
-  std::vector<std::uint32_t> cparent_;     ///< union-find over clusters for the stacking joins
+  std::vector<std::uint32_t> cparent_;  ///< union-find over clusters for the stacking joins
   std::vector<std::uint32_t> remap_;
   std::vector<Cluster> merged_;
   std::uint32_t stacked_joins_ = 0;

@@ -1,9 +1,9 @@
-// Stage 2: mount compensation: camera frame to robot frame (x forward, y left, z up, mm, origin on the floor).
+// Stage 2: mount compensation: camera frame to robot frame (x forward, y left, z up, mm, origin on the
+// floor).
 #pragma once
 
-#include <vector>
-
 #include <Eigen/Core>
+#include <vector>
 
 #include "kp/depth_model.hpp"
 #include "kp/types.hpp"

@@ -31,12 +31,12 @@ struct FrameResult {
   std::uint32_t device_timestamp = 0;  ///< Kinect timestamp of the frame (60 MHz ticks)
   std::optional<Pose2D> pose;          ///< pose used for the field filter, if any
   std::array<Detection, kMaxDetections> detections{};
-  std::size_t count = 0;               ///< valid entries of detections
+  std::size_t count = 0;  ///< valid entries of detections
   FloorPlane floor;
   FilterStats filter;
   ClassifyStats classify;
-  std::uint32_t stacked_joins = 0;     ///< stacked parts joined into one cluster
-  bool label_overflow = false;         ///< more clusters than label.max_clusters
+  std::uint32_t stacked_joins = 0;  ///< stacked parts joined into one cluster
+  bool label_overflow = false;      ///< more clusters than label.max_clusters
   StageTimes timing;
   std::span<const Detection> view() const { return {detections.data(), count}; }
 };

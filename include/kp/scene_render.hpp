@@ -33,17 +33,18 @@ struct Scene {
   std::vector<SceneCylinder> cylinders;
   std::vector<SceneBox> boxes;
   std::vector<TrueObject> truth;
-  Pose2D pose;                 ///< true robot pose
-  MountConfig mount;           ///< true sensor mount
-  DeviceConstants device;      ///< true sensor constants
+  Pose2D pose;                   ///< true robot pose
+  MountConfig mount;             ///< true sensor mount
+  DeviceConstants device;        ///< true sensor constants
   double noise_sigma_raw = 0.0;  ///< Gaussian disparity noise (raw units)
-  int dead_columns = 8;        ///< right-hand columns that never return data (px)
+  int dead_columns = 8;          ///< right-hand columns that never return data (px)
 };
 
 /// Adds an element's cylinders; a king is a pawn base, a 40 mm radius figure and a 60 mm radius head.
 void add_element(Scene& s, ElementClass c, float x_mm, float y_mm);
 /// Adds an enemy robot body (box) with a beacon mast on top.
-void add_robot(Scene& s, float x_mm, float y_mm, float yaw_rad, float size_x_mm, float size_y_mm, float height_mm);
+void add_robot(Scene& s, float x_mm, float y_mm, float yaw_rad, float size_x_mm, float size_y_mm,
+               float height_mm);
 /// Adds the 70 mm high, 22 mm thick border walls around a 3000 x 2100 field.
 void add_border_walls(Scene& s, float length_mm = 3000.0f, float width_mm = 2100.0f);
 

@@ -9,11 +9,11 @@
 
 namespace kp {
 
-inline constexpr int kWidth = 640;                      ///< depth image columns (px)
-inline constexpr int kHeight = 480;                     ///< depth image rows (px)
-inline constexpr int kPixels = kWidth * kHeight;        ///< pixels per depth frame
-inline constexpr std::uint16_t kRawNoReading = 2047;    ///< raw disparity meaning "no reading"
-inline constexpr std::size_t kMaxDetections = 64;       ///< detections reported per frame, at most
+inline constexpr int kWidth = 640;                    ///< depth image columns (px)
+inline constexpr int kHeight = 480;                   ///< depth image rows (px)
+inline constexpr int kPixels = kWidth * kHeight;      ///< pixels per depth frame
+inline constexpr std::uint16_t kRawNoReading = 2047;  ///< raw disparity meaning "no reading"
+inline constexpr std::size_t kMaxDetections = 64;     ///< detections reported per frame, at most
 
 /// A point in a right-handed metric frame (mm).
 struct Vec3f {
@@ -53,30 +53,30 @@ std::string_view class_name(ElementClass c);
 /// One detected object.
 struct Detection {
   ElementClass cls = ElementClass::kPawn;
-  float robot_x_mm = 0.0f;     ///< centre, robot frame (mm)
-  float robot_y_mm = 0.0f;     ///< centre, robot frame (mm)
-  bool has_field = false;      ///< field-frame centre known (a pose was given)
-  float field_x_mm = 0.0f;     ///< centre, field frame (mm)
-  float field_y_mm = 0.0f;     ///< centre, field frame (mm)
-  float height_mm = 0.0f;      ///< highest point above the floor (mm)
-  float radius_mm = 0.0f;      ///< fitted socket radius (mm); 0 when no fit was possible
-  float fit_rms_mm = 0.0f;     ///< RMS geometric residual of the circle fit (mm)
-  std::uint32_t fit_points = 0;   ///< socket-slice vertices used by the fit
-  std::uint32_t pixels = 0;       ///< pixels in the cluster
-  float range_mm = 0.0f;       ///< horizontal distance robot origin -> centre (mm)
-  float bearing_deg = 0.0f;    ///< direction of the centre, counter-clockwise from robot +x (degrees)
-  float nearest_x_mm = 0.0f;   ///< nearest cluster point to the robot, robot frame (mm)
-  float nearest_y_mm = 0.0f;   ///< nearest cluster point to the robot, robot frame (mm)
+  float robot_x_mm = 0.0f;       ///< centre, robot frame (mm)
+  float robot_y_mm = 0.0f;       ///< centre, robot frame (mm)
+  bool has_field = false;        ///< field-frame centre known (a pose was given)
+  float field_x_mm = 0.0f;       ///< centre, field frame (mm)
+  float field_y_mm = 0.0f;       ///< centre, field frame (mm)
+  float height_mm = 0.0f;        ///< highest point above the floor (mm)
+  float radius_mm = 0.0f;        ///< fitted socket radius (mm); 0 when no fit was possible
+  float fit_rms_mm = 0.0f;       ///< RMS geometric residual of the circle fit (mm)
+  std::uint32_t fit_points = 0;  ///< socket-slice vertices used by the fit
+  std::uint32_t pixels = 0;      ///< pixels in the cluster
+  float range_mm = 0.0f;         ///< horizontal distance robot origin -> centre (mm)
+  float bearing_deg = 0.0f;      ///< direction of the centre, counter-clockwise from robot +x (degrees)
+  float nearest_x_mm = 0.0f;     ///< nearest cluster point to the robot, robot frame (mm)
+  float nearest_y_mm = 0.0f;     ///< nearest cluster point to the robot, robot frame (mm)
 };
 
 /// The floor plane used for heights: h = (z - a x - b y - c) / sqrt(1 + a^2 + b^2), robot frame.
 struct FloorPlane {
-  float a = 0.0f;              ///< dz/dx (unitless)
-  float b = 0.0f;              ///< dz/dy (unitless)
-  float c_mm = 0.0f;           ///< z at the robot origin (mm)
-  bool fitted = false;         ///< true: fitted to this frame; false: the configured mount
-  std::uint32_t points = 0;    ///< inliers of the fit
-  float rms_mm = 0.0f;         ///< RMS residual of the inliers (mm)
+  float a = 0.0f;                    ///< dz/dx (unitless)
+  float b = 0.0f;                    ///< dz/dy (unitless)
+  float c_mm = 0.0f;                 ///< z at the robot origin (mm)
+  bool fitted = false;               ///< true: fitted to this frame; false: the configured mount
+  std::uint32_t points = 0;          ///< inliers of the fit
+  float rms_mm = 0.0f;               ///< RMS residual of the inliers (mm)
   const char* fallback_reason = "";  ///< why the configured mount was used (static string)
 };
 
