@@ -26,8 +26,10 @@ add_executable(kp_e2e_tests
 )
 target_compile_options(kp_e2e_tests PRIVATE ${KP_WARNINGS})
 target_link_libraries(kp_e2e_tests PRIVATE kp_core GTest::gtest_main)
+list(JOIN CMAKE_CROSSCOMPILING_EMULATOR " " KP_EMULATOR)
 target_compile_definitions(kp_e2e_tests PRIVATE
   KP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  KP_EMULATOR="${KP_EMULATOR}"
   KP_BINARY="$<TARGET_FILE:kinect-perception>"
   KP_REAL_KINECT_DIR="${PROJECT_SOURCE_DIR}/../shared/data/real-kinect")
 add_dependencies(kp_e2e_tests kinect-perception)

@@ -21,7 +21,7 @@ struct Result {
 
 Result run(const std::string& args) {
   Result r;
-  const std::string cmd = std::string(KP_BINARY) + " " + args + " 2>&1";
+  const std::string cmd = std::string(KP_EMULATOR) + " " + KP_BINARY + " " + args + " 2>&1";
   std::FILE* p = ::popen(cmd.c_str(), "r");
   if (!p) return r;
   char buf[4096];
@@ -47,17 +47,19 @@ std::string slurp(const fs::path& p) {
 
 class Cli : public ::testing::Test {
  protected:
-  static void SetUpTestSuite() {
-    dir_ = fs::temp_directory_path() / ("kp_cli_" + std::to_string(::getpid()));
+  // Per test (not per suite: a failed SetUpTestSuite only skips the tests, and skipped tests pass under
+  // CTest).
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("kp_cli_" + std::to_string(::getpid()) + "_" +
+                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::remove_all(dir_);
     fs::create_directories(dir_);
     const Result r = run("simulate --scene-set demo --seed 1 --frames 4 --out " + (dir_ / "demo").string());
     ASSERT_EQ(r.status, 0) << r.output;
   }
-  static void TearDownTestSuite() { fs::remove_all(dir_); }
-  static fs::path dir_;
+  void TearDown() override { fs::remove_all(dir_); }
+  fs::path dir_;
 };
-fs::path Cli::dir_;
 
 TEST_F(Cli, ReplayWritesOneJsonLinePerFrameWithTheDemoElements) {
   const fs::path out = dir_ / "out.jsonl";
