@@ -50,9 +50,18 @@ void append_frame_json(fmt::memory_buffer& out, std::uint32_t frame_index, const
     append_escaped(out, r.floor.fallback_reason);
     out.push_back('"');
   }
+  out.append(std::string_view("}, \"walls\": ["));
+  bool first = true;
+  for (int b = 0; b < kBorders; ++b) {
+    const WallEstimate& w = r.filter.walls[b];
+    if (!w.found) continue;
+    fmt::format_to(it, "{}{{\"border\": \"{}\", \"offset_mm\": {:.1f}, \"points\": {}}}", first ? "" : ", ",
+                   kBorderNames[b], w.offset_mm, w.points);
+    first = false;
+  }
   fmt::format_to(
       it,
-      "}}, \"mask_pixels\": {}, \"clusters\": {}, \"dismissed_small\": {}, \"rejected\": {}, "
+      "], \"mask_pixels\": {}, \"clusters\": {}, \"dismissed_small\": {}, \"rejected\": {}, "
       "\"timing_us\": {{\"floor\": {}, \"filter\": {}, \"label\": {}, \"classify\": {}, \"total\": {}}}}}",
       r.filter.kept, r.classify.clusters, r.classify.too_small, r.classify.rejected, r.timing.floor_us,
       r.timing.filter_us, r.timing.label_us, r.timing.classify_us, r.timing.total_us);

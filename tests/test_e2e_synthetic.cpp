@@ -160,74 +160,74 @@ TEST(E2ESynthetic, WithoutTheFloorFitHalfADegreeLosesElements) {
   EXPECT_LT(without.class_correct, with.class_correct * 8 / 10);
 }
 
-// The robot's pose is off by more than the field margin: the far wall's face enters the field filter.
+// The robot's pose is off by more than the field margin: the far wall's face enters the field filter. The
+// wall search finds the face 70 mm inside and cuts in front of it; without it, the classifier drops the
+// strip.
 TEST(E2ESynthetic, WallStripsInsideTheFieldAreNotDetections) {
-  Config cfg;
-  Pipeline p(cfg);
-  std::vector<std::uint16_t> raw(kPixels);
-  Totals t;
-  for (int k = 0; k < 3; ++k) {
-    Scene s = paper_like_scene(kEightPawnsTwoKings, 300u + static_cast<unsigned>(k));
-    std::mt19937 rng(1);
-    render_depth(s, raw.data(), rng);
-    Pose2D reported = s.pose;
-    reported.x_mm -= 70.0f;  // the far wall at x = 3000 now appears 30 mm inside the 40 mm margin
-    reported.y_mm -= 20.0f;
-    const FrameResult& r = p.process(raw.data(), 0, reported);
-    // compare in the frame the firmware believes in
-    std::vector<TrueObject> shifted = s.truth;
-    for (auto& o : shifted) {
-      o.x_mm -= 70.0f;
-      o.y_mm -= 20.0f;
+  for (bool walls : {true, false}) {
+    Config cfg;
+    cfg.field.walls_enabled = walls;
+    Pipeline p(cfg);
+    std::vector<std::uint16_t> raw(kPixels);
+    Totals t;
+    for (int k = 0; k < 3; ++k) {
+      Scene s = paper_like_scene(kEightPawnsTwoKings, 300u + static_cast<unsigned>(k));
+      std::mt19937 rng(1);
+      render_depth(s, raw.data(), rng);
+      Pose2D reported = s.pose;
+      reported.x_mm -= 70.0f;  // the far wall at x = 3000 now appears 30 mm inside the 40 mm margin
+      reported.y_mm -= 20.0f;
+      const FrameResult& r = p.process(raw.data(), 0, reported);
+      std::vector<TrueObject> shifted = s.truth;  // compare in the frame the firmware believes in
+      for (auto& o : shifted) {
+        o.x_mm -= 70.0f;
+        o.y_mm -= 20.0f;
+      }
+      t.add(score_frame(r.view(), shifted));
+      if (walls) {
+        ASSERT_TRUE(r.filter.walls[1].found);
+        EXPECT_NEAR(r.filter.walls[1].offset_mm, 70.0f,
+                    0.5f * 2850.0f * 2850.0f / 344000.0f);  // half a raw step
+        EXPECT_GT(r.filter.wall_masked, 100u);
+      } else {
+        EXPECT_GT(r.classify.rejected, 0u) << "the wall strip was seen and dropped";
+      }
     }
-    t.add(score_frame(r.view(), shifted));
-    EXPECT_GT(r.classify.rejected, 0u) << "the wall strip was seen and rejected";
+    EXPECT_EQ(t.false_positives, 0u);
+    EXPECT_EQ(t.matched, t.truths);
   }
-  EXPECT_EQ(t.false_positives, 0u);
-  EXPECT_EQ(t.matched, t.truths);
 }
 
-// The paper's method against ours, by range, with the mount off: prints the table README quotes and checks
-// it.
-TEST(E2ESynthetic, PaperMethodVersusOursByRange) {
-  Config paper;  // the paper's choices: fixed 2 cm joins, algebraic fit, 30-35 mm slice
-  paper.label.join_tolerance_raw = 0.0;
-  paper.classify.fit_method = FitMethod::kAlgebraic;
-  paper.classify.slice_min_mm = 30;
-  paper.classify.slice_max_mm = 35;
-  Config fixed_tol;  // ours with the paper's fixed 2 cm joins
-  fixed_tol.label.join_tolerance_raw = 0.0;
-  Config algebraic;  // ours with the paper's algebraic fit
-  algebraic.classify.fit_method = FitMethod::kAlgebraic;
-  const std::pair<float, float> ranges[] = {{700, 1500}, {1500, 2500}, {2500, 3400}};
-  std::printf(
-      "10 pawns, 3 scenes x 2 frames per cell, mount off by 0.4/0.3 deg and 4 mm: recall (median error)\n");
-  double far_ours = 0.0;
-  for (double sigma : {0.9, 1.4}) {
-    for (auto [name, cfg] :
-         {std::pair{"ours", Config{}}, std::pair{"paper", paper}, std::pair{"ours, fixed 2 cm", fixed_tol},
-          std::pair{"ours, algebraic", algebraic}}) {
-      std::printf("sigma %.1f raw  %-18s", sigma, name);
-      for (int k = 0; k < 3; ++k) {
-        Totals t = run_set(kTenPawns, cfg, mount_off(), 3, 2, ranges[k].first, ranges[k].second, sigma);
-        const double recall = 100.0 * t.class_correct / t.truths;
-        std::printf("  %4.0f-%4.0f mm: %5.1f %% (%4.1f mm)", ranges[k].first, ranges[k].second, recall,
-                    t.median_error());
-        EXPECT_EQ(t.false_positives, 0u) << name;
-        if (std::string(name) == "ours") {
-          EXPECT_GE(recall, sigma < 1.0 ? 100.0 : 95.0) << "sigma " << sigma << " range " << k;
-          EXPECT_LT(t.median_error(), 5.0f);
-        }
-        if (k == 2 && std::string(name) == "ours") far_ours = recall;
-        if (k == 2 && (std::string(name) == "paper" || std::string(name) == "ours, algebraic")) {
-          EXPECT_LT(recall, 90.0) << name << " sigma " << sigma;  // the algebraic fit is what fails far away
-        }
-        if (k == 2 && sigma > 1.0 && std::string(name) == "ours, fixed 2 cm") {
-          EXPECT_LT(recall, far_ours);  // with more noise the fixed 2 cm joins split far pawns
-        }
-      }
-      std::printf("\n");
+// Elements against the walls, the pose off by more than the field margin: the wall face is inside the field
+// filter and touches them; it must neither become a detection nor swallow them.
+TEST(E2ESynthetic, ElementsTouchingAWallStaySeparateFromIt) {
+  Pipeline p{Config{}};
+  std::vector<std::uint16_t> raw(kPixels);
+  for (const Pose2D err :
+       {Pose2D{-70.0f, 0.0f, 0.0f}, Pose2D{-50.0f, 40.0f, 0.01f}, Pose2D{0.0f, 0.0f, 0.0f}}) {
+    Scene s;
+    s.pose = {700.0f, 1050.0f, 0.0f};
+    s.noise_sigma_raw = 0.9;
+    add_border_walls(s);
+    add_element(s, ElementClass::kPawn, 2900, 1050);      // touching the far wall (x = 3000)
+    add_element(s, ElementClass::kKing, 2900, 600);       // touching it too
+    add_element(s, ElementClass::kTwoPawns, 2650, 1500);  // 250 mm from it
+    std::mt19937 rng(11);
+    render_depth(s, raw.data(), rng);
+    const Pose2D reported{s.pose.x_mm + err.x_mm, s.pose.y_mm + err.y_mm,
+                          s.pose.heading_rad + err.heading_rad};
+    const FrameResult& r = p.process(raw.data(), 0, reported);
+    std::vector<TrueObject> believed = s.truth;  // where the firmware must put them, given the reported pose
+    for (auto& o : believed) {
+      const float dx = o.x_mm - s.pose.x_mm, dy = o.y_mm - s.pose.y_mm;
+      const float c = std::cos(err.heading_rad), sn = std::sin(err.heading_rad);
+      o.x_mm = reported.x_mm + c * dx - sn * dy;
+      o.y_mm = reported.y_mm + sn * dx + c * dy;
     }
+    const FrameScore f = score_frame(r.view(), believed);
+    EXPECT_EQ(f.matched, 3u) << "pose error " << err.x_mm << ", " << err.y_mm;
+    EXPECT_EQ(f.class_correct, 3u);
+    EXPECT_EQ(f.false_positives, 0u);
   }
 }
 

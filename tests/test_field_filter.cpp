@@ -99,5 +99,29 @@ TEST(FieldFilter, SelfMaskAndStaticMapRemoveTheirBoxes) {
   EXPECT_EQ(st.kept, 0u);
 }
 
+TEST(FieldFilter, WallFacesAreFoundWhereThePoseErrorPutsThem) {
+  Fixture f;
+  Scene s;
+  s.pose = {1500, 1200, 1.5707963f};  // 900 mm from the y = 2100 wall, looking at it
+  add_border_walls(s);
+  add_element(s, ElementClass::kPawn, 1500, 1950);  // touching that wall
+  f.render(s);
+  for (float err : {0.0f, 60.0f, -60.0f}) {
+    Pose2D reported = s.pose;
+    reported.y_mm += err;  // the pose puts us 60 mm too far in: the face appears 60 mm outside, and back
+    const FilterStats st = f.run(FieldFilterConfig{}, reported);
+    ASSERT_TRUE(st.walls[3].found) << err;
+    EXPECT_NEAR(st.walls[3].offset_mm, -err, 4.0f);  // one raw step is 4 mm at 1 m
+    EXPECT_FALSE(st.walls[0].found);                 // the x = 0 wall is out of view
+    EXPECT_GT(st.wall_masked, 0u);
+    for (int i = 0; i < kPixels;
+         ++i) {  // nothing is kept within 20 mm of the face, all of the pawn's front is
+      if (!f.mask[static_cast<std::size_t>(i)]) continue;
+      EXPECT_LT(f.vtx[static_cast<std::size_t>(i)].x_mm, 2100.0f - 1200.0f - 20.0f + 1.0f);
+    }
+    EXPECT_GT(st.kept, 1000u);
+  }
+}
+
 }  // namespace
 }  // namespace kp

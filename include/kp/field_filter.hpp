@@ -34,9 +34,27 @@ struct FieldFilterConfig {
   double no_pose_max_range_mm = 3500.0;   ///< without a pose: keep x in (0, this] (mm)
   double no_pose_half_width_mm = 1500.0;  ///< without a pose: keep |y| <= this (mm)
   double static_map_inflate_mm = 30.0;    ///< static-map boxes grow by this in x and y (pose error, mm)
+  bool walls_enabled = true;              ///< with a pose: find each border's face and cut in front of it
+  double wall_height_mm = 70.0;           ///< border height (mm; Eurobot 2011: 70, unconfirmed)
+  double wall_search_mm = 150.0;          ///< look for a face within this of where the pose puts it (mm)
+  double wall_clearance_mm = 20.0;        ///< drop points closer than this to a face found (mm)
+  double wall_clearance_raw = 2.0;        ///< ... or this many raw depth steps at the point's depth (raw)
+  int wall_min_points = 60;               ///< a face needs this many samples (every 2nd row and column)
   std::vector<Box3> self_mask;            ///< robot-frame boxes of our own robot (gripper, carried pawn)
   std::vector<Box3> static_map;           ///< field-frame boxes of fixed field parts
 };
+
+/// Where a border wall's face was seen, relative to where the pose puts it.
+struct WallEstimate {
+  bool found = false;  ///< enough samples formed a face
+  float offset_mm =
+      0.0f;  ///< face position, inward from the nominal border (mm; + = pose puts us too far out)
+  std::uint32_t points = 0;  ///< samples in the face's peak
+};
+
+/// The four borders: field x = 0, x = length, y = 0, y = width.
+inline constexpr int kBorders = 4;
+inline constexpr const char* kBorderNames[kBorders] = {"x_min", "x_max", "y_min", "y_max"};
 
 /// Counters of one filter pass.
 struct FilterStats {
@@ -45,6 +63,8 @@ struct FilterStats {
   std::uint32_t kept = 0;           ///< ... and in the field, outside the masks: the mask pixels
   std::uint32_t self_masked = 0;    ///< dropped by the self-mask
   std::uint32_t static_masked = 0;  ///< dropped by the static map
+  std::uint32_t wall_masked = 0;    ///< dropped in front of a wall face that was found
+  WallEstimate walls[kBorders];     ///< per border (with a pose and walls_enabled)
 };
 
 /// Builds the mask and the organised point matrix; vertices are written for mask pixels only.
