@@ -34,3 +34,11 @@ target_compile_definitions(kp_e2e_tests PRIVATE
   KP_REAL_KINECT_DIR="${PROJECT_SOURCE_DIR}/../shared/data/real-kinect")
 add_dependencies(kp_e2e_tests kinect-perception)
 gtest_discover_tests(kp_e2e_tests PROPERTIES LABELS e2e)
+
+# Its own executable: it replaces the global operator new to count allocations.
+add_executable(kp_alloc_tests test_no_alloc.cpp)
+target_compile_options(kp_alloc_tests PRIVATE ${KP_WARNINGS})
+target_link_libraries(kp_alloc_tests PRIVATE kp_core GTest::gtest_main)
+target_compile_definitions(kp_alloc_tests PRIVATE
+  KP_REAL_KINECT_DIR="${PROJECT_SOURCE_DIR}/../shared/data/real-kinect")
+gtest_discover_tests(kp_alloc_tests PROPERTIES LABELS unit)
