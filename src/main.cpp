@@ -3,6 +3,7 @@
 
 #include <CLI/CLI.hpp>
 #include <cstdio>
+#include <iterator>
 #include <memory>
 #include <optional>
 #include <random>
@@ -30,7 +31,21 @@ struct ReplayArgs {
   std::string pose_log;
   std::string out;
   bool debug = false;
+  bool summary = false;
 };
+
+// One human-readable line per frame, for the demo and for watching a replay.
+void print_summary(std::uint32_t frame, const kp::FrameResult& r) {
+  fmt::memory_buffer b;
+  auto it = std::back_inserter(b);
+  fmt::format_to(it, "frame {}: {} detections in {} us:", frame, r.count, r.timing.total_us);
+  for (const kp::Detection& d : r.view()) {
+    fmt::format_to(it, " {}@({:.0f},{:.0f})", kp::class_name(d.cls),
+                   d.has_field ? d.field_x_mm : d.robot_x_mm, d.has_field ? d.field_y_mm : d.robot_y_mm);
+  }
+  b.push_back('\n');
+  std::fwrite(b.data(), 1, b.size(), stderr);
+}
 
 int run_replay(const ReplayArgs& a) {
   kp::Config cfg;
@@ -99,6 +114,7 @@ int run_replay(const ReplayArgs& a) {
         last_fallback = "";
       }
       kp::append_frame_json(line, frame, r);
+      if (a.summary) print_summary(frame, r);
       if (a.debug) {  // reopen the object to add every cluster's verdict
         line.resize(line.size() - 1);
         kp::append_verdicts_json(line, pipeline.classifier().verdicts());
@@ -205,6 +221,7 @@ int main(int argc, char** argv) {
                                          "CSV device_timestamp,x_mm,y_mm,heading_deg, interpolated");
   pose->excludes(plog);
   replay->add_option("--out", ra.out, "output file (default: standard output)");
+  replay->add_flag("--summary", ra.summary, "print one line per frame with its detections on standard error");
   replay->add_flag("--debug", ra.debug,
                    "add every cluster of at least classify.min_pixels with why it was kept or dropped");
 

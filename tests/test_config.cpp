@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <random>
 #include <sstream>
 
 #include "kp/config.hpp"
@@ -80,6 +81,31 @@ TEST(Config, ErrorsNameTheKeyAndTheRange) {
   EXPECT_NE(err.find("static_map[0].x_min_mm"), std::string::npos);
   // a failed load leaves the config untouched
   EXPECT_EQ(c.mount.pitch_deg, 14.5);
+}
+
+// Mutated files: every outcome is a loaded config or a message, never a crash or a half-applied config.
+TEST(Config, MutatedFilesGiveAConfigOrAMessage) {
+  const std::string base = default_config_toml();
+  std::mt19937 rng(9);
+  int refused = 0;
+  for (int k = 0; k < 300; ++k) {
+    std::string text = base;
+    for (int m = 0; m < 4; ++m) {
+      const std::size_t at = std::uniform_int_distribution<std::size_t>(0, text.size() - 1)(rng);
+      const char c = "0123456789.-=[]\"#ez \n"[std::uniform_int_distribution<int>(0, 20)(rng)];
+      text[at] = c;
+    }
+    Config c;
+    std::string err;
+    if (!load(text, c, err)) {
+      ++refused;
+      EXPECT_FALSE(err.empty());
+      EXPECT_EQ(c.mount.pitch_deg, 14.5);  // untouched
+    } else {
+      EXPECT_TRUE(validate_config(c, err)) << err;
+    }
+  }
+  EXPECT_GT(refused, 100);
 }
 
 }  // namespace

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <numbers>
+#include <optional>
 #include <random>
 #include <string>
 #include <vector>
@@ -228,6 +229,54 @@ TEST(E2ESynthetic, ElementsTouchingAWallStaySeparateFromIt) {
     EXPECT_EQ(f.matched, 3u) << "pose error " << err.x_mm << ", " << err.y_mm;
     EXPECT_EQ(f.class_correct, 3u);
     EXPECT_EQ(f.false_positives, 0u);
+  }
+}
+
+// Garbage in: the pipeline stays within its buffers and reports, whatever the frame holds.
+TEST(E2ESynthetic, ArbitraryFramesNeverBreakThePipeline) {
+  Pipeline p{Config{}};
+  std::vector<std::uint16_t> raw(kPixels);
+  std::mt19937 rng(5);
+  std::uniform_int_distribution<int> any(0, 2047), near(500, 900);
+  const Pose2D pose{1500, 1050, 0.3f};
+  for (int kind = 0; kind < 7; ++kind) {
+    for (int i = 0; i < kPixels; ++i) {
+      const int u = i % kWidth, v = i / kWidth;
+      std::uint16_t value = 0;
+      switch (kind) {
+        case 0:
+          value = 0;
+          break;  // all "too near"
+        case 1:
+          value = kRawNoReading;
+          break;  // no reading at all
+        case 2:
+          value = static_cast<std::uint16_t>(any(rng));
+          break;  // uniform garbage
+        case 3:
+          value = static_cast<std::uint16_t>(near(rng));
+          break;  // dense random depths
+        case 4:
+          value = static_cast<std::uint16_t>(((u / 2 + v / 2) % 2) ? 600 : 950);
+          break;  // checkerboard
+        case 5:
+          value = static_cast<std::uint16_t>((u % 3) ? 700 + v : 2047);
+          break;  // stripes
+        default:
+          value = static_cast<std::uint16_t>(600 + (u * 7 + v * 13) % 400);
+          break;  // ramps
+      }
+      raw[static_cast<std::size_t>(i)] = value;
+    }
+    for (const std::optional<Pose2D>& po : {std::optional<Pose2D>{}, std::optional<Pose2D>{pose}}) {
+      const FrameResult& r = p.process(raw.data(), 0, po);
+      EXPECT_LE(r.count, kMaxDetections) << kind;
+      EXPECT_LE(r.filter.kept, static_cast<std::uint32_t>(kPixels)) << kind;
+      for (const Detection& d : r.view()) {
+        EXPECT_TRUE(std::isfinite(d.robot_x_mm) && std::isfinite(d.robot_y_mm)) << kind;
+        EXPECT_GE(d.pixels, 200u) << kind;
+      }
+    }
   }
 }
 
