@@ -15,6 +15,9 @@ namespace {
 std::atomic<long> g_allocations{0};
 }
 
+// The replacements below pair malloc with free on purpose; GCC cannot see that once they are inlined.
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+
 void* operator new(std::size_t n) {
   g_allocations.fetch_add(1, std::memory_order_relaxed);
   if (void* p = std::malloc(n ? n : 1)) return p;
