@@ -41,6 +41,8 @@ add_library(kp_core STATIC
   src/scene_render.cpp
   src/dump_writer.cpp
   src/scoring.cpp
+  src/can_encoder.cpp
+  src/can_log.cpp
 )
 target_include_directories(kp_core PUBLIC include)
 target_compile_options(kp_core PRIVATE ${KP_WARNINGS})

@@ -190,6 +190,8 @@ std::size_t Classifier::classify(std::span<const Run> runs, std::span<const Clus
     d.nearest_y_mm = cl.nearest_y_mm;
     d.range_mm = std::hypot(d.robot_x_mm, d.robot_y_mm);
     d.bearing_deg = static_cast<float>(std::atan2(d.robot_y_mm, d.robot_x_mm) * 180.0 / std::numbers::pi);
+    const float bearing = std::atan2(d.robot_y_mm, d.robot_x_mm);
+    d.width_mm = std::fabs(ext_x * std::sin(bearing)) + std::fabs(ext_y * std::cos(bearing));
     if (pose) {
       d.has_field = true;
       d.field_x_mm = pose->x_mm + cos_h * d.robot_x_mm - sin_h * d.robot_y_mm;

@@ -209,6 +209,10 @@ std::vector<ParamSpec> param_specs(Config& c) {
        "\"algebraic\" (paper), \"geometric\" or \"known_radius\""},
       {"classify.robot_min_height_mm", K::kDouble, &c.classify.robot_min_height_mm, 0, 2000, "mm",
        "a cluster that is no element and at least this tall is the enemy robot; lower ones are dropped"},
+      {"can.base_id", K::kInt, &c.can.base_id, 0, 0x7F0, "id",
+       "11-bit id of the first message (COMMAND); the protocol uses base_id .. base_id + 13"},
+      {"can.max_detections", K::kInt, &c.can.max_detections, 0, 62, "count",
+       "detections sent per frame, nearest first"},
   };
 }
 

@@ -2,6 +2,8 @@
 #include <fmt/format.h>
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <iterator>
 #include <memory>
@@ -10,6 +12,8 @@
 #include <string>
 #include <vector>
 
+#include "kp/can_encoder.hpp"
+#include "kp/can_log.hpp"
 #include "kp/config.hpp"
 #include "kp/dump_reader.hpp"
 #include "kp/dump_writer.hpp"
@@ -32,6 +36,7 @@ struct ReplayArgs {
   std::string out;
   bool debug = false;
   bool summary = false;
+  std::string can_log;
 };
 
 // One human-readable line per frame, for the demo and for watching a replay.
@@ -84,6 +89,19 @@ int run_replay(const ReplayArgs& a) {
     out = file.get();
   }
 
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> can_file(nullptr, &std::fclose);
+  if (!a.can_log.empty()) {
+    can_file.reset(std::fopen(a.can_log.c_str(), "w"));
+    if (!can_file) {
+      fmt::print(stderr, "kinect-perception: cannot write {}\n", a.can_log);
+      return kExitArgs;
+    }
+  }
+  kp::CanLogWriter can_log(can_file.get(), "can0");
+  const kp::CanEncoder encoder(cfg.can);
+  std::vector<kp_can_frame> can_frames(kp::kMaxCanFramesPerFrame);
+  std::int64_t first_t = -1;
+
   kp::Pipeline pipeline(cfg);
   std::vector<std::uint16_t> raw(kp::kPixels);
   fmt::memory_buffer line;
@@ -114,6 +132,32 @@ int run_replay(const ReplayArgs& a) {
         last_fallback = "";
       }
       kp::append_frame_json(line, frame, r);
+      if (can_file) {  // the frames the robot would send for this frame, timed from the recording
+        if (first_t < 0) first_t = t;
+        const double elapsed_s = static_cast<double>(t - first_t) / 60e6;
+        kp_can_status st{};
+        st.flags = static_cast<std::uint8_t>(KP_CAN_FLAG_ENABLED | (pose ? KP_CAN_FLAG_POSE : 0u) |
+                                             (r.floor.fitted ? KP_CAN_FLAG_FLOOR : 0u));
+        st.sensor = KP_CAN_SENSOR_OK;
+        st.rate_half_hz = kp::can_u8(frame > 0 && elapsed_s > 0 ? 2.0 * frame / elapsed_s : 0.0);
+        st.latency_100us = kp::can_u16(r.timing.total_us / 100.0);
+        st.dropped_frames = static_cast<std::uint8_t>(failed);
+        st.pitch_quarter_deg =
+            static_cast<std::int8_t>(std::clamp(std::lround(cfg.mount.pitch_deg * 4.0), -128l, 127l));
+        kp::CanFrameInfo info;
+        info.sequence = static_cast<std::uint8_t>(frame);
+        info.latency_100us = st.latency_100us;
+        info.capture_ms = static_cast<std::uint16_t>(std::lround(elapsed_s * 1000.0) & 0xFFFF);
+        const double sent = e.host_time_s + r.timing.total_us * 1e-6;
+        bool ok = can_log.write(encoder.encode_status(st), sent);
+        const std::size_t n = encoder.encode_frame(r, info, can_frames);
+        for (std::size_t k = 0; k < n; ++k)
+          ok = can_log.write(can_frames[k], sent + 1e-6 * static_cast<double>(k + 1)) && ok;
+        if (!ok) {
+          fmt::print(stderr, "kinect-perception: cannot write {}\n", a.can_log);
+          return kExitArgs;
+        }
+      }
       if (a.summary) print_summary(frame, r);
       if (a.debug) {  // reopen the object to add every cluster's verdict
         line.resize(line.size() - 1);
@@ -221,6 +265,8 @@ int main(int argc, char** argv) {
                                          "CSV device_timestamp,x_mm,y_mm,heading_deg, interpolated");
   pose->excludes(plog);
   replay->add_option("--out", ra.out, "output file (default: standard output)");
+  replay->add_option("--can-log", ra.can_log,
+                     "also write the CAN frames the robot would send, as a candump -L log");
   replay->add_flag("--summary", ra.summary, "print one line per frame with its detections on standard error");
   replay->add_flag("--debug", ra.debug,
                    "add every cluster of at least classify.min_pixels with why it was kept or dropped");
@@ -231,6 +277,9 @@ int main(int argc, char** argv) {
   simulate->add_option("--seed", sa.seed, "random seed");
   simulate->add_option("--frames", sa.frames, "frames to render")->check(CLI::Range(1, 10000));
   simulate->add_option("--out", sa.out, "output directory")->required();
+
+  CLI::App* dbc =
+      app.add_subcommand("can-dbc", "Print the DBC description of the CAN protocol (default base id)");
 
   std::string check;
   CLI::App* config =
@@ -250,5 +299,9 @@ int main(int argc, char** argv) {
   if (*replay) return run_replay(ra);
   if (*simulate) return run_simulate(sa);
   if (*config) return run_config(check);
+  if (*dbc) {
+    fmt::print("{}", kp::can_dbc_text());
+    return kExitOk;
+  }
   return kExitArgs;
 }

@@ -3,6 +3,7 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 add_executable(kp_unit_tests
+  test_can_protocol.cpp
   test_depth_model.cpp
   test_mount.cpp
   test_floor_fit.cpp
@@ -42,3 +43,19 @@ target_link_libraries(kp_alloc_tests PRIVATE kp_core GTest::gtest_main)
 target_compile_definitions(kp_alloc_tests PRIVATE
   KP_REAL_KINECT_DIR="${PROJECT_SOURCE_DIR}/../shared/data/real-kinect")
 gtest_discover_tests(kp_alloc_tests PROPERTIES LABELS unit)
+
+# The C99 protocol header as a motion controller compiles it: host gcc (compiled and run) and arm-none-eabi-gcc.
+add_test(NAME CanHeader.CompilesAsC99AndRoundTrips
+  COMMAND sh -c "gcc -std=c99 -Wall -Wextra -Werror -pedantic -DKP_CAN_HOSTED -I${PROJECT_SOURCE_DIR}/include \
+    ${CMAKE_CURRENT_SOURCE_DIR}/can_c99.c -o ${CMAKE_CURRENT_BINARY_DIR}/can_c99 && ${CMAKE_CURRENT_BINARY_DIR}/can_c99")
+add_test(NAME CanHeader.CompilesWithArmNoneEabiGcc
+  COMMAND arm-none-eabi-gcc -std=c99 -Wall -Wextra -Werror -pedantic -ffreestanding -mcpu=cortex-m4 -mthumb -Os
+    -I${PROJECT_SOURCE_DIR}/include -c ${CMAKE_CURRENT_SOURCE_DIR}/can_c99.c -o ${CMAKE_CURRENT_BINARY_DIR}/can_c99_m4.o)
+set_tests_properties(CanHeader.CompilesAsC99AndRoundTrips CanHeader.CompilesWithArmNoneEabiGcc PROPERTIES LABELS unit)
+
+# A replay's candump log decoded with the DBC by python3-canmatrix must match the replay's JSON detections.
+add_test(NAME CanLog.DecodedWithTheDbcMatchesTheJson
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/can_decode_check.py $<TARGET_FILE:kinect-perception>
+    ${PROJECT_SOURCE_DIR}/include/kinect_perception_can.dbc ${CMAKE_CURRENT_BINARY_DIR}/can_decode_check
+    ${CMAKE_CROSSCOMPILING_EMULATOR})
+set_tests_properties(CanLog.DecodedWithTheDbcMatchesTheJson PROPERTIES LABELS e2e)

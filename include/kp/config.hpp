@@ -4,6 +4,7 @@
 #include <string>
 #include <vector>
 
+#include "kp/can_config.hpp"
 #include "kp/classifier.hpp"
 #include "kp/depth_model.hpp"
 #include "kp/field_filter.hpp"
@@ -21,6 +22,7 @@ struct Config {
   FieldFilterConfig field;
   LabelConfig label;
   ClassifyConfig classify;
+  CanConfig can;
 };
 
 /// One documented scalar parameter of the config file.

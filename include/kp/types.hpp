@@ -67,6 +67,7 @@ struct Detection {
   float bearing_deg = 0.0f;      ///< direction of the centre, counter-clockwise from robot +x (degrees)
   float nearest_x_mm = 0.0f;     ///< nearest cluster point to the robot, robot frame (mm)
   float nearest_y_mm = 0.0f;     ///< nearest cluster point to the robot, robot frame (mm)
+  float width_mm = 0.0f;         ///< footprint bounding box extent across the line of sight (mm)
 };
 
 /// The floor plane used for heights: h = (z - a x - b y - c) / sqrt(1 + a^2 + b^2), robot frame.

@@ -1,0 +1,54 @@
+// Turns a processed frame into the CAN frames of the protocol in kinect_perception_can.h (priority order).
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <string>
+
+#include "kinect_perception_can.h"
+#include "kp/can_config.hpp"
+#include "kp/pipeline.hpp"
+
+namespace kp {
+
+/// Per-frame values the encoder does not find in the FrameResult.
+struct CanFrameInfo {
+  std::uint8_t sequence = 0;        ///< frame counter mod 256
+  std::uint16_t latency_100us = 0;  ///< capture -> FRAME transmission (0.1 ms)
+  std::uint16_t capture_ms = 0;     ///< capture time on the firmware's clock (ms mod 65536)
+  bool blind = false;               ///< most of the view too close or without data
+  bool enabled = true;              ///< detections are being sent
+};
+
+/// Frames one processed frame needs, at most.
+inline constexpr std::size_t kMaxCanFramesPerFrame = 2 + 3 * KP_CAN_MAX_DETECTIONS;
+
+/// Saturating round-to-nearest conversion of a physical value in the given units.
+std::int16_t can_i16(double v);
+std::uint16_t can_u16(double v);
+std::uint8_t can_u8(double v);
+
+/// Builds the frames; does not allocate.
+class CanEncoder {
+ public:
+  explicit CanEncoder(const CanConfig& cfg);
+
+  /// ENEMY, FRAME, then DET_POS + DET_REL (+ DET_NEAR for a robot) per detection, nearest first.
+  /// Returns the number of frames written (out must hold kMaxCanFramesPerFrame).
+  std::size_t encode_frame(const FrameResult& r, const CanFrameInfo& info, std::span<kp_can_frame> out) const;
+
+  /// The nearest enemy robot of a frame (range 0xFFFF when there is none).
+  kp_can_enemy enemy(const FrameResult& r) const;
+
+  kp_can_frame encode_status(const kp_can_status& s) const;
+  std::uint32_t base() const { return base_; }
+
+ private:
+  std::uint32_t base_;
+  std::size_t max_det_;
+};
+
+/// The DBC description of the protocol, generated from KP_CAN_SIGNALS for the given base id.
+std::string can_dbc_text(std::uint32_t base = KP_CAN_DEFAULT_BASE_ID);
+
+}  // namespace kp

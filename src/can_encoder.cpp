@@ -1,0 +1,153 @@
+// CAN encoding of detections and status (protocol: include/kinect_perception_can.h), and its DBC text.
+#include "kp/can_encoder.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include <fmt/format.h>
+
+namespace kp {
+
+std::int16_t can_i16(double v) {
+  if (!(v == v)) return 0;
+  return static_cast<std::int16_t>(std::clamp(std::lround(v), -32768l, 32767l));
+}
+std::uint16_t can_u16(double v) {
+  if (!(v == v)) return 0;
+  return static_cast<std::uint16_t>(std::clamp(std::lround(v), 0l, 65535l));
+}
+std::uint8_t can_u8(double v) {
+  if (!(v == v)) return 0;
+  return static_cast<std::uint8_t>(std::clamp(std::lround(v), 0l, 255l));
+}
+
+CanEncoder::CanEncoder(const CanConfig& cfg)
+    : base_(static_cast<std::uint32_t>(cfg.base_id) & 0x7FFu),
+      max_det_(static_cast<std::size_t>(std::clamp(cfg.max_detections, 0, static_cast<int>(KP_CAN_MAX_DETECTIONS)))) {}
+
+kp_can_enemy CanEncoder::enemy(const FrameResult& r) const {
+  kp_can_enemy e{0, 0, 0xFFFFu, 0};
+  float best = 1e30f;
+  for (const Detection& d : r.view()) {
+    if (d.cls != ElementClass::kRobot) continue;
+    const float range = std::hypot(d.nearest_x_mm, d.nearest_y_mm);
+    if (range >= best) continue;
+    best = range;
+    e.nearest_x_mm = can_i16(d.nearest_x_mm);
+    e.nearest_y_mm = can_i16(d.nearest_y_mm);
+    e.range_mm = std::min<std::uint16_t>(can_u16(range), 0xFFFEu);
+    e.bearing_cdeg = can_i16(std::atan2(d.nearest_y_mm, d.nearest_x_mm) * 18000.0 / std::numbers::pi);
+  }
+  return e;
+}
+
+std::size_t CanEncoder::encode_frame(const FrameResult& r, const CanFrameInfo& info,
+                                     std::span<kp_can_frame> out) const {
+  if (out.size() < kMaxCanFramesPerFrame) return 0;
+  std::size_t n = 0;
+  const kp_can_enemy e = enemy(r);
+  kp_can_encode_enemy(&e, base_, &out[n++]);
+  const std::size_t count = info.enabled ? std::min(r.count, max_det_) : 0;
+  kp_can_frame_header h{};
+  h.version = KP_CAN_PROTOCOL_VERSION;
+  h.sequence = info.sequence;
+  h.count = static_cast<std::uint8_t>(count);
+  h.flags = static_cast<std::uint8_t>((r.pose ? KP_CAN_FLAG_POSE : 0u) | (r.floor.fitted ? KP_CAN_FLAG_FLOOR : 0u) |
+                                      (count < r.count ? KP_CAN_FLAG_TRUNCATED : 0u) |
+                                      (info.blind ? KP_CAN_FLAG_BLIND : 0u) | (info.enabled ? KP_CAN_FLAG_ENABLED : 0u));
+  h.latency_100us = info.latency_100us;
+  h.capture_ms = info.capture_ms;
+  kp_can_encode_frame_header(&h, base_, &out[n++]);
+  const auto seq = static_cast<std::uint8_t>(info.sequence & 3u);
+  for (std::size_t i = 0; i < count; ++i) {
+    const Detection& d = r.detections[i];
+    const auto idx = static_cast<std::uint8_t>(i);
+    kp_can_det_pos p{};
+    p.index = idx;
+    p.sequence = seq;
+    p.cls = static_cast<std::uint8_t>(d.cls);
+    p.x_mm = can_i16(d.has_field ? d.field_x_mm : d.robot_x_mm);
+    p.y_mm = can_i16(d.has_field ? d.field_y_mm : d.robot_y_mm);
+    p.height_mm = can_u16(d.height_mm);
+    kp_can_encode_det_pos(&p, base_, &out[n++]);
+    kp_can_det_rel q{};
+    q.index = idx;
+    q.sequence = seq;
+    q.range_mm = can_u16(d.range_mm);
+    q.bearing_cdeg = can_i16(d.bearing_deg * 100.0);
+    q.radius_mm = can_u8(d.radius_mm);
+    q.fit_rms_quarter_mm = can_u8(d.fit_rms_mm * 4.0);
+    q.pixels_64 = can_u8(d.pixels / 64.0);
+    kp_can_encode_det_rel(&q, base_, &out[n++]);
+    if (d.cls == ElementClass::kRobot) {
+      kp_can_det_near m{};
+      m.index = idx;
+      m.sequence = seq;
+      m.nearest_x_mm = can_i16(d.nearest_x_mm);
+      m.nearest_y_mm = can_i16(d.nearest_y_mm);
+      m.width_mm = can_u16(d.width_mm);
+      kp_can_encode_det_near(&m, base_, &out[n++]);
+    }
+  }
+  return n;
+}
+
+kp_can_frame CanEncoder::encode_status(const kp_can_status& s) const {
+  kp_can_frame f;
+  kp_can_encode_status(&s, base_, &f);
+  return f;
+}
+
+namespace {
+
+struct SignalRow {
+  std::uint32_t offset;
+  int dlc;
+  const char* message;
+  const char* name;
+  int start, length, is_signed;
+  double factor, value_offset, min, max;
+  const char* unit;
+};
+
+#define KP_ROW(msg, dlc, name, start, len, sgn, factor, off, mn, mx, unit) \
+  {KP_CAN_##msg, dlc, #msg, #name, start, len, sgn, factor, off, mn, mx, unit},
+constexpr SignalRow kRows[] = {KP_CAN_SIGNALS(KP_ROW)};
+#undef KP_ROW
+
+std::string number(double v) { return fmt::format("{}", v); }
+
+}  // namespace
+
+std::string can_dbc_text(std::uint32_t base) {
+  std::string s =
+      "VERSION \"kinect-perception CAN protocol 1\"\n\nNS_ :\n\tCM_\n\tBA_DEF_\n\tBA_\n\tVAL_\n\nBS_:\n\n"
+      "BU_: PERCEPTION MOTION_CONTROLLER\n";
+  const char* prev = "";
+  for (const SignalRow& r : kRows) {
+    if (std::string(prev) != r.message) {
+      const bool in = r.offset == KP_CAN_COMMAND || r.offset == KP_CAN_POSE;
+      s += fmt::format("\nBO_ {} KP_{}: {} {}\n", base + r.offset, r.message, r.dlc,
+                       in ? "MOTION_CONTROLLER" : "PERCEPTION");
+      prev = r.message;
+    }
+    const bool in = r.offset == KP_CAN_COMMAND || r.offset == KP_CAN_POSE;
+    s += fmt::format(" SG_ {} : {}|{}@1{} ({},{}) [{}|{}] \"{}\" {}\n", r.name, r.start, r.length,
+                     r.is_signed ? "-" : "+", number(r.factor), number(r.value_offset), number(r.min),
+                     number(r.max), r.unit, in ? "PERCEPTION" : "MOTION_CONTROLLER");
+  }
+  s += "\nBA_DEF_ BO_ \"GenMsgCycleTime\" INT 0 65535;\nBA_DEF_DEF_ \"GenMsgCycleTime\" 0;\n";
+  s += fmt::format("BA_ \"GenMsgCycleTime\" BO_ {} 33;\nBA_ \"GenMsgCycleTime\" BO_ {} 33;\n", base + KP_CAN_STATUS,
+                   base + KP_CAN_ENEMY);
+  s += fmt::format(
+      "\nVAL_ {} class 0 \"pawn\" 1 \"two_pawns\" 2 \"king\" 3 \"king_on_pawn\" 4 \"king_on_two_pawns\" "
+      "5 \"robot\" ;\n",
+      base + KP_CAN_DET_POS);
+  s += fmt::format("VAL_ {} command 0 \"disable\" 1 \"enable\" 2 \"reset_counters\" 3 \"identify\" ;\n",
+                   base + KP_CAN_COMMAND);
+  s += fmt::format("VAL_ {} sensor 0 \"ok\" 1 \"none\" 2 \"stalled\" 3 \"end_of_dump\" ;\n", base + KP_CAN_STATUS);
+  return s;
+}
+
+}  // namespace kp

@@ -1,0 +1,311 @@
+// Unit tests of the CAN protocol: round trips, limits and rounding, malformed frames, the signal table against the
+// encoders, the DBC file against the table, the candump log format.
+#include <cmath>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "kinect_perception_can.h"
+#include "kp/can_encoder.hpp"
+#include "kp/can_log.hpp"
+
+namespace kp {
+namespace {
+
+constexpr std::uint32_t kBase = KP_CAN_DEFAULT_BASE_ID;
+
+// A signal's raw value read the way a DBC reader does (Intel byte order).
+std::int64_t extract(const kp_can_frame& f, int start, int length, bool is_signed) {
+  std::uint64_t all = 0;
+  for (int i = 0; i < 8; ++i) all |= static_cast<std::uint64_t>(f.data[i]) << (8 * i);
+  std::uint64_t v = (all >> start) & ((length == 64) ? ~0ull : ((1ull << length) - 1));
+  if (is_signed && (v >> (length - 1)) & 1u) return static_cast<std::int64_t>(v) - (1ll << length);
+  return static_cast<std::int64_t>(v);
+}
+
+struct Row {
+  std::uint32_t offset;
+  int dlc;
+  const char* message;
+  const char* name;
+  int start, length, is_signed;
+};
+#define KP_TEST_ROW(msg, dlc, name, start, len, sgn, factor, off, mn, mx, unit) \
+  {KP_CAN_##msg, dlc, #msg, #name, start, len, sgn},
+const Row kTable[] = {KP_CAN_SIGNALS(KP_TEST_ROW)};
+#undef KP_TEST_ROW
+
+std::int64_t signal(const kp_can_frame& f, const char* message, const char* name) {
+  for (const Row& r : kTable) {
+    if (std::string(r.message) == message && std::string(r.name) == name) {
+      EXPECT_EQ(f.id, kBase + r.offset) << message;
+      EXPECT_EQ(f.dlc, r.dlc) << message;
+      return extract(f, r.start, r.length, r.is_signed != 0);
+    }
+  }
+  ADD_FAILURE() << "no signal " << message << "." << name;
+  return 0;
+}
+
+TEST(CanProtocol, EveryMessageRoundTripsAndMatchesTheSignalTable) {
+  kp_can_frame f;
+  const kp_can_command c{KP_CAN_CMD_IDENTIFY, 5};
+  kp_can_encode_command(&c, kBase, &f);
+  EXPECT_EQ(signal(f, "COMMAND", "command"), 3);
+  EXPECT_EQ(signal(f, "COMMAND", "argument"), 5);
+  kp_can_command c2{};
+  EXPECT_EQ(kp_can_decode_command(&f, kBase, &c2), KP_CAN_OK);
+  EXPECT_EQ(c2.argument, 5);
+
+  const kp_can_pose p{-1234, 2100, -31416, 60000};
+  kp_can_encode_pose(&p, kBase, &f);
+  EXPECT_EQ(signal(f, "POSE", "x"), -1234);
+  EXPECT_EQ(signal(f, "POSE", "y"), 2100);
+  EXPECT_EQ(signal(f, "POSE", "heading"), -31416);
+  EXPECT_EQ(signal(f, "POSE", "mc_time"), 60000);
+  kp_can_pose p2{};
+  EXPECT_EQ(kp_can_decode_pose(&f, kBase, &p2), KP_CAN_OK);
+  EXPECT_EQ(p2.heading_e4rad, -31416);
+
+  const kp_can_status s{0x35, KP_CAN_SENSOR_STALLED, 59, 1234, 200, 7, 9, -58};
+  kp_can_encode_status(&s, kBase, &f);
+  EXPECT_EQ(signal(f, "STATUS", "flags"), 0x35);
+  EXPECT_EQ(signal(f, "STATUS", "sensor"), 2);
+  EXPECT_EQ(signal(f, "STATUS", "rate"), 59);
+  EXPECT_EQ(signal(f, "STATUS", "latency"), 1234);
+  EXPECT_EQ(signal(f, "STATUS", "dropped_frames"), 200);
+  EXPECT_EQ(signal(f, "STATUS", "deadline_misses"), 7);
+  EXPECT_EQ(signal(f, "STATUS", "can_errors"), 9);
+  EXPECT_EQ(signal(f, "STATUS", "pitch"), -58);
+  kp_can_status s2{};
+  EXPECT_EQ(kp_can_decode_status(&f, kBase, &s2), KP_CAN_OK);
+  EXPECT_EQ(s2.latency_100us, 1234);
+  EXPECT_EQ(s2.rate_half_hz, 59);
+
+  const kp_can_enemy e{800, -300, 854, -2056};
+  kp_can_encode_enemy(&e, kBase, &f);
+  EXPECT_EQ(signal(f, "ENEMY", "nearest_x"), 800);
+  EXPECT_EQ(signal(f, "ENEMY", "nearest_y"), -300);
+  EXPECT_EQ(signal(f, "ENEMY", "range"), 854);
+  EXPECT_EQ(signal(f, "ENEMY", "bearing"), -2056);
+
+  const kp_can_frame_header h{KP_CAN_PROTOCOL_VERSION, 201, 12, KP_CAN_FLAG_POSE, 15, 40000};
+  kp_can_encode_frame_header(&h, kBase, &f);
+  EXPECT_EQ(signal(f, "FRAME", "version"), 1);
+  EXPECT_EQ(signal(f, "FRAME", "sequence"), 201);
+  EXPECT_EQ(signal(f, "FRAME", "count"), 12);
+  EXPECT_EQ(signal(f, "FRAME", "flags"), 1);
+  EXPECT_EQ(signal(f, "FRAME", "latency"), 15);
+  EXPECT_EQ(signal(f, "FRAME", "capture_time"), 40000);
+
+  const kp_can_det_pos d{61, 2, KP_CAN_CLASS_KING_ON_PAWN, 2999, -5, 301};
+  kp_can_encode_det_pos(&d, kBase, &f);
+  EXPECT_EQ(signal(f, "DET_POS", "index"), 61);
+  EXPECT_EQ(signal(f, "DET_POS", "sequence"), 2);
+  EXPECT_EQ(signal(f, "DET_POS", "class"), 3);
+  EXPECT_EQ(signal(f, "DET_POS", "x"), 2999);
+  EXPECT_EQ(signal(f, "DET_POS", "y"), -5);
+  EXPECT_EQ(signal(f, "DET_POS", "height"), 301);
+
+  const kp_can_det_rel r{4, 1, 2750, -1799, 101, 37, 88};
+  kp_can_encode_det_rel(&r, kBase, &f);
+  EXPECT_EQ(signal(f, "DET_REL", "index"), 4);
+  EXPECT_EQ(signal(f, "DET_REL", "range"), 2750);
+  EXPECT_EQ(signal(f, "DET_REL", "bearing"), -1799);
+  EXPECT_EQ(signal(f, "DET_REL", "radius"), 101);
+  EXPECT_EQ(signal(f, "DET_REL", "fit_rms"), 37);
+  EXPECT_EQ(signal(f, "DET_REL", "pixels"), 88);
+  kp_can_det_rel r2{};
+  EXPECT_EQ(kp_can_decode_det_rel(&f, kBase, &r2), KP_CAN_OK);
+  EXPECT_EQ(r2.bearing_cdeg, -1799);
+
+  const kp_can_det_near n{9, 0, 1500, -400, 320};
+  kp_can_encode_det_near(&n, kBase, &f);
+  EXPECT_EQ(signal(f, "DET_NEAR", "nearest_x"), 1500);
+  EXPECT_EQ(signal(f, "DET_NEAR", "nearest_y"), -400);
+  EXPECT_EQ(signal(f, "DET_NEAR", "width"), 320);
+}
+
+TEST(CanProtocol, MalformedFramesAreRejected) {
+  kp_can_frame f;
+  const kp_can_pose p{0, 0, 0, 0};
+  kp_can_encode_pose(&p, kBase, &f);
+  kp_can_pose out{};
+  kp_can_frame g = f;
+  g.dlc = 7;
+  EXPECT_EQ(kp_can_decode_pose(&g, kBase, &out), KP_CAN_ERR_DLC);
+  g = f;
+  g.id += 1;
+  EXPECT_EQ(kp_can_decode_pose(&g, kBase, &out), KP_CAN_ERR_ID);
+  g = f;
+  kp_can_put16(g.data + 4, 31417);  // heading beyond pi
+  EXPECT_EQ(kp_can_decode_pose(&g, kBase, &out), KP_CAN_ERR_VALUE);
+  EXPECT_EQ(kp_can_decode_pose(&f, kBase + 0x40, &out), KP_CAN_ERR_ID);  // another base id
+
+  kp_can_frame_header h{KP_CAN_PROTOCOL_VERSION, 0, 3, 0, 0, 0};
+  kp_can_encode_frame_header(&h, kBase, &f);
+  f.data[0] = 2;
+  kp_can_frame_header h2{};
+  EXPECT_EQ(kp_can_decode_frame_header(&f, kBase, &h2), KP_CAN_ERR_VERSION);
+  const kp_can_det_pos d{1, 0, KP_CAN_CLASS_PAWN, 0, 0, 50};
+  kp_can_encode_det_pos(&d, kBase, &f);
+  f.data[1] = 6;  // no such class
+  kp_can_det_pos d2{};
+  EXPECT_EQ(kp_can_decode_det_pos(&f, kBase, &d2), KP_CAN_ERR_VALUE);
+  f.data[1] = 0;
+  f.data[0] = 63;  // index 63 means none
+  EXPECT_EQ(kp_can_decode_det_pos(&f, kBase, &d2), KP_CAN_ERR_VALUE);
+  kp_can_command c{9, 0};
+  kp_can_encode_command(&c, kBase, &f);
+  kp_can_command c2{};
+  EXPECT_EQ(kp_can_decode_command(&f, kBase, &c2), KP_CAN_ERR_VALUE);
+}
+
+TEST(CanProtocol, LimitsAndRounding) {
+  EXPECT_EQ(can_i16(1.5), 2);
+  EXPECT_EQ(can_i16(-1.5), -2);
+  EXPECT_EQ(can_i16(40000.0), 32767);
+  EXPECT_EQ(can_i16(-40000.0), -32768);
+  EXPECT_EQ(can_i16(NAN), 0);
+  EXPECT_EQ(can_u16(-3.0), 0);
+  EXPECT_EQ(can_u16(70000.0), 65535);
+  EXPECT_EQ(can_u8(255.4), 255);
+  EXPECT_EQ(can_u8(300.0), 255);
+  kp_can_status s{};
+  s.latency_100us = 9999;  // saturates at the 12-bit field's 409.5 ms
+  kp_can_frame f;
+  kp_can_encode_status(&s, kBase, &f);
+  kp_can_status s2{};
+  ASSERT_EQ(kp_can_decode_status(&f, kBase, &s2), KP_CAN_OK);
+  EXPECT_EQ(s2.latency_100us, 4095);
+}
+
+FrameResult result_with(std::initializer_list<Detection> dets, bool pose) {
+  FrameResult r;
+  for (const Detection& d : dets) r.detections[r.count++] = d;
+  if (pose) r.pose = Pose2D{1500, 150, 1.5707963f};
+  r.floor.fitted = true;
+  return r;
+}
+
+TEST(CanEncoder, FramesInPriorityOrderWithEnemyAndTruncation) {
+  Detection pawn;
+  pawn.cls = ElementClass::kPawn;
+  pawn.has_field = true;
+  pawn.field_x_mm = 1540.4f;
+  pawn.field_y_mm = 1049.6f;
+  pawn.robot_x_mm = 899.6f;
+  pawn.height_mm = 50.6f;
+  pawn.radius_mm = 99.6f;
+  pawn.range_mm = 900.2f;
+  pawn.bearing_deg = -2.546f;
+  pawn.fit_rms_mm = 0.78f;
+  pawn.pixels = 5305;
+  Detection robot = pawn;
+  robot.cls = ElementClass::kRobot;
+  robot.nearest_x_mm = 1400.0f;
+  robot.nearest_y_mm = -500.0f;
+  robot.width_mm = 330.0f;
+  const FrameResult r = result_with({pawn, robot, pawn}, true);
+  CanConfig cc;
+  cc.max_detections = 2;
+  const CanEncoder enc(cc);
+  std::vector<kp_can_frame> out(kMaxCanFramesPerFrame);
+  CanFrameInfo info;
+  info.sequence = 6;
+  const std::size_t n = enc.encode_frame(r, info, out);
+  ASSERT_EQ(n, 2u + 2u + 3u);  // ENEMY, FRAME, pawn (2), robot (3); the third detection is cut
+  EXPECT_EQ(out[0].id, kBase + KP_CAN_ENEMY);
+  EXPECT_EQ(out[1].id, kBase + KP_CAN_FRAME);
+  kp_can_frame_header h{};
+  ASSERT_EQ(kp_can_decode_frame_header(&out[1], kBase, &h), KP_CAN_OK);
+  EXPECT_EQ(h.count, 2);
+  EXPECT_EQ(h.flags, KP_CAN_FLAG_POSE | KP_CAN_FLAG_FLOOR | KP_CAN_FLAG_TRUNCATED | KP_CAN_FLAG_ENABLED);
+  kp_can_det_pos d{};
+  ASSERT_EQ(kp_can_decode_det_pos(&out[2], kBase, &d), KP_CAN_OK);
+  EXPECT_EQ(d.sequence, 2);  // 6 mod 4
+  EXPECT_EQ(d.x_mm, 1540);
+  EXPECT_EQ(d.y_mm, 1050);
+  EXPECT_EQ(d.height_mm, 51);
+  kp_can_det_rel q{};
+  ASSERT_EQ(kp_can_decode_det_rel(&out[3], kBase, &q), KP_CAN_OK);
+  EXPECT_EQ(q.bearing_cdeg, -255);
+  EXPECT_EQ(q.radius_mm, 100);
+  EXPECT_EQ(q.fit_rms_quarter_mm, 3);
+  EXPECT_EQ(q.pixels_64, 83);
+  kp_can_det_near m{};
+  ASSERT_EQ(kp_can_decode_det_near(&out[6], kBase, &m), KP_CAN_OK);
+  EXPECT_EQ(m.index, 1);
+  EXPECT_EQ(m.width_mm, 330);
+  kp_can_enemy e{};
+  ASSERT_EQ(kp_can_decode_enemy(&out[0], kBase, &e), KP_CAN_OK);
+  EXPECT_EQ(e.nearest_x_mm, 1400);
+  EXPECT_EQ(e.range_mm, static_cast<std::uint16_t>(std::lround(std::hypot(1400.0, 500.0))));
+  EXPECT_EQ(e.bearing_cdeg, static_cast<std::int16_t>(std::lround(std::atan2(-500.0, 1400.0) * 18000.0 / M_PI)));
+}
+
+TEST(CanEncoder, NoEnemyNoPoseAndDisabled) {
+  Detection pawn;
+  pawn.robot_x_mm = 700.0f;
+  pawn.robot_y_mm = -20.0f;
+  const FrameResult r = result_with({pawn}, false);
+  const CanEncoder enc{CanConfig{}};
+  std::vector<kp_can_frame> out(kMaxCanFramesPerFrame);
+  ASSERT_EQ(enc.encode_frame(r, CanFrameInfo{}, out), 4u);
+  kp_can_enemy e{};
+  ASSERT_EQ(kp_can_decode_enemy(&out[0], kBase, &e), KP_CAN_OK);
+  EXPECT_EQ(e.range_mm, 0xFFFF);
+  kp_can_det_pos d{};
+  ASSERT_EQ(kp_can_decode_det_pos(&out[2], kBase, &d), KP_CAN_OK);
+  EXPECT_EQ(d.x_mm, 700);  // robot frame without a pose
+  CanFrameInfo off;
+  off.enabled = false;
+  EXPECT_EQ(enc.encode_frame(r, off, out), 2u);
+}
+
+TEST(CanDbc, TheFileIsGeneratedFromTheHeader) {
+  std::ifstream in(std::string(KP_SOURCE_DIR) + "/include/kinect_perception_can.dbc");
+  ASSERT_TRUE(in);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  EXPECT_EQ(ss.str(), can_dbc_text()) << "regenerate with: kinect-perception can-dbc > include/kinect_perception_can.dbc";
+  // every signal of the table appears with its layout
+  for (const Row& r : kTable) {
+    const std::string sg = std::string(" SG_ ") + r.name + " : " + std::to_string(r.start) + "|" +
+                           std::to_string(r.length) + "@1" + (r.is_signed ? "-" : "+");
+    EXPECT_NE(ss.str().find(sg), std::string::npos) << sg;
+  }
+}
+
+TEST(CanLog, WriteAndParseRoundTrip) {
+  char buf[256] = {};
+  std::FILE* mem = fmemopen(buf, sizeof buf, "w");
+  ASSERT_NE(mem, nullptr);
+  CanLogWriter w(mem, "can0");
+  kp_can_frame f{0x20B, 8, {0xDE, 0xAD, 0xBE, 0xEF, 0, 1, 2, 3}};
+  ASSERT_TRUE(w.write(f, 1436509052.249713));
+  kp_can_frame g{0x208, 0, {}};
+  ASSERT_TRUE(w.write(g, 1.9999996));
+  std::fclose(mem);
+  const std::string text(buf);
+  EXPECT_EQ(text, "(1436509052.249713) can0 20B#DEADBEEF00010203\n(2.000000) can0 208#\n");
+  CanLogEntry e;
+  std::string err;
+  ASSERT_TRUE(parse_can_log_line("(1436509052.249713) can0 20B#DEADBEEF00010203", e, err)) << err;
+  EXPECT_EQ(e.interface_name, "can0");
+  EXPECT_EQ(e.frame.id, 0x20Bu);
+  EXPECT_EQ(e.frame.dlc, 8);
+  EXPECT_EQ(e.frame.data[3], 0xEF);
+  EXPECT_NEAR(e.time_s, 1436509052.249713, 1e-6);
+  for (const char* bad : {"", "1.0 can0 123#00", "(1.0) can0 12#00", "(1.0) can0 123#0", "(1.0) can0 123#G0",
+                          "(x) can0 123#00", "(1.0) can0 123##0011", "(1.0) can0 123#R", "(1.0) can0 123#001122334455667788"}) {
+    EXPECT_FALSE(parse_can_log_line(bad, e, err)) << bad;
+    EXPECT_FALSE(err.empty());
+  }
+}
+
+}  // namespace
+}  // namespace kp
