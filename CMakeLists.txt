@@ -43,6 +43,7 @@ add_library(kp_core STATIC
   src/scoring.cpp
   src/can_encoder.cpp
   src/can_log.cpp
+  src/can_input.cpp
 )
 target_include_directories(kp_core PUBLIC include)
 target_compile_options(kp_core PRIVATE ${KP_WARNINGS})

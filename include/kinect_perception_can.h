@@ -1,16 +1,17 @@
-/* kinect-perception CAN protocol, version 1: ids, signal layouts, encode and decode (plain C99, no dependencies).
+/* kinect-perception CAN protocol, version 1: ids, signal layouts, encode and decode (plain C99, no
+ * dependencies).
  *
- * Classic CAN, 11-bit identifiers = base id (default 0x200, configurable) + the offsets below; a lower id wins
- * arbitration, so the motion controller's commands come first, then status, the nearest enemy and detections.
- * All signals are little-endian (Intel byte order), as in kinect_perception_can.dbc, which a test keeps
- * identical to the signal table KP_CAN_SIGNALS below. Physical value = raw * factor + offset.
+ * Classic CAN, 11-bit identifiers = base id (default 0x200, configurable) + the offsets below; a lower id
+ * wins arbitration, so the motion controller's commands come first, then status, the nearest enemy and
+ * detections. All signals are little-endian (Intel byte order), as in kinect_perception_can.dbc, which a test
+ * keeps identical to the signal table KP_CAN_SIGNALS below. Physical value = raw * factor + offset.
  *
- * Per processed depth frame the firmware sends FRAME, then per detection DET_POS and DET_REL, and for an enemy
- * robot also DET_NEAR; ENEMY (the nearest enemy robot) and STATUS go out every cycle even without frames.
- * Timing: FRAME carries the time from capture to its own transmission (latency_100us), so the receiver gets
- * the capture time on its own clock as (receive time - latency). Poses from the motion controller are stamped
- * by the firmware on receipt (CAN latency is far below a frame); their mc_time_ms only orders them and
- * detects repeats.
+ * Per processed depth frame the firmware sends FRAME, then per detection DET_POS and DET_REL, and for an
+ * enemy robot also DET_NEAR; ENEMY (the nearest enemy robot) and STATUS go out every cycle even without
+ * frames. Timing: FRAME carries the time from capture to its own transmission (latency_100us), so the
+ * receiver gets the capture time on its own clock as (receive time - latency). Poses from the motion
+ * controller are stamped by the firmware on receipt (CAN latency is far below a frame); their mc_time_ms only
+ * orders them and detects repeats.
  */
 #ifndef KINECT_PERCEPTION_CAN_H
 #define KINECT_PERCEPTION_CAN_H
@@ -51,68 +52,68 @@ extern "C" {
 
 /* STATUS.sensor values. */
 #define KP_CAN_SENSOR_OK 0u
-#define KP_CAN_SENSOR_NONE 1u      /* no Kinect (unplugged, dead): reopening with back-off */
-#define KP_CAN_SENSOR_STALLED 2u   /* open, but no frame for longer than two periods */
-#define KP_CAN_SENSOR_END 3u       /* end of a replayed dump */
+#define KP_CAN_SENSOR_NONE 1u    /* no Kinect (unplugged, dead): reopening with back-off */
+#define KP_CAN_SENSOR_STALLED 2u /* open, but no frame for longer than two periods */
+#define KP_CAN_SENSOR_END 3u     /* end of a replayed dump */
 
 /* FRAME.flags and STATUS.flags bits. */
-#define KP_CAN_FLAG_POSE 0x01u       /* a pose was used: DET_POS holds field coordinates, else robot frame */
-#define KP_CAN_FLAG_FLOOR 0x02u      /* heights from the fitted floor (else the configured mount) */
-#define KP_CAN_FLAG_TRUNCATED 0x04u  /* more detections than sent */
-#define KP_CAN_FLAG_BLIND 0x08u      /* most of the view too close or without data */
-#define KP_CAN_FLAG_ENABLED 0x10u    /* detections are being sent */
-#define KP_CAN_FLAG_BUS_ERROR 0x20u  /* a CAN error frame (bus-off, error passive) since the last status */
+#define KP_CAN_FLAG_POSE 0x01u      /* a pose was used: DET_POS holds field coordinates, else robot frame */
+#define KP_CAN_FLAG_FLOOR 0x02u     /* heights from the fitted floor (else the configured mount) */
+#define KP_CAN_FLAG_TRUNCATED 0x04u /* more detections than sent */
+#define KP_CAN_FLAG_BLIND 0x08u     /* most of the view too close or without data */
+#define KP_CAN_FLAG_ENABLED 0x10u   /* detections are being sent */
+#define KP_CAN_FLAG_BUS_ERROR 0x20u /* a CAN error frame (bus-off, error passive) since the last status */
 
 /* One classic CAN frame. */
 typedef struct {
-  uint32_t id;     /* 11-bit identifier */
-  uint8_t dlc;     /* data length, 0..8 */
+  uint32_t id; /* 11-bit identifier */
+  uint8_t dlc; /* data length, 0..8 */
   uint8_t data[8];
 } kp_can_frame;
 
 /* The signal table: message offset, dlc, name, start bit, length, signed, factor, offset, min, max, unit. */
-#define KP_CAN_SIGNALS(X)                                                          \
-  X(COMMAND, 2, command, 0, 8, 0, 1, 0, 0, 3, "")                                  \
-  X(COMMAND, 2, argument, 8, 8, 0, 1, 0, 0, 255, "")                               \
-  X(POSE, 8, x, 0, 16, 1, 1, 0, -32768, 32767, "mm")                               \
-  X(POSE, 8, y, 16, 16, 1, 1, 0, -32768, 32767, "mm")                              \
-  X(POSE, 8, heading, 32, 16, 1, 0.0001, 0, -3.2768, 3.2767, "rad")                \
-  X(POSE, 8, mc_time, 48, 16, 0, 1, 0, 0, 65535, "ms")                             \
-  X(STATUS, 8, flags, 0, 8, 0, 1, 0, 0, 255, "")                                   \
-  X(STATUS, 8, sensor, 8, 4, 0, 1, 0, 0, 15, "")                                   \
-  X(STATUS, 8, rate, 12, 8, 0, 0.5, 0, 0, 127.5, "Hz")                             \
-  X(STATUS, 8, latency, 20, 12, 0, 0.1, 0, 0, 409.5, "ms")                         \
-  X(STATUS, 8, dropped_frames, 32, 8, 0, 1, 0, 0, 255, "")                         \
-  X(STATUS, 8, deadline_misses, 40, 8, 0, 1, 0, 0, 255, "")                        \
-  X(STATUS, 8, can_errors, 48, 8, 0, 1, 0, 0, 255, "")                             \
-  X(STATUS, 8, pitch, 56, 8, 1, 0.25, 0, -32, 31.75, "deg")                        \
-  X(ENEMY, 8, nearest_x, 0, 16, 1, 1, 0, -32768, 32767, "mm")                      \
-  X(ENEMY, 8, nearest_y, 16, 16, 1, 1, 0, -32768, 32767, "mm")                     \
-  X(ENEMY, 8, range, 32, 16, 0, 1, 0, 0, 65535, "mm")                              \
-  X(ENEMY, 8, bearing, 48, 16, 1, 0.01, 0, -327.68, 327.67, "deg")                 \
-  X(FRAME, 8, version, 0, 8, 0, 1, 0, 0, 255, "")                                  \
-  X(FRAME, 8, sequence, 8, 8, 0, 1, 0, 0, 255, "")                                 \
-  X(FRAME, 8, count, 16, 8, 0, 1, 0, 0, 255, "")                                   \
-  X(FRAME, 8, flags, 24, 8, 0, 1, 0, 0, 255, "")                                   \
-  X(FRAME, 8, latency, 32, 16, 0, 0.1, 0, 0, 6553.5, "ms")                         \
-  X(FRAME, 8, capture_time, 48, 16, 0, 1, 0, 0, 65535, "ms")                       \
-  X(DET_POS, 8, index, 0, 6, 0, 1, 0, 0, 63, "")                                   \
-  X(DET_POS, 8, sequence, 6, 2, 0, 1, 0, 0, 3, "")                                 \
-  X(DET_POS, 8, class, 8, 8, 0, 1, 0, 0, 5, "")                                    \
-  X(DET_POS, 8, x, 16, 16, 1, 1, 0, -32768, 32767, "mm")                           \
-  X(DET_POS, 8, y, 32, 16, 1, 1, 0, -32768, 32767, "mm")                           \
-  X(DET_POS, 8, height, 48, 16, 0, 1, 0, 0, 65535, "mm")                           \
-  X(DET_REL, 8, index, 0, 6, 0, 1, 0, 0, 63, "")                                   \
-  X(DET_REL, 8, sequence, 6, 2, 0, 1, 0, 0, 3, "")                                 \
-  X(DET_REL, 8, range, 8, 16, 0, 1, 0, 0, 65535, "mm")                             \
-  X(DET_REL, 8, bearing, 24, 16, 1, 0.01, 0, -327.68, 327.67, "deg")               \
-  X(DET_REL, 8, radius, 40, 8, 0, 1, 0, 0, 255, "mm")                              \
-  X(DET_REL, 8, fit_rms, 48, 8, 0, 0.25, 0, 0, 63.75, "mm")                        \
-  X(DET_REL, 8, pixels, 56, 8, 0, 64, 0, 0, 16320, "px")                           \
-  X(DET_NEAR, 7, index, 0, 6, 0, 1, 0, 0, 63, "")                                  \
-  X(DET_NEAR, 7, sequence, 6, 2, 0, 1, 0, 0, 3, "")                                \
-  X(DET_NEAR, 7, nearest_x, 8, 16, 1, 1, 0, -32768, 32767, "mm")                   \
-  X(DET_NEAR, 7, nearest_y, 24, 16, 1, 1, 0, -32768, 32767, "mm")                  \
+#define KP_CAN_SIGNALS(X)                                            \
+  X(COMMAND, 2, command, 0, 8, 0, 1, 0, 0, 3, "")                    \
+  X(COMMAND, 2, argument, 8, 8, 0, 1, 0, 0, 255, "")                 \
+  X(POSE, 8, x, 0, 16, 1, 1, 0, -32768, 32767, "mm")                 \
+  X(POSE, 8, y, 16, 16, 1, 1, 0, -32768, 32767, "mm")                \
+  X(POSE, 8, heading, 32, 16, 1, 0.0001, 0, -3.2768, 3.2767, "rad")  \
+  X(POSE, 8, mc_time, 48, 16, 0, 1, 0, 0, 65535, "ms")               \
+  X(STATUS, 8, flags, 0, 8, 0, 1, 0, 0, 255, "")                     \
+  X(STATUS, 8, sensor, 8, 4, 0, 1, 0, 0, 15, "")                     \
+  X(STATUS, 8, rate, 12, 8, 0, 0.5, 0, 0, 127.5, "Hz")               \
+  X(STATUS, 8, latency, 20, 12, 0, 0.1, 0, 0, 409.5, "ms")           \
+  X(STATUS, 8, dropped_frames, 32, 8, 0, 1, 0, 0, 255, "")           \
+  X(STATUS, 8, deadline_misses, 40, 8, 0, 1, 0, 0, 255, "")          \
+  X(STATUS, 8, can_errors, 48, 8, 0, 1, 0, 0, 255, "")               \
+  X(STATUS, 8, pitch, 56, 8, 1, 0.25, 0, -32, 31.75, "deg")          \
+  X(ENEMY, 8, nearest_x, 0, 16, 1, 1, 0, -32768, 32767, "mm")        \
+  X(ENEMY, 8, nearest_y, 16, 16, 1, 1, 0, -32768, 32767, "mm")       \
+  X(ENEMY, 8, range, 32, 16, 0, 1, 0, 0, 65535, "mm")                \
+  X(ENEMY, 8, bearing, 48, 16, 1, 0.01, 0, -327.68, 327.67, "deg")   \
+  X(FRAME, 8, version, 0, 8, 0, 1, 0, 0, 255, "")                    \
+  X(FRAME, 8, sequence, 8, 8, 0, 1, 0, 0, 255, "")                   \
+  X(FRAME, 8, count, 16, 8, 0, 1, 0, 0, 255, "")                     \
+  X(FRAME, 8, flags, 24, 8, 0, 1, 0, 0, 255, "")                     \
+  X(FRAME, 8, latency, 32, 16, 0, 0.1, 0, 0, 6553.5, "ms")           \
+  X(FRAME, 8, capture_time, 48, 16, 0, 1, 0, 0, 65535, "ms")         \
+  X(DET_POS, 8, index, 0, 6, 0, 1, 0, 0, 63, "")                     \
+  X(DET_POS, 8, sequence, 6, 2, 0, 1, 0, 0, 3, "")                   \
+  X(DET_POS, 8, class, 8, 8, 0, 1, 0, 0, 5, "")                      \
+  X(DET_POS, 8, x, 16, 16, 1, 1, 0, -32768, 32767, "mm")             \
+  X(DET_POS, 8, y, 32, 16, 1, 1, 0, -32768, 32767, "mm")             \
+  X(DET_POS, 8, height, 48, 16, 0, 1, 0, 0, 65535, "mm")             \
+  X(DET_REL, 8, index, 0, 6, 0, 1, 0, 0, 63, "")                     \
+  X(DET_REL, 8, sequence, 6, 2, 0, 1, 0, 0, 3, "")                   \
+  X(DET_REL, 8, range, 8, 16, 0, 1, 0, 0, 65535, "mm")               \
+  X(DET_REL, 8, bearing, 24, 16, 1, 0.01, 0, -327.68, 327.67, "deg") \
+  X(DET_REL, 8, radius, 40, 8, 0, 1, 0, 0, 255, "mm")                \
+  X(DET_REL, 8, fit_rms, 48, 8, 0, 0.25, 0, 0, 63.75, "mm")          \
+  X(DET_REL, 8, pixels, 56, 8, 0, 64, 0, 0, 16320, "px")             \
+  X(DET_NEAR, 7, index, 0, 6, 0, 1, 0, 0, 63, "")                    \
+  X(DET_NEAR, 7, sequence, 6, 2, 0, 1, 0, 0, 3, "")                  \
+  X(DET_NEAR, 7, nearest_x, 8, 16, 1, 1, 0, -32768, 32767, "mm")     \
+  X(DET_NEAR, 7, nearest_y, 24, 16, 1, 1, 0, -32768, 32767, "mm")    \
   X(DET_NEAR, 7, width, 40, 16, 0, 1, 0, 0, 65535, "mm")
 
 /* ---- decoded messages (integer fields in the units of their names) ---- */
@@ -130,13 +131,13 @@ typedef struct {
 } kp_can_pose;
 
 typedef struct {
-  uint8_t flags;           /* KP_CAN_FLAG_* */
-  uint8_t sensor;          /* KP_CAN_SENSOR_* (4 bits) */
-  uint8_t rate_half_hz;    /* processed frames per second, 0.5 Hz units */
-  uint16_t latency_100us;  /* capture -> last frame sent, last cycle, 0.1 ms units (12 bits, saturates) */
-  uint8_t dropped_frames;  /* frames lost or skipped, counter mod 256 */
-  uint8_t deadline_misses; /* cycles over budget, counter mod 256 */
-  uint8_t can_errors;      /* transmit drops and error frames, counter mod 256 */
+  uint8_t flags;            /* KP_CAN_FLAG_* */
+  uint8_t sensor;           /* KP_CAN_SENSOR_* (4 bits) */
+  uint8_t rate_half_hz;     /* processed frames per second, 0.5 Hz units */
+  uint16_t latency_100us;   /* capture -> last frame sent, last cycle, 0.1 ms units (12 bits, saturates) */
+  uint8_t dropped_frames;   /* frames lost or skipped, counter mod 256 */
+  uint8_t deadline_misses;  /* cycles over budget, counter mod 256 */
+  uint8_t can_errors;       /* transmit drops and error frames, counter mod 256 */
   int8_t pitch_quarter_deg; /* sensor pitch in use, 0.25 degree units (saturates at -32 / 31.75) */
 } kp_can_status;
 
@@ -168,11 +169,11 @@ typedef struct {
 typedef struct {
   uint8_t index;
   uint8_t sequence;
-  uint16_t range_mm;         /* robot origin -> centre, horizontal */
-  int16_t bearing_cdeg;      /* counter-clockwise from robot +x, 0.01 degree */
-  uint8_t radius_mm;         /* fitted socket radius, 0 for the robot */
+  uint16_t range_mm;          /* robot origin -> centre, horizontal */
+  int16_t bearing_cdeg;       /* counter-clockwise from robot +x, 0.01 degree */
+  uint8_t radius_mm;          /* fitted socket radius, 0 for the robot */
   uint8_t fit_rms_quarter_mm; /* circle fit residual, 0.25 mm (saturates) */
-  uint8_t pixels_64;         /* cluster size / 64 (saturates) */
+  uint8_t pixels_64;          /* cluster size / 64 (saturates) */
 } kp_can_det_rel;
 
 typedef struct {
@@ -180,7 +181,7 @@ typedef struct {
   uint8_t sequence;
   int16_t nearest_x_mm; /* robot frame */
   int16_t nearest_y_mm;
-  uint16_t width_mm;    /* footprint extent across the line of sight */
+  uint16_t width_mm; /* footprint extent across the line of sight */
 } kp_can_det_near;
 
 /* Decode results. */
@@ -196,7 +197,9 @@ static inline void kp_can_put16(uint8_t* d, uint16_t v) {
   d[0] = (uint8_t)(v & 0xFFu);
   d[1] = (uint8_t)(v >> 8);
 }
-static inline uint16_t kp_can_get16(const uint8_t* d) { return (uint16_t)(d[0] | ((uint16_t)d[1] << 8)); }
+static inline uint16_t kp_can_get16(const uint8_t* d) {
+  return (uint16_t)(d[0] | ((uint16_t)d[1] << 8));
+}
 
 static inline void kp_can_init(kp_can_frame* f, uint32_t base, uint32_t offset, uint8_t dlc) {
   uint8_t i;
@@ -340,7 +343,8 @@ static inline void kp_can_encode_det_pos(const kp_can_det_pos* m, uint32_t base,
 static inline int kp_can_decode_det_pos(const kp_can_frame* f, uint32_t base, kp_can_det_pos* m) {
   int r = kp_can_check(f, base, KP_CAN_DET_POS, 8);
   if (r != KP_CAN_OK) return r;
-  if ((f->data[0] & 0x3Fu) >= KP_CAN_MAX_DETECTIONS || f->data[1] > KP_CAN_CLASS_ROBOT) return KP_CAN_ERR_VALUE;
+  if ((f->data[0] & 0x3Fu) >= KP_CAN_MAX_DETECTIONS || f->data[1] > KP_CAN_CLASS_ROBOT)
+    return KP_CAN_ERR_VALUE;
   m->index = (uint8_t)(f->data[0] & 0x3Fu);
   m->sequence = (uint8_t)(f->data[0] >> 6);
   m->cls = f->data[1];

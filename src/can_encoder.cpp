@@ -1,11 +1,11 @@
 // CAN encoding of detections and status (protocol: include/kinect_perception_can.h), and its DBC text.
 #include "kp/can_encoder.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
 #include <numbers>
-
-#include <fmt/format.h>
 
 namespace kp {
 
@@ -24,7 +24,8 @@ std::uint8_t can_u8(double v) {
 
 CanEncoder::CanEncoder(const CanConfig& cfg)
     : base_(static_cast<std::uint32_t>(cfg.base_id) & 0x7FFu),
-      max_det_(static_cast<std::size_t>(std::clamp(cfg.max_detections, 0, static_cast<int>(KP_CAN_MAX_DETECTIONS)))) {}
+      max_det_(static_cast<std::size_t>(
+          std::clamp(cfg.max_detections, 0, static_cast<int>(KP_CAN_MAX_DETECTIONS)))) {}
 
 kp_can_enemy CanEncoder::enemy(const FrameResult& r) const {
   kp_can_enemy e{0, 0, 0xFFFFu, 0};
@@ -53,9 +54,10 @@ std::size_t CanEncoder::encode_frame(const FrameResult& r, const CanFrameInfo& i
   h.version = KP_CAN_PROTOCOL_VERSION;
   h.sequence = info.sequence;
   h.count = static_cast<std::uint8_t>(count);
-  h.flags = static_cast<std::uint8_t>((r.pose ? KP_CAN_FLAG_POSE : 0u) | (r.floor.fitted ? KP_CAN_FLAG_FLOOR : 0u) |
-                                      (count < r.count ? KP_CAN_FLAG_TRUNCATED : 0u) |
-                                      (info.blind ? KP_CAN_FLAG_BLIND : 0u) | (info.enabled ? KP_CAN_FLAG_ENABLED : 0u));
+  h.flags = static_cast<std::uint8_t>(
+      (r.pose ? KP_CAN_FLAG_POSE : 0u) | (r.floor.fitted ? KP_CAN_FLAG_FLOOR : 0u) |
+      (count < r.count ? KP_CAN_FLAG_TRUNCATED : 0u) | (info.blind ? KP_CAN_FLAG_BLIND : 0u) |
+      (info.enabled ? KP_CAN_FLAG_ENABLED : 0u));
   h.latency_100us = info.latency_100us;
   h.capture_ms = info.capture_ms;
   kp_can_encode_frame_header(&h, base_, &out[n++]);
@@ -116,7 +118,9 @@ struct SignalRow {
 constexpr SignalRow kRows[] = {KP_CAN_SIGNALS(KP_ROW)};
 #undef KP_ROW
 
-std::string number(double v) { return fmt::format("{}", v); }
+std::string number(double v) {
+  return fmt::format("{}", v);
+}
 
 }  // namespace
 
@@ -138,15 +142,16 @@ std::string can_dbc_text(std::uint32_t base) {
                      number(r.max), r.unit, in ? "PERCEPTION" : "MOTION_CONTROLLER");
   }
   s += "\nBA_DEF_ BO_ \"GenMsgCycleTime\" INT 0 65535;\nBA_DEF_DEF_ \"GenMsgCycleTime\" 0;\n";
-  s += fmt::format("BA_ \"GenMsgCycleTime\" BO_ {} 33;\nBA_ \"GenMsgCycleTime\" BO_ {} 33;\n", base + KP_CAN_STATUS,
-                   base + KP_CAN_ENEMY);
+  s += fmt::format("BA_ \"GenMsgCycleTime\" BO_ {} 33;\nBA_ \"GenMsgCycleTime\" BO_ {} 33;\n",
+                   base + KP_CAN_STATUS, base + KP_CAN_ENEMY);
   s += fmt::format(
       "\nVAL_ {} class 0 \"pawn\" 1 \"two_pawns\" 2 \"king\" 3 \"king_on_pawn\" 4 \"king_on_two_pawns\" "
       "5 \"robot\" ;\n",
       base + KP_CAN_DET_POS);
   s += fmt::format("VAL_ {} command 0 \"disable\" 1 \"enable\" 2 \"reset_counters\" 3 \"identify\" ;\n",
                    base + KP_CAN_COMMAND);
-  s += fmt::format("VAL_ {} sensor 0 \"ok\" 1 \"none\" 2 \"stalled\" 3 \"end_of_dump\" ;\n", base + KP_CAN_STATUS);
+  s += fmt::format("VAL_ {} sensor 0 \"ok\" 1 \"none\" 2 \"stalled\" 3 \"end_of_dump\" ;\n",
+                   base + KP_CAN_STATUS);
   return s;
 }
 

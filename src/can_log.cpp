@@ -1,9 +1,9 @@
 // candump -L log writer and parser (can-utils log format, classic CAN frames).
 #include "kp/can_log.hpp"
 
-#include <cstdlib>
-
 #include <fmt/format.h>
+
+#include <cstdlib>
 
 namespace kp {
 
@@ -13,8 +13,8 @@ bool CanLogWriter::write(const kp_can_frame& f, double time_s) {
   data[2 * (f.dlc > 8 ? 8 : f.dlc)] = '\0';
   const auto secs = static_cast<long long>(time_s);
   const auto usecs = static_cast<long long>((time_s - static_cast<double>(secs)) * 1e6 + 0.5);
-  return std::fprintf(out_, "(%lld.%06lld) %s %03X#%s\n", secs + usecs / 1000000, usecs % 1000000, iface_.c_str(),
-                      static_cast<unsigned>(f.id & 0x7FFu), data) > 0;
+  return std::fprintf(out_, "(%lld.%06lld) %s %03X#%s\n", secs + usecs / 1000000, usecs % 1000000,
+                      iface_.c_str(), static_cast<unsigned>(f.id & 0x7FFu), data) > 0;
 }
 
 namespace {

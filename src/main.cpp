@@ -10,9 +10,11 @@
 #include <optional>
 #include <random>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "kp/can_encoder.hpp"
+#include "kp/can_input.hpp"
 #include "kp/can_log.hpp"
 #include "kp/config.hpp"
 #include "kp/dump_reader.hpp"
@@ -37,7 +39,36 @@ struct ReplayArgs {
   bool debug = false;
   bool summary = false;
   std::string can_log;
+  std::string can_in;
 };
+
+// Reads a candump -L log; false with a message naming the line on the first malformed one.
+bool read_can_log(const std::string& path, std::vector<kp::CanLogEntry>& out, std::string& error) {
+  std::FILE* f = std::fopen(path.c_str(), "r");
+  if (!f) {
+    error = fmt::format("cannot open {}", path);
+    return false;
+  }
+  char buf[512];
+  int line = 0;
+  bool ok = true;
+  while (ok && std::fgets(buf, sizeof buf, f)) {
+    ++line;
+    std::string_view l(buf);
+    while (!l.empty() && (l.back() == '\n' || l.back() == '\r')) l.remove_suffix(1);
+    if (l.empty()) continue;
+    kp::CanLogEntry e;
+    std::string why;
+    if (!kp::parse_can_log_line(l, e, why)) {
+      error = fmt::format("{}:{}: {}", path, line, why);
+      ok = false;
+    } else {
+      out.push_back(e);
+    }
+  }
+  std::fclose(f);
+  return ok;
+}
 
 // One human-readable line per frame, for the demo and for watching a replay.
 void print_summary(std::uint32_t frame, const kp::FrameResult& r) {
@@ -73,6 +104,13 @@ int run_replay(const ReplayArgs& a) {
     fmt::print(stderr, "kinect-perception: {}\n", err);
     return kExitArgs;
   }
+  std::vector<kp::CanLogEntry> can_in;
+  if (!a.can_in.empty() && !read_can_log(a.can_in, can_in, err)) {
+    fmt::print(stderr, "kinect-perception: --can-in: {}\n", err);
+    return kExitArgs;
+  }
+  kp::CanInput can_input(static_cast<std::uint32_t>(cfg.can.base_id), kp::PoseInputConfig{});
+  std::size_t can_next = 0;
   kp::DumpReader dump;
   if (!dump.open(a.dump_dir, err)) {
     fmt::print(stderr, "kinect-perception: {}\n", err);
@@ -119,8 +157,16 @@ int run_replay(const ReplayArgs& a) {
       kp::append_error_json(line, frame, e.device_timestamp, err);
       ++failed;
     } else {
-      const std::optional<kp::Pose2D> pose =
-          fixed_pose ? fixed_pose : (a.pose_log.empty() ? std::nullopt : log.at(t));
+      // poses from the motion controller's CAN log: every frame received up to this capture time
+      const auto capture_us = static_cast<std::int64_t>(std::llround(e.host_time_s * 1e6));
+      while (can_next < can_in.size() && can_in[can_next].time_s <= e.host_time_s) {
+        can_input.feed(can_in[can_next].frame,
+                       static_cast<std::int64_t>(std::llround(can_in[can_next].time_s * 1e6)));
+        ++can_next;
+      }
+      std::optional<kp::Pose2D> pose = fixed_pose;
+      if (!a.pose_log.empty()) pose = log.at(t);
+      if (!a.can_in.empty()) pose = can_input.pose_at(capture_us);
       const kp::FrameResult& r = pipeline.process(raw.data(), e.device_timestamp, pose);
       if (!r.floor.fitted) {
         ++fallbacks;
@@ -263,7 +309,11 @@ int main(int argc, char** argv) {
       replay->add_option("--pose", ra.pose, "fixed robot pose X_MM,Y_MM,HEADING_DEG (field frame)");
   CLI::Option* plog = replay->add_option("--pose-log", ra.pose_log,
                                          "CSV device_timestamp,x_mm,y_mm,heading_deg, interpolated");
+  CLI::Option* cin = replay->add_option(
+      "--can-in", ra.can_in, "take poses (and commands) from a candump -L log of the motion controller");
   pose->excludes(plog);
+  pose->excludes(cin);
+  plog->excludes(cin);
   replay->add_option("--out", ra.out, "output file (default: standard output)");
   replay->add_option("--can-log", ra.can_log,
                      "also write the CAN frames the robot would send, as a candump -L log");

@@ -1,4 +1,5 @@
-/* Compiles the protocol header as a microcontroller would (C99, warnings as errors) and checks round trips. */
+/* Compiles the protocol header as a microcontroller would (C99, warnings as errors) and checks round trips.
+ */
 #include "kinect_perception_can.h"
 
 static int check_all(void) {
@@ -20,7 +21,11 @@ static int check_all(void) {
 }
 
 #ifdef KP_CAN_HOSTED
-int main(void) { return check_all(); }
+int main(void) {
+  return check_all();
+}
 #else
-int kp_can_c99_check(void) { return check_all(); }
+int kp_can_c99_check(void) {
+  return check_all();
+}
 #endif

@@ -1,15 +1,16 @@
-// Unit tests of the CAN protocol: round trips, limits and rounding, malformed frames, the signal table against the
-// encoders, the DBC file against the table, the candump log format.
+// Unit tests of the CAN protocol: round trips, limits and rounding, malformed frames, the signal table
+// against the encoders, the DBC file against the table, the candump log format.
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <fstream>
 #include <sstream>
 #include <string>
 #include <vector>
 
-#include <gtest/gtest.h>
-
 #include "kinect_perception_can.h"
 #include "kp/can_encoder.hpp"
+#include "kp/can_input.hpp"
 #include "kp/can_log.hpp"
 
 namespace kp {
@@ -244,7 +245,8 @@ TEST(CanEncoder, FramesInPriorityOrderWithEnemyAndTruncation) {
   ASSERT_EQ(kp_can_decode_enemy(&out[0], kBase, &e), KP_CAN_OK);
   EXPECT_EQ(e.nearest_x_mm, 1400);
   EXPECT_EQ(e.range_mm, static_cast<std::uint16_t>(std::lround(std::hypot(1400.0, 500.0))));
-  EXPECT_EQ(e.bearing_cdeg, static_cast<std::int16_t>(std::lround(std::atan2(-500.0, 1400.0) * 18000.0 / M_PI)));
+  EXPECT_EQ(e.bearing_cdeg,
+            static_cast<std::int16_t>(std::lround(std::atan2(-500.0, 1400.0) * 18000.0 / M_PI)));
 }
 
 TEST(CanEncoder, NoEnemyNoPoseAndDisabled) {
@@ -271,7 +273,8 @@ TEST(CanDbc, TheFileIsGeneratedFromTheHeader) {
   ASSERT_TRUE(in);
   std::stringstream ss;
   ss << in.rdbuf();
-  EXPECT_EQ(ss.str(), can_dbc_text()) << "regenerate with: kinect-perception can-dbc > include/kinect_perception_can.dbc";
+  EXPECT_EQ(ss.str(), can_dbc_text())
+      << "regenerate with: kinect-perception can-dbc > include/kinect_perception_can.dbc";
   // every signal of the table appears with its layout
   for (const Row& r : kTable) {
     const std::string sg = std::string(" SG_ ") + r.name + " : " + std::to_string(r.start) + "|" +
@@ -300,11 +303,75 @@ TEST(CanLog, WriteAndParseRoundTrip) {
   EXPECT_EQ(e.frame.dlc, 8);
   EXPECT_EQ(e.frame.data[3], 0xEF);
   EXPECT_NEAR(e.time_s, 1436509052.249713, 1e-6);
-  for (const char* bad : {"", "1.0 can0 123#00", "(1.0) can0 12#00", "(1.0) can0 123#0", "(1.0) can0 123#G0",
-                          "(x) can0 123#00", "(1.0) can0 123##0011", "(1.0) can0 123#R", "(1.0) can0 123#001122334455667788"}) {
+  for (const char* bad :
+       {"", "1.0 can0 123#00", "(1.0) can0 12#00", "(1.0) can0 123#0", "(1.0) can0 123#G0", "(x) can0 123#00",
+        "(1.0) can0 123##0011", "(1.0) can0 123#R", "(1.0) can0 123#001122334455667788"}) {
     EXPECT_FALSE(parse_can_log_line(bad, e, err)) << bad;
     EXPECT_FALSE(err.empty());
   }
+}
+
+}  // namespace
+}  // namespace kp
+
+namespace kp {
+namespace {
+
+kp_can_frame pose_frame(int x, int y, double heading_rad, int mc_ms) {
+  kp_can_pose p{static_cast<std::int16_t>(x), static_cast<std::int16_t>(y),
+                static_cast<std::int16_t>(std::lround(heading_rad * 1e4)), static_cast<std::uint16_t>(mc_ms)};
+  kp_can_frame f;
+  kp_can_encode_pose(&p, kBase, &f);
+  return f;
+}
+
+TEST(CanInput, PosesAreInterpolatedToCaptureTimes) {
+  CanInput in(kBase, PoseInputConfig{});
+  EXPECT_FALSE(in.pose_at(0).has_value());
+  EXPECT_EQ(in.feed(pose_frame(1000, 500, 3.1, 10), 1000000), CanInput::Kind::kPose);
+  EXPECT_EQ(in.feed(pose_frame(1100, 700, -3.1, 30), 1020000), CanInput::Kind::kPose);
+  const auto mid = in.pose_at(1010000);
+  ASSERT_TRUE(mid);
+  EXPECT_NEAR(mid->x_mm, 1050, 1e-3);
+  EXPECT_NEAR(mid->y_mm, 600, 1e-3);
+  EXPECT_NEAR(std::fabs(std::remainder(mid->heading_rad, 2 * M_PI)), M_PI, 1e-3);  // through pi, not 0
+  EXPECT_NEAR(in.pose_at(1050000)->x_mm, 1100, 1e-3);  // held 30 ms beyond the newest
+  EXPECT_FALSE(in.pose_at(1100000).has_value());       // 80 ms beyond: stale
+  EXPECT_EQ(in.feed(pose_frame(1100, 700, -3.1, 30), 1030000), CanInput::Kind::kIgnored);  // same mc_time
+  EXPECT_EQ(in.stats().duplicates, 1u);
+  for (int k = 0; k < 100; ++k) in.feed(pose_frame(k, 0, 0, 100 + k), 2000000 + 10000ll * k);  // ring wraps
+  EXPECT_NEAR(in.pose_at(2000000 + 10000ll * 98 + 5000)->x_mm, 98.5, 1e-3);
+  EXPECT_NEAR(in.pose_at(0).value_or(Pose2D{-1, -1, 0}).x_mm, -1, 1e-3);  // older than the history: none
+}
+
+TEST(CanInput, CommandsMalformedAndForeignFrames) {
+  CanInput in(kBase, PoseInputConfig{});
+  kp_can_frame f;
+  kp_can_command c{KP_CAN_CMD_DISABLE, 0};
+  kp_can_encode_command(&c, kBase, &f);
+  EXPECT_EQ(in.feed(f, 0), CanInput::Kind::kCommand);
+  EXPECT_FALSE(in.enabled());
+  c = {KP_CAN_CMD_RESET_COUNTERS, 0};
+  kp_can_encode_command(&c, kBase, &f);
+  in.feed(f, 0);
+  EXPECT_TRUE(in.take_reset_request());
+  EXPECT_FALSE(in.take_reset_request());
+  c = {KP_CAN_CMD_IDENTIFY, 2};
+  kp_can_encode_command(&c, kBase, &f);
+  in.feed(f, 5000000);
+  EXPECT_EQ(in.identify_until_us(), 7000000);
+  kp_can_frame bad = pose_frame(0, 0, 0, 1);
+  bad.dlc = 6;
+  EXPECT_EQ(in.feed(bad, 0), CanInput::Kind::kMalformed);
+  bad = pose_frame(0, 0, 0, 1);
+  kp_can_put16(bad.data + 4, 32000);  // heading beyond pi
+  EXPECT_EQ(in.feed(bad, 0), CanInput::Kind::kMalformed);
+  kp_can_frame other{0x123, 8, {}};
+  EXPECT_EQ(in.feed(other, 0), CanInput::Kind::kIgnored);
+  EXPECT_EQ(in.stats().malformed, 2u);
+  EXPECT_EQ(in.stats().foreign, 1u);
+  EXPECT_EQ(in.stats().commands, 3u);
+  EXPECT_FALSE(in.pose_at(0).has_value());  // malformed poses were not taken
 }
 
 }  // namespace

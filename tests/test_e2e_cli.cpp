@@ -9,6 +9,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <vector>
 
 namespace {
 
@@ -100,6 +101,28 @@ TEST_F(Cli, PoseLogIsInterpolatedToFrames) {
     ++kings;
   }
   EXPECT_EQ(kings, 4);
+}
+
+TEST_F(Cli, PosesFromACanLogMoveTheFieldFrameOutput) {
+  // POSE frames (id 0x201) as the motion controller sends them: (1500, 150, 90 deg), then 100 mm further in x
+  const fs::path log = dir_ / "poses.log";
+  std::ofstream(log) << "(1699999999.990000) can0 201#DC059600593D0A00\n"
+                     << "(1700000000.050000) can0 201#40069600593D0B00\n"
+                     << "(1700000000.051000) can0 123#00\n";  // someone else's frame: ignored
+  const Result r = run("replay " + (dir_ / "demo").string() + " --can-in " + log.string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  const std::string key = "\"class\": \"king\", \"x_mm\": ";
+  std::vector<double> xs;
+  for (std::size_t pos = r.output.find(key); pos != std::string::npos; pos = r.output.find(key, pos + 1))
+    xs.push_back(std::strtod(r.output.c_str() + pos + key.size(), nullptr));
+  ASSERT_EQ(xs.size(), 4u);
+  EXPECT_NEAR(xs[0], 1300.0, 15.0);         // frame 0 at t = 0: the first pose
+  EXPECT_NEAR(xs[3] - xs[0], 100.0, 15.0);  // frames after 50 ms: the second pose, 100 mm further
+  const fs::path bad = dir_ / "bad.log";
+  std::ofstream(bad) << "(1.0) can0 201#00112\n";
+  const Result b = run("replay " + (dir_ / "demo").string() + " --can-in " + bad.string());
+  EXPECT_EQ(b.status, 2);
+  EXPECT_NE(b.output.find("bad.log:1:"), std::string::npos) << b.output;
 }
 
 TEST_F(Cli, BadArgumentsAndConfigExit2WithTheKeyAndRange) {
