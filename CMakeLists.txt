@@ -44,10 +44,13 @@ add_library(kp_core STATIC
   src/can_encoder.cpp
   src/can_log.cpp
   src/can_input.cpp
+  src/freenect_source.cpp
+  src/run_loop.cpp
 )
 target_include_directories(kp_core PUBLIC include)
 target_compile_options(kp_core PRIVATE ${KP_WARNINGS})
-target_link_libraries(kp_core PUBLIC Eigen3::Eigen fmt::fmt tomlplusplus::tomlplusplus)
+find_package(Threads REQUIRED)
+target_link_libraries(kp_core PUBLIC Eigen3::Eigen fmt::fmt tomlplusplus::tomlplusplus PkgConfig::FREENECT Threads::Threads ${CMAKE_DL_LIBS})
 
 add_executable(kinect-perception src/main.cpp)
 target_compile_options(kinect-perception PRIVATE ${KP_WARNINGS})

@@ -1,4 +1,5 @@
-// Incoming CAN: pose history stamped on receipt and interpolated to capture times; commands; malformed counted.
+// Incoming CAN: pose history stamped on receipt and interpolated to capture times; commands; malformed
+// counted.
 #include "kp/can_input.hpp"
 
 #include <cmath>
@@ -21,7 +22,8 @@ CanInput::Kind CanInput::feed(const kp_can_frame& f, std::int64_t receive_us) {
       }
       if (receive_us < last.t_us) receive_us = last.t_us;  // receive times never go backwards
     }
-    ring_[head_] = {receive_us, {static_cast<float>(p.x_mm), static_cast<float>(p.y_mm), p.heading_e4rad * 1e-4f},
+    ring_[head_] = {receive_us,
+                    {static_cast<float>(p.x_mm), static_cast<float>(p.y_mm), p.heading_e4rad * 1e-4f},
                     p.mc_time_ms};
     head_ = (head_ + 1) % kHistory;
     if (count_ < kHistory) ++count_;
@@ -36,13 +38,20 @@ CanInput::Kind CanInput::feed(const kp_can_frame& f, std::int64_t receive_us) {
     }
     ++stats_.commands;
     switch (c.command) {
-      case KP_CAN_CMD_DISABLE: enabled_ = false; break;
-      case KP_CAN_CMD_ENABLE: enabled_ = true; break;
-      case KP_CAN_CMD_RESET_COUNTERS: reset_requested_ = true; break;
+      case KP_CAN_CMD_DISABLE:
+        enabled_ = false;
+        break;
+      case KP_CAN_CMD_ENABLE:
+        enabled_ = true;
+        break;
+      case KP_CAN_CMD_RESET_COUNTERS:
+        reset_requested_ = true;
+        break;
       case KP_CAN_CMD_IDENTIFY:
         identify_until_us_ = receive_us + 1000000ll * (c.argument ? c.argument : 3);
         break;
-      default: break;
+      default:
+        break;
     }
     return Kind::kCommand;
   }
@@ -61,13 +70,17 @@ std::optional<Pose2D> CanInput::pose_at(std::int64_t capture_us) const {
       return std::nullopt;
     return newest.pose;
   }
-  if (capture_us <= at(0).t_us) return at(0).t_us - capture_us <= cfg_.max_age_us ? std::optional(at(0).pose) : std::nullopt;
+  if (capture_us <= at(0).t_us)
+    return at(0).t_us - capture_us <= cfg_.max_age_us ? std::optional(at(0).pose) : std::nullopt;
   std::size_t k = count_ - 1;
   while (k > 0 && at(k - 1).t_us > capture_us) --k;
   const Stamped& a = at(k - 1);
   const Stamped& b = at(k);
-  const double f = b.t_us == a.t_us ? 1.0 : static_cast<double>(capture_us - a.t_us) / static_cast<double>(b.t_us - a.t_us);
-  const double dh = std::remainder(static_cast<double>(b.pose.heading_rad - a.pose.heading_rad), 2.0 * std::numbers::pi);
+  const double f = b.t_us == a.t_us
+                       ? 1.0
+                       : static_cast<double>(capture_us - a.t_us) / static_cast<double>(b.t_us - a.t_us);
+  const double dh =
+      std::remainder(static_cast<double>(b.pose.heading_rad - a.pose.heading_rad), 2.0 * std::numbers::pi);
   return Pose2D{static_cast<float>(a.pose.x_mm + f * (b.pose.x_mm - a.pose.x_mm)),
                 static_cast<float>(a.pose.y_mm + f * (b.pose.y_mm - a.pose.y_mm)),
                 static_cast<float>(a.pose.heading_rad + f * dh)};

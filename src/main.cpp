@@ -22,6 +22,7 @@
 #include "kp/json_output.hpp"
 #include "kp/pipeline.hpp"
 #include "kp/pose_log.hpp"
+#include "kp/run_loop.hpp"
 #include "kp/scene_render.hpp"
 
 namespace {
@@ -321,6 +322,18 @@ int main(int argc, char** argv) {
   replay->add_flag("--debug", ra.debug,
                    "add every cluster of at least classify.min_pixels with why it was kept or dropped");
 
+  kp::RunOptions ro;
+  CLI::App* run =
+      app.add_subcommand("run", "Run on the robot: libfreenect (or fakenect with FAKENECT_PATH), 30 Hz loop");
+  run->add_option("--config", ro.config, "TOML configuration file");
+  run->add_option("--pose", ro.pose, "fixed robot pose X_MM,Y_MM,HEADING_DEG (field frame)");
+  run->add_option("--out", ro.out, "write JSON Lines of every processed frame");
+  run->add_option("--can-log", ro.can_log, "write every CAN frame sent, as a candump -L log");
+  run->add_flag("--summary", ro.summary, "print one line per frame on standard error");
+  run->add_option("--max-frames", ro.max_frames, "stop after this many frames")
+      ->check(CLI::NonNegativeNumber);
+  run->add_option("--rate", ro.rate_hz, "loop and status rate (Hz)")->check(CLI::Range(1.0, 100.0));
+
   SimulateArgs sa;
   CLI::App* simulate = app.add_subcommand("simulate", "Render a synthetic scene set into a fakenect dump");
   simulate->add_option("--scene-set", sa.scene_set, "scene set name (demo)");
@@ -347,6 +360,7 @@ int main(int argc, char** argv) {
     return kExitArgs;
   }
   if (*replay) return run_replay(ra);
+  if (*run) return kp::run_live(ro);
   if (*simulate) return run_simulate(sa);
   if (*config) return run_config(check);
   if (*dbc) {

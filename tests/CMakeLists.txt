@@ -31,6 +31,7 @@ list(JOIN CMAKE_CROSSCOMPILING_EMULATOR " " KP_EMULATOR)
 target_compile_definitions(kp_e2e_tests PRIVATE
   KP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   KP_EMULATOR="${KP_EMULATOR}"
+  KP_FAKENECT_DIR="/usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/fakenect"
   KP_BINARY="$<TARGET_FILE:kinect-perception>"
   KP_REAL_KINECT_DIR="${PROJECT_SOURCE_DIR}/../shared/data/real-kinect")
 add_dependencies(kp_e2e_tests kinect-perception)

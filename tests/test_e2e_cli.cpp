@@ -20,9 +20,9 @@ struct Result {
   std::string output;  // stdout and stderr
 };
 
-Result run(const std::string& args) {
+Result run(const std::string& args, const std::string& env = "") {
   Result r;
-  const std::string cmd = std::string(KP_EMULATOR) + " " + KP_BINARY + " " + args + " 2>&1";
+  const std::string cmd = env + " " + std::string(KP_EMULATOR) + " " + KP_BINARY + " " + args + " 2>&1";
   std::FILE* p = ::popen(cmd.c_str(), "r");
   if (!p) return r;
   char buf[4096];
@@ -123,6 +123,35 @@ TEST_F(Cli, PosesFromACanLogMoveTheFieldFrameOutput) {
   const Result b = run("replay " + (dir_ / "demo").string() + " --can-in " + bad.string());
   EXPECT_EQ(b.status, 2);
   EXPECT_NE(b.output.find("bad.log:1:"), std::string::npos) << b.output;
+}
+
+// The run loop through the real libfreenect API, replaying the dump with fakenect (how CI tests this source).
+TEST_F(Cli, RunReplaysADumpThroughFakenectToTheEnd) {
+  const fs::path out = dir_ / "run.jsonl", can = dir_ / "run.log";
+  const std::string env = "FAKENECT_PATH=" + (dir_ / "demo").string() + " LD_LIBRARY_PATH=" KP_FAKENECT_DIR;
+  const Result r = run("run --pose 1500,150,90 --out " + out.string() + " --can-log " + can.string(), env);
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("end of dump: 4 frames processed, 4 delivered, 0 skipped, 0 dropped"),
+            std::string::npos)
+      << r.output;
+  const std::string j = slurp(out);
+  EXPECT_EQ(count(j, "\n"), 4u);
+  EXPECT_EQ(count(j, "\"class\": \"pawn\""), 4u * 3u);  // the same elements as the replay finds
+  EXPECT_EQ(count(j, "\"class\": \"king_on_pawn\""), 4u);
+  const std::string c = slurp(can);
+  EXPECT_EQ(count(c, " can0 20A#01"), 4u);  // one FRAME header (version 1) per frame
+  EXPECT_GE(count(c, " can0 208#"), 1u);    // and status messages
+}
+
+// No Kinect on this machine: the loop keeps publishing its status (sensor = none) at 30 Hz and stops cleanly.
+TEST_F(Cli, RunWithoutAKinectKeepsPublishingStatus) {
+  const fs::path can = dir_ / "nodev.log";
+  const Result r = run("run --can-log " + can.string(), "timeout --preserve-status -s TERM 2");
+  EXPECT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("no Kinect"), std::string::npos) << r.output;
+  const std::string c = slurp(can);
+  EXPECT_GE(count(c, " can0 208#1001"), 20u);  // STATUS, flags "enabled", sensor 1 = none
+  EXPECT_EQ(count(c, " can0 20A#"), 0u);       // and no frames
 }
 
 TEST_F(Cli, BadArgumentsAndConfigExit2WithTheKeyAndRange) {

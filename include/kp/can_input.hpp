@@ -12,8 +12,8 @@ namespace kp {
 
 /// Pose handling parameters.
 struct PoseInputConfig {
-  std::int64_t max_age_us = 300000;          ///< a pose older than this at capture time is stale: none is used
-  std::int64_t max_extrapolation_us = 60000; ///< beyond the newest pose, hold it at most this long
+  std::int64_t max_age_us = 300000;  ///< a pose older than this at capture time is stale: none is used
+  std::int64_t max_extrapolation_us = 60000;  ///< beyond the newest pose, hold it at most this long
 };
 
 /// Counters of the input side.

@@ -1,0 +1,91 @@
+// Depth source on libfreenect's async API (live Kinect, or fakenect replaying a dump through the same API).
+#pragma once
+
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "kp/types.hpp"
+
+namespace kp {
+
+/// What the capture side is doing.
+enum class SensorState : std::uint8_t {
+  kOk = 0,       ///< streaming
+  kNoSensor = 1, ///< no Kinect (unplugged, dead, busy): reopening with back-off
+  kStalled = 2,  ///< open, but frames stopped
+  kEnd = 3,      ///< fakenect reached the end of its dump
+};
+
+/// One delivered frame (points into the source's buffers until the next take()).
+struct SourceFrame {
+  const std::uint16_t* raw = nullptr;  ///< 640 x 480 raw 11-bit disparity
+  std::uint32_t device_timestamp = 0;  ///< Kinect timestamp (60 MHz ticks)
+  std::int64_t arrival_us = 0;         ///< steady clock when the frame arrived (us)
+  std::uint32_t skipped = 0;           ///< frames that arrived since the last take() and were overwritten
+};
+
+/// Counters of the capture side.
+struct SourceStats {
+  std::uint64_t frames = 0;           ///< frames delivered by libfreenect
+  std::uint64_t skipped = 0;          ///< overwritten before processing (processing fell behind)
+  std::uint64_t dropped = 0;          ///< missing frames seen as device-timestamp gaps
+  std::uint64_t reopens = 0;          ///< successful reopen after loss of the device
+  float accel_pitch_deg = 0.0f;       ///< pitch from the accelerometer (degrees, + = looking down)
+  bool accel_zero = false;            ///< accelerometer reads all zeros (1473 / Kinect for Windows without firmware)
+  bool accel_valid = false;           ///< accel_pitch_deg holds a reading
+};
+
+/// Captures on its own thread (every libfreenect call stays on it); the newest frame wins.
+class FreenectSource {
+ public:
+  FreenectSource();
+  ~FreenectSource();
+  FreenectSource(const FreenectSource&) = delete;
+  FreenectSource& operator=(const FreenectSource&) = delete;
+
+  /// Starts the capture thread (it opens the device, with back-off while there is none).
+  void start();
+  /// Stops and joins the capture thread.
+  void stop();
+
+  /// Waits until a new frame arrives or until deadline_us (steady clock); true with the frame if one did.
+  bool take(SourceFrame& out, std::int64_t deadline_us);
+
+  SensorState state() const { return state_.load(); }
+  SourceStats stats() const;
+  /// Sets the LED to blinking green until the given time (us), e.g. for IDENTIFY.
+  void identify_until(std::int64_t until_us) { identify_until_us_.store(until_us); }
+
+  /// True when FAKENECT_PATH is set: the end of events is the end of a dump, not an unplug.
+  static bool replaying_dump();
+
+  static std::int64_t now_us();
+
+ private:
+  void run();
+  void on_depth(void* buffer, std::uint32_t timestamp);
+
+  std::vector<std::uint16_t> buffers_[3];
+  int writing_ = 0, ready_ = 1, reading_ = 2;  ///< libfreenect's, the newest complete, the processor's
+  bool fresh_ = false;
+  std::uint32_t ready_ts_ = 0;
+  std::int64_t ready_arrival_us_ = 0;
+  std::uint32_t pending_skips_ = 0;
+  mutable std::mutex mu_;
+  std::condition_variable cv_;
+  std::thread thread_;
+  std::atomic<bool> running_{false};
+  std::atomic<SensorState> state_{SensorState::kNoSensor};
+  std::atomic<std::int64_t> identify_until_us_{0};
+  SourceStats stats_;
+  bool have_last_ts_ = false;
+  std::uint32_t last_ts_ = 0;
+  void* dev_ = nullptr;  ///< freenect_device*, capture thread only
+};
+
+}  // namespace kp

@@ -1,0 +1,22 @@
+// `kinect-perception run`: the fixed-rate loop on the robot (libfreenect source, pipeline, outputs, status).
+#pragma once
+
+#include <string>
+
+namespace kp {
+
+/// Options of the run subcommand.
+struct RunOptions {
+  std::string config;    ///< TOML file ("" = defaults)
+  std::string pose;      ///< fixed pose X_MM,Y_MM,HEADING_DEG ("" = none)
+  std::string out;       ///< JSON Lines file ("" = none)
+  std::string can_log;   ///< candump -L file of everything sent ("" = none)
+  bool summary = false;  ///< a line per frame on standard error
+  long max_frames = 0;   ///< stop after this many processed frames (0 = run until stopped or end of dump)
+  double rate_hz = 30.0; ///< status rate and frame budget (Hz)
+};
+
+/// Runs until SIGINT/SIGTERM, max_frames, or the end of a fakenect dump. Returns the exit status.
+int run_live(const RunOptions& o);
+
+}  // namespace kp

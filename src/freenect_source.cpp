@@ -1,0 +1,182 @@
+// libfreenect capture: async API on one thread, 11-bit depth into our own triple buffer, reopen with back-off.
+#include "kp/freenect_source.hpp"
+
+#include <dlfcn.h>
+#include <libfreenect.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <numbers>
+
+#include <fmt/format.h>
+
+namespace kp {
+
+namespace {
+
+// freenect_update_tilt_state is missing from fakenect: looked up at run time so the binary loads under both.
+using UpdateTiltFn = int (*)(freenect_device*);
+UpdateTiltFn update_tilt_fn() {
+  static const auto fn = reinterpret_cast<UpdateTiltFn>(dlsym(RTLD_DEFAULT, "freenect_update_tilt_state"));
+  return fn;
+}
+
+constexpr std::uint32_t kFrameTicks = 2000000;  // 60 MHz ticks per 30 Hz frame
+
+}  // namespace
+
+std::int64_t FreenectSource::now_us() {
+  return std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+bool FreenectSource::replaying_dump() { return std::getenv("FAKENECT_PATH") != nullptr; }
+
+FreenectSource::FreenectSource() {
+  for (auto& b : buffers_) b.assign(kPixels, kRawNoReading);
+}
+
+FreenectSource::~FreenectSource() { stop(); }
+
+void FreenectSource::start() {
+  if (running_.exchange(true)) return;
+  thread_ = std::thread([this] { run(); });
+}
+
+void FreenectSource::stop() {
+  running_.store(false);
+  if (thread_.joinable()) thread_.join();
+}
+
+SourceStats FreenectSource::stats() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return stats_;
+}
+
+bool FreenectSource::take(SourceFrame& out, std::int64_t deadline_us) {
+  std::unique_lock<std::mutex> lock(mu_);
+  const auto wait_us = deadline_us - now_us();
+  if (!fresh_ && wait_us > 0) {
+    cv_.wait_for(lock, std::chrono::microseconds(wait_us),
+                 [this] { return fresh_ || state_.load() == SensorState::kEnd; });
+  }
+  if (!fresh_) return false;
+  std::swap(reading_, ready_);
+  fresh_ = false;
+  out.raw = buffers_[reading_].data();
+  out.device_timestamp = ready_ts_;
+  out.arrival_us = ready_arrival_us_;
+  out.skipped = pending_skips_;
+  pending_skips_ = 0;
+  return true;
+}
+
+void FreenectSource::on_depth(void* /*buffer*/, std::uint32_t timestamp) {
+  const std::int64_t t = now_us();
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    ++stats_.frames;
+    if (have_last_ts_) {  // gaps in the device clock are frames libfreenect dropped
+      const std::uint32_t gap = timestamp - last_ts_;
+      const std::uint32_t frames = (gap + kFrameTicks / 2) / kFrameTicks;
+      if (frames > 1 && frames < 1000) stats_.dropped += frames - 1;
+    }
+    have_last_ts_ = true;
+    last_ts_ = timestamp;
+    if (fresh_) {
+      ++pending_skips_;
+      ++stats_.skipped;
+    }
+    std::swap(writing_, ready_);
+    fresh_ = true;
+    ready_ts_ = timestamp;
+    ready_arrival_us_ = t;
+  }
+  freenect_set_depth_buffer(static_cast<freenect_device*>(dev_), buffers_[writing_].data());
+  cv_.notify_one();
+}
+
+void FreenectSource::run() {
+  const bool dump = replaying_dump();
+  int backoff_ms = 100;
+  while (running_.load()) {
+    freenect_context* ctx = nullptr;
+    freenect_device* dev = nullptr;
+    bool opened = false;
+    if (freenect_init(&ctx, nullptr) >= 0) {
+      freenect_set_log_level(ctx, FREENECT_LOG_ERROR);
+      freenect_select_subdevices(ctx, static_cast<freenect_device_flags>(FREENECT_DEVICE_MOTOR | FREENECT_DEVICE_CAMERA));
+      if (freenect_num_devices(ctx) > 0 && freenect_open_device(ctx, &dev, 0) >= 0) {
+        dev_ = dev;
+        freenect_set_user(dev, this);
+        freenect_set_depth_callback(dev, [](freenect_device* d, void* buf, std::uint32_t ts) {
+          static_cast<FreenectSource*>(freenect_get_user(d))->on_depth(buf, ts);
+        });
+        const freenect_frame_mode mode = freenect_find_depth_mode(FREENECT_RESOLUTION_MEDIUM, FREENECT_DEPTH_11BIT);
+        opened = mode.is_valid && freenect_set_depth_mode(dev, mode) >= 0 &&
+                 freenect_set_depth_buffer(dev, buffers_[writing_].data()) >= 0 && freenect_start_depth(dev) >= 0;
+      }
+    }
+    if (!opened) {
+      if (dev) freenect_close_device(dev);
+      if (ctx) freenect_shutdown(ctx);
+      dev_ = nullptr;
+      state_.store(SensorState::kNoSensor);
+      fmt::print(stderr, "kinect-perception: no Kinect; retrying in {} ms\n", backoff_ms);
+      for (int waited = 0; waited < backoff_ms && running_.load(); waited += 20)
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      backoff_ms = std::min(backoff_ms * 2, 2000);
+      continue;
+    }
+    if (state_.load() == SensorState::kNoSensor && stats_.frames > 0) {
+      std::lock_guard<std::mutex> lock(mu_);
+      ++stats_.reopens;
+    }
+    state_.store(SensorState::kOk);
+    backoff_ms = 100;
+    freenect_set_led(dev, LED_GREEN);
+    std::int64_t next_accel = 0;
+    bool blinking = false;
+    while (running_.load()) {
+      timeval tv{0, 50000};
+      if (freenect_process_events_timeout(ctx, &tv) < 0) break;  // end of a dump, or the device is gone
+      const std::int64_t t = now_us();
+      if (t >= next_accel) {  // the accelerometer is a blocking control transfer: poll it slowly
+        next_accel = t + 500000;
+        if (UpdateTiltFn fn = update_tilt_fn()) fn(dev);
+        freenect_raw_tilt_state* s = freenect_get_tilt_state(dev);
+        if (s) {
+          double ax = 0, ay = 0, az = 0;
+          freenect_get_mks_accel(s, &ax, &ay, &az);
+          std::lock_guard<std::mutex> lock(mu_);
+          stats_.accel_zero = s->accelerometer_x == 0 && s->accelerometer_y == 0 && s->accelerometer_z == 0;
+          stats_.accel_valid = !stats_.accel_zero;
+          if (stats_.accel_valid)
+            stats_.accel_pitch_deg = static_cast<float>(std::atan2(az, -ay) * 180.0 / std::numbers::pi);
+        }
+        const bool want_blink = identify_until_us_.load() > t;
+        if (want_blink != blinking) {
+          freenect_set_led(dev, want_blink ? LED_BLINK_GREEN : LED_GREEN);
+          blinking = want_blink;
+        }
+      }
+    }
+    freenect_stop_depth(dev);
+    freenect_close_device(dev);
+    freenect_shutdown(ctx);
+    dev_ = nullptr;
+    if (dump) {
+      state_.store(SensorState::kEnd);
+      cv_.notify_all();
+      break;
+    }
+    if (running_.load()) {
+      state_.store(SensorState::kNoSensor);
+      fmt::print(stderr, "kinect-perception: Kinect lost; reopening\n");
+    }
+  }
+  running_.store(false);
+}
+
+}  // namespace kp
