@@ -46,6 +46,7 @@ add_library(kp_core STATIC
   src/can_input.cpp
   src/freenect_source.cpp
   src/run_loop.cpp
+  src/can_transport.cpp
 )
 target_include_directories(kp_core PUBLIC include)
 target_compile_options(kp_core PRIVATE ${KP_WARNINGS})

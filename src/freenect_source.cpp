@@ -1,15 +1,15 @@
-// libfreenect capture: async API on one thread, 11-bit depth into our own triple buffer, reopen with back-off.
+// libfreenect capture: async API on one thread, 11-bit depth into our own triple buffer, reopen with
+// back-off.
 #include "kp/freenect_source.hpp"
 
 #include <dlfcn.h>
+#include <fmt/format.h>
 #include <libfreenect.h>
 
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <numbers>
-
-#include <fmt/format.h>
 
 namespace kp {
 
@@ -27,17 +27,22 @@ constexpr std::uint32_t kFrameTicks = 2000000;  // 60 MHz ticks per 30 Hz frame
 }  // namespace
 
 std::int64_t FreenectSource::now_us() {
-  return std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::steady_clock::now().time_since_epoch())
+  return std::chrono::duration_cast<std::chrono::microseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
       .count();
 }
 
-bool FreenectSource::replaying_dump() { return std::getenv("FAKENECT_PATH") != nullptr; }
+bool FreenectSource::replaying_dump() {
+  return std::getenv("FAKENECT_PATH") != nullptr;
+}
 
 FreenectSource::FreenectSource() {
   for (auto& b : buffers_) b.assign(kPixels, kRawNoReading);
 }
 
-FreenectSource::~FreenectSource() { stop(); }
+FreenectSource::~FreenectSource() {
+  stop();
+}
 
 void FreenectSource::start() {
   if (running_.exchange(true)) return;
@@ -106,16 +111,19 @@ void FreenectSource::run() {
     bool opened = false;
     if (freenect_init(&ctx, nullptr) >= 0) {
       freenect_set_log_level(ctx, FREENECT_LOG_ERROR);
-      freenect_select_subdevices(ctx, static_cast<freenect_device_flags>(FREENECT_DEVICE_MOTOR | FREENECT_DEVICE_CAMERA));
+      freenect_select_subdevices(
+          ctx, static_cast<freenect_device_flags>(FREENECT_DEVICE_MOTOR | FREENECT_DEVICE_CAMERA));
       if (freenect_num_devices(ctx) > 0 && freenect_open_device(ctx, &dev, 0) >= 0) {
         dev_ = dev;
         freenect_set_user(dev, this);
         freenect_set_depth_callback(dev, [](freenect_device* d, void* buf, std::uint32_t ts) {
           static_cast<FreenectSource*>(freenect_get_user(d))->on_depth(buf, ts);
         });
-        const freenect_frame_mode mode = freenect_find_depth_mode(FREENECT_RESOLUTION_MEDIUM, FREENECT_DEPTH_11BIT);
+        const freenect_frame_mode mode =
+            freenect_find_depth_mode(FREENECT_RESOLUTION_MEDIUM, FREENECT_DEPTH_11BIT);
         opened = mode.is_valid && freenect_set_depth_mode(dev, mode) >= 0 &&
-                 freenect_set_depth_buffer(dev, buffers_[writing_].data()) >= 0 && freenect_start_depth(dev) >= 0;
+                 freenect_set_depth_buffer(dev, buffers_[writing_].data()) >= 0 &&
+                 freenect_start_depth(dev) >= 0;
       }
     }
     if (!opened) {

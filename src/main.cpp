@@ -328,7 +328,13 @@ int main(int argc, char** argv) {
   run->add_option("--config", ro.config, "TOML configuration file");
   run->add_option("--pose", ro.pose, "fixed robot pose X_MM,Y_MM,HEADING_DEG (field frame)");
   run->add_option("--out", ro.out, "write JSON Lines of every processed frame");
-  run->add_option("--can-log", ro.can_log, "write every CAN frame sent, as a candump -L log");
+  CLI::Option* rcl =
+      run->add_option("--can-log", ro.can_log, "write the CAN frames instead of sending them (candump -L)");
+  CLI::Option* rcan =
+      run->add_option("--can", ro.can, "SocketCAN interface: send detections, receive poses/commands");
+  rcan->excludes(rcl);
+  run->add_option("--tx-burst", ro.tx_burst, "CAN frames per pacing tick (controller queue)")
+      ->check(CLI::Range(1, 64));
   run->add_flag("--summary", ro.summary, "print one line per frame on standard error");
   run->add_option("--max-frames", ro.max_frames, "stop after this many frames")
       ->check(CLI::NonNegativeNumber);

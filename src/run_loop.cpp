@@ -1,18 +1,24 @@
-// The fixed-rate loop: frames processed as they arrive (the newest wins), status published on a timer even when
-// frames stop, deadline misses counted; nothing here waits on I/O except the bounded wait for the next frame.
+// The fixed-rate loop: frames processed as they arrive (the newest wins), status published on a timer even
+// when frames stop, deadline misses counted; nothing here waits on I/O except the bounded wait for the next
+// frame.
 #include "kp/run_loop.hpp"
-
-#include <csignal>
-#include <cstdio>
-#include <ctime>
-#include <memory>
-#include <optional>
-#include <vector>
 
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <memory>
+#include <optional>
+#include <thread>
+#include <vector>
+
 #include "kp/can_encoder.hpp"
+#include "kp/can_input.hpp"
 #include "kp/can_log.hpp"
+#include "kp/can_transport.hpp"
 #include "kp/config.hpp"
 #include "kp/freenect_source.hpp"
 #include "kp/json_output.hpp"
@@ -24,12 +30,8 @@ namespace kp {
 namespace {
 
 volatile std::sig_atomic_t g_stop = 0;
-void on_signal(int) { g_stop = 1; }
-
-double wall_s() {
-  timespec ts{};
-  clock_gettime(CLOCK_REALTIME, &ts);
-  return static_cast<double>(ts.tv_sec) + ts.tv_nsec * 1e-9;
+void on_signal(int) {
+  g_stop = 1;
 }
 
 using File = std::unique_ptr<std::FILE, int (*)(std::FILE*)>;
@@ -65,7 +67,20 @@ int run_live(const RunOptions& o) {
 
   Pipeline pipeline(cfg);
   const CanEncoder encoder(cfg.can);
-  CanLogWriter can_log(can_file.get(), "can0");
+  std::unique_ptr<CanTransport> transport;
+  if (!o.can.empty()) {
+    auto sc = std::make_unique<SocketCanTransport>();
+    if (!sc->open(o.can, encoder.base(), err)) {
+      fmt::print(stderr, "kinect-perception: {}\n", err);
+      return 2;
+    }
+    transport = std::move(sc);
+  } else if (can_file) {
+    transport = std::make_unique<LogCanTransport>(can_file.get(), "can0");
+  }
+  std::optional<TxQueue> tx;
+  if (transport) tx.emplace(*transport, o.tx_burst);
+  CanInput can_in(encoder.base(), PoseInputConfig{});
   std::vector<kp_can_frame> frames(kMaxCanFramesPerFrame);
   fmt::memory_buffer line;
   line.reserve(64 * 1024);
@@ -74,16 +89,32 @@ int run_live(const RunOptions& o) {
   source.start();
   const auto period_us = static_cast<std::int64_t>(1e6 / o.rate_hz);
   const std::int64_t t_start = FreenectSource::now_us();
-  std::int64_t next_status = t_start + period_us;
+  std::int64_t next_status = t_start + period_us, next_pump = t_start;
   std::uint64_t processed = 0, misses = 0, last_processed = 0;
   std::int64_t last_rate_t = t_start;
   std::uint16_t last_latency_100us = 0;
+  std::uint32_t errors_at_last_status = 0;
   double rate_hz = 0.0;
-  bool floor_fitted = false;
+  bool floor_fitted = false, pose_used = false;
   while (!g_stop) {
+    // wake for the next frame, the status tick, or the next pacing tick while frames wait to be sent
+    const std::int64_t deadline = tx && !tx->empty() ? std::min(next_status, next_pump) : next_status;
     SourceFrame f;
-    if (source.take(f, next_status)) {
-      const FrameResult& r = pipeline.process(f.raw, f.device_timestamp, pose);
+    const bool got = source.take(f, deadline);
+    if (transport) {  // poses and commands from the motion controller, stamped by the kernel on receipt
+      kp_can_frame in;
+      std::int64_t t_in = 0;
+      while (transport->receive(in, t_in)) can_in.feed(in, t_in);
+      if (can_in.take_reset_request()) {
+        misses = 0;
+        transport->stats() = {};
+      }
+      source.identify_until(can_in.identify_until_us());
+    }
+    if (got) {
+      const std::optional<Pose2D> frame_pose = pose ? pose : can_in.pose_at(f.arrival_us);
+      pose_used = frame_pose.has_value();
+      const FrameResult& r = pipeline.process(f.raw, f.device_timestamp, frame_pose);
       const std::int64_t done = FreenectSource::now_us();
       const std::int64_t latency = done - f.arrival_us;
       if (latency > period_us) ++misses;
@@ -95,14 +126,16 @@ int run_live(const RunOptions& o) {
         line.push_back('\n');
         std::fwrite(line.data(), 1, line.size(), out.get());
       }
-      if (can_file) {
+      if (tx) {
         CanFrameInfo info;
         info.sequence = static_cast<std::uint8_t>(processed);
         info.latency_100us = last_latency_100us;
         info.capture_ms = static_cast<std::uint16_t>(((f.arrival_us - t_start) / 1000) & 0xFFFF);
+        info.enabled = can_in.enabled();
         const std::size_t n = encoder.encode_frame(r, info, frames);
-        const double now = wall_s();
-        for (std::size_t k = 0; k < n; ++k) can_log.write(frames[k], now);
+        tx->set_frame(frames.data(), n);
+        tx->pump();
+        next_pump = FreenectSource::now_us() + o.tx_tick_us;
       }
       if (o.summary) {
         fmt::print(stderr, "frame {}: {} detections, {} us in the pipeline, {} us since arrival\n", processed,
@@ -114,37 +147,62 @@ int run_live(const RunOptions& o) {
     const std::int64_t now = FreenectSource::now_us();
     if (now >= next_status) {  // the status goes out every cycle, frames or not
       if (now - last_rate_t >= 1000000) {
-        rate_hz = static_cast<double>(processed - last_processed) * 1e6 / static_cast<double>(now - last_rate_t);
+        rate_hz =
+            static_cast<double>(processed - last_processed) * 1e6 / static_cast<double>(now - last_rate_t);
         last_processed = processed;
         last_rate_t = now;
       }
       const SourceStats ss = source.stats();
+      const CanTransportStats ts = transport ? transport->stats() : CanTransportStats{};
+      const std::uint32_t errors = ts.queue_full + ts.dropped + ts.error_frames;
       kp_can_status st{};
-      st.flags = static_cast<std::uint8_t>(KP_CAN_FLAG_ENABLED | (pose ? KP_CAN_FLAG_POSE : 0u) |
-                                           (floor_fitted ? KP_CAN_FLAG_FLOOR : 0u));
+      st.flags = static_cast<std::uint8_t>(
+          (can_in.enabled() ? KP_CAN_FLAG_ENABLED : 0u) | (pose_used ? KP_CAN_FLAG_POSE : 0u) |
+          (floor_fitted ? KP_CAN_FLAG_FLOOR : 0u) |
+          (ts.error_frames != errors_at_last_status ? KP_CAN_FLAG_BUS_ERROR : 0u));
+      errors_at_last_status = ts.error_frames;
       st.sensor = static_cast<std::uint8_t>(source.state());
       st.rate_half_hz = can_u8(2.0 * rate_hz);
       st.latency_100us = last_latency_100us;
       st.dropped_frames = static_cast<std::uint8_t>(ss.dropped + ss.skipped);
       st.deadline_misses = static_cast<std::uint8_t>(misses);
+      st.can_errors = static_cast<std::uint8_t>(errors);
       const double pitch = ss.accel_valid ? ss.accel_pitch_deg : cfg.mount.pitch_deg;
       st.pitch_quarter_deg = static_cast<std::int8_t>(std::clamp(std::lround(pitch * 4.0), -128l, 127l));
-      if (can_file) can_log.write(encoder.encode_status(st), wall_s());
+      if (tx) {
+        tx->set_status(encoder.encode_status(st));
+        tx->pump();
+        next_pump = now + o.tx_tick_us;
+      }
       next_status += period_us;
       if (next_status < now) next_status = now + period_us;
+    }
+    if (tx && !tx->empty() && now >= next_pump) {
+      tx->pump();
+      next_pump = now + o.tx_tick_us;
     }
     if (source.state() == SensorState::kEnd) {
       SourceFrame last;
       if (!source.take(last, 0)) break;  // nothing left: the dump is over
     }
   }
+  if (tx) {  // let the last frame's messages out (bounded: at most a few ticks)
+    for (int k = 0; k < 50 && !tx->empty(); ++k) {
+      tx->pump();
+      std::this_thread::sleep_for(std::chrono::microseconds(o.tx_tick_us));
+    }
+  }
   const bool end = source.state() == SensorState::kEnd;
   source.stop();
   const SourceStats ss = source.stats();
-  fmt::print(stderr,
-             "kinect-perception: {}: {} frames processed, {} delivered, {} skipped, {} dropped, {} deadline misses\n",
-             end ? "end of dump" : (g_stop ? "stopped" : "done"), processed, ss.frames, ss.skipped, ss.dropped,
-             misses);
+  const CanTransportStats ts = transport ? transport->stats() : CanTransportStats{};
+  fmt::print(
+      stderr,
+      "kinect-perception: {}: {} frames processed, {} delivered, {} skipped, {} dropped, {} deadline misses; "
+      "CAN: {} sent, {} queue full, {} dropped, {} received, {} malformed, {} error frames, {} bus-off\n",
+      end ? "end of dump" : (g_stop ? "stopped" : "done"), processed, ss.frames, ss.skipped, ss.dropped,
+      misses, ts.sent, ts.queue_full, ts.dropped, ts.received, can_in.stats().malformed, ts.error_frames,
+      ts.bus_off);
   return 0;
 }
 

@@ -12,6 +12,7 @@
 #include "kp/can_encoder.hpp"
 #include "kp/can_input.hpp"
 #include "kp/can_log.hpp"
+#include "kp/can_transport.hpp"
 
 namespace kp {
 namespace {
@@ -372,6 +373,77 @@ TEST(CanInput, CommandsMalformedAndForeignFrames) {
   EXPECT_EQ(in.stats().foreign, 1u);
   EXPECT_EQ(in.stats().commands, 3u);
   EXPECT_FALSE(in.pose_at(0).has_value());  // malformed poses were not taken
+}
+
+}  // namespace
+}  // namespace kp
+
+namespace kp {
+namespace {
+
+// A bus whose controller queue holds `room` frames until drain() is called.
+class FakeBus : public CanTransport {
+ public:
+  explicit FakeBus(std::size_t room) : room_(room) {}
+  SendResult send(const kp_can_frame& f) override {
+    if (queued_ >= room_) {
+      ++stats_.queue_full;
+      return SendResult::kQueueFull;
+    }
+    ++queued_;
+    ++stats_.sent;
+    ids.push_back(f.id);
+    return SendResult::kSent;
+  }
+  bool receive(kp_can_frame&, std::int64_t&) override { return false; }
+  void drain() { queued_ = 0; }
+  std::vector<std::uint32_t> ids;
+
+ private:
+  std::size_t room_;
+  std::size_t queued_ = 0;
+};
+
+TEST(TxQueue, PacedBurstsInPriorityOrderNeverOverflowASmallQueue) {
+  FakeBus bus(10);  // an MCP2515's queue
+  TxQueue tx(bus, 8);
+  std::vector<kp_can_frame> frames(20);
+  for (std::size_t i = 0; i < frames.size(); ++i)
+    frames[i] = {0x209u + static_cast<std::uint32_t>(i % 5), 8, {}};
+  tx.set_frame(frames.data(), frames.size());
+  tx.set_status({0x208, 8, {}});
+  EXPECT_EQ(tx.pump(), 21u - 8u);  // one tick: 8 frames, the status first
+  EXPECT_EQ(bus.ids.front(), 0x208u);
+  bus.drain();
+  EXPECT_EQ(tx.pump(), 5u);
+  bus.drain();
+  EXPECT_EQ(tx.pump(), 0u);
+  EXPECT_TRUE(tx.empty());
+  EXPECT_EQ(bus.stats().sent, 21u);
+  EXPECT_EQ(bus.stats().queue_full, 0u);  // pacing kept the queue from filling
+}
+
+TEST(TxQueue, AFullQueueKeepsTheFrameAndStaleFramesAreDroppedAndCounted) {
+  FakeBus bus(3);
+  TxQueue tx(bus, 8);
+  std::vector<kp_can_frame> frames(10, kp_can_frame{0x20B, 8, {}});
+  tx.set_frame(frames.data(), frames.size());
+  EXPECT_EQ(tx.pump(), 7u);  // 3 went out, the 4th met a full queue and waits
+  EXPECT_EQ(bus.stats().queue_full, 1u);
+  tx.set_frame(frames.data(), 4);  // the next frame's messages arrive: the 7 unsent ones are stale
+  EXPECT_EQ(tx.stale_dropped(), 7u);
+  EXPECT_EQ(bus.stats().dropped, 7u);
+  bus.drain();
+  EXPECT_EQ(tx.pump(), 1u);
+  bus.drain();
+  EXPECT_EQ(tx.pump(), 0u);
+}
+
+TEST(SocketCan, WithoutKernelSupportOrInterfaceOpenFailsWithAMessage) {
+  SocketCanTransport t;
+  std::string err;
+  EXPECT_FALSE(t.open("kp-no-such-if0", kBase, err));
+  EXPECT_NE(err.find("SocketCAN: "), std::string::npos) << err;  // no AF_CAN here, or no such interface
 }
 
 }  // namespace

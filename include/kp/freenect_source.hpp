@@ -15,10 +15,10 @@ namespace kp {
 
 /// What the capture side is doing.
 enum class SensorState : std::uint8_t {
-  kOk = 0,       ///< streaming
-  kNoSensor = 1, ///< no Kinect (unplugged, dead, busy): reopening with back-off
-  kStalled = 2,  ///< open, but frames stopped
-  kEnd = 3,      ///< fakenect reached the end of its dump
+  kOk = 0,        ///< streaming
+  kNoSensor = 1,  ///< no Kinect (unplugged, dead, busy): reopening with back-off
+  kStalled = 2,   ///< open, but frames stopped
+  kEnd = 3,       ///< fakenect reached the end of its dump
 };
 
 /// One delivered frame (points into the source's buffers until the next take()).
@@ -31,13 +31,13 @@ struct SourceFrame {
 
 /// Counters of the capture side.
 struct SourceStats {
-  std::uint64_t frames = 0;           ///< frames delivered by libfreenect
-  std::uint64_t skipped = 0;          ///< overwritten before processing (processing fell behind)
-  std::uint64_t dropped = 0;          ///< missing frames seen as device-timestamp gaps
-  std::uint64_t reopens = 0;          ///< successful reopen after loss of the device
-  float accel_pitch_deg = 0.0f;       ///< pitch from the accelerometer (degrees, + = looking down)
-  bool accel_zero = false;            ///< accelerometer reads all zeros (1473 / Kinect for Windows without firmware)
-  bool accel_valid = false;           ///< accel_pitch_deg holds a reading
+  std::uint64_t frames = 0;      ///< frames delivered by libfreenect
+  std::uint64_t skipped = 0;     ///< overwritten before processing (processing fell behind)
+  std::uint64_t dropped = 0;     ///< missing frames seen as device-timestamp gaps
+  std::uint64_t reopens = 0;     ///< successful reopen after loss of the device
+  float accel_pitch_deg = 0.0f;  ///< pitch from the accelerometer (degrees, + = looking down)
+  bool accel_zero = false;   ///< accelerometer reads all zeros (1473 / Kinect for Windows without firmware)
+  bool accel_valid = false;  ///< accel_pitch_deg holds a reading
 };
 
 /// Captures on its own thread (every libfreenect call stays on it); the newest frame wins.

@@ -1,0 +1,95 @@
+// CAN transports behind one interface: SocketCAN (CAN_RAW, non-blocking) and a candump -L log writer.
+#pragma once
+
+#include <cstdint>
+#include <cstdio>
+#include <string>
+
+#include "kinect_perception_can.h"
+#include "kp/can_log.hpp"
+
+namespace kp {
+
+/// Counters of a transport.
+struct CanTransportStats {
+  std::uint32_t sent = 0;          ///< frames handed to the bus
+  std::uint32_t queue_full = 0;    ///< sends refused because the transmit queue was full (kept for later)
+  std::uint32_t dropped = 0;       ///< frames given up (stale at the next cycle, or a send error)
+  std::uint32_t received = 0;      ///< data frames received
+  std::uint32_t error_frames = 0;  ///< error frames received
+  std::uint32_t bus_off = 0;       ///< bus-off error frames received
+};
+
+/// The result of one send.
+enum class SendResult { kSent, kQueueFull, kError };
+
+/// A CAN bus as the firmware sees it.
+class CanTransport {
+ public:
+  virtual ~CanTransport() = default;
+  /// Never blocks.
+  virtual SendResult send(const kp_can_frame& f) = 0;
+  /// Never blocks: true with a data frame and its receive time (steady clock, us) if one was waiting. Error
+  /// frames are counted, not returned.
+  virtual bool receive(kp_can_frame& f, std::int64_t& receive_us) = 0;
+  const CanTransportStats& stats() const { return stats_; }
+  CanTransportStats& stats() { return stats_; }
+
+ protected:
+  CanTransportStats stats_;
+};
+
+/// SocketCAN on an interface (can0, vcan0); receives only the ids given, plus error frames.
+class SocketCanTransport : public CanTransport {
+ public:
+  ~SocketCanTransport() override;
+  /// Opens and binds; false with a message (no AF_CAN in the kernel, no such interface, ...).
+  bool open(const std::string& interface_name, std::uint32_t base_id, std::string& error);
+  SendResult send(const kp_can_frame& f) override;
+  bool receive(kp_can_frame& f, std::int64_t& receive_us) override;
+  int fd() const { return fd_; }
+
+ private:
+  int fd_ = -1;
+};
+
+/// Writes what would be sent as a candump -L log; receives nothing.
+class LogCanTransport : public CanTransport {
+ public:
+  LogCanTransport(std::FILE* out, std::string interface_name) : writer_(out, std::move(interface_name)) {}
+  SendResult send(const kp_can_frame& f) override;
+  bool receive(kp_can_frame&, std::int64_t&) override { return false; }
+
+ private:
+  CanLogWriter writer_;
+};
+
+/// Paced, prioritised sending: the status first, then the newest frame's messages in order, at most `burst`
+/// per pump() (a small controller queue, e.g. an MCP2515's 10 frames, never overflows); a full queue keeps the
+/// frame for the next pump; messages of a frame still unsent when the next frame's arrive are dropped and
+/// counted. Fixed capacity, no allocation.
+class TxQueue {
+ public:
+  static constexpr std::size_t kCapacity = 2 + 3 * KP_CAN_MAX_DETECTIONS;
+  TxQueue(CanTransport& t, int burst) : t_(t), burst_(burst < 1 ? 1 : static_cast<std::size_t>(burst)) {}
+
+  /// Replaces the queued frame messages (older unsent ones are dropped and counted).
+  void set_frame(const kp_can_frame* frames, std::size_t n);
+  /// Queues a status message ahead of everything (replacing an unsent older one).
+  void set_status(const kp_can_frame& f);
+  /// Sends up to burst frames; returns how many are still waiting.
+  std::size_t pump();
+  bool empty() const { return !has_status_ && head_ == count_; }
+  std::uint32_t stale_dropped() const { return stale_dropped_; }
+
+ private:
+  CanTransport& t_;
+  std::size_t burst_;
+  kp_can_frame frames_[kCapacity]{};
+  std::size_t head_ = 0, count_ = 0;
+  kp_can_frame status_{};
+  bool has_status_ = false;
+  std::uint32_t stale_dropped_ = 0;
+};
+
+}  // namespace kp
