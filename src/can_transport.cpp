@@ -1,8 +1,9 @@
-// SocketCAN CAN_RAW transport (non-blocking, receive filters, error frames, kernel receive timestamps) and the
-// candump log transport.
+// SocketCAN CAN_RAW transport (non-blocking, receive filters, error frames, kernel receive timestamps) and
+// the candump log transport.
 #include "kp/can_transport.hpp"
 
 #include <fcntl.h>
+#include <fmt/format.h>
 #include <linux/can.h>
 #include <linux/can/error.h>
 #include <linux/can/raw.h>
@@ -17,14 +18,13 @@
 #include <cstring>
 #include <ctime>
 
-#include <fmt/format.h>
-
 namespace kp {
 
 namespace {
 
 std::int64_t steady_us() {
-  return std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::steady_clock::now().time_since_epoch())
+  return std::chrono::duration_cast<std::chrono::microseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
       .count();
 }
 
@@ -58,8 +58,9 @@ bool SocketCanTransport::open(const std::string& name, std::uint32_t base_id, st
     return false;
   }
   // only what the motion controller sends us, plus every error frame
-  const can_filter filters[2] = {{(base_id + KP_CAN_COMMAND) & CAN_SFF_MASK, CAN_SFF_MASK | CAN_EFF_FLAG | CAN_RTR_FLAG},
-                                 {(base_id + KP_CAN_POSE) & CAN_SFF_MASK, CAN_SFF_MASK | CAN_EFF_FLAG | CAN_RTR_FLAG}};
+  const can_filter filters[2] = {
+      {(base_id + KP_CAN_COMMAND) & CAN_SFF_MASK, CAN_SFF_MASK | CAN_EFF_FLAG | CAN_RTR_FLAG},
+      {(base_id + KP_CAN_POSE) & CAN_SFF_MASK, CAN_SFF_MASK | CAN_EFF_FLAG | CAN_RTR_FLAG}};
   const can_err_mask_t err_mask = CAN_ERR_MASK;
   const int one = 1;
   if (::setsockopt(fd_, SOL_CAN_RAW, CAN_RAW_FILTER, filters, sizeof filters) < 0 ||
@@ -113,7 +114,8 @@ bool SocketCanTransport::receive(kp_can_frame& f, std::int64_t& receive_us) {
       if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SO_TIMESTAMP) {
         timeval tv{};
         std::memcpy(&tv, CMSG_DATA(c), sizeof tv);  // kernel receive time, wall clock -> steady clock
-        const double age_s = wall_s() - (static_cast<double>(tv.tv_sec) + static_cast<double>(tv.tv_usec) * 1e-6);
+        const double age_s =
+            wall_s() - (static_cast<double>(tv.tv_sec) + static_cast<double>(tv.tv_usec) * 1e-6);
         if (age_s >= 0.0 && age_s < 1.0) receive_us -= static_cast<std::int64_t>(age_s * 1e6);
       }
     }

@@ -46,11 +46,13 @@ FreenectSource::~FreenectSource() {
 
 void FreenectSource::start() {
   if (running_.exchange(true)) return;
+  replay_ = replaying_dump();
   thread_ = std::thread([this] { run(); });
 }
 
 void FreenectSource::stop() {
   running_.store(false);
+  taken_.notify_all();
   if (thread_.joinable()) thread_.join();
 }
 
@@ -74,13 +76,17 @@ bool FreenectSource::take(SourceFrame& out, std::int64_t deadline_us) {
   out.arrival_us = ready_arrival_us_;
   out.skipped = pending_skips_;
   pending_skips_ = 0;
+  taken_.notify_one();
   return true;
 }
 
 void FreenectSource::on_depth(void* /*buffer*/, std::uint32_t timestamp) {
   const std::int64_t t = now_us();
   {
-    std::lock_guard<std::mutex> lock(mu_);
+    std::unique_lock<std::mutex> lock(mu_);
+    // A dump is a bench run: every frame is processed, so the capture waits for the processor (here, on the
+    // capture thread; fakenect then shortens its next pause). Live, the newest frame wins.
+    if (replay_) taken_.wait(lock, [this] { return !fresh_ || !running_.load(); });
     ++stats_.frames;
     if (have_last_ts_) {  // gaps in the device clock are frames libfreenect dropped
       const std::uint32_t gap = timestamp - last_ts_;

@@ -133,6 +133,7 @@ int run_live(const RunOptions& o) {
         info.capture_ms = static_cast<std::uint16_t>(((f.arrival_us - t_start) / 1000) & 0xFFFF);
         info.enabled = can_in.enabled();
         const std::size_t n = encoder.encode_frame(r, info, frames);
+        tx->flush();  // the previous frame's messages first, as far as the controller takes them
         tx->set_frame(frames.data(), n);
         tx->pump();
         next_pump = FreenectSource::now_us() + o.tx_tick_us;
@@ -181,10 +182,7 @@ int run_live(const RunOptions& o) {
       tx->pump();
       next_pump = now + o.tx_tick_us;
     }
-    if (source.state() == SensorState::kEnd) {
-      SourceFrame last;
-      if (!source.take(last, 0)) break;  // nothing left: the dump is over
-    }
+    if (source.state() == SensorState::kEnd && !source.pending()) break;  // the dump is over and all taken
   }
   if (tx) {  // let the last frame's messages out (bounded: at most a few ticks)
     for (int k = 0; k < 50 && !tx->empty(); ++k) {

@@ -60,3 +60,10 @@ add_test(NAME CanLog.DecodedWithTheDbcMatchesTheJson
     ${PROJECT_SOURCE_DIR}/include/kinect_perception_can.dbc ${CMAKE_CURRENT_BINARY_DIR}/can_decode_check
     ${CMAKE_CROSSCOMPILING_EMULATOR})
 set_tests_properties(CanLog.DecodedWithTheDbcMatchesTheJson PROPERTIES LABELS e2e)
+
+# Real SocketCAN on Debian's own kernel under qemu (vcan, candump, cansend/canplayer, tc tbf, a bus-off frame).
+if(NOT CMAKE_CROSSCOMPILING AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+  add_test(NAME Vm.SocketCanOnDebiansKernel
+    COMMAND ${PROJECT_SOURCE_DIR}/tests/vm/vm-test.sh $<TARGET_FILE:kinect-perception> ${CMAKE_CURRENT_BINARY_DIR}/vm)
+  set_tests_properties(Vm.SocketCanOnDebiansKernel PROPERTIES LABELS vm TIMEOUT 400)
+endif()

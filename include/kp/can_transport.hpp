@@ -65,8 +65,8 @@ class LogCanTransport : public CanTransport {
 };
 
 /// Paced, prioritised sending: the status first, then the newest frame's messages in order, at most `burst`
-/// per pump() (a small controller queue, e.g. an MCP2515's 10 frames, never overflows); a full queue keeps the
-/// frame for the next pump; messages of a frame still unsent when the next frame's arrive are dropped and
+/// per pump() (a small controller queue, e.g. an MCP2515's 10 frames, never overflows); a full queue keeps
+/// the frame for the next pump; messages of a frame still unsent when the next frame's arrive are dropped and
 /// counted. Fixed capacity, no allocation.
 class TxQueue {
  public:
@@ -79,6 +79,15 @@ class TxQueue {
   void set_status(const kp_can_frame& f);
   /// Sends up to burst frames; returns how many are still waiting.
   std::size_t pump();
+  /// Sends what the controller takes now, beyond the pacing (before the next frame replaces the rest).
+  void flush() {
+    std::size_t left = pump();
+    for (std::size_t k = 0; k < kCapacity && left > 0; ++k) {
+      const std::size_t before = left;
+      left = pump();
+      if (left == before) break;  // the queue is full: what is left goes stale
+    }
+  }
   bool empty() const { return !has_status_ && head_ == count_; }
   std::uint32_t stale_dropped() const { return stale_dropped_; }
 

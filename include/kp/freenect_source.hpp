@@ -57,6 +57,11 @@ class FreenectSource {
   bool take(SourceFrame& out, std::int64_t deadline_us);
 
   SensorState state() const { return state_.load(); }
+  /// True if a frame is waiting to be taken.
+  bool pending() const {
+    std::lock_guard<std::mutex> lock(mu_);
+    return fresh_;
+  }
   SourceStats stats() const;
   /// Sets the LED to blinking green until the given time (us), e.g. for IDENTIFY.
   void identify_until(std::int64_t until_us) { identify_until_us_.store(until_us); }
@@ -78,6 +83,8 @@ class FreenectSource {
   std::uint32_t pending_skips_ = 0;
   mutable std::mutex mu_;
   std::condition_variable cv_;
+  std::condition_variable taken_;  ///< replaying a dump: the capture waits until the last frame was taken
+  bool replay_ = false;
   std::thread thread_;
   std::atomic<bool> running_{false};
   std::atomic<SensorState> state_{SensorState::kNoSensor};

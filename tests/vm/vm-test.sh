@@ -1,0 +1,102 @@
+#!/usr/bin/env bash
+# Boots Debian's own kernel under qemu (software emulation) with vcan, runs the firmware on a dump with SocketCAN
+# output, and checks on the host what candump captured: detections decoded with the DBC, poses sent with cansend
+# moving the field-frame output, a throttled bus (tc tbf) losing frames but no processed frame, a bus-off.
+# usage: tests/vm/vm-test.sh BINARY WORKDIR
+set -euo pipefail
+bin=$(realpath "$1")
+work=$(realpath -m "$2")
+src=$(cd "$(dirname "$0")/../.." && pwd)
+arch=$(dpkg-architecture -qDEB_HOST_MULTIARCH 2>/dev/null || echo x86_64-linux-gnu)
+
+cache="$src/build/vm-cache"
+mkdir -p "$cache" "$work"
+kver=$(apt-cache depends linux-image-amd64 | awk '/Depends: linux-image-[0-9]/{print $2; exit}')
+kver=${kver#linux-image-}
+if [ ! -f "$cache/$kver/boot/vmlinuz-$kver" ]; then
+  echo "vm-test: fetching linux-image-$kver (Debian's kernel, unpacked, not installed)"
+  rm -rf "$cache/$kver" && mkdir -p "$cache/$kver"
+  (cd "$cache" && apt-get download "linux-image-$kver" >/dev/null 2>&1)
+  dpkg -x "$cache"/linux-image-"$kver"_*.deb "$cache/$kver"
+  rm -f "$cache"/linux-image-"$kver"_*.deb
+fi
+kdir="$cache/$kver"
+
+root="$work/initramfs"
+rm -rf "$root" && mkdir -p "$root"/{bin,sbin,usr/bin,usr/sbin,proc,sys,dev,tmp,modules,dump,lib64}
+cp /usr/bin/busybox "$root/bin/busybox"
+copy_with_libs() {  # a dynamic binary and every library ldd names, at the same paths
+  local f=$1
+  mkdir -p "$root$(dirname "$f")" && cp -L "$f" "$root$f"
+  ldd "$f" | grep -o '/[^ ]*' | while read -r lib; do
+    mkdir -p "$root$(dirname "$lib")"
+    [ -e "$root$lib" ] || cp -L "$lib" "$root$lib"
+  done
+}
+for tool in /usr/bin/candump /usr/bin/cansend /usr/bin/canplayer /usr/sbin/ip /usr/sbin/tc; do copy_with_libs "$tool"; done
+# pose logs for canplayer: (x, y, heading) = (1500 | 1600, 150, 90 deg) every 10 ms for 4 s, mc_time counting
+for t in a b; do
+  x=$([ $t = a ] && echo 1500 || echo 1600)
+  awk -v x="$x" 'BEGIN { for (i = 1; i <= 400; i++)
+    printf "(%d.%06d) can0 201#%02X%02X%02X%02X%02X%02X%02X%02X\n", 100 + int(i / 100), (i % 100) * 10000,
+      x % 256, int(x / 256), 150, 0, 15708 % 256, int(15708 / 256), i % 256, int(i / 256) }' > "$root/poses_$t.log"
+done
+copy_with_libs "$bin"
+mkdir -p "$root/usr/bin" && cp "$bin" "$root/usr/bin/kinect-perception"
+fake="/usr/lib/$arch/fakenect/libfreenect.so.0.5"
+copy_with_libs "$fake"
+for m in net/can/can net/can/can-raw drivers/net/can/dev/can-dev drivers/net/can/vcan net/sched/sch_tbf; do
+  cp "$kdir/lib/modules/$kver/kernel/$m.ko" "$root/modules/"
+done
+"$bin" simulate --scene-set demo --seed 2 --frames 10 --out "$work/dump" >/dev/null 2>&1 || true
+[ -f "$work/dump/INDEX.txt" ] || { rm -rf "$work/dump"; "$bin" simulate --scene-set demo --seed 2 --frames 10 --out "$work/dump"; }
+cp "$work"/dump/* "$root/dump/"
+
+cat > "$root/init" <<INIT
+#!/bin/busybox sh
+/bin/busybox --install -s /bin
+mount -t proc proc /proc; mount -t sysfs sys /sys; mount -t devtmpfs dev /dev
+for m in can can-raw can-dev vcan sch_tbf; do insmod /modules/\$m.ko || echo "VMTEST insmod \$m failed"; done
+/usr/sbin/ip link add dev vcan0 type vcan && /usr/sbin/ip link set up vcan0 && echo "VMTEST vcan0 up"
+KP=/usr/bin/kinect-perception
+FAKE="FAKENECT_PATH=/dump LD_LIBRARY_PATH=/usr/lib/$arch/fakenect"
+# 1: detections over SocketCAN
+/usr/bin/candump -L vcan0 > /tmp/t1.can & CD=\$!
+sleep 0.2
+env \$FAKE \$KP run --can vcan0 --pose 1500,150,90 --out /tmp/t1.jsonl 2> /tmp/t1.err; echo "VMTEST t1 rc=\$?"
+sleep 0.3; kill \$CD
+# 2: poses from the motion controller over CAN (x 1500 then 1600, y 150, heading 90 deg) every 10 ms (canplayer)
+for T in a b; do
+  /usr/bin/canplayer -I /poses_\$T.log vcan0=can0 & PS=\$!
+  sleep 0.3
+  env \$FAKE \$KP run --can vcan0 --out /tmp/t2\$T.jsonl 2> /tmp/t2\$T.err; echo "VMTEST t2\$T rc=\$?"
+  kill \$PS 2>/dev/null
+done
+# 3: a throttled bus: the queue fills, frames are dropped and counted, every depth frame is still processed
+/usr/sbin/tc qdisc add dev vcan0 root tbf rate 20kbit burst 200 limit 200 && echo "VMTEST tbf on"
+env \$FAKE \$KP run --can vcan0 --pose 1500,150,90 --out /tmp/t3.jsonl 2> /tmp/t3.err; echo "VMTEST t3 rc=\$?"
+/usr/sbin/tc qdisc del dev vcan0 root
+# 4: a bus-off error frame, while the loop runs without a Kinect
+/usr/bin/candump -L vcan0 > /tmp/t4.can & CD=\$!
+\$KP run --can vcan0 2> /tmp/t4.err & K=\$!
+sleep 1
+/usr/bin/cansend vcan0 20000040#0000000000000000 && echo "VMTEST bus-off injected"
+sleep 1
+kill -TERM \$K; wait \$K; echo "VMTEST t4 rc=\$?"
+sleep 0.2; kill \$CD
+for f in /tmp/*.can /tmp/*.jsonl /tmp/*.err; do
+  echo "VMTEST-FILE-BEGIN \$(basename \$f)"; cat \$f; echo "VMTEST-FILE-END"
+done
+echo VMTEST-DONE
+poweroff -f
+INIT
+chmod +x "$root/init"
+(cd "$root" && find . | cpio -o -H newc 2>/dev/null | gzip -1 > "$work/initramfs.cpio.gz")
+
+echo "vm-test: booting $kver under qemu (tcg)"
+timeout 240 qemu-system-x86_64 -accel tcg -m 768 -smp 1 -nodefaults -nographic -no-reboot \
+  -kernel "$kdir/boot/vmlinuz-$kver" -initrd "$work/initramfs.cpio.gz" \
+  -append "console=ttyS0 panic=-1 quiet loglevel=3" -serial stdio < /dev/null > "$work/console.log" 2>&1 || true
+grep -q VMTEST-DONE "$work/console.log" || { echo "vm-test: the guest did not finish"; tail -40 "$work/console.log"; exit 1; }
+grep "^VMTEST [a-z]" "$work/console.log" | tr -d '\r'
+/usr/bin/python3 "$src/tests/vm/check_vm.py" "$work/console.log" "$src/include/kinect_perception_can.dbc" "$work/files"
