@@ -47,6 +47,7 @@ add_library(kp_core STATIC
   src/freenect_source.cpp
   src/run_loop.cpp
   src/can_transport.cpp
+  src/sd_notify.cpp
 )
 target_include_directories(kp_core PUBLIC include)
 target_compile_options(kp_core PRIVATE ${KP_WARNINGS})

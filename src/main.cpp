@@ -339,6 +339,10 @@ int main(int argc, char** argv) {
   run->add_option("--max-frames", ro.max_frames, "stop after this many frames")
       ->check(CLI::NonNegativeNumber);
   run->add_option("--rate", ro.rate_hz, "loop and status rate (Hz)")->check(CLI::Range(1.0, 100.0));
+  run->add_option("--fifo", ro.fifo_priority, "SCHED_FIFO priority of the loop (1-99)")
+      ->check(CLI::Range(0, 99));
+  run->add_flag("--mlock", ro.mlock, "lock all memory (mlockall)");
+  run->add_option("--cpu", ro.cpu, "pin the loop to this CPU")->check(CLI::Range(-1, 1023));
 
   SimulateArgs sa;
   CLI::App* simulate = app.add_subcommand("simulate", "Render a synthetic scene set into a fakenect dump");

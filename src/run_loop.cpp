@@ -4,12 +4,16 @@
 #include "kp/run_loop.hpp"
 
 #include <fmt/format.h>
+#include <sched.h>
+#include <sys/mman.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
+#include <cstring>
 #include <memory>
 #include <optional>
 #include <thread>
@@ -24,6 +28,7 @@
 #include "kp/json_output.hpp"
 #include "kp/pipeline.hpp"
 #include "kp/pose_log.hpp"
+#include "kp/sd_notify.hpp"
 
 namespace kp {
 
@@ -37,6 +42,30 @@ void on_signal(int) {
 using File = std::unique_ptr<std::FILE, int (*)(std::FILE*)>;
 File open_out(const std::string& path) {
   return File(path.empty() ? nullptr : std::fopen(path.c_str(), "w"), &std::fclose);
+}
+
+// Optional real-time settings; each one refused by the system is reported and the loop runs without it.
+void apply_realtime(const RunOptions& o) {
+  if (o.cpu >= 0) {
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    CPU_SET(o.cpu, &set);
+    if (sched_setaffinity(0, sizeof set, &set) != 0)
+      fmt::print(stderr, "kinect-perception: CPU affinity {} refused: {}\n", o.cpu, std::strerror(errno));
+  }
+  if (o.mlock && mlockall(MCL_CURRENT | MCL_FUTURE) != 0)
+    fmt::print(stderr,
+               "kinect-perception: mlockall refused: {} (raise LimitMEMLOCK= or run with CAP_IPC_LOCK)\n",
+               std::strerror(errno));
+  if (o.fifo_priority > 0) {
+    sched_param p{};
+    p.sched_priority = o.fifo_priority;
+    if (sched_setscheduler(0, SCHED_FIFO, &p) != 0)
+      fmt::print(stderr,
+                 "kinect-perception: SCHED_FIFO priority {} refused: {} (needs CAP_SYS_NICE or "
+                 "CPUSchedulingPolicy=fifo in the unit; kernels with RT_GROUP_SCHED need a runtime budget)\n",
+                 o.fifo_priority, std::strerror(errno));
+  }
 }
 
 }  // namespace
@@ -85,8 +114,11 @@ int run_live(const RunOptions& o) {
   fmt::memory_buffer line;
   line.reserve(64 * 1024);
 
+  apply_realtime(o);
+  SdNotifier notify;
   FreenectSource source;
   source.start();
+  notify.send("READY=1");
   const auto period_us = static_cast<std::int64_t>(1e6 / o.rate_hz);
   const std::int64_t t_start = FreenectSource::now_us();
   std::int64_t next_status = t_start + period_us, next_pump = t_start;
@@ -175,6 +207,7 @@ int run_live(const RunOptions& o) {
         tx->pump();
         next_pump = now + o.tx_tick_us;
       }
+      notify.watchdog(now);  // alive as long as the loop cycles, Kinect or not
       next_status += period_us;
       if (next_status < now) next_status = now + period_us;
     }
@@ -190,6 +223,7 @@ int run_live(const RunOptions& o) {
       std::this_thread::sleep_for(std::chrono::microseconds(o.tx_tick_us));
     }
   }
+  notify.send("STOPPING=1");
   const bool end = source.state() == SensorState::kEnd;
   source.stop();
   const SourceStats ss = source.stats();

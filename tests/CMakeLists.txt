@@ -67,3 +67,9 @@ if(NOT CMAKE_CROSSCOMPILING AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
     COMMAND ${PROJECT_SOURCE_DIR}/tests/vm/vm-test.sh $<TARGET_FILE:kinect-perception> ${CMAKE_CURRENT_BINARY_DIR}/vm)
   set_tests_properties(Vm.SocketCanOnDebiansKernel PROPERTIES LABELS vm TIMEOUT 400)
 endif()
+
+# The board's systemd unit passes systemd-analyze verify.
+add_test(NAME SystemdUnit.VerifiesClean
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/systemd_unit_check.sh ${PROJECT_SOURCE_DIR}/board/common/kinect-perception.service
+    $<TARGET_FILE:kinect-perception>)
+set_tests_properties(SystemdUnit.VerifiesClean PROPERTIES LABELS unit)

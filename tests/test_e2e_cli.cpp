@@ -1,10 +1,13 @@
 // End-to-end through the executable: simulate -> replay contract, exit statuses, bad input messages.
 #include <gtest/gtest.h>
+#include <sys/socket.h>
+#include <sys/un.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -152,6 +155,46 @@ TEST_F(Cli, RunWithoutAKinectKeepsPublishingStatus) {
   const std::string c = slurp(can);
   EXPECT_GE(count(c, " can0 208#1001"), 20u);  // STATUS, flags "enabled", sensor 1 = none
   EXPECT_EQ(count(c, " can0 20A#"), 0u);       // and no frames
+}
+
+// The systemd notify protocol, tested without systemd: a datagram socket as NOTIFY_SOCKET.
+TEST_F(Cli, RunTellsSystemdReadyWatchdogAndStopping) {
+  const fs::path sock = dir_ / "notify.sock";
+  const int fd = ::socket(AF_UNIX, SOCK_DGRAM | SOCK_NONBLOCK, 0);
+  ASSERT_GE(fd, 0);
+  sockaddr_un addr{};
+  addr.sun_family = AF_UNIX;
+  std::strncpy(addr.sun_path, sock.c_str(), sizeof addr.sun_path - 1);
+  ASSERT_EQ(::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0);
+  const std::string env = "NOTIFY_SOCKET=" + sock.string() +
+                          " WATCHDOG_USEC=20000 FAKENECT_PATH=" + (dir_ / "demo").string() +
+                          " LD_LIBRARY_PATH=" KP_FAKENECT_DIR;
+  const Result r = run("run --pose 1500,150,90", env);
+  ASSERT_EQ(r.status, 0) << r.output;
+  std::string got;
+  char buf[256];
+  ssize_t n;
+  while ((n = ::recv(fd, buf, sizeof buf, 0)) > 0) got += std::string(buf, static_cast<std::size_t>(n)) + "|";
+  ::close(fd);
+  EXPECT_EQ(got.rfind("READY=1|", 0), 0u) << got;  // first
+  EXPECT_NE(got.find("WATCHDOG=1|"), std::string::npos) << got;
+  EXPECT_NE(got.find("STOPPING=1|"), std::string::npos) << got;
+}
+
+// Real-time settings the system refuses are reported, and the loop runs without them.
+TEST_F(Cli, RefusedRealtimeSettingsAreReported) {
+  if (::geteuid() != 0 || std::system("command -v setpriv >/dev/null") != 0)
+    GTEST_SKIP() << "needs root and setpriv";
+  fs::permissions(dir_, fs::perms::all, fs::perm_options::add);
+  const std::string env =
+      "FAKENECT_PATH=" + (dir_ / "demo").string() + " LD_LIBRARY_PATH=" KP_FAKENECT_DIR +
+      " setpriv --reuid=65534 --regid=65534 --clear-groups --inh-caps=-all --bounding-set=-all";
+  const Result r = run("run --fifo 40 --pose 1500,150,90", env);
+  if (r.output.find("Permission denied") != std::string::npos)
+    GTEST_SKIP() << "the build is not readable by nobody";
+  EXPECT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("SCHED_FIFO priority 40 refused"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("end of dump: 4 frames processed"), std::string::npos) << r.output;
 }
 
 TEST_F(Cli, BadArgumentsAndConfigExit2WithTheKeyAndRange) {

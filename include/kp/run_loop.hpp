@@ -17,6 +17,9 @@ struct RunOptions {
   bool summary = false;    ///< a line per frame on standard error
   long max_frames = 0;     ///< stop after this many processed frames (0 = run until stopped or end of dump)
   double rate_hz = 30.0;   ///< status rate and frame budget (Hz)
+  int fifo_priority = 0;   ///< SCHED_FIFO priority of the loop (1-99; 0 = leave the scheduler alone)
+  bool mlock = false;      ///< lock all memory (mlockall) so page faults never stall the loop
+  int cpu = -1;            ///< pin the loop to this CPU (-1 = any)
 };
 
 /// Runs until SIGINT/SIGTERM, max_frames, or the end of a fakenect dump. Returns the exit status.
