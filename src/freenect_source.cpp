@@ -5,6 +5,7 @@
 #include <dlfcn.h>
 #include <fmt/format.h>
 #include <libfreenect.h>
+#include <libusb.h>
 
 #include <chrono>
 #include <cmath>
@@ -23,6 +24,19 @@ UpdateTiltFn update_tilt_fn() {
 }
 
 constexpr std::uint32_t kFrameTicks = 2000000;  // 60 MHz ticks per 30 Hz frame
+
+// After a crash the camera can answer LIBUSB_ERROR_BUSY until it is reset: a USB port reset of 045e:02ae.
+bool reset_kinect_camera() {
+  libusb_context* ctx = nullptr;
+  if (libusb_init(&ctx) != 0) return false;
+  bool done = false;
+  if (libusb_device_handle* h = libusb_open_device_with_vid_pid(ctx, 0x045e, 0x02ae)) {
+    done = libusb_reset_device(h) == 0;
+    libusb_close(h);
+  }
+  libusb_exit(ctx);
+  return done;
+}
 
 }  // namespace
 
@@ -111,6 +125,7 @@ void FreenectSource::on_depth(void* /*buffer*/, std::uint32_t timestamp) {
 void FreenectSource::run() {
   const bool dump = replaying_dump();
   int backoff_ms = 100;
+  int failed_opens = 0;
   while (running_.load()) {
     freenect_context* ctx = nullptr;
     freenect_device* dev = nullptr;
@@ -133,10 +148,16 @@ void FreenectSource::run() {
       }
     }
     if (!opened) {
+      const bool present = ctx && freenect_num_devices(ctx) > 0;
       if (dev) freenect_close_device(dev);
       if (ctx) freenect_shutdown(ctx);
       dev_ = nullptr;
       state_.store(SensorState::kNoSensor);
+      if (present && !dump && ++failed_opens >= 2) {  // there but refusing: reset it before the next try
+        failed_opens = 0;
+        fmt::print(stderr, "kinect-perception: Kinect present but not opening; USB reset: {}\n",
+                   reset_kinect_camera() ? "done" : "failed");
+      }
       fmt::print(stderr, "kinect-perception: no Kinect; retrying in {} ms\n", backoff_ms);
       for (int waited = 0; waited < backoff_ms && running_.load(); waited += 20)
         std::this_thread::sleep_for(std::chrono::milliseconds(20));
@@ -149,6 +170,7 @@ void FreenectSource::run() {
     }
     state_.store(SensorState::kOk);
     backoff_ms = 100;
+    failed_opens = 0;
     freenect_set_led(dev, LED_GREEN);
     std::int64_t next_accel = 0;
     bool blinking = false;

@@ -1,4 +1,5 @@
-// The systemd notify protocol (READY=1, WATCHDOG=1, STATUS=, STOPPING=1) over NOTIFY_SOCKET, without libsystemd.
+// The systemd notify protocol (READY=1, WATCHDOG=1, STATUS=, STOPPING=1) over NOTIFY_SOCKET, without
+// libsystemd.
 #pragma once
 
 #include <cstdint>
