@@ -17,6 +17,7 @@ find_package(fmt REQUIRED)
 find_package(tomlplusplus REQUIRED)
 find_package(CLI11 QUIET)
 pkg_check_modules(FREENECT REQUIRED IMPORTED_TARGET libfreenect)
+pkg_check_modules(LIBUSB REQUIRED IMPORTED_TARGET libusb-1.0)
 
 set(KP_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wcast-align -Wunused -Woverloaded-virtual
                 -Wnull-dereference -Wformat=2 -Wimplicit-fallthrough)
@@ -52,7 +53,7 @@ add_library(kp_core STATIC
 target_include_directories(kp_core PUBLIC include)
 target_compile_options(kp_core PRIVATE ${KP_WARNINGS})
 find_package(Threads REQUIRED)
-target_link_libraries(kp_core PUBLIC Eigen3::Eigen fmt::fmt tomlplusplus::tomlplusplus PkgConfig::FREENECT Threads::Threads ${CMAKE_DL_LIBS})
+target_link_libraries(kp_core PUBLIC Eigen3::Eigen fmt::fmt tomlplusplus::tomlplusplus PkgConfig::FREENECT PkgConfig::LIBUSB Threads::Threads ${CMAKE_DL_LIBS})
 
 add_executable(kinect-perception src/main.cpp)
 target_compile_options(kinect-perception PRIVATE ${KP_WARNINGS})
