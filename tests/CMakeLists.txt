@@ -18,7 +18,7 @@ add_executable(kp_unit_tests
 target_compile_options(kp_unit_tests PRIVATE ${KP_WARNINGS})
 target_link_libraries(kp_unit_tests PRIVATE kp_core GTest::gtest_main)
 target_compile_definitions(kp_unit_tests PRIVATE KP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-gtest_discover_tests(kp_unit_tests PROPERTIES LABELS unit)
+gtest_discover_tests(kp_unit_tests PROPERTIES LABELS unit TIMEOUT 120)
 
 add_executable(kp_e2e_tests
   test_e2e_synthetic.cpp
@@ -35,7 +35,7 @@ target_compile_definitions(kp_e2e_tests PRIVATE
   KP_BINARY="$<TARGET_FILE:kinect-perception>"
   KP_REAL_KINECT_DIR="${PROJECT_SOURCE_DIR}/../shared/data/real-kinect")
 add_dependencies(kp_e2e_tests kinect-perception)
-gtest_discover_tests(kp_e2e_tests PROPERTIES LABELS e2e)
+gtest_discover_tests(kp_e2e_tests PROPERTIES LABELS e2e TIMEOUT 300)
 
 # Its own executable: it replaces the global operator new to count allocations.
 add_executable(kp_alloc_tests test_no_alloc.cpp)
@@ -43,7 +43,7 @@ target_compile_options(kp_alloc_tests PRIVATE ${KP_WARNINGS})
 target_link_libraries(kp_alloc_tests PRIVATE kp_core GTest::gtest_main)
 target_compile_definitions(kp_alloc_tests PRIVATE
   KP_REAL_KINECT_DIR="${PROJECT_SOURCE_DIR}/../shared/data/real-kinect")
-gtest_discover_tests(kp_alloc_tests PROPERTIES LABELS unit)
+gtest_discover_tests(kp_alloc_tests PROPERTIES LABELS unit TIMEOUT 120)
 
 # The C99 protocol header as a motion controller compiles it: host gcc (compiled and run) and arm-none-eabi-gcc.
 add_test(NAME CanHeader.CompilesAsC99AndRoundTrips
