@@ -213,6 +213,17 @@ std::vector<ParamSpec> param_specs(Config& c) {
        "11-bit id of the first message (COMMAND); the protocol uses base_id .. base_id + 13"},
       {"can.max_detections", K::kInt, &c.can.max_detections, 0, 62, "count",
        "detections sent per frame, nearest first"},
+      {"run.can_interface", K::kString, &c.run.can_interface, 0, 15, "-",
+       "SocketCAN interface to send on and take poses from, e.g. \"can0\" (\"\" = no CAN)"},
+      {"run.rate_hz", K::kDouble, &c.run.rate_hz, 1, 100, "Hz", "loop and status rate"},
+      {"run.fifo_priority", K::kInt, &c.run.fifo_priority, 0, 99, "-",
+       "SCHED_FIFO priority of the loop (0 = leave the scheduler alone)"},
+      {"run.mlock", K::kBool, &c.run.mlock, 0, 1, "-", "lock all memory (mlockall)"},
+      {"run.cpu", K::kInt, &c.run.cpu, -1, 1023, "-", "pin the loop to this CPU (-1 = any)"},
+      {"run.tx_burst", K::kInt, &c.run.tx_burst, 1, 64, "count",
+       "CAN frames handed to the controller per 1 ms tick (an MCP2515 queues 10)"},
+      {"run.blind_fraction", K::kDouble, &c.run.blind_fraction, 0.1, 1.0, "-",
+       "share of pixels without depth above which the frame is flagged blind / too close"},
   };
 }
 
@@ -320,6 +331,20 @@ bool load_config_text(const std::string& text, const std::string& source, Config
           *static_cast<bool*>(spec->target) = val.value<bool>().value_or(false);
           break;
         }
+        case K::kString: {
+          const auto str = val.value<std::string>();
+          bool ok = str.has_value() && str->size() <= static_cast<std::size_t>(spec->max);
+          for (char ch : str.value_or(""))
+            ok = ok && ((ch >= 'a' && ch <= 'z') || (ch >= 'A' && ch <= 'Z') || (ch >= '0' && ch <= '9') ||
+                        ch == '_' || ch == '-' || ch == '.');
+          if (!ok) {
+            error = fmt::format("config: {} must be a string of at most {} letters, digits, '_', '-', '.'",
+                                key, spec->max);
+            return false;
+          }
+          *static_cast<std::string*>(spec->target) = *str;
+          break;
+        }
         case K::kFitMethod: {
           const auto s = val.value<std::string>();
           FitMethod m;
@@ -385,6 +410,10 @@ std::string default_config_toml() {
       case K::kBool:
         value = *static_cast<bool*>(s.target) ? "true" : "false";
         range = "true | false";
+        break;
+      case K::kString:
+        value = fmt::format("\"{}\"", *static_cast<std::string*>(s.target));
+        range = fmt::format("string, at most {} characters", s.max);
         break;
       case K::kFitMethod:
         value = fmt::format("\"{}\"", fit_method_name(*static_cast<FitMethod*>(s.target)));

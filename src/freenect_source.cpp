@@ -180,13 +180,20 @@ void FreenectSource::run() {
       const std::int64_t t = now_us();
       if (t >= next_accel) {  // the accelerometer is a blocking control transfer: poll it slowly
         next_accel = t + 500000;
-        if (UpdateTiltFn fn = update_tilt_fn()) fn(dev);
+        const UpdateTiltFn fn = update_tilt_fn();
+        const bool updated = fn && fn(dev) >= 0;
         freenect_raw_tilt_state* s = freenect_get_tilt_state(dev);
-        if (s) {
+        if (s && (updated || dump)) {  // fakenect has no update: its state follows the dump's a-*.dump files
           double ax = 0, ay = 0, az = 0;
           freenect_get_mks_accel(s, &ax, &ay, &az);
           std::lock_guard<std::mutex> lock(mu_);
-          stats_.accel_zero = s->accelerometer_x == 0 && s->accelerometer_y == 0 && s->accelerometer_z == 0;
+          const bool zero = s->accelerometer_x == 0 && s->accelerometer_y == 0 && s->accelerometer_z == 0;
+          if (zero && !stats_.accel_zero && updated)
+            fmt::print(
+                stderr,
+                "kinect-perception: the accelerometer reads zero (Kinect 1473 or for Windows without its "
+                "audio firmware): the floor fit carries the pitch\n");
+          stats_.accel_zero = zero;
           stats_.accel_valid = !stats_.accel_zero;
           if (stats_.accel_valid)
             stats_.accel_pitch_deg = static_cast<float>(std::atan2(az, -ay) * 180.0 / std::numbers::pi);

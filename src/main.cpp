@@ -332,13 +332,14 @@ int main(int argc, char** argv) {
       run->add_option("--can-log", ro.can_log, "write the CAN frames instead of sending them (candump -L)");
   CLI::Option* rcan =
       run->add_option("--can", ro.can, "SocketCAN interface: send detections, receive poses/commands");
-  rcan->excludes(rcl);
+  rcan->excludes(rcl);  // the config's run.can_interface is checked against --can-log in run_live
   run->add_option("--tx-burst", ro.tx_burst, "CAN frames per pacing tick (controller queue)")
       ->check(CLI::Range(1, 64));
   run->add_flag("--summary", ro.summary, "print one line per frame on standard error");
   run->add_option("--max-frames", ro.max_frames, "stop after this many frames")
       ->check(CLI::NonNegativeNumber);
-  run->add_option("--rate", ro.rate_hz, "loop and status rate (Hz)")->check(CLI::Range(1.0, 100.0));
+  run->add_option("--rate", ro.rate_hz, "loop and status rate (Hz; default run.rate_hz)")
+      ->check(CLI::Range(1.0, 100.0));
   run->add_option("--fifo", ro.fifo_priority, "SCHED_FIFO priority of the loop (1-99)")
       ->check(CLI::Range(0, 99));
   run->add_flag("--mlock", ro.mlock, "lock all memory (mlockall)");

@@ -70,11 +70,22 @@ void apply_realtime(const RunOptions& o) {
 
 }  // namespace
 
-int run_live(const RunOptions& o) {
+int run_live(const RunOptions& cli) {
   Config cfg;
   std::string err;
-  if (!o.config.empty() && !load_config_file(o.config, cfg, err)) {
+  if (!cli.config.empty() && !load_config_file(cli.config, cfg, err)) {
     fmt::print(stderr, "kinect-perception: {}\n", err);
+    return 2;
+  }
+  RunOptions o = cli;  // the command line over the config's [run] section
+  if (o.can.empty()) o.can = cfg.run.can_interface;
+  if (o.rate_hz <= 0.0) o.rate_hz = cfg.run.rate_hz;
+  if (o.fifo_priority < 0) o.fifo_priority = cfg.run.fifo_priority;
+  o.mlock = o.mlock || cfg.run.mlock;
+  if (o.cpu < -1) o.cpu = cfg.run.cpu;
+  if (o.tx_burst <= 0) o.tx_burst = cfg.run.tx_burst;
+  if (!o.can.empty() && !o.can_log.empty()) {
+    fmt::print(stderr, "kinect-perception: --can-log and a CAN interface ({}) exclude each other\n", o.can);
     return 2;
   }
   std::optional<Pose2D> pose;
@@ -127,7 +138,7 @@ int run_live(const RunOptions& o) {
   std::uint16_t last_latency_100us = 0;
   std::uint32_t errors_at_last_status = 0;
   double rate_hz = 0.0;
-  bool floor_fitted = false, pose_used = false;
+  bool floor_fitted = false, pose_used = false, blind = false;
   while (!g_stop) {
     // wake for the next frame, the status tick, or the next pacing tick while frames wait to be sent
     const std::int64_t deadline = tx && !tx->empty() ? std::min(next_status, next_pump) : next_status;
@@ -151,6 +162,7 @@ int run_live(const RunOptions& o) {
       const std::int64_t latency = done - f.arrival_us;
       if (latency > period_us) ++misses;
       floor_fitted = r.floor.fitted;
+      blind = r.filter.valid_depth < static_cast<std::uint32_t>((1.0 - cfg.run.blind_fraction) * kPixels);
       last_latency_100us = can_u16(static_cast<double>(latency) / 100.0);
       if (out) {
         line.clear();
@@ -164,6 +176,7 @@ int run_live(const RunOptions& o) {
         info.latency_100us = last_latency_100us;
         info.capture_ms = static_cast<std::uint16_t>(((f.arrival_us - t_start) / 1000) & 0xFFFF);
         info.enabled = can_in.enabled();
+        info.blind = blind;
         const std::size_t n = encoder.encode_frame(r, info, frames);
         tx->flush();  // the previous frame's messages first, as far as the controller takes them
         tx->set_frame(frames.data(), n);
@@ -191,7 +204,7 @@ int run_live(const RunOptions& o) {
       kp_can_status st{};
       st.flags = static_cast<std::uint8_t>(
           (can_in.enabled() ? KP_CAN_FLAG_ENABLED : 0u) | (pose_used ? KP_CAN_FLAG_POSE : 0u) |
-          (floor_fitted ? KP_CAN_FLAG_FLOOR : 0u) |
+          (floor_fitted ? KP_CAN_FLAG_FLOOR : 0u) | (blind ? KP_CAN_FLAG_BLIND : 0u) |
           (ts.error_frames != errors_at_last_status ? KP_CAN_FLAG_BUS_ERROR : 0u));
       errors_at_last_status = ts.error_frames;
       st.sensor = static_cast<std::uint8_t>(source.state());

@@ -1,6 +1,7 @@
 // Unit tests of the config loader: defaults, the documented sample, and clear errors naming key and range.
 #include <gtest/gtest.h>
 
+#include <filesystem>
 #include <fstream>
 #include <random>
 #include <sstream>
@@ -39,6 +40,26 @@ TEST(Config, TheBoardSampleIsTheGeneratedDefaultAndLoads) {
   Config c;
   std::string err;
   EXPECT_TRUE(load(ss.str(), c, err)) << err;
+}
+
+TEST(Config, EveryBoardConfigLoads) {
+  int boards = 0;
+  for (const auto& e : std::filesystem::directory_iterator(std::string(KP_SOURCE_DIR) + "/board")) {
+    const auto file = e.path() / "config.toml";
+    if (!std::filesystem::exists(file)) continue;
+    Config c;
+    std::string err;
+    EXPECT_TRUE(load_config_file(file.string(), c, err)) << err;
+    ++boards;
+  }
+  EXPECT_GE(boards, 2);
+  Config pi;
+  std::string err;
+  ASSERT_TRUE(load_config_file(std::string(KP_SOURCE_DIR) + "/board/rpi4/config.toml", pi, err)) << err;
+  EXPECT_EQ(pi.run.can_interface, "can0");
+  EXPECT_EQ(pi.run.fifo_priority, 50);
+  EXPECT_FALSE(load("[run]\ncan_interface = \"can0; rm -rf /\"\n", pi, err));
+  EXPECT_NE(err.find("run.can_interface must be a string"), std::string::npos) << err;
 }
 
 TEST(Config, ValuesOverrideDefaults) {

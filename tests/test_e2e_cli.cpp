@@ -14,6 +14,10 @@
 #include <string>
 #include <vector>
 
+#include "kinect_perception_can.h"
+#include "kp/dump_writer.hpp"
+#include "kp/types.hpp"
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -155,6 +159,30 @@ TEST_F(Cli, RunWithoutAKinectKeepsPublishingStatus) {
   const std::string c = slurp(can);
   EXPECT_GE(count(c, " can0 208#1001"), 20u);  // STATUS, flags "enabled", sensor 1 = none
   EXPECT_EQ(count(c, " can0 20A#"), 0u);       // and no frames
+}
+
+// A sensor that sees nothing (covered, or everything too close) is flagged blind in FRAME and STATUS.
+TEST_F(Cli, RunFlagsABlindSensor) {
+  kp::DumpWriter w;
+  std::string err;
+  ASSERT_TRUE(w.open((dir_ / "blind").string(), err)) << err;
+  std::vector<std::uint16_t> raw(kp::kPixels, kp::kRawNoReading);
+  for (int k = 0; k < 3; ++k)
+    ASSERT_TRUE(w.write_depth(raw.data(), 1700000000.0 + k / 30.0, 2000000u * (k + 1u), err)) << err;
+  ASSERT_TRUE(w.close(err)) << err;
+  const fs::path can = dir_ / "blind.log";
+  const std::string env = "FAKENECT_PATH=" + (dir_ / "blind").string() + " LD_LIBRARY_PATH=" KP_FAKENECT_DIR;
+  const Result r = run("run --can-log " + can.string(), env);
+  ASSERT_EQ(r.status, 0) << r.output;
+  const std::string c = slurp(can);
+  EXPECT_EQ(count(c, " can0 20A#01"), 3u);
+  std::size_t blind_frames = 0;
+  for (std::size_t pos = c.find(" can0 20A#"); pos != std::string::npos;
+       pos = c.find(" can0 20A#", pos + 1)) {
+    const unsigned flags = static_cast<unsigned>(std::stoul(c.substr(pos + 16, 2), nullptr, 16));
+    blind_frames += (flags & KP_CAN_FLAG_BLIND) ? 1u : 0u;
+  }
+  EXPECT_EQ(blind_frames, 3u);
 }
 
 // The systemd notify protocol, tested without systemd: a datagram socket as NOTIFY_SOCKET.

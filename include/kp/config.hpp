@@ -14,6 +14,17 @@
 
 namespace kp {
 
+/// Parameters of `kinect-perception run` (command-line options override them).
+struct RunConfig {
+  std::string can_interface;    ///< SocketCAN interface ("" = no CAN)
+  double rate_hz = 30.0;        ///< loop and status rate (Hz)
+  int fifo_priority = 0;        ///< SCHED_FIFO priority (0 = leave the scheduler alone)
+  bool mlock = false;           ///< mlockall
+  int cpu = -1;                 ///< CPU to pin the loop to (-1 = any)
+  int tx_burst = 8;             ///< CAN frames per 1 ms pacing tick
+  double blind_fraction = 0.8;  ///< more pixels without depth than this: the "blind / too close" flag
+};
+
 /// Every parameter of the pipeline.
 struct Config {
   DeviceConstants device;
@@ -23,11 +34,12 @@ struct Config {
   LabelConfig label;
   ClassifyConfig classify;
   CanConfig can;
+  RunConfig run;
 };
 
 /// One documented scalar parameter of the config file.
 struct ParamSpec {
-  enum class Kind { kDouble, kInt, kBool, kFitMethod };
+  enum class Kind { kDouble, kInt, kBool, kFitMethod, kString };
   const char* key;  ///< "section.name"
   Kind kind;
   void* target;  ///< field in a Config

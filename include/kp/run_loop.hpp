@@ -11,15 +11,15 @@ struct RunOptions {
   std::string pose;        ///< fixed pose X_MM,Y_MM,HEADING_DEG ("" = none)
   std::string out;         ///< JSON Lines file ("" = none)
   std::string can_log;     ///< candump -L file of everything sent ("" = none)
-  std::string can;         ///< SocketCAN interface to send on and receive poses from ("" = none)
-  int tx_burst = 8;        ///< frames handed to the CAN controller per pacing tick
+  std::string can;         ///< SocketCAN interface ("" = run.can_interface)
+  int tx_burst = 0;        ///< CAN frames per pacing tick (0 = run.tx_burst)
   long tx_tick_us = 1000;  ///< pacing tick (us)
   bool summary = false;    ///< a line per frame on standard error
   long max_frames = 0;     ///< stop after this many processed frames (0 = run until stopped or end of dump)
-  double rate_hz = 30.0;   ///< status rate and frame budget (Hz)
-  int fifo_priority = 0;   ///< SCHED_FIFO priority of the loop (1-99; 0 = leave the scheduler alone)
-  bool mlock = false;      ///< lock all memory (mlockall) so page faults never stall the loop
-  int cpu = -1;            ///< pin the loop to this CPU (-1 = any)
+  double rate_hz = 0.0;    ///< status rate and frame budget (Hz; 0 = run.rate_hz)
+  int fifo_priority = -1;  ///< SCHED_FIFO priority (1-99, 0 = none; -1 = run.fifo_priority)
+  bool mlock = false;      ///< lock all memory (or run.mlock)
+  int cpu = -2;            ///< pin the loop to this CPU (-1 = any; -2 = run.cpu)
 };
 
 /// Runs until SIGINT/SIGTERM, max_frames, or the end of a fakenect dump. Returns the exit status.
