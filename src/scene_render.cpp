@@ -2,9 +2,11 @@
 // D.
 #include "kp/scene_render.hpp"
 
+#include <Eigen/Core>
 #include <cmath>
 #include <limits>
 #include <numbers>
+#include <vector>
 
 namespace kp {
 
@@ -103,33 +105,134 @@ float hit_box(const SceneBox& b, const Vec3f& o, const Vec3f& d) {
 
 }  // namespace
 
+namespace {
+
+bool occluded(const Scene& s, const Vec3f& from, const Vec3f& to) {
+  const Vec3f d{to.x - from.x, to.y - from.y, to.z - from.z};  // parameter 1 = the point itself
+  constexpr float kBefore = 0.995f;                            // ignore the surface the point lies on
+  for (const SceneCylinder& c : s.cylinders)
+    if (hit_cylinder(c, from, d) < kBefore) return true;
+  for (const SceneBox& b : s.boxes)
+    if (hit_box(b, from, d) < kBefore) return true;
+  return false;
+}
+
+// Smooth noise: a coarse grid of Gaussian values, bilinearly interpolated to pixels.
+void add_smooth_noise(std::vector<double>& field, int scale, double sigma, std::mt19937& rng) {
+  const int gw = kWidth / scale + 2, gh = kHeight / scale + 2;
+  std::normal_distribution<double> n(0.0, sigma);
+  std::vector<double> g(static_cast<std::size_t>(gw * gh));
+  for (double& x : g) x = n(rng);
+  for (int v = 0; v < kHeight; ++v) {
+    const double fy = static_cast<double>(v) / scale;
+    const int y0 = static_cast<int>(fy);
+    const double wy = fy - y0;
+    for (int u = 0; u < kWidth; ++u) {
+      const double fx = static_cast<double>(u) / scale;
+      const int x0 = static_cast<int>(fx);
+      const double wx = fx - x0;
+      auto at = [&](int x, int y) { return g[static_cast<std::size_t>(y * gw + x)]; };
+      field[static_cast<std::size_t>(v * kWidth + u)] +=
+          (1 - wy) * ((1 - wx) * at(x0, y0) + wx * at(x0 + 1, y0)) +
+          wy * ((1 - wx) * at(x0, y0 + 1) + wx * at(x0 + 1, y0 + 1));
+    }
+  }
+}
+
+}  // namespace
+
 void render_depth(const Scene& s, std::uint16_t* out, std::mt19937& rng) {
+  const SensorEffects& fx = s.effects;
   const DepthModel model(s.device);
   const RobotRays rays(model, s.mount);
   const float ch = std::cos(s.pose.heading_rad), sh = std::sin(s.pose.heading_rad);
-  const Vec3f ro = rays.origin();
-  const Vec3f o{s.pose.x_mm + ch * ro.x - sh * ro.y, s.pose.y_mm + sh * ro.x + ch * ro.y, ro.z};
-  std::normal_distribution<double> noise(0.0, s.noise_sigma_raw > 0 ? s.noise_sigma_raw : 1.0);
-  const double scale10 = 10.0 * s.device.depth_scale_cm;
-  for (int v = 0; v < kHeight; ++v) {
-    for (int u = 0; u < kWidth; ++u) {
-      const int i = v * kWidth + u;
-      const Vec3f& r = rays.ray(i);
-      const Vec3f d{ch * r.x - sh * r.y, sh * r.x + ch * r.y, r.z};  // t along d is the optical depth (mm)
-      float t = d.z < 0.0f ? -o.z / d.z : kInf;
-      for (const SceneCylinder& c : s.cylinders) t = std::min(t, hit_cylinder(c, o, d));
-      for (const SceneBox& b : s.boxes) t = std::min(t, hit_box(b, o, d));
-      std::uint16_t raw = kRawNoReading;
-      if (t < kInf && u < kWidth - s.dead_columns) {
-        double fr = s.device.depth_offset_raw - scale10 / t;
-        if (s.noise_sigma_raw > 0) fr += noise(rng);
-        const double rr = std::round(fr);
-        if (t >= 480.0f && rr >= 0.0 && rr < s.device.depth_offset_raw && rr < 2047.0)
-          raw = static_cast<std::uint16_t>(rr);
+  auto to_field = [&](const Vec3f& p) {
+    return Vec3f{s.pose.x_mm + ch * p.x - sh * p.y, s.pose.y_mm + sh * p.x + ch * p.y, p.z};
+  };
+  const Vec3f o = to_field(rays.origin());
+  const Eigen::Vector3d proj_cam(fx.projector_offset_mm, 0.0, 0.0);
+  const Eigen::Vector3d proj_robot = mount_rotation(s.mount) * proj_cam + mount_translation(s.mount);
+  const Vec3f projector = to_field({static_cast<float>(proj_robot.x()), static_cast<float>(proj_robot.y()),
+                                    static_cast<float>(proj_robot.z())});
+
+  // geometry: the true optical depth of every pixel (inf = nothing hit), IR shadows
+  std::vector<float> depth(kPixels, kInf);
+  for (int i = 0; i < kPixels; ++i) {
+    const Vec3f& r = rays.ray(i);
+    const Vec3f d{ch * r.x - sh * r.y, sh * r.x + ch * r.y, r.z};  // t along d is the optical depth (mm)
+    float t = d.z < 0.0f ? -o.z / d.z : kInf;
+    for (const SceneCylinder& c : s.cylinders) t = std::min(t, hit_cylinder(c, o, d));
+    for (const SceneBox& b : s.boxes) t = std::min(t, hit_box(b, o, d));
+    if (fx.shadows && t < kInf && occluded(s, projector, {o.x + t * d.x, o.y + t * d.y, o.z + t * d.z}))
+      t = -1.0f;
+    depth[static_cast<std::size_t>(i)] = t;  // -1: in the projector's shadow
+  }
+
+  // ragged edges: the farther side of a depth edge drops out or takes the nearer depth
+  std::uniform_real_distribution<double> uni(0.0, 1.0);
+  if (fx.edge_drop > 0.0 || fx.edge_fatten > 0.0) {
+    const std::vector<float> d0 = depth;
+    for (int v = 1; v < kHeight - 1; ++v) {
+      for (int u = 1; u < kWidth - 1; ++u) {
+        const std::size_t i = static_cast<std::size_t>(v * kWidth + u);
+        const float t = d0[i];
+        if (!(t > 0.0f && t < kInf)) continue;
+        float nearest = t;
+        for (const int k : {-1, 1, -kWidth, kWidth}) {
+          const float n = d0[static_cast<std::size_t>(static_cast<int>(i) + k)];
+          if (n > 0.0f && n < nearest) nearest = n;
+        }
+        if (nearest < t * (1.0 - fx.edge_jump)) {
+          const double x = uni(rng);
+          if (x < fx.edge_drop) {
+            depth[i] = -1.0f;
+          } else if (x < fx.edge_drop + fx.edge_fatten) {
+            depth[i] = nearest;
+          }
+        }
       }
-      out[i] = raw;
     }
   }
+
+  std::vector<double> smooth(kPixels, 0.0);
+  if (fx.correlated_scale_px > 0 && fx.correlated_sigma_raw > 0.0) {
+    for (int scale : {fx.correlated_scale_px, 4 * fx.correlated_scale_px, 16 * fx.correlated_scale_px})
+      add_smooth_noise(smooth, scale, fx.correlated_sigma_raw, rng);
+  }
+  std::normal_distribution<double> white(0.0, 1.0);
+  const double scale10 = 10.0 * s.device.depth_scale_cm;
+  const double r_corner2 = 320.0 * 320.0 + 240.0 * 240.0;
+  for (int i = 0; i < kPixels; ++i) {
+    const int u = i % kWidth, v = i / kWidth;
+    const float t = depth[static_cast<std::size_t>(i)];
+    std::uint16_t raw = kRawNoReading;
+    if (t > 0.0f && t < kInf && u < kWidth - s.dead_columns && !(fx.dropout > 0.0 && uni(rng) < fx.dropout)) {
+      double fr = s.device.depth_offset_raw - scale10 / t;
+      const double sigma = s.noise_sigma_raw + fx.noise_sigma_per_m * t * 1e-3;
+      if (sigma > 0.0) fr += sigma * white(rng);
+      fr += smooth[static_cast<std::size_t>(i)];
+      if (fx.corner_distortion_raw != 0.0) {
+        const double du = u - 320.0, dv = v - 240.0;
+        fr += fx.corner_distortion_raw * (du * du + dv * dv) / r_corner2;
+      }
+      const double rr = std::round(fr);
+      if (t >= 480.0f && rr >= 0.0 && rr < s.device.depth_offset_raw && rr < 2047.0)
+        raw = static_cast<std::uint16_t>(rr);
+    }
+    out[i] = raw;
+  }
+}
+
+SensorEffects kinect_v1_effects() {
+  SensorEffects e;
+  e.shadows = true;
+  e.noise_sigma_per_m = 0.25;
+  e.correlated_sigma_raw = 0.2;
+  e.correlated_scale_px = 8;
+  e.dropout = 0.0005;
+  e.edge_drop = 0.3;
+  e.edge_fatten = 0.3;
+  return e;
 }
 
 Scene demo_scene(int variant) {

@@ -2,7 +2,12 @@
 // objects.
 #include <gtest/gtest.h>
 
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <filesystem>
+#include <random>
 #include <set>
 #include <string>
 #include <vector>
@@ -10,6 +15,7 @@
 #include "kp/config.hpp"
 #include "kp/dump_reader.hpp"
 #include "kp/pipeline.hpp"
+#include "kp/scene_render.hpp"
 
 namespace kp {
 namespace {
@@ -106,6 +112,93 @@ TEST(E2EReal, BugarenaUprightObjectsAreSeparateClusters) {
     }
     EXPECT_EQ(ids.size(), b.objects.size()) << b.dump << ": objects merged";
   }
+}
+
+// Least-squares plane over the valid pixels (camera frame, paper constants), trimmed at 3 median deviations:
+// the residual RMS (mm) and the share of holes outside the 8 dead columns.
+std::pair<double, double> plane_rms_and_holes(const std::vector<std::uint16_t>& raw) {
+  const DepthModel m(DeviceConstants{});
+  std::vector<Eigen::Vector3d> pts;
+  int holes = 0, counted = 0;
+  for (int v = 0; v < kHeight; ++v) {
+    for (int u = 0; u < kWidth - 8; ++u) {
+      ++counted;
+      const std::uint16_t r = raw[static_cast<std::size_t>(v * kWidth + u)];
+      if (m.depth_mm(r) <= 0.0f) {
+        ++holes;
+        continue;
+      }
+      const Vec3f p = m.camera_point(u, v, r);
+      pts.emplace_back(p.x, p.y, p.z);
+    }
+  }
+  if (pts.size() < 1000) return {0.0, 1.0};
+  std::vector<char> in(pts.size(), 1);
+  double rms = 0.0;
+  for (int it = 0; it < 6; ++it) {
+    Eigen::Vector3d c = Eigen::Vector3d::Zero();
+    std::size_t n = 0;
+    for (std::size_t k = 0; k < pts.size(); ++k)
+      if (in[k]) c += pts[k], ++n;
+    c /= static_cast<double>(n);
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+    for (std::size_t k = 0; k < pts.size(); ++k)
+      if (in[k]) cov += (pts[k] - c) * (pts[k] - c).transpose();
+    const Eigen::Vector3d normal = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(cov).eigenvectors().col(0);
+    std::vector<double> res(pts.size()), abs_in;
+    for (std::size_t k = 0; k < pts.size(); ++k) {
+      res[k] = (pts[k] - c).dot(normal);
+      if (in[k]) abs_in.push_back(std::fabs(res[k]));
+    }
+    std::nth_element(abs_in.begin(), abs_in.begin() + static_cast<std::ptrdiff_t>(abs_in.size() / 2),
+                     abs_in.end());
+    const double limit = std::max(5.0, 3.0 * abs_in[abs_in.size() / 2]);
+    double ss = 0.0;
+    std::size_t nin = 0;
+    for (std::size_t k = 0; k < pts.size(); ++k) {
+      in[k] = std::fabs(res[k]) < limit;
+      if (in[k]) ss += res[k] * res[k], ++nin;
+    }
+    rms = std::sqrt(ss / static_cast<double>(nin));
+  }
+  return {rms, static_cast<double>(holes) / counted};
+}
+
+// The simulator's sensor model against the real sensor: a plane rendered at the range and angle of
+// goodies-ceiling must show about the real frame's residual and holes.
+TEST(E2EReal, SimulatedPlaneMatchesTheRealCeilingFrame) {
+  const auto real = frame("goodies-ceiling");
+  const auto [real_rms, real_holes] = plane_rms_and_holes(real);
+  // the real plane in the camera frame (offline fit): n.p = 1017 mm with n = (0.295, 0.525, -0.798); find the
+  // mount whose floor normal (pointing back at the camera, -n) is that plane's
+  const Eigen::Vector3d n = -Eigen::Vector3d(0.2947, 0.5250, -0.7984);
+  MountConfig best;
+  double best_err = 1e9;
+  for (double pitch = -90; pitch <= 90; pitch += 0.25) {
+    for (double roll = -180; roll <= 180; roll += 0.25) {  // a ceiling: the camera upside down over a floor
+      MountConfig m;
+      m.pitch_deg = pitch;
+      m.roll_deg = roll;
+      const double err = (mount_rotation(m).transpose() * Eigen::Vector3d::UnitZ() - n.normalized()).norm();
+      if (err < best_err) best_err = err, best = m;
+    }
+  }
+  ASSERT_LT(best_err, 0.01);
+  best.height_mm = 1017.0;
+  Scene s;
+  s.mount = best;
+  s.pose = {1500, 1050, 0};
+  s.noise_sigma_raw = kKinectV1SigmaRaw;
+  s.effects = kinect_v1_effects();
+  std::vector<std::uint16_t> sim(kPixels);
+  std::mt19937 rng(21);
+  render_depth(s, sim.data(), rng);
+  const auto [sim_rms, sim_holes] = plane_rms_and_holes(sim);
+  std::printf("plane residual RMS: real %.2f mm, simulated %.2f mm; holes: real %.3f %%, simulated %.3f %%\n",
+              real_rms, sim_rms, 100 * real_holes, 100 * sim_holes);
+  EXPECT_NEAR(sim_rms, real_rms, 0.2 * real_rms);
+  EXPECT_LT(sim_holes, 3.0 * real_holes + 0.0005);
+  EXPECT_GT(sim_holes, 0.3 * real_holes);
 }
 
 }  // namespace

@@ -88,6 +88,7 @@ Totals run_set(const std::vector<ElementClass>& classes, const Config& cfg, cons
     Scene s = paper_like_scene(classes, 100u + static_cast<unsigned>(k), min_range, max_range);
     s.mount = true_mount;
     s.noise_sigma_raw = sigma;
+    if (std::getenv("KP_REALISTIC")) s.effects = kinect_v1_effects();
     std::mt19937 rng(7u + static_cast<unsigned>(k));
     for (int f = 0; f < frames; ++f) {
       render_depth(s, raw.data(), rng);
@@ -229,6 +230,50 @@ TEST(E2ESynthetic, ElementsTouchingAWallStaySeparateFromIt) {
     EXPECT_EQ(f.matched, 3u) << "pose error " << err.x_mm << ", " << err.y_mm;
     EXPECT_EQ(f.class_correct, 3u);
     EXPECT_EQ(f.false_positives, 0u);
+  }
+}
+
+// The paper's method against ours, by range, with the mount off: prints the table README quotes and checks
+// it.
+TEST(E2ESynthetic, PaperMethodVersusOursByRange) {
+  Config paper;  // the paper's choices: fixed 2 cm joins, algebraic fit, 30-35 mm slice
+  paper.label.join_tolerance_raw = 0.0;
+  paper.classify.fit_method = FitMethod::kAlgebraic;
+  paper.classify.slice_min_mm = 30;
+  paper.classify.slice_max_mm = 35;
+  Config fixed_tol;  // ours with the paper's fixed 2 cm joins
+  fixed_tol.label.join_tolerance_raw = 0.0;
+  Config algebraic;  // ours with the paper's algebraic fit
+  algebraic.classify.fit_method = FitMethod::kAlgebraic;
+  const std::pair<float, float> ranges[] = {{700, 1500}, {1500, 2500}, {2500, 3400}};
+  std::printf(
+      "10 pawns, 3 scenes x 2 frames per cell, mount off by 0.4/0.3 deg and 4 mm: recall (median error)\n");
+  double far_ours = 0.0;
+  for (double sigma : {0.9, 1.4}) {
+    for (auto [name, cfg] :
+         {std::pair{"ours", Config{}}, std::pair{"paper", paper}, std::pair{"ours, fixed 2 cm", fixed_tol},
+          std::pair{"ours, algebraic", algebraic}}) {
+      std::printf("sigma %.1f raw  %-18s", sigma, name);
+      for (int k = 0; k < 3; ++k) {
+        Totals t = run_set(kTenPawns, cfg, mount_off(), 3, 2, ranges[k].first, ranges[k].second, sigma);
+        const double recall = 100.0 * t.class_correct / t.truths;
+        std::printf("  %4.0f-%4.0f mm: %5.1f %% (%4.1f mm)", ranges[k].first, ranges[k].second, recall,
+                    t.median_error());
+        EXPECT_EQ(t.false_positives, 0u) << name;
+        if (std::string(name) == "ours") {
+          EXPECT_GE(recall, sigma < 1.0 ? 100.0 : 95.0) << "sigma " << sigma << " range " << k;
+          EXPECT_LT(t.median_error(), 5.0f);
+        }
+        if (k == 2 && std::string(name) == "ours") far_ours = recall;
+        if (k == 2 && (std::string(name) == "paper" || std::string(name) == "ours, algebraic")) {
+          EXPECT_LT(recall, 90.0) << name << " sigma " << sigma;  // the algebraic fit is what fails far away
+        }
+        if (k == 2 && sigma > 1.0 && std::string(name) == "ours, fixed 2 cm") {
+          EXPECT_LT(recall, far_ours);  // with more noise the fixed 2 cm joins split far pawns
+        }
+      }
+      std::printf("\n");
+    }
   }
 }
 

@@ -28,6 +28,21 @@ struct TrueObject {
   float height_mm;   ///< top (mm)
 };
 
+/// Sensor effects beyond independent noise; each one off by default so a bench can switch them one by one.
+struct SensorEffects {
+  bool shadows = false;               ///< IR shadows: points the projector cannot see read 2047
+  double projector_offset_mm = 75.0;  ///< projector beside the camera, along camera +X (mm)
+  double noise_sigma_per_m = 0.0;     ///< extra white noise per metre of depth (raw units / m)
+  double correlated_sigma_raw = 0.0;  ///< spatially correlated noise, per scale (raw units)
+  int correlated_scale_px = 0;        ///< finest correlation scale; 4x and 16x it are added too (px; 0 = off)
+  double dropout = 0.0;               ///< probability that a pixel reads 2047 anyway
+  double edge_drop = 0.0;             ///< at a depth edge: probability the farther pixel reads 2047
+  double edge_fatten = 0.0;           ///< ... or takes the nearer pixel's depth (foreground fattening)
+  double edge_jump = 0.04;            ///< a depth edge: neighbours differ by more than this fraction of depth
+  double corner_distortion_raw =
+      0.0;  ///< smooth radial error reaching this at the image corners (raw; + = farther)
+};
+
 /// A scene: what stands on the field, where the robot and its sensor really are, and the sensor's flaws.
 struct Scene {
   std::vector<SceneCylinder> cylinders;
@@ -36,9 +51,16 @@ struct Scene {
   Pose2D pose;                   ///< true robot pose
   MountConfig mount;             ///< true sensor mount
   DeviceConstants device;        ///< true sensor constants
-  double noise_sigma_raw = 0.0;  ///< Gaussian disparity noise (raw units)
+  double noise_sigma_raw = 0.0;  ///< Gaussian disparity noise, independent per pixel (raw units)
   int dead_columns = 8;          ///< right-hand columns that never return data (px)
+  SensorEffects effects;         ///< what else makes a real Kinect hard
 };
+
+/// The sensor model measured against real frames (see the realism test): independent and correlated disparity
+/// noise growing with range, rare dropouts, IR shadows, ragged edges.
+SensorEffects kinect_v1_effects();
+/// The independent noise that goes with it (raw units).
+inline constexpr double kKinectV1SigmaRaw = 0.45;
 
 /// Adds an element's cylinders; a king is a pawn base, a 40 mm radius figure and a 60 mm radius head.
 void add_element(Scene& s, ElementClass c, float x_mm, float y_mm);
