@@ -114,7 +114,10 @@ std::size_t Classifier::classify(std::span<const Run> runs, std::span<const Clus
     const float ext_x = cl.max_x_mm - cl.min_x_mm, ext_y = cl.max_y_mm - cl.min_y_mm;
     if (pts.size() < static_cast<std::size_t>(cfg_.min_fit_points)) {
       cv.verdict = Verdict::kFewFitPoints;
-    } else if (ext_x > cfg_.max_element_extent_mm || ext_y > cfg_.max_element_extent_mm) {
+    } else if (const double range2 =
+                   static_cast<double>(cl.mean_x()) * cl.mean_x() + cl.mean_y() * cl.mean_y(),
+               limit = cfg_.max_element_extent_mm + cfg_.max_element_extent_raw * range2 * raw_step_per_mm2_;
+               ext_x > limit || ext_y > limit) {
       cv.verdict = Verdict::kTooWide;
     } else {
       // Start the known-radius fit one radius behind the visible arc (its centroid lies ~0.6 r in front).

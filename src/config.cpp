@@ -205,6 +205,8 @@ std::vector<ParamSpec> param_specs(Config& c) {
        "more socket-slice vertices are thinned evenly to this many"},
       {"classify.max_element_extent_mm", K::kDouble, &c.classify.max_element_extent_mm, 50, 2000, "mm",
        "an element's footprint spans at most this in x and y"},
+      {"classify.max_element_extent_raw", K::kDouble, &c.classify.max_element_extent_raw, 0, 20, "raw",
+       "... plus this many raw depth steps at the cluster's range"},
       {"classify.fit_method", K::kFitMethod, &c.classify.fit_method, 0, 2, "-",
        "\"algebraic\" (paper), \"geometric\" or \"known_radius\""},
       {"classify.robot_min_height_mm", K::kDouble, &c.classify.robot_min_height_mm, 0, 2000, "mm",

@@ -38,6 +38,8 @@ struct ClassifyConfig {
   int min_fit_points = 12;       ///< fewer slice vertices: no fit, not an element (count)
   int max_fit_points = 400;      ///< more slice vertices are thinned evenly to this many (count)
   double max_element_extent_mm = 300.0;  ///< an element's footprint spans at most this in x and y (mm)
+  double max_element_extent_raw =
+      3.0;  ///< ... plus this many raw depth steps at its range (noise spreads it)
   FitMethod fit_method = FitMethod::kKnownRadius;
   double robot_min_height_mm = 120.0;  ///< a non-element cluster this tall is the enemy robot (mm)
 };
