@@ -42,6 +42,8 @@ add_library(kp_core STATIC
   src/scene_render.cpp
   src/dump_writer.cpp
   src/scoring.cpp
+  src/scene_sets.cpp
+  src/bench.cpp
   src/can_encoder.cpp
   src/can_log.cpp
   src/can_input.cpp

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <iterator>
 #include <memory>
 #include <optional>
@@ -13,6 +14,7 @@
 #include <string_view>
 #include <vector>
 
+#include "kp/bench.hpp"
 #include "kp/can_encoder.hpp"
 #include "kp/can_input.hpp"
 #include "kp/can_log.hpp"
@@ -24,6 +26,7 @@
 #include "kp/pose_log.hpp"
 #include "kp/run_loop.hpp"
 #include "kp/scene_render.hpp"
+#include "kp/scene_sets.hpp"
 
 namespace {
 
@@ -229,13 +232,52 @@ struct SimulateArgs {
   unsigned seed = 1;
   std::string out;
   int frames = 10;
+  int constellations = 5;
 };
 
-int run_simulate(const SimulateArgs& a) {
-  if (a.scene_set != "demo") {
-    fmt::print(stderr, "kinect-perception: unknown scene set '{}' (available: demo)\n", a.scene_set);
+// A named bench set: OUT/c0, OUT/c1, ... each a dump of the constellation plus its truth.toml.
+int simulate_set(const SimulateArgs& a) {
+  std::vector<kp::SimScene> scenes;
+  if (!kp::make_scene_set(a.scene_set, a.seed, a.constellations, scenes)) {
+    std::string names = "demo";
+    for (const std::string& n : kp::scene_set_names()) names += ", " + n;
+    fmt::print(stderr, "kinect-perception: unknown scene set '{}' (available: {})\n", a.scene_set, names);
     return kExitArgs;
   }
+  std::error_code ec;
+  std::filesystem::create_directories(a.out, ec);
+  std::mt19937 rng(a.seed);
+  std::vector<std::uint16_t> raw(kp::kPixels);
+  std::string err;
+  for (std::size_t k = 0; k < scenes.size(); ++k) {
+    const std::string dir = fmt::format("{}/c{}", a.out, k);
+    kp::DumpWriter w;
+    if (!w.open(dir, err)) {
+      fmt::print(stderr, "kinect-perception: {}\n", err);
+      return kExitArgs;
+    }
+    for (int f = 0; f < a.frames; ++f) {
+      kp::render_depth(scenes[k].scene, raw.data(), rng);
+      if (!w.write_depth(raw.data(), 1700000000.0 + f / 30.0, 2000000u * static_cast<unsigned>(f + 1), err)) {
+        fmt::print(stderr, "kinect-perception: {}\n", err);
+        return kExitDump;
+      }
+    }
+    std::FILE* t = std::fopen((dir + "/truth.toml").c_str(), "w");
+    const std::string truth = kp::truth_toml(scenes[k], a.scene_set);
+    if (!w.close(err) || !t || std::fputs(truth.c_str(), t) < 0 || std::fclose(t) != 0) {
+      fmt::print(stderr, "kinect-perception: cannot write {}\n", dir);
+      return kExitDump;
+    }
+  }
+  fmt::print(stderr,
+             "kinect-perception: wrote {} constellations x {} frames of scene set '{}' (seed {}) to {}\n",
+             scenes.size(), a.frames, a.scene_set, a.seed, a.out);
+  return kExitOk;
+}
+
+int run_simulate(const SimulateArgs& a) {
+  if (a.scene_set != "demo") return simulate_set(a);
   kp::DumpWriter w;
   std::string err;
   if (!w.open(a.out, err)) {
@@ -347,10 +389,21 @@ int main(int argc, char** argv) {
 
   SimulateArgs sa;
   CLI::App* simulate = app.add_subcommand("simulate", "Render a synthetic scene set into a fakenect dump");
-  simulate->add_option("--scene-set", sa.scene_set, "scene set name (demo)");
+  simulate->add_option("--scene-set", sa.scene_set,
+                       "scene set: demo, paper-pawns, paper-kings, paper-stacks, far, walls, enemy");
   simulate->add_option("--seed", sa.seed, "random seed");
   simulate->add_option("--frames", sa.frames, "frames to render")->check(CLI::Range(1, 10000));
+  simulate->add_option("--constellations", sa.constellations, "constellations of a bench set")
+      ->check(CLI::Range(1, 1000));
   simulate->add_option("--out", sa.out, "output directory")->required();
+
+  kp::BenchOptions bo;
+  CLI::App* bench =
+      app.add_subcommand("bench", "Replay simulated constellations and score them like the paper");
+  bench->add_option("DIR", bo.dirs, "constellation directories (with truth.toml), or their parents")
+      ->required();
+  bench->add_option("--config", bo.config, "TOML configuration file");
+  bench->add_option("--json", bo.json, "also write the results as JSON");
 
   CLI::App* dbc =
       app.add_subcommand("can-dbc", "Print the DBC description of the CAN protocol (default base id)");
@@ -372,6 +425,7 @@ int main(int argc, char** argv) {
   }
   if (*replay) return run_replay(ra);
   if (*run) return kp::run_live(ro);
+  if (*bench) return kp::run_bench(bo);
   if (*simulate) return run_simulate(sa);
   if (*config) return run_config(check);
   if (*dbc) {

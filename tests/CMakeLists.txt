@@ -73,3 +73,9 @@ add_test(NAME SystemdUnit.VerifiesClean
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/systemd_unit_check.sh ${PROJECT_SOURCE_DIR}/board/common/kinect-perception.service
     $<TARGET_FILE:kinect-perception>)
 set_tests_properties(SystemdUnit.VerifiesClean PROPERTIES LABELS unit)
+
+# The bench on small sets rendered with every sensor effect: minimum recall and precision (issue 3).
+add_test(NAME Bench.SmallSetsWithAllEffects
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/bench_check.py $<TARGET_FILE:kinect-perception>
+    ${CMAKE_CURRENT_BINARY_DIR}/bench_check ${CMAKE_CROSSCOMPILING_EMULATOR})
+set_tests_properties(Bench.SmallSetsWithAllEffects PROPERTIES LABELS e2e TIMEOUT 600)

@@ -13,6 +13,7 @@
 
 #include "kp/pipeline.hpp"
 #include "kp/scene_render.hpp"
+#include "kp/scene_sets.hpp"
 #include "kp/scoring.hpp"
 
 namespace kp {
@@ -20,46 +21,9 @@ namespace {
 
 constexpr float kDeg = static_cast<float>(std::numbers::pi / 180.0);
 
-// Places elements in front of a robot at (150, 1050) looking along +x, 0.7-2.8 m away, inside the field and
-// not hidden behind one another.
 Scene paper_like_scene(const std::vector<ElementClass>& classes, unsigned seed, float min_range = 700.0f,
                        float max_range = 2800.0f) {
-  Scene s;
-  s.pose = {150.0f, 1050.0f, 0.0f};
-  s.noise_sigma_raw = 0.9;  // the real sensor's sd on a clean plane (kinect-v1.md: 0.93 raw units)
-  add_border_walls(s);
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<float> range(min_range, max_range), bearing(-24.0f * kDeg, 24.0f * kDeg);
-  struct Placed {
-    float r, b, half, h;
-  };
-  std::vector<Placed> placed;
-  for (ElementClass c : classes) {
-    for (int attempt = 0; attempt < 1000; ++attempt) {
-      const float r = range(rng), b = bearing(rng);
-      const float x = s.pose.x_mm + r * std::cos(b), y = s.pose.y_mm + r * std::sin(b);
-      if (x < 250 || x > 2850 || y < 250 || y > 1850) continue;
-      const float half = std::atan(130.0f / r);
-      const float h = c == ElementClass::kPawn ? 50.0f : (c == ElementClass::kTwoPawns ? 100.0f : 300.0f);
-      bool ok = true;
-      for (const Placed& p : placed) {
-        const float dx = x - (s.pose.x_mm + p.r * std::cos(p.b)),
-                    dy = y - (s.pose.y_mm + p.r * std::sin(p.b));
-        if (std::hypot(dx, dy) < 300.0f) ok = false;
-        if (std::fabs(b - p.b) <
-            half + p.half) {  // same line of sight: the nearer one must be low and far enough
-          const Placed& nearer = p.r < r ? p : Placed{r, b, half, h};
-          const float ratio = std::max(r, p.r) / std::min(r, p.r);
-          if (nearer.h > 100.0f || ratio < 1.6f) ok = false;
-        }
-      }
-      if (!ok) continue;
-      add_element(s, c, x, y);
-      placed.push_back({r, b, half, h});
-      break;
-    }
-  }
-  return s;
+  return place_elements(classes, seed, min_range, max_range);
 }
 
 struct Totals {

@@ -1,0 +1,255 @@
+// The bench: per constellation and frame, one-to-one matches within 80 mm in the robot frame; per set the
+// paper's table (min / max / average detected per constellation), recall per class, precision, a confusion
+// matrix and the position error by range.
+#include "kp/bench.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <memory>
+
+#include <fmt/format.h>
+
+#include "kp/config.hpp"
+#include "kp/dump_reader.hpp"
+#include "kp/pipeline.hpp"
+#include "kp/scene_sets.hpp"
+#include "kp/scoring.hpp"
+
+#include <toml++/toml.h>
+
+namespace kp {
+
+namespace {
+
+namespace fs = std::filesystem;
+constexpr int kClasses = 6;
+constexpr int kMissed = kClasses;  // confusion column for "not detected"
+const double kRangeEdges[] = {600.0, 1500.0, 2500.0, 3500.0};
+
+struct Constellation {
+  std::string name;
+  int elements = 0;
+  int min = 1 << 30, max = 0;
+  double sum = 0.0;
+  int frames = 0;
+};
+
+struct SetScore {
+  std::vector<Constellation> constellations;
+  long truths[kClasses] = {}, found[kClasses] = {};
+  long confusion[kClasses][kClasses + 1] = {};
+  long detections = 0, false_positives = 0, matched = 0, class_correct = 0;
+  std::vector<float> errors[3];
+};
+
+float percentile(std::vector<float> v, double q) {
+  if (v.empty()) return 0.0f;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))];
+}
+
+std::vector<fs::path> constellation_dirs(const std::vector<std::string>& args) {
+  std::vector<fs::path> out;
+  for (const std::string& a : args) {
+    if (fs::exists(fs::path(a) / "truth.toml")) {
+      out.emplace_back(a);
+      continue;
+    }
+    std::vector<fs::path> sub;
+    if (fs::is_directory(a))
+      for (const auto& e : fs::directory_iterator(a))
+        if (e.is_directory() && fs::exists(e.path() / "truth.toml")) sub.push_back(e.path());
+    std::sort(sub.begin(), sub.end());
+    out.insert(out.end(), sub.begin(), sub.end());
+  }
+  return out;
+}
+
+}  // namespace
+
+int run_bench(const BenchOptions& o) {
+  Config cfg;
+  std::string err;
+  if (!o.config.empty() && !load_config_file(o.config, cfg, err)) {
+    fmt::print(stderr, "kinect-perception: {}\n", err);
+    return 2;
+  }
+  const std::vector<fs::path> dirs = constellation_dirs(o.dirs);
+  if (dirs.empty()) {
+    fmt::print(stderr, "kinect-perception: bench: no constellation (a directory with truth.toml) in the arguments\n");
+    return 2;
+  }
+  Pipeline pipeline(cfg);
+  std::vector<std::uint16_t> raw(kPixels);
+  std::map<std::string, SetScore> sets;
+  for (const fs::path& dir : dirs) {
+    Pose2D reported;
+    std::vector<TrueObject> truth;
+    std::string set;
+    if (!read_truth((dir / "truth.toml").string(), reported, truth, set, err)) {
+      fmt::print(stderr, "kinect-perception: {}\n", err);
+      return 1;
+    }
+    // the truth in the robot frame of the true pose (position errors are measured there)
+    Pose2D true_pose;
+    {
+      toml::table t = toml::parse_file((dir / "truth.toml").string());
+      true_pose = {t["true_pose"]["x_mm"].value_or(0.0f), t["true_pose"]["y_mm"].value_or(0.0f),
+                   t["true_pose"]["heading_deg"].value_or(0.0f) * 3.14159265f / 180.0f};
+    }
+    std::vector<TrueObject> robot_truth = truth;
+    const float c = std::cos(true_pose.heading_rad), sn = std::sin(true_pose.heading_rad);
+    for (TrueObject& t : robot_truth) {
+      const float dx = t.x_mm - true_pose.x_mm, dy = t.y_mm - true_pose.y_mm;
+      t.x_mm = c * dx + sn * dy;
+      t.y_mm = -sn * dx + c * dy;
+    }
+    DumpReader dump;
+    if (!dump.open(dir.string(), err)) {
+      fmt::print(stderr, "kinect-perception: {}\n", err);
+      return 1;
+    }
+    SetScore& score = sets[set];
+    Constellation con;
+    con.name = dir.filename().string();
+    for (const TrueObject& t : truth) con.elements += t.cls == ElementClass::kRobot ? 0 : 1;
+    for (const DumpEntry& e : dump.entries()) {
+      if (e.kind != DumpEntry::Kind::kDepth) continue;
+      if (!DumpReader::read_depth(e, raw.data(), err)) {
+        fmt::print(stderr, "kinect-perception: {}\n", err);
+        return 1;
+      }
+      const FrameResult& r = pipeline.process(raw.data(), e.device_timestamp, reported);
+      std::vector<Detection> in_robot(r.view().begin(), r.view().end());
+      for (Detection& d : in_robot) {
+        d.has_field = true;  // match in the robot frame
+        d.field_x_mm = d.robot_x_mm;
+        d.field_y_mm = d.robot_y_mm;
+      }
+      const float radius = 80.0f;
+      FrameScore f = score_frame(in_robot, robot_truth, radius);
+      // a robot's centre is seen from one side: it matches within its own size
+      for (std::size_t i = 0; i < robot_truth.size(); ++i) {
+        if (robot_truth[i].cls != ElementClass::kRobot || f.match_of_truth[i] >= 0) continue;
+        for (std::size_t d = 0; d < in_robot.size(); ++d) {
+          if (in_robot[d].cls != ElementClass::kRobot) continue;
+          if (std::hypot(in_robot[d].robot_x_mm - robot_truth[i].x_mm, in_robot[d].robot_y_mm - robot_truth[i].y_mm) <
+              300.0f) {
+            bool used = false;
+            for (int m : f.match_of_truth) used = used || m == static_cast<int>(d);
+            if (used) continue;
+            f.match_of_truth[i] = static_cast<int>(d);
+            ++f.matched;
+            ++f.class_correct;
+            --f.false_positives;
+            break;
+          }
+        }
+      }
+      int detected = 0;
+      for (std::size_t i = 0; i < robot_truth.size(); ++i) {
+        const int tc = static_cast<int>(robot_truth[i].cls);
+        ++score.truths[tc];
+        const int m = f.match_of_truth[i];
+        if (m < 0) {
+          ++score.confusion[tc][kMissed];
+          continue;
+        }
+        const Detection& d = in_robot[static_cast<std::size_t>(m)];
+        ++score.confusion[tc][static_cast<int>(d.cls)];
+        ++score.matched;
+        if (static_cast<int>(d.cls) == tc) {
+          ++score.found[tc];
+          ++score.class_correct;
+          if (robot_truth[i].cls != ElementClass::kRobot) ++detected;
+        }
+        if (robot_truth[i].cls == ElementClass::kRobot) continue;
+        const double range = std::hypot(robot_truth[i].x_mm, robot_truth[i].y_mm);
+        for (int b = 0; b < 3; ++b)
+          if (range >= kRangeEdges[b] && range < kRangeEdges[b + 1])
+            score.errors[b].push_back(std::hypot(d.robot_x_mm - robot_truth[i].x_mm, d.robot_y_mm - robot_truth[i].y_mm));
+      }
+      score.detections += static_cast<long>(in_robot.size());
+      score.false_positives += f.false_positives;
+      con.min = std::min(con.min, detected);
+      con.max = std::max(con.max, detected);
+      con.sum += detected;
+      ++con.frames;
+    }
+    score.constellations.push_back(con);
+  }
+
+  std::string json = "{\"sets\": [";
+  bool first_set = true;
+  for (const auto& [name, s] : sets) {
+    fmt::print("set {}: {} constellations\n  constellation   elements  min  max  average\n", name,
+               s.constellations.size());
+    double avg_sum = 0.0, min_sum = 0.0;
+    int elements = 0;
+    std::string cons_json;
+    for (const Constellation& c : s.constellations) {
+      const double avg = c.frames ? c.sum / c.frames : 0.0;
+      fmt::print("  {:<15} {:>8} {:>4} {:>4} {:>8.2f}\n", c.name, c.elements, c.min, c.max, avg);
+      avg_sum += avg;
+      min_sum += c.min;
+      elements += c.elements;
+      cons_json += fmt::format("{}{{\"name\": \"{}\", \"elements\": {}, \"min\": {}, \"max\": {}, \"average\": {:.3f}}}",
+                               cons_json.empty() ? "" : ", ", c.name, c.elements, c.min, c.max, avg);
+    }
+    const double n = static_cast<double>(s.constellations.size());
+    long truths = 0, found = 0;
+    for (int k = 0; k < kClasses; ++k) truths += s.truths[k], found += s.found[k];
+    const double recall = truths ? 100.0 * found / truths : 0.0;
+    const double precision = s.detections ? 100.0 * (s.detections - s.false_positives) / s.detections : 100.0;
+    const double class_acc = s.matched ? 100.0 * s.class_correct / s.matched : 100.0;
+    fmt::print("  average detected {:.2f} of {:.1f} ({:.1f} %), average minimum {:.2f}\n", avg_sum / n,
+               elements / n, elements ? 100.0 * avg_sum / elements : 0.0, min_sum / n);
+    fmt::print("  recall {:.1f} %, precision {:.1f} % ({} false of {} detections), class accuracy {:.1f} %\n", recall,
+               precision, s.false_positives, s.detections, class_acc);
+    std::string per_class;
+    for (int k = 0; k < kClasses; ++k) {
+      if (!s.truths[k]) continue;
+      fmt::print("  recall {:<18} {:5.1f} % ({} / {})\n", class_name(static_cast<ElementClass>(k)),
+                 100.0 * s.found[k] / s.truths[k], s.found[k], s.truths[k]);
+      per_class += fmt::format("{}\"{}\": {:.4f}", per_class.empty() ? "" : ", ", class_name(static_cast<ElementClass>(k)),
+                               static_cast<double>(s.found[k]) / s.truths[k]);
+    }
+    fmt::print("  confusion (rows: truth; columns: pawn two king k+p k+2p robot missed)\n");
+    for (int k = 0; k < kClasses; ++k) {
+      if (!s.truths[k]) continue;
+      std::string row;
+      for (int j = 0; j <= kClasses; ++j) row += fmt::format(" {:>5}", s.confusion[k][j]);
+      fmt::print("  {:<18}{}\n", class_name(static_cast<ElementClass>(k)), row);
+    }
+    std::string err_json;
+    for (int b = 0; b < 3; ++b) {
+      fmt::print("  position error {:.1f}-{:.1f} m: median {:.1f} mm, p90 {:.1f} mm ({} matches)\n",
+                 kRangeEdges[b] / 1000, kRangeEdges[b + 1] / 1000, percentile(s.errors[b], 0.5),
+                 percentile(s.errors[b], 0.9), s.errors[b].size());
+      err_json += fmt::format("{}{{\"from_mm\": {}, \"to_mm\": {}, \"median_mm\": {:.2f}, \"p90_mm\": {:.2f}, \"n\": {}}}",
+                              b ? ", " : "", kRangeEdges[b], kRangeEdges[b + 1], percentile(s.errors[b], 0.5),
+                              percentile(s.errors[b], 0.9), s.errors[b].size());
+    }
+    json += fmt::format(
+        "{}{{\"set\": \"{}\", \"constellations\": [{}], \"recall\": {:.4f}, \"precision\": {:.4f}, "
+        "\"class_accuracy\": {:.4f}, \"false_positives\": {}, \"detections\": {}, \"recall_by_class\": {{{}}}, "
+        "\"position_error_by_range\": [{}]}}",
+        first_set ? "" : ", ", name, cons_json, recall / 100, precision / 100, class_acc / 100, s.false_positives,
+        s.detections, per_class, err_json);
+    first_set = false;
+  }
+  json += "]}\n";
+  if (!o.json.empty()) {
+    std::unique_ptr<std::FILE, int (*)(std::FILE*)> f(std::fopen(o.json.c_str(), "w"), &std::fclose);
+    if (!f || std::fputs(json.c_str(), f.get()) < 0) {
+      fmt::print(stderr, "kinect-perception: cannot write {}\n", o.json);
+      return 2;
+    }
+  }
+  return 0;
+}
+
+}  // namespace kp

@@ -1,0 +1,171 @@
+// Scene sets for the bench: the paper's tests (Table 1-3) and harder ones, with the measured sensor model.
+#include "kp/scene_sets.hpp"
+
+#include <cmath>
+#include <numbers>
+#include <random>
+
+#include <fmt/format.h>
+#include <toml++/toml.h>
+
+namespace kp {
+
+namespace {
+constexpr float kDeg = static_cast<float>(std::numbers::pi / 180.0);
+
+const char* const kSets[] = {"paper-pawns", "paper-kings", "paper-stacks", "far", "walls", "enemy"};
+
+std::vector<ElementClass> repeat(ElementClass c, int n) { return std::vector<ElementClass>(static_cast<std::size_t>(n), c); }
+}  // namespace
+
+Scene place_elements(const std::vector<ElementClass>& classes, unsigned seed, float min_range, float max_range) {
+  Scene s;
+  s.pose = {150.0f, 1050.0f, 0.0f};
+  s.noise_sigma_raw = 0.9;  // the real sensor's sd on a clean plane (kinect-v1.md: 0.93 raw units)
+  add_border_walls(s);
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> range(min_range, max_range), bearing(-24.0f * kDeg, 24.0f * kDeg);
+  struct Placed {
+    float r, b, half, h;
+  };
+  std::vector<Placed> placed;
+  for (ElementClass c : classes) {
+    for (int attempt = 0; attempt < 1000; ++attempt) {
+      const float r = range(rng), b = bearing(rng);
+      const float x = s.pose.x_mm + r * std::cos(b), y = s.pose.y_mm + r * std::sin(b);
+      if (x < 250 || x > 2850 || y < 250 || y > 1850) continue;
+      const float half = std::atan(130.0f / r);
+      const float h = c == ElementClass::kPawn ? 50.0f : (c == ElementClass::kTwoPawns ? 100.0f : 300.0f);
+      bool ok = true;
+      for (const Placed& p : placed) {
+        const float dx = x - (s.pose.x_mm + p.r * std::cos(p.b)), dy = y - (s.pose.y_mm + p.r * std::sin(p.b));
+        if (std::hypot(dx, dy) < 300.0f) ok = false;
+        if (std::fabs(b - p.b) < half + p.half) {  // same line of sight: the nearer one must be low and far enough
+          const Placed& nearer = p.r < r ? p : Placed{r, b, half, h};
+          const float ratio = std::max(r, p.r) / std::min(r, p.r);
+          if (nearer.h > 100.0f || ratio < 1.6f) ok = false;
+        }
+      }
+      if (!ok) continue;
+      add_element(s, c, x, y);
+      placed.push_back({r, b, half, h});
+      break;
+    }
+  }
+  return s;
+}
+
+std::vector<std::string> scene_set_names() { return {std::begin(kSets), std::end(kSets)}; }
+
+bool make_scene_set(const std::string& name, unsigned seed, int constellations, std::vector<SimScene>& out) {
+  out.clear();
+  std::mt19937 rng(seed * 7919u + 17u);
+  std::normal_distribution<float> mount_err(0.0f, 0.25f), height_err(0.0f, 3.0f), pos_err(0.0f, 15.0f),
+      heading_err(0.0f, 0.5f * kDeg);
+  for (int k = 0; k < constellations; ++k) {
+    const unsigned s = seed * 1000u + static_cast<unsigned>(k);
+    Scene sc;
+    if (name == "paper-pawns") {
+      sc = place_elements(repeat(ElementClass::kPawn, 10), s, 600.0f, 3000.0f);
+    } else if (name == "paper-kings") {
+      auto c = repeat(ElementClass::kPawn, 8);
+      c.push_back(ElementClass::kKing);
+      c.push_back(ElementClass::kKing);
+      sc = place_elements(c, s, 600.0f, 3000.0f);
+    } else if (name == "paper-stacks") {
+      sc = place_elements({ElementClass::kKing, ElementClass::kKing, ElementClass::kKingOnPawn,
+                           ElementClass::kKingOnTwoPawns},
+                          s, 600.0f, 3000.0f);
+    } else if (name == "far") {
+      sc = place_elements(repeat(ElementClass::kPawn, 8), s, 2500.0f, 3500.0f);
+    } else if (name == "walls") {  // elements 100-250 mm from the far and side walls, all in view
+      sc.pose = {200.0f, 1050.0f, 0.0f};
+      sc.noise_sigma_raw = 0.9;
+      add_border_walls(sc);
+      std::uniform_real_distribution<float> gap(100.0f, 250.0f), along(700.0f, 1400.0f), x(2300.0f, 2600.0f);
+      add_element(sc, ElementClass::kPawn, 3000.0f - gap(rng), along(rng));
+      add_element(sc, ElementClass::kKing, x(rng), 2100.0f - gap(rng));
+      add_element(sc, ElementClass::kPawn, x(rng), gap(rng));
+      add_element(sc, ElementClass::kTwoPawns, 2750.0f, 1650.0f);
+    } else if (name == "enemy") {
+      auto c = repeat(ElementClass::kPawn, 5);
+      c.push_back(ElementClass::kKing);
+      sc = place_elements(c, s, 600.0f, 2200.0f);
+      std::uniform_real_distribution<float> ry(500.0f, 1600.0f), yaw(0.0f, 3.14159f);
+      add_robot(sc, 2500.0f, ry(rng), yaw(rng), 300.0f, 300.0f, 330.0f);
+    } else {
+      return false;
+    }
+    sc.effects = kinect_v1_effects();
+    sc.noise_sigma_raw = kKinectV1SigmaRaw;
+    sc.mount.pitch_deg += mount_err(rng);  // the real mount differs from the configured one
+    sc.mount.roll_deg += mount_err(rng);
+    sc.mount.height_mm += height_err(rng);
+    SimScene sim{sc, sc.pose};
+    sim.reported_pose.x_mm += pos_err(rng);  // odometry-like pose error
+    sim.reported_pose.y_mm += pos_err(rng);
+    sim.reported_pose.heading_rad += heading_err(rng);
+    out.push_back(sim);
+  }
+  return true;
+}
+
+std::string truth_toml(const SimScene& s, const std::string& set_name) {
+  const Scene& sc = s.scene;
+  std::string t = fmt::format(
+      "# Ground truth of one simulated constellation (kinect-perception simulate).\n"
+      "set = \"{}\"\n\n[true_pose]\nx_mm = {:.1f}\ny_mm = {:.1f}\nheading_deg = {:.3f}\n\n"
+      "[reported_pose]\nx_mm = {:.1f}\ny_mm = {:.1f}\nheading_deg = {:.3f}\n\n"
+      "[true_mount]\npitch_deg = {:.3f}\nroll_deg = {:.3f}\nheight_mm = {:.1f}\n\n"
+      "[device]\ndepth_scale_cm = {}\ndepth_offset_raw = {}\nfocal_px = {}\n\n",
+      set_name, sc.pose.x_mm, sc.pose.y_mm, sc.pose.heading_rad / kDeg, s.reported_pose.x_mm, s.reported_pose.y_mm,
+      s.reported_pose.heading_rad / kDeg, sc.mount.pitch_deg, sc.mount.roll_deg, sc.mount.height_mm,
+      sc.device.depth_scale_cm, sc.device.depth_offset_raw, sc.device.focal_px);
+  const float c = std::cos(sc.pose.heading_rad), sn = std::sin(sc.pose.heading_rad);
+  for (const TrueObject& o : sc.truth) {
+    const float dx = o.x_mm - sc.pose.x_mm, dy = o.y_mm - sc.pose.y_mm;
+    t += fmt::format(
+        "[[object]]\nclass = \"{}\"\nx_mm = {:.1f}\ny_mm = {:.1f}\nrobot_x_mm = {:.1f}\nrobot_y_mm = {:.1f}\n"
+        "height_mm = {:.1f}\n\n",
+        class_name(o.cls), o.x_mm, o.y_mm, c * dx + sn * dy, -sn * dx + c * dy, o.height_mm);
+  }
+  return t;
+}
+
+bool read_truth(const std::string& path, Pose2D& reported, std::vector<TrueObject>& objects, std::string& set_name,
+                std::string& error) {
+  toml::table t;
+  try {
+    t = toml::parse_file(path);
+  } catch (const toml::parse_error& e) {
+    error = fmt::format("{}:{}: {}", path, e.source().begin.line, e.description());
+    return false;
+  }
+  set_name = t["set"].value_or(std::string("unnamed"));
+  reported = {t["reported_pose"]["x_mm"].value_or(0.0f), t["reported_pose"]["y_mm"].value_or(0.0f),
+              t["reported_pose"]["heading_deg"].value_or(0.0f) * kDeg};
+  objects.clear();
+  if (const toml::array* arr = t["object"].as_array()) {
+    for (const toml::node& n : *arr) {
+      const toml::table* o = n.as_table();
+      if (!o) continue;
+      const std::string cls = (*o)["class"].value_or(std::string());
+      ElementClass c = ElementClass::kPawn;
+      bool known = false;
+      for (int k = 0; k <= static_cast<int>(ElementClass::kRobot); ++k) {
+        if (class_name(static_cast<ElementClass>(k)) == cls) {
+          c = static_cast<ElementClass>(k);
+          known = true;
+        }
+      }
+      if (!known) {
+        error = fmt::format("{}: unknown class '{}'", path, cls);
+        return false;
+      }
+      objects.push_back({c, (*o)["x_mm"].value_or(0.0f), (*o)["y_mm"].value_or(0.0f), (*o)["height_mm"].value_or(0.0f)});
+    }
+  }
+  return true;
+}
+
+}  // namespace kp
