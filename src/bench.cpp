@@ -3,6 +3,9 @@
 // matrix and the position error by range.
 #include "kp/bench.hpp"
 
+#include <fmt/format.h>
+#include <toml++/toml.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -10,15 +13,11 @@
 #include <map>
 #include <memory>
 
-#include <fmt/format.h>
-
 #include "kp/config.hpp"
 #include "kp/dump_reader.hpp"
 #include "kp/pipeline.hpp"
 #include "kp/scene_sets.hpp"
 #include "kp/scoring.hpp"
-
-#include <toml++/toml.h>
 
 namespace kp {
 
@@ -79,7 +78,8 @@ int run_bench(const BenchOptions& o) {
   }
   const std::vector<fs::path> dirs = constellation_dirs(o.dirs);
   if (dirs.empty()) {
-    fmt::print(stderr, "kinect-perception: bench: no constellation (a directory with truth.toml) in the arguments\n");
+    fmt::print(stderr,
+               "kinect-perception: bench: no constellation (a directory with truth.toml) in the arguments\n");
     return 2;
   }
   Pipeline pipeline(cfg);
@@ -136,8 +136,8 @@ int run_bench(const BenchOptions& o) {
         if (robot_truth[i].cls != ElementClass::kRobot || f.match_of_truth[i] >= 0) continue;
         for (std::size_t d = 0; d < in_robot.size(); ++d) {
           if (in_robot[d].cls != ElementClass::kRobot) continue;
-          if (std::hypot(in_robot[d].robot_x_mm - robot_truth[i].x_mm, in_robot[d].robot_y_mm - robot_truth[i].y_mm) <
-              300.0f) {
+          if (std::hypot(in_robot[d].robot_x_mm - robot_truth[i].x_mm,
+                         in_robot[d].robot_y_mm - robot_truth[i].y_mm) < 300.0f) {
             bool used = false;
             for (int m : f.match_of_truth) used = used || m == static_cast<int>(d);
             if (used) continue;
@@ -170,7 +170,8 @@ int run_bench(const BenchOptions& o) {
         const double range = std::hypot(robot_truth[i].x_mm, robot_truth[i].y_mm);
         for (int b = 0; b < 3; ++b)
           if (range >= kRangeEdges[b] && range < kRangeEdges[b + 1])
-            score.errors[b].push_back(std::hypot(d.robot_x_mm - robot_truth[i].x_mm, d.robot_y_mm - robot_truth[i].y_mm));
+            score.errors[b].push_back(
+                std::hypot(d.robot_x_mm - robot_truth[i].x_mm, d.robot_y_mm - robot_truth[i].y_mm));
       }
       score.detections += static_cast<long>(in_robot.size());
       score.false_positives += f.false_positives;
@@ -196,8 +197,9 @@ int run_bench(const BenchOptions& o) {
       avg_sum += avg;
       min_sum += c.min;
       elements += c.elements;
-      cons_json += fmt::format("{}{{\"name\": \"{}\", \"elements\": {}, \"min\": {}, \"max\": {}, \"average\": {:.3f}}}",
-                               cons_json.empty() ? "" : ", ", c.name, c.elements, c.min, c.max, avg);
+      cons_json += fmt::format(
+          "{}{{\"name\": \"{}\", \"elements\": {}, \"min\": {}, \"max\": {}, \"average\": {:.3f}}}",
+          cons_json.empty() ? "" : ", ", c.name, c.elements, c.min, c.max, avg);
     }
     const double n = static_cast<double>(s.constellations.size());
     long truths = 0, found = 0;
@@ -207,14 +209,15 @@ int run_bench(const BenchOptions& o) {
     const double class_acc = s.matched ? 100.0 * s.class_correct / s.matched : 100.0;
     fmt::print("  average detected {:.2f} of {:.1f} ({:.1f} %), average minimum {:.2f}\n", avg_sum / n,
                elements / n, elements ? 100.0 * avg_sum / elements : 0.0, min_sum / n);
-    fmt::print("  recall {:.1f} %, precision {:.1f} % ({} false of {} detections), class accuracy {:.1f} %\n", recall,
-               precision, s.false_positives, s.detections, class_acc);
+    fmt::print("  recall {:.1f} %, precision {:.1f} % ({} false of {} detections), class accuracy {:.1f} %\n",
+               recall, precision, s.false_positives, s.detections, class_acc);
     std::string per_class;
     for (int k = 0; k < kClasses; ++k) {
       if (!s.truths[k]) continue;
       fmt::print("  recall {:<18} {:5.1f} % ({} / {})\n", class_name(static_cast<ElementClass>(k)),
                  100.0 * s.found[k] / s.truths[k], s.found[k], s.truths[k]);
-      per_class += fmt::format("{}\"{}\": {:.4f}", per_class.empty() ? "" : ", ", class_name(static_cast<ElementClass>(k)),
+      per_class += fmt::format("{}\"{}\": {:.4f}", per_class.empty() ? "" : ", ",
+                               class_name(static_cast<ElementClass>(k)),
                                static_cast<double>(s.found[k]) / s.truths[k]);
     }
     fmt::print("  confusion (rows: truth; columns: pawn two king k+p k+2p robot missed)\n");
@@ -229,16 +232,18 @@ int run_bench(const BenchOptions& o) {
       fmt::print("  position error {:.1f}-{:.1f} m: median {:.1f} mm, p90 {:.1f} mm ({} matches)\n",
                  kRangeEdges[b] / 1000, kRangeEdges[b + 1] / 1000, percentile(s.errors[b], 0.5),
                  percentile(s.errors[b], 0.9), s.errors[b].size());
-      err_json += fmt::format("{}{{\"from_mm\": {}, \"to_mm\": {}, \"median_mm\": {:.2f}, \"p90_mm\": {:.2f}, \"n\": {}}}",
-                              b ? ", " : "", kRangeEdges[b], kRangeEdges[b + 1], percentile(s.errors[b], 0.5),
-                              percentile(s.errors[b], 0.9), s.errors[b].size());
+      err_json += fmt::format(
+          "{}{{\"from_mm\": {}, \"to_mm\": {}, \"median_mm\": {:.2f}, \"p90_mm\": {:.2f}, \"n\": {}}}",
+          b ? ", " : "", kRangeEdges[b], kRangeEdges[b + 1], percentile(s.errors[b], 0.5),
+          percentile(s.errors[b], 0.9), s.errors[b].size());
     }
     json += fmt::format(
         "{}{{\"set\": \"{}\", \"constellations\": [{}], \"recall\": {:.4f}, \"precision\": {:.4f}, "
-        "\"class_accuracy\": {:.4f}, \"false_positives\": {}, \"detections\": {}, \"recall_by_class\": {{{}}}, "
+        "\"class_accuracy\": {:.4f}, \"false_positives\": {}, \"detections\": {}, \"recall_by_class\": "
+        "{{{}}}, "
         "\"position_error_by_range\": [{}]}}",
-        first_set ? "" : ", ", name, cons_json, recall / 100, precision / 100, class_acc / 100, s.false_positives,
-        s.detections, per_class, err_json);
+        first_set ? "" : ", ", name, cons_json, recall / 100, precision / 100, class_acc / 100,
+        s.false_positives, s.detections, per_class, err_json);
     first_set = false;
   }
   json += "]}\n";

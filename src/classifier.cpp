@@ -23,6 +23,8 @@ std::string_view verdict_name(Verdict v) {
       return "radius";
     case Verdict::kResidual:
       return "residual";
+    case Verdict::kBetweenClasses:
+      return "between_classes";
   }
   return "unknown";
 }
@@ -31,6 +33,7 @@ std::optional<ElementClass> class_by_height(const ClassifyConfig& cfg, float max
   const double h = max_h_mm;
   if (h < cfg.min_element_height_mm) return std::nullopt;
   if (h < cfg.pawn_max_mm) return ElementClass::kPawn;
+  if (h < cfg.two_pawns_min_mm) return std::nullopt;  // between a pawn and two pawns: nothing of the game
   if (h < cfg.two_pawns_max_mm) return ElementClass::kTwoPawns;
   if (h < cfg.king_max_mm) return ElementClass::kKing;
   if (h < cfg.king_on_pawn_max_mm) return ElementClass::kKingOnPawn;
@@ -96,7 +99,7 @@ std::size_t Classifier::classify(std::span<const Run> runs, std::span<const Clus
     cv.extent_y_mm = cl.max_y_mm - cl.min_y_mm;
     cv.pixels = cl.pixels;
     const std::optional<ElementClass> hc = class_by_height(cfg_, cl.max_h_mm);
-    if (!hc) {
+    if (!hc && cl.max_h_mm < cfg_.min_element_height_mm) {
       ++stats.too_low;
       cv.verdict = Verdict::kTooLow;
       verdicts_.push_back(cv);
@@ -112,7 +115,9 @@ std::size_t Classifier::classify(std::span<const Run> runs, std::span<const Clus
     }
     Detection d;
     const float ext_x = cl.max_x_mm - cl.min_x_mm, ext_y = cl.max_y_mm - cl.min_y_mm;
-    if (pts.size() < static_cast<std::size_t>(cfg_.min_fit_points)) {
+    if (!hc) {
+      cv.verdict = Verdict::kBetweenClasses;
+    } else if (pts.size() < static_cast<std::size_t>(cfg_.min_fit_points)) {
       cv.verdict = Verdict::kFewFitPoints;
     } else if (const double range2 =
                    static_cast<double>(cl.mean_x()) * cl.mean_x() + cl.mean_y() * cl.mean_y(),

@@ -183,6 +183,9 @@ std::vector<ParamSpec> param_specs(Config& c) {
        "lower clusters are floor noise"},
       {"classify.pawn_max_mm", K::kDouble, &c.classify.pawn_max_mm, 10, 1000, "mm",
        "highest point below this: pawn (~50)"},
+      {"classify.two_pawns_min_mm", K::kDouble, &c.classify.two_pawns_min_mm, 10, 1000, "mm",
+       "two pawns (~100) reach at least this; a highest point between pawn_max_mm and this is no element "
+       "(a border wall's top, 70 mm)"},
       {"classify.two_pawns_max_mm", K::kDouble, &c.classify.two_pawns_max_mm, 10, 1000, "mm",
        "... two pawns (~100)"},
       {"classify.king_max_mm", K::kDouble, &c.classify.king_max_mm, 10, 1000, "mm",
@@ -231,11 +234,12 @@ std::vector<ParamSpec> param_specs(Config& c) {
 
 bool validate_config(const Config& c, std::string& error) {
   const ClassifyConfig& k = c.classify;
-  if (!(k.min_element_height_mm < k.pawn_max_mm && k.pawn_max_mm < k.two_pawns_max_mm &&
-        k.two_pawns_max_mm < k.king_max_mm && k.king_max_mm < k.king_on_pawn_max_mm)) {
+  if (!(k.min_element_height_mm < k.pawn_max_mm && k.pawn_max_mm <= k.two_pawns_min_mm &&
+        k.two_pawns_min_mm < k.two_pawns_max_mm && k.two_pawns_max_mm < k.king_max_mm &&
+        k.king_max_mm < k.king_on_pawn_max_mm)) {
     error =
-        "config: class heights must increase: classify.min_element_height_mm < pawn_max_mm < "
-        "two_pawns_max_mm < "
+        "config: class heights must increase: classify.min_element_height_mm < pawn_max_mm <= "
+        "two_pawns_min_mm < two_pawns_max_mm < "
         "king_max_mm < king_on_pawn_max_mm";
     return false;
   }

@@ -1,12 +1,12 @@
 // Scene sets for the bench: the paper's tests (Table 1-3) and harder ones, with the measured sensor model.
 #include "kp/scene_sets.hpp"
 
+#include <fmt/format.h>
+#include <toml++/toml.h>
+
 #include <cmath>
 #include <numbers>
 #include <random>
-
-#include <fmt/format.h>
-#include <toml++/toml.h>
 
 namespace kp {
 
@@ -15,10 +15,13 @@ constexpr float kDeg = static_cast<float>(std::numbers::pi / 180.0);
 
 const char* const kSets[] = {"paper-pawns", "paper-kings", "paper-stacks", "far", "walls", "enemy"};
 
-std::vector<ElementClass> repeat(ElementClass c, int n) { return std::vector<ElementClass>(static_cast<std::size_t>(n), c); }
+std::vector<ElementClass> repeat(ElementClass c, int n) {
+  return std::vector<ElementClass>(static_cast<std::size_t>(n), c);
+}
 }  // namespace
 
-Scene place_elements(const std::vector<ElementClass>& classes, unsigned seed, float min_range, float max_range) {
+Scene place_elements(const std::vector<ElementClass>& classes, unsigned seed, float min_range,
+                     float max_range) {
   Scene s;
   s.pose = {150.0f, 1050.0f, 0.0f};
   s.noise_sigma_raw = 0.9;  // the real sensor's sd on a clean plane (kinect-v1.md: 0.93 raw units)
@@ -38,9 +41,11 @@ Scene place_elements(const std::vector<ElementClass>& classes, unsigned seed, fl
       const float h = c == ElementClass::kPawn ? 50.0f : (c == ElementClass::kTwoPawns ? 100.0f : 300.0f);
       bool ok = true;
       for (const Placed& p : placed) {
-        const float dx = x - (s.pose.x_mm + p.r * std::cos(p.b)), dy = y - (s.pose.y_mm + p.r * std::sin(p.b));
+        const float dx = x - (s.pose.x_mm + p.r * std::cos(p.b)),
+                    dy = y - (s.pose.y_mm + p.r * std::sin(p.b));
         if (std::hypot(dx, dy) < 300.0f) ok = false;
-        if (std::fabs(b - p.b) < half + p.half) {  // same line of sight: the nearer one must be low and far enough
+        if (std::fabs(b - p.b) <
+            half + p.half) {  // same line of sight: the nearer one must be low and far enough
           const Placed& nearer = p.r < r ? p : Placed{r, b, half, h};
           const float ratio = std::max(r, p.r) / std::min(r, p.r);
           if (nearer.h > 100.0f || ratio < 1.6f) ok = false;
@@ -55,7 +60,9 @@ Scene place_elements(const std::vector<ElementClass>& classes, unsigned seed, fl
   return s;
 }
 
-std::vector<std::string> scene_set_names() { return {std::begin(kSets), std::end(kSets)}; }
+std::vector<std::string> scene_set_names() {
+  return {std::begin(kSets), std::end(kSets)};
+}
 
 bool make_scene_set(const std::string& name, unsigned seed, int constellations, std::vector<SimScene>& out) {
   out.clear();
@@ -118,9 +125,9 @@ std::string truth_toml(const SimScene& s, const std::string& set_name) {
       "[reported_pose]\nx_mm = {:.1f}\ny_mm = {:.1f}\nheading_deg = {:.3f}\n\n"
       "[true_mount]\npitch_deg = {:.3f}\nroll_deg = {:.3f}\nheight_mm = {:.1f}\n\n"
       "[device]\ndepth_scale_cm = {}\ndepth_offset_raw = {}\nfocal_px = {}\n\n",
-      set_name, sc.pose.x_mm, sc.pose.y_mm, sc.pose.heading_rad / kDeg, s.reported_pose.x_mm, s.reported_pose.y_mm,
-      s.reported_pose.heading_rad / kDeg, sc.mount.pitch_deg, sc.mount.roll_deg, sc.mount.height_mm,
-      sc.device.depth_scale_cm, sc.device.depth_offset_raw, sc.device.focal_px);
+      set_name, sc.pose.x_mm, sc.pose.y_mm, sc.pose.heading_rad / kDeg, s.reported_pose.x_mm,
+      s.reported_pose.y_mm, s.reported_pose.heading_rad / kDeg, sc.mount.pitch_deg, sc.mount.roll_deg,
+      sc.mount.height_mm, sc.device.depth_scale_cm, sc.device.depth_offset_raw, sc.device.focal_px);
   const float c = std::cos(sc.pose.heading_rad), sn = std::sin(sc.pose.heading_rad);
   for (const TrueObject& o : sc.truth) {
     const float dx = o.x_mm - sc.pose.x_mm, dy = o.y_mm - sc.pose.y_mm;
@@ -132,8 +139,8 @@ std::string truth_toml(const SimScene& s, const std::string& set_name) {
   return t;
 }
 
-bool read_truth(const std::string& path, Pose2D& reported, std::vector<TrueObject>& objects, std::string& set_name,
-                std::string& error) {
+bool read_truth(const std::string& path, Pose2D& reported, std::vector<TrueObject>& objects,
+                std::string& set_name, std::string& error) {
   toml::table t;
   try {
     t = toml::parse_file(path);
@@ -162,7 +169,8 @@ bool read_truth(const std::string& path, Pose2D& reported, std::vector<TrueObjec
         error = fmt::format("{}: unknown class '{}'", path, cls);
         return false;
       }
-      objects.push_back({c, (*o)["x_mm"].value_or(0.0f), (*o)["y_mm"].value_or(0.0f), (*o)["height_mm"].value_or(0.0f)});
+      objects.push_back(
+          {c, (*o)["x_mm"].value_or(0.0f), (*o)["y_mm"].value_or(0.0f), (*o)["height_mm"].value_or(0.0f)});
     }
   }
   return true;

@@ -12,7 +12,8 @@ struct BenchOptions {
   std::string json;               ///< also write the results here ("" = no)
 };
 
-/// Prints per set the paper's table and recall, precision, confusion and position error; returns the exit status.
+/// Prints per set the paper's table and recall, precision, confusion and position error; returns the exit
+/// status.
 int run_bench(const BenchOptions& o);
 
 }  // namespace kp

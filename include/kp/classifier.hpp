@@ -25,7 +25,8 @@ enum class FitMethod : std::uint8_t {
 struct ClassifyConfig {
   int min_pixels = 200;                 ///< smaller clusters are dismissed (px; paper: 200)
   double min_element_height_mm = 30.0;  ///< lower clusters are floor noise (mm)
-  double pawn_max_mm = 75.0;            ///< pawn (~50) below, two pawns (~100) above (mm)
+  double pawn_max_mm = 65.0;            ///< a pawn (~50) is lower than this (mm)
+  double two_pawns_min_mm = 80.0;       ///< two pawns (~100) are at least this high; between: no element (mm)
   double two_pawns_max_mm = 175.0;      ///< two pawns below, king (~250) above (mm)
   double king_max_mm = 275.0;           ///< king below, king on one pawn (~300) above (mm)
   double king_on_pawn_max_mm = 325.0;   ///< king on one pawn below, king on two pawns (~350) above (mm)
@@ -55,13 +56,14 @@ struct ClassifyStats {
 
 /// Why a cluster of at least min_pixels became what it became (for debugging a setup).
 enum class Verdict : std::uint8_t {
-  kElement = 0,       ///< a game element
-  kTooLow = 1,        ///< highest point below min_element_height: dropped
-  kFewFitPoints = 2,  ///< too few socket-slice vertices for a fit
-  kTooWide = 3,       ///< footprint wider than max_element_extent
-  kFitFailed = 4,     ///< the circle fit did not converge
-  kRadius = 5,        ///< fitted radius outside radius +- tolerance
-  kResidual = 6,      ///< fit residual above the limit
+  kElement = 0,         ///< a game element
+  kTooLow = 1,          ///< highest point below min_element_height: dropped
+  kFewFitPoints = 2,    ///< too few socket-slice vertices for a fit
+  kTooWide = 3,         ///< footprint wider than max_element_extent
+  kFitFailed = 4,       ///< the circle fit did not converge
+  kRadius = 5,          ///< fitted radius outside radius +- tolerance
+  kResidual = 6,        ///< fit residual above the limit
+  kBetweenClasses = 7,  ///< highest point between a pawn's and two pawns' (a wall's top, 70 mm)
 };
 
 /// The classifier's record of one cluster.

@@ -30,7 +30,7 @@ bool make_scene_set(const std::string& name, unsigned seed, int constellations, 
 std::string truth_toml(const SimScene& s, const std::string& set_name);
 
 /// Reads a ground-truth file: the reported pose and the true objects (field frame).
-bool read_truth(const std::string& path, Pose2D& reported, std::vector<TrueObject>& objects, std::string& set_name,
-                std::string& error);
+bool read_truth(const std::string& path, Pose2D& reported, std::vector<TrueObject>& objects,
+                std::string& set_name, std::string& error);
 
 }  // namespace kp
