@@ -4,7 +4,6 @@
 #include "kp/bench.hpp"
 
 #include <fmt/format.h>
-#include <toml++/toml.h>
 
 #include <algorithm>
 #include <cmath>
@@ -41,6 +40,7 @@ struct SetScore {
   long truths[kClasses] = {}, found[kClasses] = {};
   long confusion[kClasses][kClasses + 1] = {};
   long detections = 0, false_positives = 0, matched = 0, class_correct = 0;
+  long hidden_missed = 0;  ///< mostly hidden elements not detected (allowed)
   std::vector<float> errors[3];
 };
 
@@ -86,27 +86,13 @@ int run_bench(const BenchOptions& o) {
   std::vector<std::uint16_t> raw(kPixels);
   std::map<std::string, SetScore> sets;
   for (const fs::path& dir : dirs) {
-    Pose2D reported;
-    std::vector<TrueObject> truth;
-    std::string set;
-    if (!read_truth((dir / "truth.toml").string(), reported, truth, set, err)) {
+    Truth tr;
+    if (!read_truth((dir / "truth.toml").string(), tr, err)) {
       fmt::print(stderr, "kinect-perception: {}\n", err);
       return 1;
     }
-    // the truth in the robot frame of the true pose (position errors are measured there)
-    Pose2D true_pose;
-    {
-      toml::table t = toml::parse_file((dir / "truth.toml").string());
-      true_pose = {t["true_pose"]["x_mm"].value_or(0.0f), t["true_pose"]["y_mm"].value_or(0.0f),
-                   t["true_pose"]["heading_deg"].value_or(0.0f) * 3.14159265f / 180.0f};
-    }
-    std::vector<TrueObject> robot_truth = truth;
-    const float c = std::cos(true_pose.heading_rad), sn = std::sin(true_pose.heading_rad);
-    for (TrueObject& t : robot_truth) {
-      const float dx = t.x_mm - true_pose.x_mm, dy = t.y_mm - true_pose.y_mm;
-      t.x_mm = c * dx + sn * dy;
-      t.y_mm = -sn * dx + c * dy;
-    }
+    const std::string& set = tr.set;
+    const std::vector<TrueObject>& truth = tr.objects;
     DumpReader dump;
     if (!dump.open(dir.string(), err)) {
       fmt::print(stderr, "kinect-perception: {}\n", err);
@@ -116,11 +102,24 @@ int run_bench(const BenchOptions& o) {
     Constellation con;
     con.name = dir.filename().string();
     for (const TrueObject& t : truth) con.elements += t.cls == ElementClass::kRobot ? 0 : 1;
+    std::size_t frame_index = 0;
     for (const DumpEntry& e : dump.entries()) {
       if (e.kind != DumpEntry::Kind::kDepth) continue;
       if (!DumpReader::read_depth(e, raw.data(), err)) {
         fmt::print(stderr, "kinect-perception: {}\n", err);
         return 1;
+      }
+      // this frame's poses (a moving robot has one per frame), and the truth in its true robot frame
+      const bool moving = frame_index < tr.frames.size();
+      const Pose2D reported = moving ? tr.frames[frame_index].reported_pose : tr.reported_pose;
+      const Pose2D true_pose = moving ? tr.frames[frame_index].true_pose : tr.true_pose;
+      ++frame_index;
+      std::vector<TrueObject> robot_truth = truth;
+      const float c = std::cos(true_pose.heading_rad), sn = std::sin(true_pose.heading_rad);
+      for (TrueObject& t : robot_truth) {
+        const float dx = t.x_mm - true_pose.x_mm, dy = t.y_mm - true_pose.y_mm;
+        t.x_mm = c * dx + sn * dy;
+        t.y_mm = -sn * dx + c * dy;
       }
       const FrameResult& r = pipeline.process(raw.data(), e.device_timestamp, reported);
       std::vector<Detection> in_robot(r.view().begin(), r.view().end());
@@ -152,8 +151,14 @@ int run_bench(const BenchOptions& o) {
       int detected = 0;
       for (std::size_t i = 0; i < robot_truth.size(); ++i) {
         const int tc = static_cast<int>(robot_truth[i].cls);
-        ++score.truths[tc];
         const int m = f.match_of_truth[i];
+        // mostly hidden (under half of it in view): one detection of the right class or none
+        const bool required = robot_truth[i].visible >= 0.5f;
+        if (!required && m < 0) {
+          ++score.hidden_missed;
+          continue;
+        }
+        ++score.truths[tc];
         if (m < 0) {
           ++score.confusion[tc][kMissed];
           continue;
@@ -239,11 +244,12 @@ int run_bench(const BenchOptions& o) {
     }
     json += fmt::format(
         "{}{{\"set\": \"{}\", \"constellations\": [{}], \"recall\": {:.4f}, \"precision\": {:.4f}, "
-        "\"class_accuracy\": {:.4f}, \"false_positives\": {}, \"detections\": {}, \"recall_by_class\": "
+        "\"class_accuracy\": {:.4f}, \"hidden_missed\": {}, \"false_positives\": {}, \"detections\": {}, "
+        "\"recall_by_class\": "
         "{{{}}}, "
         "\"position_error_by_range\": [{}]}}",
         first_set ? "" : ", ", name, cons_json, recall / 100, precision / 100, class_acc / 100,
-        s.false_positives, s.detections, per_class, err_json);
+        s.hidden_missed, s.false_positives, s.detections, per_class, err_json);
     first_set = false;
   }
   json += "]}\n";

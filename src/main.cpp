@@ -256,9 +256,30 @@ int simulate_set(const SimulateArgs& a) {
       fmt::print(stderr, "kinect-perception: {}\n", err);
       return kExitArgs;
     }
-    for (int f = 0; f < a.frames; ++f) {
-      kp::render_depth(scenes[k].scene, raw.data(), rng);
-      if (!w.write_depth(raw.data(), 1700000000.0 + f / 30.0, 2000000u * static_cast<unsigned>(f + 1), err)) {
+    kp::SimScene& sim = scenes[k];
+    const int frames =
+        sim.frames.empty() ? a.frames : std::min<int>(a.frames, static_cast<int>(sim.frames.size()));
+    sim.frames.resize(sim.frames.empty() ? 0 : static_cast<std::size_t>(frames));
+    std::normal_distribution<double> accel_noise(0.0, 8.0);  // counts (819 per g)
+    for (int f = 0; f < frames; ++f) {
+      kp::Scene sc = sim.scene;
+      double bounce_g = 0.0;
+      if (!sim.frames.empty()) {  // a moving, bouncing robot: this frame's pose and pitch
+        sc.pose = sim.frames[static_cast<std::size_t>(f)].true_pose;
+        sc.mount.pitch_deg = sim.frames[static_cast<std::size_t>(f)].pitch_deg;
+        bounce_g = 0.05 * std::sin(2.0 * 3.14159265 * 3.0 * f / 30.0);
+      }
+      kp::render_depth(sc, raw.data(), rng);
+      const double host = 1700000000.0 + f / 30.0;
+      const auto ts = 2000000u * static_cast<unsigned>(f + 1);
+      kp::AccelSample
+          acc;  // gravity seen by the pitched sensor, plus the bounce's own acceleration and noise
+      const double p = sc.mount.pitch_deg * 3.14159265 / 180.0;
+      acc.accel_y =
+          static_cast<std::int16_t>(std::lround(-819.0 * (1.0 + bounce_g) * std::cos(p) + accel_noise(rng)));
+      acc.accel_z =
+          static_cast<std::int16_t>(std::lround(819.0 * (1.0 + bounce_g) * std::sin(p) + accel_noise(rng)));
+      if (!w.write_depth(raw.data(), host, ts, err) || !w.write_accel(acc, host + 0.001, ts, err)) {
         fmt::print(stderr, "kinect-perception: {}\n", err);
         return kExitDump;
       }

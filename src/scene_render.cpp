@@ -3,6 +3,7 @@
 #include "kp/scene_render.hpp"
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -15,11 +16,11 @@ void add_element(Scene& s, ElementClass c, float x, float y) {
   int pawns_below = 0;
   switch (c) {
     case ElementClass::kPawn:
-      s.cylinders.push_back({x, y, 100.0f, 0.0f, 50.0f});
+      s.cylinders.push_back({x, y, 100.0f, 0.0f, 50.0f, static_cast<int>(s.truth.size())});
       s.truth.push_back({c, x, y, 50.0f});
       return;
     case ElementClass::kTwoPawns:
-      s.cylinders.push_back({x, y, 100.0f, 0.0f, 100.0f});
+      s.cylinders.push_back({x, y, 100.0f, 0.0f, 100.0f, static_cast<int>(s.truth.size())});
       s.truth.push_back({c, x, y, 100.0f});
       return;
     case ElementClass::kKing:
@@ -35,15 +36,17 @@ void add_element(Scene& s, ElementClass c, float x, float y) {
       return;
   }
   base = 50.0f * static_cast<float>(pawns_below);
-  s.cylinders.push_back({x, y, 100.0f, 0.0f, base + 50.0f});           // pawns below + the king's own base
-  s.cylinders.push_back({x, y, 40.0f, base + 50.0f, base + 200.0f});   // figure
-  s.cylinders.push_back({x, y, 60.0f, base + 200.0f, base + 250.0f});  // head
+  const int id = static_cast<int>(s.truth.size());
+  s.cylinders.push_back({x, y, 100.0f, 0.0f, base + 50.0f, id});          // pawns below + the king's own base
+  s.cylinders.push_back({x, y, 40.0f, base + 50.0f, base + 200.0f, id});  // figure
+  s.cylinders.push_back({x, y, 60.0f, base + 200.0f, base + 250.0f, id});  // head
   s.truth.push_back({c, x, y, base + 250.0f});
 }
 
 void add_robot(Scene& s, float x, float y, float yaw, float sx, float sy, float h) {
-  s.boxes.push_back({x, y, sx / 2, sy / 2, 0.0f, h, yaw});
-  s.cylinders.push_back({x, y, 40.0f, h, h + 80.0f});
+  const int id = static_cast<int>(s.truth.size());
+  s.boxes.push_back({x, y, sx / 2, sy / 2, 0.0f, h, yaw, id});
+  s.cylinders.push_back({x, y, 40.0f, h, h + 80.0f, id});
   s.truth.push_back({ElementClass::kRobot, x, y, h + 80.0f});
 }
 
@@ -141,7 +144,7 @@ void add_smooth_noise(std::vector<double>& field, int scale, double sigma, std::
 
 }  // namespace
 
-void render_depth(const Scene& s, std::uint16_t* out, std::mt19937& rng) {
+void render_depth(const Scene& s, std::uint16_t* out, std::mt19937& rng, std::vector<int>* ids) {
   const SensorEffects& fx = s.effects;
   const DepthModel model(s.device);
   const RobotRays rays(model, s.mount);
@@ -157,12 +160,21 @@ void render_depth(const Scene& s, std::uint16_t* out, std::mt19937& rng) {
 
   // geometry: the true optical depth of every pixel (inf = nothing hit), IR shadows
   std::vector<float> depth(kPixels, kInf);
+  if (ids) ids->assign(kPixels, -1);
   for (int i = 0; i < kPixels; ++i) {
     const Vec3f& r = rays.ray(i);
     const Vec3f d{ch * r.x - sh * r.y, sh * r.x + ch * r.y, r.z};  // t along d is the optical depth (mm)
     float t = d.z < 0.0f ? -o.z / d.z : kInf;
-    for (const SceneCylinder& c : s.cylinders) t = std::min(t, hit_cylinder(c, o, d));
-    for (const SceneBox& b : s.boxes) t = std::min(t, hit_box(b, o, d));
+    int id = -1;
+    for (const SceneCylinder& c : s.cylinders) {
+      const float h = hit_cylinder(c, o, d);
+      if (h < t) t = h, id = c.truth;
+    }
+    for (const SceneBox& b : s.boxes) {
+      const float h = hit_box(b, o, d);
+      if (h < t) t = h, id = b.truth;
+    }
+    if (ids) (*ids)[static_cast<std::size_t>(i)] = id;
     if (fx.shadows && t < kInf && occluded(s, projector, {o.x + t * d.x, o.y + t * d.y, o.z + t * d.z}))
       t = -1.0f;
     depth[static_cast<std::size_t>(i)] = t;  // -1: in the projector's shadow
@@ -220,6 +232,32 @@ void render_depth(const Scene& s, std::uint16_t* out, std::mt19937& rng) {
         raw = static_cast<std::uint16_t>(rr);
     }
     out[i] = raw;
+  }
+}
+
+void compute_visibility(Scene& s) {
+  Scene clean = s;  // geometry only
+  clean.effects = SensorEffects{};
+  clean.noise_sigma_raw = 0.0;
+  std::vector<std::uint16_t> raw(kPixels);
+  std::vector<int> ids;
+  std::mt19937 rng(1);
+  render_depth(clean, raw.data(), rng, &ids);
+  std::vector<int> seen(s.truth.size(), 0);
+  for (int id : ids)
+    if (id >= 0) ++seen[static_cast<std::size_t>(id)];
+  for (std::size_t k = 0; k < s.truth.size(); ++k) {
+    Scene alone = clean;
+    alone.cylinders.clear();
+    alone.boxes.clear();
+    for (const SceneCylinder& c : clean.cylinders)
+      if (c.truth == static_cast<int>(k)) alone.cylinders.push_back(c);
+    for (const SceneBox& b : clean.boxes)
+      if (b.truth == static_cast<int>(k)) alone.boxes.push_back(b);
+    std::vector<int> alone_ids;
+    render_depth(alone, raw.data(), rng, &alone_ids);
+    const auto total = std::count(alone_ids.begin(), alone_ids.end(), static_cast<int>(k));
+    s.truth[k].visible = total > 0 ? static_cast<float>(seen[k]) / static_cast<float>(total) : 0.0f;
   }
 }
 

@@ -13,7 +13,8 @@ namespace kp {
 namespace {
 constexpr float kDeg = static_cast<float>(std::numbers::pi / 180.0);
 
-const char* const kSets[] = {"paper-pawns", "paper-kings", "paper-stacks", "far", "walls", "enemy"};
+const char* const kSets[] = {"paper-pawns", "paper-kings", "paper-stacks", "far",
+                             "walls",       "enemy",       "occlusion",    "moving"};
 
 std::vector<ElementClass> repeat(ElementClass c, int n) {
   return std::vector<ElementClass>(static_cast<std::size_t>(n), c);
@@ -21,7 +22,7 @@ std::vector<ElementClass> repeat(ElementClass c, int n) {
 }  // namespace
 
 Scene place_elements(const std::vector<ElementClass>& classes, unsigned seed, float min_range,
-                     float max_range) {
+                     float max_range, bool allow_hidden) {
   Scene s;
   s.pose = {150.0f, 1050.0f, 0.0f};
   s.noise_sigma_raw = 0.9;  // the real sensor's sd on a clean plane (kinect-v1.md: 0.93 raw units)
@@ -44,8 +45,8 @@ Scene place_elements(const std::vector<ElementClass>& classes, unsigned seed, fl
         const float dx = x - (s.pose.x_mm + p.r * std::cos(p.b)),
                     dy = y - (s.pose.y_mm + p.r * std::sin(p.b));
         if (std::hypot(dx, dy) < 300.0f) ok = false;
-        if (std::fabs(b - p.b) <
-            half + p.half) {  // same line of sight: the nearer one must be low and far enough
+        // same line of sight: the nearer one must be low and far enough (unless hiding is the point)
+        if (!allow_hidden && std::fabs(b - p.b) < half + p.half) {
           const Placed& nearer = p.r < r ? p : Placed{r, b, half, h};
           const float ratio = std::max(r, p.r) / std::min(r, p.r);
           if (nearer.h > 100.0f || ratio < 1.6f) ok = false;
@@ -100,18 +101,46 @@ bool make_scene_set(const std::string& name, unsigned seed, int constellations, 
       sc = place_elements(c, s, 600.0f, 2200.0f);
       std::uniform_real_distribution<float> ry(500.0f, 1600.0f), yaw(0.0f, 3.14159f);
       add_robot(sc, 2500.0f, ry(rng), yaw(rng), 300.0f, 300.0f, 330.0f);
+    } else if (name == "occlusion") {  // kings and stacks in front of pawns: some partly or wholly hidden
+      sc = place_elements(
+          {ElementClass::kKing, ElementClass::kKingOnPawn, ElementClass::kPawn, ElementClass::kPawn,
+           ElementClass::kPawn, ElementClass::kTwoPawns, ElementClass::kPawn, ElementClass::kPawn},
+          s, 700.0f, 2600.0f, true);
+      std::uniform_real_distribution<float> ry(700.0f, 1400.0f);
+      add_robot(sc, 1700.0f, ry(rng), 0.5f, 320.0f, 280.0f, 330.0f);
+    } else if (name == "moving") {
+      auto c = repeat(ElementClass::kPawn, 6);
+      c.push_back(ElementClass::kKing);
+      sc = place_elements(c, s, 900.0f, 2800.0f);
     } else {
       return false;
     }
+    compute_visibility(sc);
     sc.effects = kinect_v1_effects();
     sc.noise_sigma_raw = kKinectV1SigmaRaw;
     sc.mount.pitch_deg += mount_err(rng);  // the real mount differs from the configured one
     sc.mount.roll_deg += mount_err(rng);
     sc.mount.height_mm += height_err(rng);
-    SimScene sim{sc, sc.pose};
+    SimScene sim{sc, sc.pose, {}};
     sim.reported_pose.x_mm += pos_err(rng);  // odometry-like pose error
     sim.reported_pose.y_mm += pos_err(rng);
     sim.reported_pose.heading_rad += heading_err(rng);
+    if (name == "moving") {  // driving at 0.3 m/s with a 3 Hz pitch bounce; odometry drifts
+      const double pitch0 = sc.mount.pitch_deg;
+      std::normal_distribution<float> jitter(0.0f, 0.1f), drift(0.0f, 1.0f);
+      Pose2D odo = sim.reported_pose;
+      for (int f = 0; f < 90; ++f) {
+        FrameState st;
+        st.true_pose = sc.pose;
+        st.true_pose.x_mm += 10.0f * static_cast<float>(f);
+        odo.x_mm =
+            sim.reported_pose.x_mm + 10.0f * static_cast<float>(f) * 1.01f;  // 1 % odometry scale error
+        odo.y_mm += drift(rng);
+        st.reported_pose = odo;
+        st.pitch_deg = pitch0 + 0.6 * std::sin(2.0 * std::numbers::pi * 3.0 * f / 30.0) + jitter(rng);
+        sim.frames.push_back(st);
+      }
+    }
     out.push_back(sim);
   }
   return true;
@@ -133,14 +162,22 @@ std::string truth_toml(const SimScene& s, const std::string& set_name) {
     const float dx = o.x_mm - sc.pose.x_mm, dy = o.y_mm - sc.pose.y_mm;
     t += fmt::format(
         "[[object]]\nclass = \"{}\"\nx_mm = {:.1f}\ny_mm = {:.1f}\nrobot_x_mm = {:.1f}\nrobot_y_mm = {:.1f}\n"
-        "height_mm = {:.1f}\n\n",
-        class_name(o.cls), o.x_mm, o.y_mm, c * dx + sn * dy, -sn * dx + c * dy, o.height_mm);
+        "height_mm = {:.1f}\nvisible = {:.3f}\n\n",
+        class_name(o.cls), o.x_mm, o.y_mm, c * dx + sn * dy, -sn * dx + c * dy, o.height_mm, o.visible);
+  }
+  for (std::size_t f = 0; f < s.frames.size(); ++f) {
+    const FrameState& st = s.frames[f];
+    t += fmt::format(
+        "[[frame]]\nindex = {}\ntrue_x_mm = {:.1f}\ntrue_y_mm = {:.1f}\ntrue_heading_deg = {:.3f}\n"
+        "reported_x_mm = {:.1f}\nreported_y_mm = {:.1f}\nreported_heading_deg = {:.3f}\npitch_deg = "
+        "{:.3f}\n\n",
+        f, st.true_pose.x_mm, st.true_pose.y_mm, st.true_pose.heading_rad / kDeg, st.reported_pose.x_mm,
+        st.reported_pose.y_mm, st.reported_pose.heading_rad / kDeg, st.pitch_deg);
   }
   return t;
 }
 
-bool read_truth(const std::string& path, Pose2D& reported, std::vector<TrueObject>& objects,
-                std::string& set_name, std::string& error) {
+bool read_truth(const std::string& path, Truth& out, std::string& error) {
   toml::table t;
   try {
     t = toml::parse_file(path);
@@ -148,10 +185,14 @@ bool read_truth(const std::string& path, Pose2D& reported, std::vector<TrueObjec
     error = fmt::format("{}:{}: {}", path, e.source().begin.line, e.description());
     return false;
   }
-  set_name = t["set"].value_or(std::string("unnamed"));
-  reported = {t["reported_pose"]["x_mm"].value_or(0.0f), t["reported_pose"]["y_mm"].value_or(0.0f),
-              t["reported_pose"]["heading_deg"].value_or(0.0f) * kDeg};
-  objects.clear();
+  out = {};
+  out.set = t["set"].value_or(std::string("unnamed"));
+  auto pose = [&](const char* table) {
+    return Pose2D{t[table]["x_mm"].value_or(0.0f), t[table]["y_mm"].value_or(0.0f),
+                  t[table]["heading_deg"].value_or(0.0f) * kDeg};
+  };
+  out.true_pose = pose("true_pose");
+  out.reported_pose = pose("reported_pose");
   if (const toml::array* arr = t["object"].as_array()) {
     for (const toml::node& n : *arr) {
       const toml::table* o = n.as_table();
@@ -169,8 +210,21 @@ bool read_truth(const std::string& path, Pose2D& reported, std::vector<TrueObjec
         error = fmt::format("{}: unknown class '{}'", path, cls);
         return false;
       }
-      objects.push_back(
-          {c, (*o)["x_mm"].value_or(0.0f), (*o)["y_mm"].value_or(0.0f), (*o)["height_mm"].value_or(0.0f)});
+      out.objects.push_back({c, (*o)["x_mm"].value_or(0.0f), (*o)["y_mm"].value_or(0.0f),
+                             (*o)["height_mm"].value_or(0.0f), (*o)["visible"].value_or(1.0f)});
+    }
+  }
+  if (const toml::array* arr = t["frame"].as_array()) {
+    for (const toml::node& n : *arr) {
+      const toml::table* f = n.as_table();
+      if (!f) continue;
+      FrameState st;
+      st.true_pose = {(*f)["true_x_mm"].value_or(0.0f), (*f)["true_y_mm"].value_or(0.0f),
+                      (*f)["true_heading_deg"].value_or(0.0f) * kDeg};
+      st.reported_pose = {(*f)["reported_x_mm"].value_or(0.0f), (*f)["reported_y_mm"].value_or(0.0f),
+                          (*f)["reported_heading_deg"].value_or(0.0f) * kDeg};
+      st.pitch_deg = (*f)["pitch_deg"].value_or(0.0);
+      out.frames.push_back(st);
     }
   }
   return true;

@@ -14,18 +14,21 @@ namespace kp {
 /// A vertical cylinder, field frame (mm).
 struct SceneCylinder {
   float x_mm, y_mm, radius_mm, z0_mm, z1_mm;
+  int truth = -1;  ///< index of the TrueObject it belongs to (-1: fixed field parts)
 };
 
 /// A box rotated about z, field frame (mm, rad).
 struct SceneBox {
   float x_mm, y_mm, half_x_mm, half_y_mm, z0_mm, z1_mm, yaw_rad;
+  int truth = -1;  ///< index of the TrueObject it belongs to (-1: fixed field parts)
 };
 
 /// What is really on the field, for scoring.
 struct TrueObject {
   ElementClass cls;
-  float x_mm, y_mm;  ///< field frame centre (mm)
-  float height_mm;   ///< top (mm)
+  float x_mm, y_mm;      ///< field frame centre (mm)
+  float height_mm;       ///< top (mm)
+  float visible = 1.0f;  ///< share of its pixels seen in the scene, against it alone (see compute_visibility)
 };
 
 /// Sensor effects beyond independent noise; each one off by default so a bench can switch them one by one.
@@ -70,8 +73,12 @@ void add_robot(Scene& s, float x_mm, float y_mm, float yaw_rad, float size_x_mm,
 /// Adds the 70 mm high, 22 mm thick border walls around a 3000 x 2100 field.
 void add_border_walls(Scene& s, float length_mm = 3000.0f, float width_mm = 2100.0f);
 
-/// Renders one raw 11-bit frame (640 x 480) by ray casting; noise drawn from rng.
-void render_depth(const Scene& s, std::uint16_t* out, std::mt19937& rng);
+/// Renders one raw 11-bit frame (640 x 480) by ray casting; noise drawn from rng. With ids, also the truth
+/// index of what each pixel sees (-1: floor or field parts).
+void render_depth(const Scene& s, std::uint16_t* out, std::mt19937& rng, std::vector<int>* ids = nullptr);
+
+/// Sets every TrueObject's visible share: its pixels in the scene over its pixels with nothing else there.
+void compute_visibility(Scene& s);
 
 /// The demo scene set: a paper-like constellation seen from the robot's start side.
 Scene demo_scene(int variant);
