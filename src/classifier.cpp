@@ -181,7 +181,9 @@ std::size_t Classifier::classify(std::span<const Run> runs, std::span<const Clus
       }
     }
     if (cv.verdict != Verdict::kElement) {
-      if (cl.max_h_mm < cfg_.robot_min_height_mm) {
+      const bool narrow_and_tall =  // a king whose base is hidden: the figure alone is narrow
+          cl.max_h_mm >= cfg_.two_pawns_max_mm && cl.upper_extent_mm() < cfg_.robot_min_width_mm;
+      if (cl.max_h_mm < cfg_.robot_min_height_mm || narrow_and_tall) {
         ++stats.rejected;
         verdicts_.push_back(cv);
         continue;

@@ -214,6 +214,9 @@ std::vector<ParamSpec> param_specs(Config& c) {
        "\"algebraic\" (paper), \"geometric\" or \"known_radius\""},
       {"classify.robot_min_height_mm", K::kDouble, &c.classify.robot_min_height_mm, 0, 2000, "mm",
        "a cluster that is no element and at least this tall is the enemy robot; lower ones are dropped"},
+      {"classify.robot_min_width_mm", K::kDouble, &c.classify.robot_min_width_mm, 0, 2000, "mm",
+       "a non-element taller than a king's base stack (175 mm) is the robot only if it is at least this wide "
+       "above 150 mm (a partly hidden king's figure is narrower)"},
       {"can.base_id", K::kInt, &c.can.base_id, 0, 0x7F0, "id",
        "11-bit id of the first message (COMMAND); the protocol uses base_id .. base_id + 13"},
       {"can.max_detections", K::kInt, &c.can.max_detections, 0, 62, "count",

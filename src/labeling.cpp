@@ -23,6 +23,12 @@ void Cluster::add(const Vertex& p) {
     nearest_x_mm = p.x_mm;
     nearest_y_mm = p.y_mm;
   }
+  if (p.h_mm > kUpperHeightMm) {
+    up_min_x_mm = std::min(up_min_x_mm, p.x_mm);
+    up_max_x_mm = std::max(up_max_x_mm, p.x_mm);
+    up_min_y_mm = std::min(up_min_y_mm, p.y_mm);
+    up_max_y_mm = std::max(up_max_y_mm, p.y_mm);
+  }
 }
 
 void Cluster::merge(const Cluster& o) {
@@ -40,6 +46,10 @@ void Cluster::merge(const Cluster& o) {
     nearest_x_mm = o.nearest_x_mm;
     nearest_y_mm = o.nearest_y_mm;
   }
+  up_min_x_mm = std::min(up_min_x_mm, o.up_min_x_mm);
+  up_max_x_mm = std::max(up_max_x_mm, o.up_max_x_mm);
+  up_min_y_mm = std::min(up_min_y_mm, o.up_min_y_mm);
+  up_max_y_mm = std::max(up_max_y_mm, o.up_max_y_mm);
 }
 
 Labeler::Labeler(const LabelConfig& cfg, double depth_scale_cm)

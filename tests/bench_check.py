@@ -10,7 +10,9 @@ import shutil
 import subprocess
 import sys
 
-MIN = {"paper-pawns": (0.95, 0.97), "paper-kings": (0.95, 0.97), "paper-stacks": (0.90, 0.90), "walls": (0.90, 0.95)}
+MIN = {"paper-pawns": (0.95, 0.97), "paper-kings": (0.95, 0.97), "paper-stacks": (0.90, 0.90), "walls": (0.90, 0.95),
+       "moving": (0.90, 0.97), "occlusion": (0.60, 0.97)}
+MIN_CLASS_ACCURACY = {"occlusion": 0.97, "moving": 0.97}
 
 
 def main():
@@ -29,7 +31,8 @@ def main():
     bad = 0
     for name, (min_recall, min_precision) in MIN.items():
         s = results.get(name)
-        ok = s is not None and s["recall"] >= min_recall and s["precision"] >= min_precision
+        ok = (s is not None and s["recall"] >= min_recall and s["precision"] >= min_precision and
+              s["class_accuracy"] >= MIN_CLASS_ACCURACY.get(name, 0.0))
         print("%s %s: recall %.3f (>= %.2f), precision %.3f (>= %.2f)" %
               ("ok  " if ok else "FAIL", name, s["recall"] if s else 0, min_recall, s["precision"] if s else 0,
                min_precision))

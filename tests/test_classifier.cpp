@@ -104,6 +104,22 @@ TEST(Classifier, ABoxIsTheEnemyRobotAndALowWallStripIsDropped) {
   EXPECT_EQ(st.rejected, 1u);
 }
 
+// A king whose base is hidden fails the socket fit; its narrow figure must not become the enemy robot.
+TEST(Classifier, ATallNarrowClusterIsNotTheRobot) {
+  Image im;
+  im.cylinder(100, 50, 1500, 0, 45, 300,
+              40);  // a 90 mm wide figure, 300 mm high, no socket slice at 20-45 mm
+  for (int v = 0; v < kHeight; ++v)
+    for (int u = 0; u < kWidth; ++u)
+      if (im.mask[static_cast<std::size_t>(v * kWidth + u)] &&
+          im.vtx[static_cast<std::size_t>(v * kWidth + u)].h_mm < 150)
+        im.mask[static_cast<std::size_t>(v * kWidth + u)] = 0;  // only the part above 150 mm is in view
+  ClassifyStats st;
+  const auto d = run(im, ClassifyConfig{}, st);
+  EXPECT_EQ(d.size(), 0u);
+  EXPECT_EQ(st.rejected, 1u);
+}
+
 TEST(Classifier, PaperModeUsesTheAlgebraicRadius) {
   Image im;
   im.cylinder(100, 100, 1200, 300, 100, 50, 60);

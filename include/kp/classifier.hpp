@@ -43,6 +43,7 @@ struct ClassifyConfig {
       3.0;  ///< ... plus this many raw depth steps at its range (noise spreads it)
   FitMethod fit_method = FitMethod::kKnownRadius;
   double robot_min_height_mm = 120.0;  ///< a non-element cluster this tall is the enemy robot (mm)
+  double robot_min_width_mm = 160.0;   ///< ... and, if taller than two_pawns_max, this wide above 150 mm (mm)
 };
 
 /// Counters of one classification pass.

@@ -1,6 +1,7 @@
 // Stage 4: run-length encoding of the mask and union-find labelling with the 3D proximity test (paper 4.2).
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -30,18 +31,26 @@ struct Run {
   std::uint32_t label = 0;  ///< union-find parent during labelling, then the cluster index
 };
 
+/// Height above which a cluster's footprint is tracked separately (mm): above every pawn stack's top.
+inline constexpr float kUpperHeightMm = 150.0f;
+
 /// Statistics of one connected object.
 struct Cluster {
-  std::uint32_t pixels = 0;                 ///< mask pixels (px)
-  double sum_x_mm = 0.0;                    ///< sum of x over pixels (mm)
-  double sum_y_mm = 0.0;                    ///< sum of y over pixels (mm)
-  float min_h_mm = 1e9f;                    ///< lowest vertex (mm)
-  float max_h_mm = -1e9f;                   ///< highest vertex (mm)
-  float min_x_mm = 1e9f, max_x_mm = -1e9f;  ///< footprint bounding box, robot frame (mm)
-  float min_y_mm = 1e9f, max_y_mm = -1e9f;  ///< footprint bounding box, robot frame (mm)
-  float nearest_x_mm = 0.0f;                ///< vertex nearest to the robot origin (mm)
-  float nearest_y_mm = 0.0f;                ///< vertex nearest to the robot origin (mm)
-  float nearest_d2 = 1e18f;                 ///< its squared horizontal distance (mm^2)
+  std::uint32_t pixels = 0;                       ///< mask pixels (px)
+  double sum_x_mm = 0.0;                          ///< sum of x over pixels (mm)
+  double sum_y_mm = 0.0;                          ///< sum of y over pixels (mm)
+  float min_h_mm = 1e9f;                          ///< lowest vertex (mm)
+  float max_h_mm = -1e9f;                         ///< highest vertex (mm)
+  float min_x_mm = 1e9f, max_x_mm = -1e9f;        ///< footprint bounding box, robot frame (mm)
+  float min_y_mm = 1e9f, max_y_mm = -1e9f;        ///< footprint bounding box, robot frame (mm)
+  float nearest_x_mm = 0.0f;                      ///< vertex nearest to the robot origin (mm)
+  float nearest_y_mm = 0.0f;                      ///< vertex nearest to the robot origin (mm)
+  float nearest_d2 = 1e18f;                       ///< its squared horizontal distance (mm^2)
+  float up_min_x_mm = 1e9f, up_max_x_mm = -1e9f;  ///< footprint of the vertices above kUpperHeightMm (mm)
+  float up_min_y_mm = 1e9f, up_max_y_mm = -1e9f;  ///< (a robot is wide up there, a king's figure is not)
+  float upper_extent_mm() const {
+    return up_max_x_mm < up_min_x_mm ? 0.0f : std::max(up_max_x_mm - up_min_x_mm, up_max_y_mm - up_min_y_mm);
+  }
   float mean_x() const { return pixels ? static_cast<float>(sum_x_mm / pixels) : 0.0f; }
   float mean_y() const { return pixels ? static_cast<float>(sum_y_mm / pixels) : 0.0f; }
   void add(const Vertex& p);
