@@ -95,6 +95,22 @@ std::size_t CanEncoder::encode_frame(const FrameResult& r, const CanFrameInfo& i
   return n;
 }
 
+kp_can_status status_message(const StatusInputs& in) {
+  kp_can_status st{};
+  st.flags = static_cast<std::uint8_t>(
+      (in.enabled ? KP_CAN_FLAG_ENABLED : 0u) | (in.pose ? KP_CAN_FLAG_POSE : 0u) |
+      (in.floor_fitted ? KP_CAN_FLAG_FLOOR : 0u) | (in.blind ? KP_CAN_FLAG_BLIND : 0u) |
+      (in.bus_error ? KP_CAN_FLAG_BUS_ERROR : 0u));
+  st.sensor = in.sensor;
+  st.rate_half_hz = can_u8(2.0 * in.rate_hz);
+  st.latency_100us = can_u16(in.latency_us / 100.0);
+  st.dropped_frames = static_cast<std::uint8_t>(in.dropped_frames & 0xFFu);
+  st.deadline_misses = static_cast<std::uint8_t>(in.deadline_misses & 0xFFu);
+  st.can_errors = static_cast<std::uint8_t>(in.can_errors & 0xFFu);
+  st.pitch_quarter_deg = static_cast<std::int8_t>(std::clamp(std::lround(in.pitch_deg * 4.0), -128l, 127l));
+  return st;
+}
+
 kp_can_frame CanEncoder::encode_status(const kp_can_status& s) const {
   kp_can_frame f;
   kp_can_encode_status(&s, base_, &f);

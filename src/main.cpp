@@ -185,15 +185,14 @@ int run_replay(const ReplayArgs& a) {
       if (can_file) {  // the frames the robot would send for this frame, timed from the recording
         if (first_t < 0) first_t = t;
         const double elapsed_s = static_cast<double>(t - first_t) / 60e6;
-        kp_can_status st{};
-        st.flags = static_cast<std::uint8_t>(KP_CAN_FLAG_ENABLED | (pose ? KP_CAN_FLAG_POSE : 0u) |
-                                             (r.floor.fitted ? KP_CAN_FLAG_FLOOR : 0u));
-        st.sensor = KP_CAN_SENSOR_OK;
-        st.rate_half_hz = kp::can_u8(frame > 0 && elapsed_s > 0 ? 2.0 * frame / elapsed_s : 0.0);
-        st.latency_100us = kp::can_u16(r.timing.total_us / 100.0);
-        st.dropped_frames = static_cast<std::uint8_t>(failed);
-        st.pitch_quarter_deg =
-            static_cast<std::int8_t>(std::clamp(std::lround(cfg.mount.pitch_deg * 4.0), -128l, 127l));
+        kp::StatusInputs si;
+        si.pose = pose.has_value();
+        si.floor_fitted = r.floor.fitted;
+        si.rate_hz = frame > 0 && elapsed_s > 0 ? frame / elapsed_s : 0.0;
+        si.latency_us = r.timing.total_us;
+        si.dropped_frames = failed;
+        si.pitch_deg = cfg.mount.pitch_deg;
+        const kp_can_status st = kp::status_message(si);
         kp::CanFrameInfo info;
         info.sequence = static_cast<std::uint8_t>(frame);
         info.latency_100us = st.latency_100us;

@@ -201,20 +201,21 @@ int run_live(const RunOptions& cli) {
       const SourceStats ss = source.stats();
       const CanTransportStats ts = transport ? transport->stats() : CanTransportStats{};
       const std::uint32_t errors = ts.queue_full + ts.dropped + ts.error_frames;
-      kp_can_status st{};
-      st.flags = static_cast<std::uint8_t>(
-          (can_in.enabled() ? KP_CAN_FLAG_ENABLED : 0u) | (pose_used ? KP_CAN_FLAG_POSE : 0u) |
-          (floor_fitted ? KP_CAN_FLAG_FLOOR : 0u) | (blind ? KP_CAN_FLAG_BLIND : 0u) |
-          (ts.error_frames != errors_at_last_status ? KP_CAN_FLAG_BUS_ERROR : 0u));
+      StatusInputs si;
+      si.enabled = can_in.enabled();
+      si.pose = pose_used;
+      si.floor_fitted = floor_fitted;
+      si.blind = blind;
+      si.bus_error = ts.error_frames != errors_at_last_status;
       errors_at_last_status = ts.error_frames;
-      st.sensor = static_cast<std::uint8_t>(source.state());
-      st.rate_half_hz = can_u8(2.0 * rate_hz);
-      st.latency_100us = last_latency_100us;
-      st.dropped_frames = static_cast<std::uint8_t>(ss.dropped + ss.skipped);
-      st.deadline_misses = static_cast<std::uint8_t>(misses);
-      st.can_errors = static_cast<std::uint8_t>(errors);
-      const double pitch = ss.accel_valid ? ss.accel_pitch_deg : cfg.mount.pitch_deg;
-      st.pitch_quarter_deg = static_cast<std::int8_t>(std::clamp(std::lround(pitch * 4.0), -128l, 127l));
+      si.sensor = static_cast<std::uint8_t>(source.state());
+      si.rate_hz = rate_hz;
+      si.latency_us = last_latency_100us * 100.0;
+      si.dropped_frames = ss.dropped + ss.skipped;
+      si.deadline_misses = misses;
+      si.can_errors = errors;
+      si.pitch_deg = ss.accel_valid ? ss.accel_pitch_deg : cfg.mount.pitch_deg;
+      const kp_can_status st = status_message(si);
       if (tx) {
         tx->set_status(encoder.encode_status(st));
         tx->pump();

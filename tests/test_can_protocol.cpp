@@ -448,3 +448,32 @@ TEST(SocketCan, WithoutKernelSupportOrInterfaceOpenFailsWithAMessage) {
 
 }  // namespace
 }  // namespace kp
+
+namespace kp {
+namespace {
+
+TEST(CanStatus, PlainUnitsArePackedRoundedAndSaturated) {
+  StatusInputs in;
+  in.pose = true;
+  in.blind = true;
+  in.sensor = KP_CAN_SENSOR_NONE;
+  in.rate_hz = 29.8;
+  in.latency_us = 1234.0;
+  in.dropped_frames = 257;  // counters go out mod 256
+  in.deadline_misses = 3;
+  in.can_errors = 1000;
+  in.pitch_deg = 14.6;
+  const kp_can_status st = status_message(in);
+  EXPECT_EQ(st.flags, KP_CAN_FLAG_ENABLED | KP_CAN_FLAG_POSE | KP_CAN_FLAG_BLIND);
+  EXPECT_EQ(st.sensor, KP_CAN_SENSOR_NONE);
+  EXPECT_EQ(st.rate_half_hz, 60);
+  EXPECT_EQ(st.latency_100us, 12);
+  EXPECT_EQ(st.dropped_frames, 1);
+  EXPECT_EQ(st.can_errors, 1000 % 256);
+  EXPECT_EQ(st.pitch_quarter_deg, 58);
+  in.pitch_deg = 90.0;
+  EXPECT_EQ(status_message(in).pitch_quarter_deg, 127);
+}
+
+}  // namespace
+}  // namespace kp

@@ -20,6 +20,19 @@ struct CanFrameInfo {
   bool enabled = true;              ///< detections are being sent
 };
 
+/// What a STATUS message reports, in plain units; status_message() packs it.
+struct StatusInputs {
+  bool enabled = true, pose = false, floor_fitted = false, blind = false, bus_error = false;
+  std::uint8_t sensor = KP_CAN_SENSOR_OK;                                 ///< KP_CAN_SENSOR_*
+  double rate_hz = 0.0;                                                   ///< processed frames per second
+  double latency_us = 0.0;                                                ///< capture -> last frame sent (us)
+  std::uint64_t dropped_frames = 0, deadline_misses = 0, can_errors = 0;  ///< counters (sent mod 256)
+  double pitch_deg = 0.0;                                                 ///< sensor pitch in use (degrees)
+};
+
+/// The STATUS message of the inputs (rounded, saturated, counters mod 256).
+kp_can_status status_message(const StatusInputs& in);
+
 /// Frames one processed frame needs, at most.
 inline constexpr std::size_t kMaxCanFramesPerFrame = 2 + 3 * KP_CAN_MAX_DETECTIONS;
 
