@@ -14,6 +14,7 @@
 
 #include "kp/config.hpp"
 #include "kp/dump_reader.hpp"
+#include "kp/field_filter.hpp"
 #include "kp/pipeline.hpp"
 #include "kp/scene_sets.hpp"
 #include "kp/scoring.hpp"
@@ -116,11 +117,7 @@ int run_bench(const BenchOptions& o) {
       ++frame_index;
       std::vector<TrueObject> robot_truth = truth;
       const float c = std::cos(true_pose.heading_rad), sn = std::sin(true_pose.heading_rad);
-      for (TrueObject& t : robot_truth) {
-        const float dx = t.x_mm - true_pose.x_mm, dy = t.y_mm - true_pose.y_mm;
-        t.x_mm = c * dx + sn * dy;
-        t.y_mm = -sn * dx + c * dy;
-      }
+      for (TrueObject& t : robot_truth) field_to_robot(true_pose, t.x_mm, t.y_mm, c, sn, t.x_mm, t.y_mm);
       const FrameResult& r = pipeline.process(raw.data(), e.device_timestamp, reported);
       std::vector<Detection> in_robot(r.view().begin(), r.view().end());
       for (Detection& d : in_robot) {

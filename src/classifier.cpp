@@ -5,6 +5,8 @@
 #include <cmath>
 #include <numbers>
 
+#include "kp/field_filter.hpp"
+
 namespace kp {
 
 std::string_view verdict_name(Verdict v) {
@@ -199,13 +201,12 @@ std::size_t Classifier::classify(std::span<const Run> runs, std::span<const Clus
     d.nearest_x_mm = cl.nearest_x_mm;
     d.nearest_y_mm = cl.nearest_y_mm;
     d.range_mm = std::hypot(d.robot_x_mm, d.robot_y_mm);
-    d.bearing_deg = static_cast<float>(std::atan2(d.robot_y_mm, d.robot_x_mm) * 180.0 / std::numbers::pi);
     const float bearing = std::atan2(d.robot_y_mm, d.robot_x_mm);
+    d.bearing_deg = static_cast<float>(bearing * 180.0 / std::numbers::pi);
     d.width_mm = std::fabs(ext_x * std::sin(bearing)) + std::fabs(ext_y * std::cos(bearing));
     if (pose) {
       d.has_field = true;
-      d.field_x_mm = pose->x_mm + cos_h * d.robot_x_mm - sin_h * d.robot_y_mm;
-      d.field_y_mm = pose->y_mm + sin_h * d.robot_x_mm + cos_h * d.robot_y_mm;
+      robot_to_field(*pose, d.robot_x_mm, d.robot_y_mm, cos_h, sin_h, d.field_x_mm, d.field_y_mm);
     }
     if (n < out.size()) {
       out[n++] = d;

@@ -8,6 +8,8 @@
 #include <numbers>
 #include <random>
 
+#include "kp/field_filter.hpp"
+
 namespace kp {
 
 namespace {
@@ -159,11 +161,12 @@ std::string truth_toml(const SimScene& s, const std::string& set_name) {
       sc.mount.height_mm, sc.device.depth_scale_cm, sc.device.depth_offset_raw, sc.device.focal_px);
   const float c = std::cos(sc.pose.heading_rad), sn = std::sin(sc.pose.heading_rad);
   for (const TrueObject& o : sc.truth) {
-    const float dx = o.x_mm - sc.pose.x_mm, dy = o.y_mm - sc.pose.y_mm;
+    float rx, ry;
+    field_to_robot(sc.pose, o.x_mm, o.y_mm, c, sn, rx, ry);
     t += fmt::format(
         "[[object]]\nclass = \"{}\"\nx_mm = {:.1f}\ny_mm = {:.1f}\nrobot_x_mm = {:.1f}\nrobot_y_mm = {:.1f}\n"
         "height_mm = {:.1f}\nvisible = {:.3f}\n\n",
-        class_name(o.cls), o.x_mm, o.y_mm, c * dx + sn * dy, -sn * dx + c * dy, o.height_mm, o.visible);
+        class_name(o.cls), o.x_mm, o.y_mm, rx, ry, o.height_mm, o.visible);
   }
   for (std::size_t f = 0; f < s.frames.size(); ++f) {
     const FrameState& st = s.frames[f];

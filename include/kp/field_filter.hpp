@@ -79,4 +79,12 @@ inline void robot_to_field(const Pose2D& pose, float rx, float ry, float cos_h, 
   fy = pose.y_mm + sin_h * rx + cos_h * ry;
 }
 
+/// Field-frame (x, y) to the robot frame of the pose (the inverse of robot_to_field).
+inline void field_to_robot(const Pose2D& pose, float fx, float fy, float cos_h, float sin_h, float& rx,
+                           float& ry) {
+  const float dx = fx - pose.x_mm, dy = fy - pose.y_mm;
+  rx = cos_h * dx + sin_h * dy;
+  ry = -sin_h * dx + cos_h * dy;
+}
+
 }  // namespace kp
