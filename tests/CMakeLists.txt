@@ -79,3 +79,7 @@ add_test(NAME Bench.SmallSetsWithAllEffects
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/bench_check.py $<TARGET_FILE:kinect-perception>
     ${CMAKE_CURRENT_BINARY_DIR}/bench_check ${CMAKE_CROSSCOMPILING_EMULATOR})
 set_tests_properties(Bench.SmallSetsWithAllEffects PROPERTIES LABELS e2e TIMEOUT 600)
+
+if(NOT CMAKE_CROSSCOMPILING)
+  add_subdirectory(speed)
+endif()

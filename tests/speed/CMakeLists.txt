@@ -1,0 +1,23 @@
+# Speed benchmark (issue 5): Google Benchmark over fixed frames, with PCL and OpenCV as peers on the same mask.
+find_package(benchmark QUIET)
+find_package(OpenCV QUIET COMPONENTS core imgproc)
+find_package(PCL 1.10 QUIET COMPONENTS common search kdtree segmentation)
+if(NOT benchmark_FOUND OR NOT OpenCV_FOUND OR NOT PCL_FOUND)
+  message(STATUS "kp_speed not built: needs Google Benchmark, OpenCV and PCL (scripts/setup installs them)")
+  return()
+endif()
+
+add_executable(kp_speed bench_speed.cpp speed_frames.cpp)
+target_compile_options(kp_speed PRIVATE ${KP_WARNINGS})
+# PCL's and OpenCV's own headers are not ours to keep warning-free.
+target_include_directories(kp_speed SYSTEM PRIVATE ${PCL_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
+target_compile_definitions(kp_speed PRIVATE ${PCL_DEFINITIONS}
+  KP_REAL_KINECT_DIR="${PROJECT_SOURCE_DIR}/../shared/data/real-kinect"
+  KP_CONFIG_DIR="${PROJECT_SOURCE_DIR}/tests/data")
+target_link_libraries(kp_speed PRIVATE kp_core benchmark::benchmark ${OpenCV_LIBS} ${PCL_LIBRARIES})
+
+# The benchmark program works on every frame (a couple of iterations; no timing is asserted).
+add_test(NAME Speed.BenchmarkRunsOnEveryFrame
+  COMMAND kp_speed --frames 2 --benchmark_filter=-peer.pcl_euclidean --benchmark_format=json
+    --benchmark_out=${CMAKE_CURRENT_BINARY_DIR}/speed-smoke.json)
+set_tests_properties(Speed.BenchmarkRunsOnEveryFrame PROPERTIES LABELS unit TIMEOUT 300)
