@@ -10,6 +10,14 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(KP_WERROR "Treat compiler warnings as errors" OFF)
 option(KP_BUILD_TESTS "Build the tests" ON)
+set(KP_MARCH "" CACHE STRING "Target CPU for -march (empty: the compiler's default); the bench preset: x86-64-v3")
+
+# The same float expression gives the same bits wherever it is inlined (no fused multiply-add contraction):
+# the fast paths and the reference implementation agree at every threshold, and x86 and ARM builds alike.
+add_compile_options(-ffp-contract=off)
+if(KP_MARCH)
+  add_compile_options(-march=${KP_MARCH})
+endif()
 
 find_package(PkgConfig REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)

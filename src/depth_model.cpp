@@ -32,6 +32,18 @@ DepthModel::DepthModel(const DeviceConstants& c) : c_(c), ray_x_(kWidth), ray_y_
     }
     depth_lut_[static_cast<std::size_t>(raw)] = d;
   }
+  // the interval holding every valid raw value
+  int lo = -1, hi = -1;
+  for (int raw = 0; raw < 2048; ++raw) {
+    if (depth_lut_[static_cast<std::size_t>(raw)] > 0.0f) {
+      if (lo < 0) lo = raw;
+      hi = raw;
+    }
+  }
+  if (lo >= 0) {
+    raw_min_ = static_cast<std::uint16_t>(lo);
+    raw_max_ = static_cast<std::uint16_t>(hi);
+  }
   for (int u = 0; u < kWidth; ++u) {
     const int col = c_.mirrored ? (kWidth - 1 - u) : u;
     ray_x_[static_cast<std::size_t>(u)] = static_cast<float>((col - c_.cx_px) / c_.focal_px);

@@ -2,8 +2,10 @@
 // masked.
 #include "kp/field_filter.hpp"
 
+#include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 
 #include "kp/floor_fit.hpp"
 
@@ -22,66 +24,119 @@ inline void border_distances(float fx, float fy, float length, float width, floa
   s[3] = width - fy;
 }
 
-// Finds the border walls' faces: samples at the walls' top heights, binned by inward distance from each
-// border where the pose puts it; the face is the centroid of the histogram's peak.
-void find_walls(const std::uint16_t* raw, const DepthModel& model, const RobotRays& rays,
-                const FloorPlane& floor, const FieldFilterConfig& cfg, const Pose2D& pose,
-                WallEstimate walls[kBorders]) {
-  const float inv_norm = 1.0f / std::sqrt(1.0f + floor.a * floor.a + floor.b * floor.b);
-  const float search = static_cast<float>(cfg.wall_search_mm);
-  const int bins = std::min(kMaxWallBins, static_cast<int>(2.0f * search / kWallBin) + 1);
+// Histograms of the wall-top samples by inward distance from each border where the pose puts it.
+struct WallHistograms {
+  float search;
+  int bins;
   int hist[kBorders][kMaxWallBins] = {};
-  const float h_lo = static_cast<float>(cfg.wall_height_mm) - 15.0f;
-  const float h_hi = static_cast<float>(cfg.wall_height_mm) + 10.0f;
-  const float length = static_cast<float>(cfg.field_length_mm),
-              width = static_cast<float>(cfg.field_width_mm);
-  const float c = std::cos(pose.heading_rad), sn = std::sin(pose.heading_rad);
-  for (int v = 0; v < kHeight; v += 2) {
-    for (int u = 0; u < kWidth; u += 2) {
-      const int i = v * kWidth + u;
-      const float d = model.depth_mm(raw[i]);
-      if (d <= 0.0f) continue;
-      const Vec3f p = rays.point(i, d);
-      const float h = height_above(floor, inv_norm, p);
-      if (h < h_lo || h > h_hi) continue;
-      float fx, fy, s[kBorders];
-      robot_to_field(pose, p.x, p.y, c, sn, fx, fy);
-      border_distances(fx, fy, length, width, s);
-      for (int b = 0; b < kBorders; ++b) {
-        if (s[b] < -search || s[b] > search) continue;
-        const int bin = static_cast<int>((s[b] + search) / kWallBin);
-        if (bin >= 0 && bin < bins) ++hist[b][bin];
-      }
+  void add(const float s[kBorders]) {
+    for (int b = 0; b < kBorders; ++b) {
+      if (s[b] < -search || s[b] > search) continue;
+      const int bin = static_cast<int>((s[b] + search) / kWallBin);
+      if (bin >= 0 && bin < bins) ++hist[b][bin];
     }
   }
-  for (int b = 0; b < kBorders; ++b) {
-    int peak = 0;
-    for (int k = 1; k < bins; ++k)
-      if (hist[b][k] > hist[b][peak]) peak = k;
-    // three bins around the peak hold the face's samples
-    const int around =
-        hist[b][peak] + (peak > 0 ? hist[b][peak - 1] : 0) + (peak + 1 < bins ? hist[b][peak + 1] : 0);
-    walls[b] = {};
-    if (around < cfg.wall_min_points) continue;
-    // the face: centroid of the bins around the peak (depth noise spreads it symmetrically)
-    double sum = 0.0, n = 0.0;
-    for (int k = std::max(0, peak - 3); k <= std::min(bins - 1, peak + 3); ++k) {
-      sum += static_cast<double>(hist[b][k]) * (k + 0.5);
-      n += hist[b][k];
+  // The face: the centroid of the histogram's peak (depth noise spreads it symmetrically).
+  void estimate(int min_points, WallEstimate walls[kBorders]) const {
+    for (int b = 0; b < kBorders; ++b) {
+      int peak = 0;
+      for (int k = 1; k < bins; ++k)
+        if (hist[b][k] > hist[b][peak]) peak = k;
+      // three bins around the peak hold the face's samples
+      const int around =
+          hist[b][peak] + (peak > 0 ? hist[b][peak - 1] : 0) + (peak + 1 < bins ? hist[b][peak + 1] : 0);
+      walls[b] = {};
+      if (around < min_points) continue;
+      double sum = 0.0, n = 0.0;
+      for (int k = std::max(0, peak - 3); k <= std::min(bins - 1, peak + 3); ++k) {
+        sum += static_cast<double>(hist[b][k]) * (k + 0.5);
+        n += hist[b][k];
+      }
+      walls[b].found = true;
+      walls[b].offset_mm = -search + static_cast<float>(sum / n) * kWallBin;
+      walls[b].points = static_cast<std::uint32_t>(around);
     }
-    walls[b].found = true;
-    walls[b].offset_mm = -search + static_cast<float>(sum / n) * kWallBin;
-    walls[b].points = static_cast<std::uint32_t>(around);
+  }
+};
+
+// Pass 1, over every pixel, branch-free so the compiler vectorises it: a superset of the pixels whose height
+// above the floor lies in [lo, hi]. Along a pixel's ray the height is h = h0 + D k (PixelGeometry), and
+// D = S / t with t = offset - raw, so lo < h <= hi is (lo - h0) t < S k <= (hi - h0) t: no division and no
+// vertex. The band is widened by kSlack so that float rounding here never drops a pixel the exact test of
+// pass 2 keeps. Returns the pixels with a valid raw value.
+constexpr float kSlack = 1.0f;  // mm
+
+std::uint32_t candidates(const std::uint16_t* raw, const DepthModel& model, const PixelGeometry& g, float lo,
+                         float hi, std::uint8_t* mask) {
+  const DeviceConstants& dc = model.constants();
+  const auto scale = static_cast<float>(10.0 * dc.depth_scale_cm);  // D (mm) = scale / t
+  const float lo_t = lo - kSlack - g.h0, hi_t = hi + kSlack - g.h0;
+  const auto off = static_cast<float>(dc.depth_offset_raw);
+  const std::uint16_t rmin = model.raw_valid_min(), rmax = model.raw_valid_max();
+  const float sa = scale * g.ah;
+  const float* __restrict xu = g.xu;  // locals: mask bytes could otherwise alias g's members
+  std::uint32_t valid = 0;
+  for (int v = 0; v < kHeight; ++v) {
+    const float sb = scale * g.bh[static_cast<std::size_t>(v)];
+    const std::uint16_t* __restrict r = raw + v * kWidth;
+    std::uint8_t* __restrict m = mask + v * kWidth;
+    std::uint32_t row_valid = 0;
+    for (int u = 0; u < kWidth; ++u) {
+      const std::uint16_t q = r[u];
+      const float t = off - static_cast<float>(q);
+      const float sk = sa * xu[u] + sb;
+      const bool ok = (q >= rmin) & (q <= rmax);
+      m[u] = static_cast<std::uint8_t>(ok & (lo_t * t < sk) & (sk <= hi_t * t));
+      row_valid += ok;
+    }
+    valid += row_valid;
+  }
+  return valid;
+}
+
+constexpr int kGroup = 8;  // pixels tested together: a group without a candidate costs one load
+
+// Calls f(i) for each index of every group of kGroup mask bytes that holds a nonzero byte (for all kGroup of
+// them, so f must handle mask[i] == 0 itself: no branch per pixel).
+template <class F>
+inline void for_each_group(const std::uint8_t* mask, F&& f) {
+  for (int i = 0; i < kPixels; i += kGroup) {
+    std::uint64_t w;
+    std::memcpy(&w, mask + i, kGroup);
+    if (!w) continue;
+    for (int k = 0; k < kGroup; ++k) f(i + k);
   }
 }
 
 }  // namespace
 
+PixelGeometry::PixelGeometry(const DepthModel& model, const RobotRays& rays, const FloorPlane& floor)
+    : xu(model.ray_x_table()) {
+  const double inv = 1.0 / std::sqrt(1.0 + double{floor.a} * floor.a + double{floor.b} * floor.b);
+  const Eigen::Matrix3d& r = rays.rotation();
+  // height = (z - a x - b y - c) inv: the normal n = (-a, -b, 1) inv; per camera ray component: R^T n
+  const Eigen::Vector3d n = Eigen::Vector3d(-double{floor.a}, -double{floor.b}, 1.0) * inv;
+  const Eigen::Vector3d rn = r.transpose() * n;
+  const Vec3f& o = rays.origin();
+  ox = o.x;
+  oy = o.y;
+  h0 = static_cast<float>(n.x() * o.x + n.y() * o.y + n.z() * o.z - floor.c_mm * inv);
+  ax = rays.column_term().x;  // x and y exactly as RobotRays::point computes them
+  ay = rays.column_term().y;
+  ah = static_cast<float>(rn.x());
+  const float* yv = model.ray_y_table();
+  for (std::size_t v = 0; v < static_cast<std::size_t>(kHeight); ++v) {
+    bx[v] = rays.row_term(static_cast<int>(v)).x;
+    by[v] = rays.row_term(static_cast<int>(v)).y;
+    bh[v] = static_cast<float>(rn.y() * yv[v] - rn.z());
+  }
+}
+
 FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, const RobotRays& rays,
                          const FloorPlane& floor, const FieldFilterConfig& cfg,
                          const std::optional<Pose2D>& pose, std::uint8_t* mask, Vertex* vertices) {
+  static_assert(kPixels % 8 == 0);
   FilterStats st;
-  const float inv_norm = 1.0f / std::sqrt(1.0f + floor.a * floor.a + floor.b * floor.b);
   const float h_lo = static_cast<float>(cfg.floor_margin_mm);
   const float h_hi = static_cast<float>(cfg.max_height_mm);
   const float m = static_cast<float>(cfg.margin_mm);
@@ -94,7 +149,36 @@ FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, cons
   const float sin_h = pose ? std::sin(pose->heading_rad) : 0.0f;
   const float length = static_cast<float>(cfg.field_length_mm),
               width = static_cast<float>(cfg.field_width_mm);
-  if (pose && cfg.walls_enabled) find_walls(raw, model, rays, floor, cfg, *pose, st.walls);
+  const bool walls = pose && cfg.walls_enabled;
+  const float w_lo = static_cast<float>(cfg.wall_height_mm) - 15.0f;
+  const float w_hi = static_cast<float>(cfg.wall_height_mm) + 10.0f;
+
+  // 1. Candidates from raw values alone (the wall-top band is included when faces are searched).
+  const PixelGeometry g(model, rays, floor);
+  st.valid_depth = candidates(raw, model, g, walls ? std::min(h_lo, w_lo) : h_lo,
+                              walls ? std::max(h_hi, w_hi) : h_hi, mask);
+
+  // 2. Exact vertices of the candidates and the height test (paper: y > 0 and y <= 35 cm); wall-top samples
+  // on every 2nd row and column go to the face histograms.
+  const float search = static_cast<float>(cfg.wall_search_mm);
+  WallHistograms hist{search, std::min(kMaxWallBins, static_cast<int>(2.0f * search / kWallBin) + 1)};
+  for_each_group(mask, [&](int i) {
+    const int v = i / kWidth, u = i - v * kWidth;
+    const float d = model.depth_mm(raw[i]);
+    const Vertex q = g.vertex(u, v, d);
+    const bool cand = mask[i] != 0 && d > 0.0f;
+    if (walls && cand && q.h_mm >= w_lo && q.h_mm <= w_hi && ((u | v) & 1) == 0) {
+      float fx, fy, s[kBorders];
+      robot_to_field(*pose, q.x_mm, q.y_mm, cos_h, sin_h, fx, fy);
+      border_distances(fx, fy, length, width, s);
+      hist.add(s);
+    }
+    const bool keep = cand && q.h_mm > h_lo && q.h_mm <= h_hi;
+    mask[i] = keep;
+    vertices[i] = q;  // also for pixels off the mask (never read there): no branch
+  });
+  if (walls) hist.estimate(cfg.wall_min_points, st.walls);
+
   // with a face found, points must stay clear of it (by mm or raw steps); otherwise the margin applies
   float face[kBorders];
   bool any_wall = false;
@@ -106,65 +190,60 @@ FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, cons
   const float clear_per_mm2 =
       static_cast<float>(cfg.wall_clearance_raw / (10.0 * model.constants().depth_scale_cm));
 
-  for (int i = 0; i < kPixels; ++i) {
-    mask[i] = 0;
-    const float d = model.depth_mm(raw[i]);
-    if (d <= 0.0f) continue;
-    ++st.valid_depth;
-    const Vec3f p = rays.point(i, d);
-    const float h = height_above(floor, inv_norm, p);
-    if (!(h > h_lo && h <= h_hi)) continue;  // paper: y > 0 and y <= 35 cm
-    ++st.in_height;
+  // 3. Inside the field (or the no-pose window), clear of the walls, outside the static map and self-mask.
+  // Branch-free where it can be: which side of a border a pixel falls is data, not a pattern.
+  const float lim_lo[kBorders] = {st.walls[0].found ? -1e9f : fx_lo, st.walls[1].found ? -1e9f : -fx_hi,
+                                  st.walls[2].found ? -1e9f : fy_lo, st.walls[3].found ? -1e9f : -fy_hi};
+  const bool boxes = !cfg.static_map.empty() || !cfg.self_mask.empty();
+  std::uint32_t wall_masked = 0, kept = 0, in_height = 0;
+  for_each_group(mask, [&](int i) {
+    const bool cand = mask[i] != 0;
+    const Vertex& q = vertices[i];
+    bool keep = cand, wall = false;
     if (pose) {
-      float fx, fy;
-      robot_to_field(*pose, p.x, p.y, cos_h, sin_h, fx, fy);
-      if (any_wall) {
-        float sb[kBorders];
-        border_distances(fx, fy, length, width, sb);
-        const float clear = std::max(clear_mm, d * d * clear_per_mm2);
-        bool near_wall = false;
-        for (int b = 0; b < kBorders; ++b) near_wall = near_wall || sb[b] < face[b] + clear;
-        if (near_wall) {
-          ++st.wall_masked;
-          continue;
-        }
-        // a border whose face was found replaces the margin on that side
-        if ((!st.walls[0].found && fx < fx_lo) || (!st.walls[1].found && fx > fx_hi) ||
-            (!st.walls[2].found && fy < fy_lo) || (!st.walls[3].found && fy > fy_hi))
-          continue;
-      } else if (fx < fx_lo || fx > fx_hi || fy < fy_lo || fy > fy_hi) {
-        continue;
+      float fx, fy, sb[kBorders];
+      robot_to_field(*pose, q.x_mm, q.y_mm, cos_h, sin_h, fx, fy);
+      border_distances(fx, fy, length, width, sb);
+      const float clear = std::max(clear_mm, q.depth_mm * q.depth_mm * clear_per_mm2);
+      // a border whose face was found replaces the margin on that side (lim_lo is then -inf)
+      const float signed_f[kBorders] = {fx, -fx, fy, -fy};
+      bool outside = false;
+      for (int k = 0; k < kBorders; ++k) {
+        wall |= sb[k] < face[k] + clear;
+        outside |= signed_f[k] < lim_lo[k];
       }
-      bool hit = false;
-      for (const Box3& b : cfg.static_map) {
-        if (fx >= b.x_min - inflate && fx <= b.x_max + inflate && fy >= b.y_min - inflate &&
-            fy <= b.y_max + inflate && h >= b.z_min && h <= b.z_max) {
-          hit = true;
+      wall &= any_wall & cand;
+      keep = cand & !wall & !outside;
+      if (keep && boxes) {
+        for (const Box3& bx : cfg.static_map) {
+          if (fx >= bx.x_min - inflate && fx <= bx.x_max + inflate && fy >= bx.y_min - inflate &&
+              fy <= bx.y_max + inflate && q.h_mm >= bx.z_min && q.h_mm <= bx.z_max) {
+            ++st.static_masked;
+            keep = false;
+            break;
+          }
+        }
+      }
+    } else {
+      keep = cand & (q.x_mm > 0.0f) & (q.x_mm <= range) & (std::fabs(q.y_mm) <= half_w);
+    }
+    if (keep && boxes) {
+      for (const Box3& bx : cfg.self_mask) {
+        if (bx.contains(q.x_mm, q.y_mm, q.h_mm)) {
+          ++st.self_masked;
+          keep = false;
           break;
         }
       }
-      if (hit) {
-        ++st.static_masked;
-        continue;
-      }
-    } else if (p.x <= 0.0f || p.x > range || std::fabs(p.y) > half_w) {
-      continue;
     }
-    bool self = false;
-    for (const Box3& b : cfg.self_mask) {
-      if (b.contains(p.x, p.y, h)) {
-        self = true;
-        break;
-      }
-    }
-    if (self) {
-      ++st.self_masked;
-      continue;
-    }
-    mask[i] = 1;
-    vertices[i] = {p.x, p.y, h, d};
-    ++st.kept;
-  }
+    in_height += cand;
+    wall_masked += wall;
+    kept += keep;
+    mask[i] = keep;
+  });
+  st.in_height = in_height;
+  st.wall_masked = wall_masked;
+  st.kept = kept;
   return st;
 }
 

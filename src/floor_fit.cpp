@@ -41,31 +41,43 @@ FloorPlane FloorFitter::fit(const std::uint16_t* raw, const DepthModel& model, c
   double rms = 0.0, min_x = 0, max_x = 0, min_y = 0, max_y = 0, mean_x = 0, mean_y = 0;
   for (int it = 0; it < iters; ++it) {
     band *= shrink;  // the first pass already uses a tighter band than the search band
-    Eigen::Matrix3d ata = Eigen::Matrix3d::Zero();
-    Eigen::Vector3d atb = Eigen::Vector3d::Zero();
+    // normal equations of z = a x + b y + c over the inliers, as plain sums (double: x^2 sums reach 1e11)
+    double sx = 0, sy = 0, sz = 0, sxx = 0, sxy = 0, syy = 0, sxz = 0, syz = 0;
+    float lo_x = 1e30f, hi_x = -1e30f, lo_y = 1e30f, hi_y = -1e30f;
+    const auto fa = static_cast<float>(a), fb = static_cast<float>(b), fc = static_cast<float>(c);
+    const auto fband = static_cast<float>(band);
     n = 0;
-    min_x = min_y = 1e30;
-    max_x = max_y = -1e30;
-    mean_x = mean_y = 0;
     for (const Vec3f& p : samples_) {
-      const double r = p.z - (a * p.x + b * p.y + c);
-      if (std::fabs(r) > band) continue;
-      const Eigen::Vector3d row(p.x, p.y, 1.0);
-      ata.noalias() += row * row.transpose();
-      atb.noalias() += row * static_cast<double>(p.z);
+      if (std::fabs(p.z - (fa * p.x + fb * p.y + fc)) > fband) continue;
+      const double x = p.x, y = p.y, z = p.z;
+      sx += x;
+      sy += y;
+      sz += z;
+      sxx += x * x;
+      sxy += x * y;
+      syy += y * y;
+      sxz += x * z;
+      syz += y * z;
       ++n;
-      min_x = std::min(min_x, double{p.x});
-      max_x = std::max(max_x, double{p.x});
-      min_y = std::min(min_y, double{p.y});
-      max_y = std::max(max_y, double{p.y});
-      mean_x += p.x;
-      mean_y += p.y;
+      lo_x = std::min(lo_x, p.x);
+      hi_x = std::max(hi_x, p.x);
+      lo_y = std::min(lo_y, p.y);
+      hi_y = std::max(hi_y, p.y);
     }
+    min_x = lo_x;
+    max_x = hi_x;
+    min_y = lo_y;
+    max_y = hi_y;
+    mean_x = sx;
+    mean_y = sy;
     if (n < static_cast<std::uint32_t>(cfg_.min_points)) {
       fallback.fallback_reason = "too little floor visible";
       fallback.points = n;
       return fallback;
     }
+    Eigen::Matrix3d ata;
+    ata << sxx, sxy, sx, sxy, syy, sy, sx, sy, static_cast<double>(n);
+    const Eigen::Vector3d atb(sxz, syz, sz);
     const Eigen::Vector3d sol = ata.ldlt().solve(atb);
     if (!sol.allFinite()) {
       fallback.fallback_reason = "degenerate floor samples";

@@ -4,32 +4,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 
 namespace kp {
-
-void Cluster::add(const Vertex& p) {
-  ++pixels;
-  sum_x_mm += p.x_mm;
-  sum_y_mm += p.y_mm;
-  min_h_mm = std::min(min_h_mm, p.h_mm);
-  max_h_mm = std::max(max_h_mm, p.h_mm);
-  min_x_mm = std::min(min_x_mm, p.x_mm);
-  max_x_mm = std::max(max_x_mm, p.x_mm);
-  min_y_mm = std::min(min_y_mm, p.y_mm);
-  max_y_mm = std::max(max_y_mm, p.y_mm);
-  const float d2 = p.x_mm * p.x_mm + p.y_mm * p.y_mm;
-  if (d2 < nearest_d2) {
-    nearest_d2 = d2;
-    nearest_x_mm = p.x_mm;
-    nearest_y_mm = p.y_mm;
-  }
-  if (p.h_mm > kUpperHeightMm) {
-    up_min_x_mm = std::min(up_min_x_mm, p.x_mm);
-    up_max_x_mm = std::max(up_max_x_mm, p.x_mm);
-    up_min_y_mm = std::min(up_min_y_mm, p.y_mm);
-    up_max_y_mm = std::max(up_max_y_mm, p.y_mm);
-  }
-}
 
 void Cluster::merge(const Cluster& o) {
   pixels += o.pixels;
@@ -99,11 +76,13 @@ void Labeler::label(const std::uint8_t* mask, const Vertex* vertices) {
     const std::uint8_t* m = mask + v * kWidth;
     const Vertex* p = vertices + v * kWidth;
     int u = 0;
-    while (u < kWidth) {
-      if (!m[u]) {
-        ++u;
-        continue;
+    for (;;) {
+      while (u < kWidth && !m[u]) {  // empty stretches 8 bytes at a time
+        std::uint64_t w = 1;
+        if ((u & 7) == 0 && u + 8 <= kWidth) std::memcpy(&w, m + u, 8);
+        u += w ? 1 : 8;
       }
+      if (u >= kWidth) break;
       const int begin = u++;
       while (u < kWidth && m[u] && close(p[u - 1], p[u])) ++u;
       const auto idx = static_cast<std::uint32_t>(runs_.size());
@@ -160,9 +139,11 @@ void Labeler::label(const std::uint8_t* mask, const Vertex* vertices) {
     const std::uint32_t c = cluster_of_root_[root];
     runs_[r].label = c;
     if (c == kNone) continue;
+    // a local accumulator per run: the cluster in memory is written once per run, not per pixel
     const Vertex* p = vertices + runs_[r].row * kWidth;
-    Cluster& cl = clusters_[c];
-    for (int u = runs_[r].begin; u < runs_[r].end; ++u) cl.add(p[u]);
+    Cluster acc;
+    for (int u = runs_[r].begin; u < runs_[r].end; ++u) acc.add(p[u]);
+    clusters_[c].merge(acc);
   }
   join_stacked_parts();
 }

@@ -27,16 +27,16 @@ Eigen::Vector3d mount_translation(const MountConfig& m) {
   return {m.forward_mm, m.lateral_mm, m.height_mm};
 }
 
-RobotRays::RobotRays(const DepthModel& model, const MountConfig& mount) : rays_(kPixels) {
-  const Eigen::Matrix3f r = mount_rotation(mount).cast<float>();
+RobotRays::RobotRays(const DepthModel& model, const MountConfig& mount)
+    : xu_(model.ray_x_table()), row_(kHeight), rotation_(mount_rotation(mount)) {
+  const Eigen::Matrix3d& r = rotation_;
   const Eigen::Vector3d t = mount_translation(mount);
   origin_ = {static_cast<float>(t.x()), static_cast<float>(t.y()), static_cast<float>(t.z())};
-  for (int v = 0; v < kHeight; ++v) {
-    for (int u = 0; u < kWidth; ++u) {
-      const Vec3f c = model.camera_ray(u, v);
-      const Eigen::Vector3f w = r * Eigen::Vector3f(c.x, c.y, c.z);
-      rays_[static_cast<std::size_t>(v * kWidth + u)] = {w.x(), w.y(), w.z()};
-    }
+  col_ = {static_cast<float>(r(0, 0)), static_cast<float>(r(1, 0)), static_cast<float>(r(2, 0))};
+  const float* yv = model.ray_y_table();
+  for (std::size_t v = 0; v < row_.size(); ++v) {
+    const Eigen::Vector3d b = yv[v] * r.col(1) - r.col(2);
+    row_[v] = {static_cast<float>(b.x()), static_cast<float>(b.y()), static_cast<float>(b.z())};
   }
 }
 

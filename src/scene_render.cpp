@@ -162,7 +162,7 @@ void render_depth(const Scene& s, std::uint16_t* out, std::mt19937& rng, std::ve
   std::vector<float> depth(kPixels, kInf);
   if (ids) ids->assign(kPixels, -1);
   for (int i = 0; i < kPixels; ++i) {
-    const Vec3f& r = rays.ray(i);
+    const Vec3f r = rays.ray(i);
     const Vec3f d{ch * r.x - sh * r.y, sh * r.x + ch * r.y, r.z};  // t along d is the optical depth (mm)
     float t = d.z < 0.0f ? -o.z / d.z : kInf;
     int id = -1;

@@ -39,12 +39,19 @@ class DepthModel {
 
   /// Raw value (possibly fractional) that gives depth depth_mm: the inverse of the paper's model.
   double raw_for_depth(double depth_mm) const;
+  /// Every valid raw value lies in [raw_valid_min(), raw_valid_max()] (depth_mm() is 0 outside).
+  std::uint16_t raw_valid_min() const { return raw_min_; }
+  std::uint16_t raw_valid_max() const { return raw_max_; }
+  /// Camera ray X / D of each column and Y / D of each row (the ray of (u, v) is (x[u], y[v], -1)).
+  const float* ray_x_table() const { return ray_x_.data(); }
+  const float* ray_y_table() const { return ray_y_.data(); }
 
  private:
   DeviceConstants c_;
   std::array<float, 2048> depth_lut_{};
-  std::vector<float> ray_x_;  ///< X / D per column (the ray only depends on u)
-  std::vector<float> ray_y_;  ///< Y / D per row
+  std::vector<float> ray_x_;                 ///< X / D per column (the ray only depends on u)
+  std::vector<float> ray_y_;                 ///< Y / D per row
+  std::uint16_t raw_min_ = 1, raw_max_ = 0;  ///< valid raw range (empty if min > max)
 };
 
 }  // namespace kp

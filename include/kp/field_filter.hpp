@@ -1,6 +1,7 @@
 // Stage 3b: keep the vertices of objects standing on the field; builds the binary mask and the point matrix.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <optional>
 #include <span>
@@ -67,7 +68,28 @@ struct FilterStats {
   WallEstimate walls[kBorders];     ///< per border (with a pose and walls_enabled)
 };
 
-/// Builds the mask and the organised point matrix; vertices are written for mask pixels only.
+/// Robot-frame x, y and height above a fitted floor of any pixel at any depth, from one column term and one
+/// row term per coordinate: the ray of pixel (u, v) is R (x_u, y_v, -1), linear in x_u (paper 3.2-3.3, with
+/// the fitted floor as the height reference). Built once per frame (about 2 us); no per-pixel table is read.
+struct PixelGeometry {
+  float ox = 0, oy = 0, h0 = 0;                 ///< sensor origin x, y and its height above the floor (mm)
+  float ax = 0, ay = 0, ah = 0;                 ///< change of the ray's x, y and height per unit of x_u (1)
+  std::array<float, kHeight> bx{}, by{}, bh{};  ///< the ray's x, y and height at x_u = 0, per row (1)
+  const float* xu = nullptr;                    ///< x_u per column (the depth model's table)
+
+  PixelGeometry() = default;
+  PixelGeometry(const DepthModel& model, const RobotRays& rays, const FloorPlane& floor);
+  /// The ray's rise per mm of depth at pixel (u, v) (mm / mm).
+  float rise(int u, int v) const { return xu[u] * ah + bh[static_cast<std::size_t>(v)]; }
+  /// The vertex of pixel (u, v) at optical depth d (mm).
+  Vertex vertex(int u, int v, float d) const {
+    const float c = xu[u];
+    const auto r = static_cast<std::size_t>(v);
+    return {ox + d * (c * ax + bx[r]), oy + d * (c * ay + by[r]), h0 + d * (c * ah + bh[r]), d};
+  }
+};
+
+/// Builds the mask and the organised point matrix; vertices are meaningful at mask pixels only.
 FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, const RobotRays& rays,
                          const FloorPlane& floor, const FieldFilterConfig& cfg,
                          const std::optional<Pose2D>& pose, std::uint8_t* mask, Vertex* vertices);

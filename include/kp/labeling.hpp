@@ -53,9 +53,33 @@ struct Cluster {
   }
   float mean_x() const { return pixels ? static_cast<float>(sum_x_mm / pixels) : 0.0f; }
   float mean_y() const { return pixels ? static_cast<float>(sum_y_mm / pixels) : 0.0f; }
-  void add(const Vertex& p);
+  inline void add(const Vertex& p);
   void merge(const Cluster& o);
 };
+
+inline void Cluster::add(const Vertex& p) {
+  ++pixels;
+  sum_x_mm += p.x_mm;
+  sum_y_mm += p.y_mm;
+  min_h_mm = std::min(min_h_mm, p.h_mm);
+  max_h_mm = std::max(max_h_mm, p.h_mm);
+  min_x_mm = std::min(min_x_mm, p.x_mm);
+  max_x_mm = std::max(max_x_mm, p.x_mm);
+  min_y_mm = std::min(min_y_mm, p.y_mm);
+  max_y_mm = std::max(max_y_mm, p.y_mm);
+  const float d2 = p.x_mm * p.x_mm + p.y_mm * p.y_mm;
+  if (d2 < nearest_d2) {
+    nearest_d2 = d2;
+    nearest_x_mm = p.x_mm;
+    nearest_y_mm = p.y_mm;
+  }
+  if (p.h_mm > kUpperHeightMm) {
+    up_min_x_mm = std::min(up_min_x_mm, p.x_mm);
+    up_max_x_mm = std::max(up_max_x_mm, p.x_mm);
+    up_min_y_mm = std::min(up_min_y_mm, p.y_mm);
+    up_max_y_mm = std::max(up_max_y_mm, p.y_mm);
+  }
+}
 
 /// Labels one frame; all buffers are sized at construction.
 class Labeler {

@@ -26,23 +26,40 @@ Eigen::Matrix3d mount_rotation(const MountConfig& m);
 /// Translation camera -> robot (mm).
 Eigen::Vector3d mount_translation(const MountConfig& m);
 
-/// Per-pixel robot-frame rays, computed once at start-up: point_robot = depth * ray(u, v) + origin.
+/// Per-pixel robot-frame rays, made once at start-up: point_robot = depth * ray(u, v) + origin. The camera
+/// ray (x_u, y_v, -1) is separable, so the robot ray is x_u R e_x + (y_v R e_y - R e_z): one term per column
+/// and one per row, and no 3.7 MB per-pixel table to stream through the cache.
 class RobotRays {
  public:
   RobotRays(const DepthModel& model, const MountConfig& mount);
-
-  const Vec3f& ray(int index) const { return rays_[static_cast<std::size_t>(index)]; }
+  /// Robot-frame ray of pixel index (v * 640 + u), scaled so that its optical depth is 1.
+  Vec3f ray(int index) const {
+    const int v = index / kWidth, u = index - v * kWidth;
+    return ray(u, v);
+  }
+  Vec3f ray(int u, int v) const {
+    const float c = xu_[u];
+    const Vec3f& b = row_[static_cast<std::size_t>(v)];
+    return {c * col_.x + b.x, c * col_.y + b.y, c * col_.z + b.z};
+  }
   const Vec3f& origin() const { return origin_; }
-
+  /// The rotation camera -> robot the rays were made with.
+  const Eigen::Matrix3d& rotation() const { return rotation_; }
+  /// The column term R e_x and the row terms y_v R e_y - R e_z.
+  const Vec3f& column_term() const { return col_; }
+  const Vec3f& row_term(int v) const { return row_[static_cast<std::size_t>(v)]; }
   /// Robot-frame point of pixel index (v * 640 + u) at optical depth depth_mm.
   Vec3f point(int index, float depth_mm) const {
-    const Vec3f& r = ray(index);
-    return {origin_.x + r.x * depth_mm, origin_.y + r.y * depth_mm, origin_.z + r.z * depth_mm};
+    const Vec3f r = ray(index);
+    return {origin_.x + depth_mm * r.x, origin_.y + depth_mm * r.y, origin_.z + depth_mm * r.z};
   }
 
  private:
-  std::vector<Vec3f> rays_;
+  const float* xu_;
+  Vec3f col_;
+  std::vector<Vec3f> row_;
   Vec3f origin_;
+  Eigen::Matrix3d rotation_;
 };
 
 }  // namespace kp

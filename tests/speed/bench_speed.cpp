@@ -1,10 +1,18 @@
-// Speed benchmark (issue 5): every stage and the whole frame against PCL and OpenCV on the same frames and mask.
+// Speed benchmark (issue 5): every stage and the whole frame against PCL and OpenCV on the same frames and
+// mask.
 //
-// Each benchmark runs a fixed number of frames and reports the median and 99th percentile of the per-frame times
-// (microseconds) as counters. With --callgrind NAME[,NAME...] it instead runs the whole frame 20 times per named
-// frame with callgrind's collection switched on only around the frame call (run it under
-// valgrind --tool=callgrind --collect-atstart=no) and prints nothing else.
+// Each benchmark runs a fixed number of frames and reports the median and 99th percentile of the per-frame
+// times (microseconds) as counters. With --callgrind NAME[,NAME...|all] it instead runs the whole frame
+// --callgrind-count times per named frame with callgrind's collection switched on only around the frame call,
+// and dumps callgrind's counts after each frame's runs under the frame's name (run it under
+// valgrind --tool=callgrind --collect-atstart=no).
 #include <benchmark/benchmark.h>
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
+#include <pcl/search/kdtree.h>
+#include <pcl/segmentation/euclidean_cluster_comparator.h>
+#include <pcl/segmentation/extract_clusters.h>
+#include <pcl/segmentation/organized_connected_component_segmentation.h>
 #include <valgrind/callgrind.h>
 
 #include <algorithm>
@@ -17,12 +25,6 @@
 #include <memory>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
-#include <pcl/point_cloud.h>
-#include <pcl/point_types.h>
-#include <pcl/search/kdtree.h>
-#include <pcl/segmentation/euclidean_cluster_comparator.h>
-#include <pcl/segmentation/extract_clusters.h>
-#include <pcl/segmentation/organized_connected_component_segmentation.h>
 #include <string>
 #include <vector>
 
@@ -63,7 +65,9 @@ void timed(benchmark::State& state, F&& body) {
     us.push_back(s * 1e6);
   }
   std::sort(us.begin(), us.end());
-  const auto at = [&](double q) { return us[std::min(us.size() - 1, static_cast<std::size_t>(q * us.size()))]; };
+  const auto at = [&](double q) {
+    return us[std::min(us.size() - 1, static_cast<std::size_t>(q * us.size()))];
+  };
   state.counters["median_us"] = at(0.5);
   state.counters["p99_us"] = at(0.99);
 }
@@ -96,10 +100,15 @@ void stage_filter(benchmark::State& state, const Prepared& p) {
   const Pipeline& pl = *p.pipeline;
   std::vector<std::uint8_t> mask(kPixels);
   std::vector<Vertex> vertices(kPixels);
+  FilterStats st;
   timed(state, [&] {
-    benchmark::DoNotOptimize(filter_field(p.frame.raw.data(), pl.model(), pl.rays(), p.floor, p.frame.cfg.field,
-                                          p.frame.pose, mask.data(), vertices.data()));
+    st = filter_field(p.frame.raw.data(), pl.model(), pl.rays(), p.floor, p.frame.cfg.field, p.frame.pose,
+                      mask.data(), vertices.data());
+    benchmark::DoNotOptimize(st);
   });
+  state.counters["valid_px"] = st.valid_depth;
+  state.counters["in_height_px"] = st.in_height;
+  state.counters["mask_px"] = st.kept;
 }
 
 void stage_label(benchmark::State& state, const Prepared& p) {
@@ -173,7 +182,8 @@ void pcl_euclidean(benchmark::State& state, const Prepared& p) {
   auto cloud = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
   for (int i = 0; i < kPixels; ++i) {
     const Vertex& v = p.vertices[static_cast<std::size_t>(i)];
-    if (p.mask[static_cast<std::size_t>(i)]) cloud->push_back({v.x_mm * 1e-3f, v.y_mm * 1e-3f, v.h_mm * 1e-3f});
+    if (p.mask[static_cast<std::size_t>(i)])
+      cloud->push_back({v.x_mm * 1e-3f, v.y_mm * 1e-3f, v.h_mm * 1e-3f});
   }
   std::size_t n = 0;
   timed(state, [&] {
@@ -191,8 +201,8 @@ void pcl_euclidean(benchmark::State& state, const Prepared& p) {
   state.counters["clusters"] = static_cast<double>(n);
 }
 
-void prepare(const std::string& real_dir, const std::string& config_dir) {
-  for (SpeedFrame& f : speed_frames(real_dir, config_dir)) {
+void prepare(const std::string& real_dir, const std::string& config_dir, const std::string& only) {
+  for (SpeedFrame& f : speed_frames(real_dir, config_dir, only)) {
     Prepared p;
     p.frame = std::move(f);
     p.pipeline = std::make_unique<Pipeline>(p.frame.cfg);
@@ -220,17 +230,19 @@ void register_all(int frames) {
     add("stage.label", stage_label, frames);
     add("stage.classify", stage_classify, frames);
     add("stage.can", stage_can, frames);
-    add("peer.opencv_spaghetti", [](benchmark::State& s, const Prepared& q) { opencv_cc(s, q, 8); }, frames);
-    add("peer.opencv_spaghetti4c", [](benchmark::State& s, const Prepared& q) { opencv_cc(s, q, 4); }, frames);
+    add(
+        "peer.opencv_spaghetti", [](benchmark::State& s, const Prepared& q) { opencv_cc(s, q, 8); }, frames);
+    add(
+        "peer.opencv_spaghetti4c", [](benchmark::State& s, const Prepared& q) { opencv_cc(s, q, 4); },
+        frames);
     add("peer.pcl_organized_cc", pcl_organised, std::max(3, frames / 3));
     if (n == "sim-paper-pawns" || n == "real-bugarena") add("peer.pcl_euclidean", pcl_euclidean, 2);
   }
 }
 
-int callgrind(const std::string& names, int count) {
+int callgrind(int count) {
   int done = 0;
   for (const Prepared& p : prepared()) {
-    if (names != "all" && ("," + names + ",").find("," + p.frame.name + ",") == std::string::npos) continue;
     Pipeline& pl = *p.pipeline;
     const CanEncoder enc(p.frame.cfg.can);
     std::array<kp_can_frame, kMaxCanFramesPerFrame> out{};
@@ -241,6 +253,7 @@ int callgrind(const std::string& names, int count) {
       enc.encode_frame(r, CanFrameInfo{}, out);
       CALLGRIND_TOGGLE_COLLECT;
     }
+    CALLGRIND_DUMP_STATS_AT(p.frame.name.c_str());
     ++done;
   }
   std::printf("{\"frames_per_scene\": %d, \"scenes\": %d}\n", count, done);
@@ -270,12 +283,12 @@ int main(int argc, char** argv) {
   }
   cv::setNumThreads(1);  // one core, like ours
   try {
-    kp::prepare(real_dir, config_dir);
+    kp::prepare(real_dir, config_dir, cg == "all" ? "" : cg);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "kp_speed: %s\n", e.what());
     return 2;
   }
-  if (!cg.empty()) return kp::callgrind(cg, cg_count);
+  if (!cg.empty()) return kp::callgrind(cg_count);
   kp::register_all(frames);
   int n = static_cast<int>(rest.size());
   benchmark::Initialize(&n, rest.data());

@@ -1,4 +1,5 @@
-// The fixed frames of the speed benchmark and the reference-equivalence test: simulated scenes and real dumps.
+// The fixed frames of the speed benchmark and the reference-equivalence test: simulated scenes and real
+// dumps.
 #pragma once
 
 #include <cstdint>
@@ -19,8 +20,13 @@ struct SpeedFrame {
   std::optional<Pose2D> pose;      ///< reported robot pose (field frame), if any
 };
 
-/// Renders the simulated frames (all sensor effects on) and reads the real ones from real_dir using the configs
-/// in config_dir. Throws std::runtime_error naming what could not be read.
-std::vector<SpeedFrame> speed_frames(const std::string& real_dir, const std::string& config_dir);
+/// The names of the frames, in order.
+std::vector<std::string> speed_frame_names();
+
+/// Renders the simulated frames (all sensor effects on) and reads the real ones from real_dir using the
+/// configs in config_dir; only those named in only (comma-separated) unless it is empty. Throws
+/// std::runtime_error naming what could not be read.
+std::vector<SpeedFrame> speed_frames(const std::string& real_dir, const std::string& config_dir,
+                                     const std::string& only = "");
 
 }  // namespace kp
