@@ -14,10 +14,14 @@ add_executable(kp_unit_tests
   test_config.cpp
   test_dump_reader.cpp
   test_pose_log.cpp
+  test_reference_equivalence.cpp
+  reference_pipeline.cpp
+  speed/speed_frames.cpp
 )
 target_compile_options(kp_unit_tests PRIVATE ${KP_WARNINGS})
 target_link_libraries(kp_unit_tests PRIVATE kp_core GTest::gtest_main)
-target_compile_definitions(kp_unit_tests PRIVATE KP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_compile_definitions(kp_unit_tests PRIVATE KP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  KP_REAL_KINECT_DIR="${PROJECT_SOURCE_DIR}/../shared/data/real-kinect")
 gtest_discover_tests(kp_unit_tests PROPERTIES LABELS unit TIMEOUT 120)
 
 add_executable(kp_e2e_tests

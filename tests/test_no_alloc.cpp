@@ -1,4 +1,5 @@
-// Proves that Pipeline::process does not allocate: operator new is counted around frames busier than warm-up.
+// Proves that Pipeline::process does not allocate: operator new and malloc are counted around frames busier
+// than the warm-up ones.
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -13,6 +14,26 @@
 
 namespace {
 std::atomic<long> g_allocations{0};
+std::atomic<long> g_mallocs{0};
+}  // namespace
+
+// C allocations too (libraries may call malloc directly): glibc's own entry points do the work.
+extern "C" {
+void* __libc_malloc(std::size_t n);
+void* __libc_calloc(std::size_t n, std::size_t size);
+void* __libc_realloc(void* p, std::size_t n);
+void* malloc(std::size_t n) {
+  g_mallocs.fetch_add(1, std::memory_order_relaxed);
+  return __libc_malloc(n);
+}
+void* calloc(std::size_t n, std::size_t size) {
+  g_mallocs.fetch_add(1, std::memory_order_relaxed);
+  return __libc_calloc(n, size);
+}
+void* realloc(void* p, std::size_t n) {
+  g_mallocs.fetch_add(1, std::memory_order_relaxed);
+  return __libc_realloc(p, n);
+}
 }
 
 // The replacements below pair malloc with free on purpose; GCC cannot see that once they are inlined.
@@ -56,14 +77,17 @@ TEST(NoAllocation, SteadyStateFramesDoNotAllocate) {
   ASSERT_TRUE(r.open(std::string(KP_REAL_KINECT_DIR) + "/bugarena-2012-03-30_14-14-43", err)) << err;
   ASSERT_TRUE(DumpReader::read_depth(r.entries()[0], real.data(), err)) << err;
 
-  {  // the counter sees allocations
-    const long c0 = g_allocations.load();
+  {  // the counters see allocations
+    const long c0 = g_allocations.load(), m0 = g_mallocs.load();
     std::vector<int> probe(100);
+    void* volatile c = std::malloc(64);
+    std::free(c);
     EXPECT_EQ(g_allocations.load() - c0, 1);
+    EXPECT_EQ(g_mallocs.load() - m0, 2);  // operator new's malloc and the direct one
   }
   Pipeline p{Config{}};
   for (int k = 0; k < 3; ++k) p.process(quiet.data(), 0, demo.pose);  // warm-up on an empty field
-  const long before = g_allocations.load();
+  const long before = g_allocations.load(), mallocs_before = g_mallocs.load();
   std::size_t found = 0;
   for (int k = 0; k < 3; ++k) {
     found += p.process(busy.data(), 0, demo.pose).count;
@@ -71,8 +95,10 @@ TEST(NoAllocation, SteadyStateFramesDoNotAllocate) {
     found += p.process(busy.data(), 0, std::nullopt).count;
   }
   const long during = g_allocations.load() - before;
+  const long mallocs = g_mallocs.load() - mallocs_before;
   EXPECT_GT(found, 30u);  // the frames were busy
-  EXPECT_EQ(during, 0) << "heap allocations in steady-state frames";
+  EXPECT_EQ(during, 0) << "operator new calls in steady-state frames";
+  EXPECT_EQ(mallocs, 0) << "malloc/calloc/realloc calls in steady-state frames";
 }
 
 }  // namespace
