@@ -78,7 +78,8 @@ ReferenceFrame reference_frame(const std::uint16_t* raw, const Config& cfg, cons
           const auto i = static_cast<std::size_t>(v * kWidth + u);
           if (!valid[i]) continue;
           const float h = all[i].h_mm;
-          if (h < static_cast<float>(fc.wall_height_mm) - 15.0f || h > static_cast<float>(fc.wall_height_mm) + 10.0f)
+          if (h < static_cast<float>(fc.wall_height_mm) - 15.0f ||
+              h > static_cast<float>(fc.wall_height_mm) + 10.0f)
             continue;
           float fx, fy;
           to_field(all[i], fx, fy);
@@ -97,7 +98,8 @@ ReferenceFrame reference_frame(const std::uint16_t* raw, const Config& cfg, cons
         sum += at(k) * (k + 0.5);
         n += at(k);
       }
-      out.walls[b] = {true, -search + static_cast<float>(sum / n) * bin_mm, static_cast<std::uint32_t>(around)};
+      out.walls[b] = {true, -search + static_cast<float>(sum / n) * bin_mm,
+                      static_cast<std::uint32_t>(around)};
     }
   }
 
@@ -115,14 +117,15 @@ ReferenceFrame reference_frame(const std::uint16_t* raw, const Config& cfg, cons
     if (pose) {
       float fx, fy;
       to_field(q, fx, fy);
-      const float clear = std::max(static_cast<float>(fc.wall_clearance_mm), q.depth_mm * q.depth_mm * clear_per_mm2);
+      const float clear =
+          std::max(static_cast<float>(fc.wall_clearance_mm), q.depth_mm * q.depth_mm * clear_per_mm2);
       for (int b = 0; b < kBorders; ++b) {
         const float s = inward(fx, fy, b);
         if (out.walls[b].found ? s < out.walls[b].offset_mm + clear : s < m) keep = false;
       }
       for (const Box3& bx : fc.static_map)
-        if (fx >= bx.x_min - infl && fx <= bx.x_max + infl && fy >= bx.y_min - infl && fy <= bx.y_max + infl &&
-            q.h_mm >= bx.z_min && q.h_mm <= bx.z_max)
+        if (fx >= bx.x_min - infl && fx <= bx.x_max + infl && fy >= bx.y_min - infl &&
+            fy <= bx.y_max + infl && q.h_mm >= bx.z_min && q.h_mm <= bx.z_max)
           keep = false;
     } else {
       keep = q.x_mm > 0.0f && q.x_mm <= static_cast<float>(fc.no_pose_max_range_mm) &&
@@ -178,10 +181,11 @@ ReferenceFrame reference_frame(const std::uint16_t* raw, const Config& cfg, cons
         continue;
       const Cluster& up = a.min_h_mm > b.min_h_mm ? a : b;
       const Cluster& low = a.min_h_mm > b.min_h_mm ? b : a;
-      const auto gap = static_cast<float>(cfg.label.stack_gap_mm), mg = static_cast<float>(cfg.label.stack_margin_mm);
+      const auto gap = static_cast<float>(cfg.label.stack_gap_mm),
+                 mg = static_cast<float>(cfg.label.stack_margin_mm);
       if (std::fabs(up.min_h_mm - low.max_h_mm) > gap) continue;
-      if (up.mean_x() < low.min_x_mm - mg || up.mean_x() > low.max_x_mm + mg || up.mean_y() < low.min_y_mm - mg ||
-          up.mean_y() > low.max_y_mm + mg)
+      if (up.mean_x() < low.min_x_mm - mg || up.mean_x() > low.max_x_mm + mg ||
+          up.mean_y() < low.min_y_mm - mg || up.mean_y() > low.max_y_mm + mg)
         continue;
       stack.unite(static_cast<int>(i), static_cast<int>(j));
     }
@@ -212,8 +216,8 @@ ReferenceFrame reference_frame(const std::uint16_t* raw, const Config& cfg, cons
       }
       const int b = u;
       while (u < kWidth && out.label[static_cast<std::size_t>(v * kWidth + u)] == c) ++u;
-      out.runs.push_back({static_cast<std::uint16_t>(v), static_cast<std::uint16_t>(b), static_cast<std::uint16_t>(u),
-                          static_cast<std::uint32_t>(c)});
+      out.runs.push_back({static_cast<std::uint16_t>(v), static_cast<std::uint16_t>(b),
+                          static_cast<std::uint16_t>(u), static_cast<std::uint32_t>(c)});
     }
   }
   return out;

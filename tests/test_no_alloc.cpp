@@ -17,7 +17,12 @@ std::atomic<long> g_allocations{0};
 std::atomic<long> g_mallocs{0};
 }  // namespace
 
-// C allocations too (libraries may call malloc directly): glibc's own entry points do the work.
+// C allocations too (libraries may call malloc directly): glibc's own entry points do the work. Under
+// AddressSanitizer, which owns malloc, only operator new is counted.
+#if defined(__SANITIZE_ADDRESS__)
+#define KP_COUNT_MALLOC 0
+#else
+#define KP_COUNT_MALLOC 1
 extern "C" {
 void* __libc_malloc(std::size_t n);
 void* __libc_calloc(std::size_t n, std::size_t size);
@@ -35,6 +40,7 @@ void* realloc(void* p, std::size_t n) {
   return __libc_realloc(p, n);
 }
 }
+#endif
 
 // The replacements below pair malloc with free on purpose; GCC cannot see that once they are inlined.
 #pragma GCC diagnostic ignored "-Wmismatched-new-delete"
@@ -83,7 +89,9 @@ TEST(NoAllocation, SteadyStateFramesDoNotAllocate) {
     void* volatile c = std::malloc(64);
     std::free(c);
     EXPECT_EQ(g_allocations.load() - c0, 1);
-    EXPECT_EQ(g_mallocs.load() - m0, 2);  // operator new's malloc and the direct one
+    if (KP_COUNT_MALLOC) {
+      EXPECT_EQ(g_mallocs.load() - m0, 2);  // operator new's malloc and the direct one
+    }
   }
   Pipeline p{Config{}};
   for (int k = 0; k < 3; ++k) p.process(quiet.data(), 0, demo.pose);  // warm-up on an empty field

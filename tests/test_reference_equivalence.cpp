@@ -1,5 +1,6 @@
 // The fast paths (candidate pass, runs, per-run statistics, counting-sort slices) against the straightforward
-// reference on the speed benchmark's frames: same mask, same clusters, same classes, positions within 0.01 mm.
+// reference on the speed benchmark's frames: same mask, same clusters, same classes, positions within 0.01
+// mm.
 #include <gtest/gtest.h>
 
 #include <array>
@@ -48,9 +49,11 @@ TEST(ReferenceEquivalence, FastPathsMatchTheStraightforwardImplementation) {
     ASSERT_EQ(l.clusters().size(), ref.clusters.size());
     std::vector<int> fast(kPixels, -1);
     for (const kp::Run& run : l.runs())
-      for (int u = run.begin; u < run.end; ++u) fast[static_cast<std::size_t>(run.row * kWidth + u)] = static_cast<int>(run.label);
+      for (int u = run.begin; u < run.end; ++u)
+        fast[static_cast<std::size_t>(run.row * kWidth + u)] = static_cast<int>(run.label);
     int label_diff = 0;
-    for (int i = 0; i < kPixels; ++i) label_diff += fast[static_cast<std::size_t>(i)] != ref.label[static_cast<std::size_t>(i)];
+    for (int i = 0; i < kPixels; ++i)
+      label_diff += fast[static_cast<std::size_t>(i)] != ref.label[static_cast<std::size_t>(i)];
     EXPECT_EQ(label_diff, 0);
     for (std::size_t c = 0; c < ref.clusters.size(); ++c) {
       const Cluster &a = l.clusters()[c], &b = ref.clusters[c];

@@ -9,6 +9,12 @@ endif()
 
 add_executable(kp_speed bench_speed.cpp speed_frames.cpp)
 target_compile_options(kp_speed PRIVATE ${KP_WARNINGS})
+# The harness is built for the baseline CPU like Debian's PCL: Eigen objects passed between the two must agree
+# on alignment (with AVX, Eigen frees PCL's buffers with a different allocator and crashes). kp_core keeps
+# KP_MARCH.
+if(KP_MARCH)
+  set_source_files_properties(bench_speed.cpp PROPERTIES COMPILE_OPTIONS "-march=x86-64;-mtune=generic")
+endif()
 # PCL's and OpenCV's own headers are not ours to keep warning-free.
 target_include_directories(kp_speed SYSTEM PRIVATE ${PCL_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
 target_compile_definitions(kp_speed PRIVATE ${PCL_DEFINITIONS}
