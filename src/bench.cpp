@@ -6,12 +6,15 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <array>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <map>
 #include <memory>
 
+#include "kp/can_encoder.hpp"
 #include "kp/config.hpp"
 #include "kp/dump_reader.hpp"
 #include "kp/field_filter.hpp"
@@ -43,6 +46,7 @@ struct SetScore {
   long detections = 0, false_positives = 0, matched = 0, class_correct = 0;
   long hidden_missed = 0;  ///< mostly hidden elements not detected (allowed)
   std::vector<float> errors[3];
+  std::vector<float> latency_us;  ///< raw frame in -> CAN frames built, per frame (us)
 };
 
 float percentile(std::vector<float> v, double q) {
@@ -84,6 +88,8 @@ int run_bench(const BenchOptions& o) {
     return 2;
   }
   Pipeline pipeline(cfg);
+  const CanEncoder encoder(cfg.can);
+  std::array<kp_can_frame, kMaxCanFramesPerFrame> can_out{};
   std::vector<std::uint16_t> raw(kPixels);
   std::map<std::string, SetScore> sets;
   for (const fs::path& dir : dirs) {
@@ -118,7 +124,11 @@ int run_bench(const BenchOptions& o) {
       std::vector<TrueObject> robot_truth = truth;
       const float c = std::cos(true_pose.heading_rad), sn = std::sin(true_pose.heading_rad);
       for (TrueObject& t : robot_truth) field_to_robot(true_pose, t.x_mm, t.y_mm, c, sn, t.x_mm, t.y_mm);
+      const auto t0 = std::chrono::steady_clock::now();
       const FrameResult& r = pipeline.process(raw.data(), e.device_timestamp, reported);
+      encoder.encode_frame(r, CanFrameInfo{}, can_out);
+      score.latency_us.push_back(
+          std::chrono::duration<float, std::micro>(std::chrono::steady_clock::now() - t0).count());
       std::vector<Detection> in_robot(r.view().begin(), r.view().end());
       for (Detection& d : in_robot) {
         d.has_field = true;  // match in the robot frame
@@ -239,14 +249,18 @@ int run_bench(const BenchOptions& o) {
           b ? ", " : "", kRangeEdges[b], kRangeEdges[b + 1], percentile(s.errors[b], 0.5),
           percentile(s.errors[b], 0.9), s.errors[b].size());
     }
+    fmt::print(
+        "  latency (raw frame in to CAN frames built, this machine): median {:.0f} us, p99 {:.0f} us\n",
+        percentile(s.latency_us, 0.5), percentile(s.latency_us, 0.99));
     json += fmt::format(
         "{}{{\"set\": \"{}\", \"constellations\": [{}], \"recall\": {:.4f}, \"precision\": {:.4f}, "
         "\"class_accuracy\": {:.4f}, \"hidden_missed\": {}, \"false_positives\": {}, \"detections\": {}, "
         "\"recall_by_class\": "
         "{{{}}}, "
-        "\"position_error_by_range\": [{}]}}",
+        "\"position_error_by_range\": [{}], \"latency_us\": {{\"median\": {:.1f}, \"p99\": {:.1f}}}}}",
         first_set ? "" : ", ", name, cons_json, recall / 100, precision / 100, class_acc / 100,
-        s.hidden_missed, s.false_positives, s.detections, per_class, err_json);
+        s.hidden_missed, s.false_positives, s.detections, per_class, err_json, percentile(s.latency_us, 0.5),
+        percentile(s.latency_us, 0.99));
     first_set = false;
   }
   json += "]}\n";
