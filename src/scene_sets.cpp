@@ -15,8 +15,8 @@ namespace kp {
 namespace {
 constexpr float kDeg = static_cast<float>(std::numbers::pi / 180.0);
 
-const char* const kSets[] = {"paper-pawns", "paper-kings", "paper-stacks", "far",
-                             "walls",       "enemy",       "occlusion",    "moving"};
+const char* const kSets[] = {"paper-pawns", "paper-kings", "paper-stacks", "far",    "walls",
+                             "enemy",       "occlusion",   "moving",       "clutter"};
 
 std::vector<ElementClass> repeat(ElementClass c, int n) {
   return std::vector<ElementClass>(static_cast<std::size_t>(n), c);
@@ -110,6 +110,29 @@ bool make_scene_set(const std::string& name, unsigned seed, int constellations, 
           s, 700.0f, 2600.0f, true);
       std::uniform_real_distribution<float> ry(700.0f, 1400.0f);
       add_robot(sc, 1700.0f, ry(rng), 0.5f, 320.0f, 280.0f, 330.0f);
+    } else if (name == "clutter") {  // people, bags and boxes just outside the border walls, in view
+      auto c = repeat(ElementClass::kPawn, 6);
+      c.push_back(ElementClass::kKing);
+      sc = place_elements(c, s, 600.0f, 2600.0f);
+      std::uniform_real_distribution<float> along(1400.0f, 2900.0f), gap(60.0f, 500.0f), size(80.0f, 250.0f),
+          high(60.0f, 450.0f), yaw(0.0f, 3.14159f), far_y(300.0f, 1800.0f);
+      for (int j = 0; j < 6; ++j) {
+        // beyond the side walls (y < 0, y > 2100) or the far wall (x > 3000), clear of the wall by 60-500 mm
+        const bool person = j < 3;
+        const float hx = size(rng), hy = size(rng);
+        const float reach = person ? 230.0f : std::hypot(hx, hy);  // centre to the farthest point (mm)
+        const int side = j % 3;
+        const float clear = 22.0f + gap(rng) + reach;
+        const float x = side == 2 ? 3000.0f + clear : along(rng);
+        const float y = side == 0 ? -clear : side == 1 ? 2100.0f + clear : far_y(rng);
+        if (person) {  // two legs and a body
+          sc.cylinders.push_back({x, y - 110.0f, 60.0f, 0.0f, 850.0f});
+          sc.cylinders.push_back({x, y + 110.0f, 60.0f, 0.0f, 850.0f});
+          sc.boxes.push_back({x, y, 120.0f, 200.0f, 850.0f, 1500.0f, 0.0f});
+        } else {  // a bag, a box, a chair
+          sc.boxes.push_back({x, y, hx, hy, 0.0f, high(rng), yaw(rng)});
+        }
+      }
     } else if (name == "moving") {
       auto c = repeat(ElementClass::kPawn, 6);
       c.push_back(ElementClass::kKing);
