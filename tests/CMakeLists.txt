@@ -22,7 +22,8 @@ target_compile_options(kp_unit_tests PRIVATE ${KP_WARNINGS})
 target_link_libraries(kp_unit_tests PRIVATE kp_core GTest::gtest_main)
 target_compile_definitions(kp_unit_tests PRIVATE KP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   KP_REAL_KINECT_DIR="${PROJECT_SOURCE_DIR}/../shared/data/real-kinect")
-gtest_discover_tests(kp_unit_tests PROPERTIES LABELS unit TIMEOUT 120)
+# (600 s: the reference-equivalence test renders five scenes, slow under qemu-user in the cross run)
+gtest_discover_tests(kp_unit_tests PROPERTIES LABELS unit TIMEOUT 600)
 
 add_executable(kp_e2e_tests
   test_e2e_synthetic.cpp

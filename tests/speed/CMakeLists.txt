@@ -2,6 +2,12 @@
 find_package(benchmark QUIET)
 find_package(OpenCV QUIET COMPONENTS core imgproc)
 find_package(PCL 1.10 QUIET COMPONENTS common search kdtree segmentation)
+if(CMAKE_CXX_FLAGS MATCHES "-fsanitize")
+  # PCL's and Eigen's allocations cross the library boundary; under ASan they are freed with a different
+  # allocator and abort. The benchmark is not a sanitizer target.
+  message(STATUS "kp_speed not built in a sanitizer build")
+  return()
+endif()
 if(NOT benchmark_FOUND OR NOT OpenCV_FOUND OR NOT PCL_FOUND)
   message(STATUS "kp_speed not built: needs Google Benchmark, OpenCV and PCL (scripts/setup installs them)")
   return()
