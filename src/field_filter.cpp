@@ -7,8 +7,6 @@
 #include <cmath>
 #include <cstring>
 
-#include "kp/floor_fit.hpp"
-
 namespace kp {
 
 namespace {
