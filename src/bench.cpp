@@ -168,9 +168,18 @@ int run_bench(const BenchOptions& o) {
         ++score.truths[tc];
         if (m < 0) {
           ++score.confusion[tc][kMissed];
+          if (o.misses)
+            fmt::print("  {} frame {}: missed {} at ({:.0f}, {:.0f}) mm, {:.0f} % visible\n", dir.string(),
+                       frame_index - 1, class_name(robot_truth[i].cls), robot_truth[i].x_mm, robot_truth[i].y_mm,
+                       100.0f * robot_truth[i].visible);
           continue;
         }
         const Detection& d = in_robot[static_cast<std::size_t>(m)];
+        if (o.misses && d.cls != robot_truth[i].cls)
+          fmt::print("  {} frame {}: {} at ({:.0f}, {:.0f}) mm ({:.0f} % visible) detected as {} at ({:.0f}, {:.0f})\n",
+                     dir.string(), frame_index - 1, class_name(robot_truth[i].cls), robot_truth[i].x_mm,
+                     robot_truth[i].y_mm, 100.0f * robot_truth[i].visible, class_name(d.cls), d.robot_x_mm,
+                     d.robot_y_mm);
         ++score.confusion[tc][static_cast<int>(d.cls)];
         ++score.matched;
         if (static_cast<int>(d.cls) == tc) {
@@ -184,6 +193,15 @@ int run_bench(const BenchOptions& o) {
           if (range >= kRangeEdges[b] && range < kRangeEdges[b + 1])
             score.errors[b].push_back(
                 std::hypot(d.robot_x_mm - robot_truth[i].x_mm, d.robot_y_mm - robot_truth[i].y_mm));
+      }
+      if (o.misses) {
+        for (std::size_t d = 0; d < in_robot.size(); ++d) {
+          if (std::find(f.match_of_truth.begin(), f.match_of_truth.end(), static_cast<int>(d)) !=
+              f.match_of_truth.end())
+            continue;
+          fmt::print("  {} frame {}: false {} at ({:.0f}, {:.0f}) mm\n", dir.string(), frame_index - 1,
+                     class_name(in_robot[d].cls), in_robot[d].robot_x_mm, in_robot[d].robot_y_mm);
+        }
       }
       score.detections += static_cast<long>(in_robot.size());
       score.false_positives += f.false_positives;
@@ -239,6 +257,8 @@ int run_bench(const BenchOptions& o) {
       for (int j = 0; j <= kClasses; ++j) row += fmt::format(" {:>5}", s.confusion[k][j]);
       fmt::print("  {:<18}{}\n", class_name(static_cast<ElementClass>(k)), row);
     }
+    std::vector<float> all_errors;
+    for (const auto& e : s.errors) all_errors.insert(all_errors.end(), e.begin(), e.end());
     std::string err_json;
     for (int b = 0; b < 3; ++b) {
       fmt::print("  position error {:.1f}-{:.1f} m: median {:.1f} mm, p90 {:.1f} mm ({} matches)\n",
@@ -257,9 +277,11 @@ int run_bench(const BenchOptions& o) {
         "\"class_accuracy\": {:.4f}, \"hidden_missed\": {}, \"false_positives\": {}, \"detections\": {}, "
         "\"recall_by_class\": "
         "{{{}}}, "
-        "\"position_error_by_range\": [{}], \"latency_us\": {{\"median\": {:.1f}, \"p99\": {:.1f}}}}}",
+        "\"position_error_by_range\": [{}], \"position_error\": {{\"median_mm\": {:.2f}, \"p90_mm\": {:.2f}}}, "
+        "\"latency_us\": {{\"median\": {:.1f}, \"p99\": {:.1f}}}}}",
         first_set ? "" : ", ", name, cons_json, recall / 100, precision / 100, class_acc / 100,
-        s.hidden_missed, s.false_positives, s.detections, per_class, err_json, percentile(s.latency_us, 0.5),
+        s.hidden_missed, s.false_positives, s.detections, per_class, err_json, percentile(all_errors, 0.5),
+        percentile(all_errors, 0.9), percentile(s.latency_us, 0.5),
         percentile(s.latency_us, 0.99));
     first_set = false;
   }

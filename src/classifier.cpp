@@ -27,6 +27,8 @@ std::string_view verdict_name(Verdict v) {
       return "residual";
     case Verdict::kBetweenClasses:
       return "between_classes";
+    case Verdict::kWideAbove:
+      return "wide_above";
   }
   return "unknown";
 }
@@ -172,6 +174,10 @@ std::size_t Classifier::classify(std::span<const Run> runs, std::span<const Clus
         cv.verdict = Verdict::kRadius;
       } else if (chosen.rms > max_rms) {
         cv.verdict = Verdict::kResidual;
+      } else if ((*hc == ElementClass::kKing || *hc == ElementClass::kKingOnPawn ||
+                  *hc == ElementClass::kKingOnTwoPawns) &&
+                 cl.upper_width_mm() > cfg_.king_max_upper_width_mm) {
+        cv.verdict = Verdict::kWideAbove;  // a round robot base, or a robot whose flat front fits a circle
       } else {
         cv.verdict = Verdict::kElement;
         d.cls = *hc;

@@ -214,6 +214,8 @@ std::vector<ParamSpec> param_specs(Config& c) {
        "\"algebraic\" (paper), \"geometric\" or \"known_radius\""},
       {"classify.robot_min_height_mm", K::kDouble, &c.classify.robot_min_height_mm, 0, 2000, "mm",
        "a cluster that is no element and at least this tall is the enemy robot; lower ones are dropped"},
+      {"classify.king_max_upper_width_mm", K::kDouble, &c.classify.king_max_upper_width_mm, 0, 2000, "mm",
+       "a king (by height and socket) wider than this across the line of sight above 150 mm is a robot"},
       {"classify.robot_min_width_mm", K::kDouble, &c.classify.robot_min_width_mm, 0, 2000, "mm",
        "a non-element taller than a king's base stack (175 mm) is the robot only if it is at least this wide "
        "above 150 mm (a partly hidden king's figure is narrower)"},

@@ -27,6 +27,8 @@ void Cluster::merge(const Cluster& o) {
   up_max_x_mm = std::max(up_max_x_mm, o.up_max_x_mm);
   up_min_y_mm = std::min(up_min_y_mm, o.up_min_y_mm);
   up_max_y_mm = std::max(up_max_y_mm, o.up_max_y_mm);
+  up_min_t = std::min(up_min_t, o.up_min_t);
+  up_max_t = std::max(up_max_t, o.up_max_t);
 }
 
 Labeler::Labeler(const LabelConfig& cfg, double depth_scale_cm)

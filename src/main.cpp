@@ -232,12 +232,19 @@ struct SimulateArgs {
   std::string out;
   int frames = 10;
   int constellations = 5;
+  std::string effects;  ///< effect levels (scene sets only)
 };
 
 // A named bench set: OUT/c0, OUT/c1, ... each a dump of the constellation plus its truth.toml.
 int simulate_set(const SimulateArgs& a) {
   std::vector<kp::SimScene> scenes;
-  if (!kp::make_scene_set(a.scene_set, a.seed, a.constellations, scenes)) {
+  kp::EffectLevels levels;
+  std::string level_error;
+  if (!a.effects.empty() && !kp::parse_effect_levels(a.effects, levels, level_error)) {
+    fmt::print(stderr, "kinect-perception: --effects: {}\n", level_error);
+    return kExitArgs;
+  }
+  if (!kp::make_scene_set(a.scene_set, a.seed, a.constellations, scenes, levels)) {
     std::string names = "demo";
     for (const std::string& n : kp::scene_set_names()) names += ", " + n;
     fmt::print(stderr, "kinect-perception: unknown scene set '{}' (available: {})\n", a.scene_set, names);
@@ -259,14 +266,14 @@ int simulate_set(const SimulateArgs& a) {
     const int frames =
         sim.frames.empty() ? a.frames : std::min<int>(a.frames, static_cast<int>(sim.frames.size()));
     sim.frames.resize(sim.frames.empty() ? 0 : static_cast<std::size_t>(frames));
-    std::normal_distribution<double> accel_noise(0.0, 8.0);  // counts (819 per g)
+    std::normal_distribution<double> accel_noise(0.0, 1.0);  // x sim.accel_noise_counts (819 per g)
     for (int f = 0; f < frames; ++f) {
       kp::Scene sc = sim.scene;
       double bounce_g = 0.0;
       if (!sim.frames.empty()) {  // a moving, bouncing robot: this frame's pose and pitch
         sc.pose = sim.frames[static_cast<std::size_t>(f)].true_pose;
         sc.mount.pitch_deg = sim.frames[static_cast<std::size_t>(f)].pitch_deg;
-        bounce_g = 0.05 * std::sin(2.0 * 3.14159265 * 3.0 * f / 30.0);
+        bounce_g = sim.frames[static_cast<std::size_t>(f)].bounce_g;
       }
       kp::render_depth(sc, raw.data(), rng);
       const double host = 1700000000.0 + f / 30.0;
@@ -275,9 +282,11 @@ int simulate_set(const SimulateArgs& a) {
           acc;  // gravity seen by the pitched sensor, plus the bounce's own acceleration and noise
       const double p = sc.mount.pitch_deg * 3.14159265 / 180.0;
       acc.accel_y =
-          static_cast<std::int16_t>(std::lround(-819.0 * (1.0 + bounce_g) * std::cos(p) + accel_noise(rng)));
+          static_cast<std::int16_t>(std::lround(-819.0 * (1.0 + bounce_g) * std::cos(p) +
+                                                       sim.accel_noise_counts * accel_noise(rng)));
       acc.accel_z =
-          static_cast<std::int16_t>(std::lround(819.0 * (1.0 + bounce_g) * std::sin(p) + accel_noise(rng)));
+          static_cast<std::int16_t>(std::lround(819.0 * (1.0 + bounce_g) * std::sin(p) +
+                                                       sim.accel_noise_counts * accel_noise(rng)));
       if (!w.write_depth(raw.data(), host, ts, err) || !w.write_accel(acc, host + 0.001, ts, err)) {
         fmt::print(stderr, "kinect-perception: {}\n", err);
         return kExitDump;
@@ -410,9 +419,13 @@ int main(int argc, char** argv) {
   SimulateArgs sa;
   CLI::App* simulate = app.add_subcommand("simulate", "Render a synthetic scene set into a fakenect dump");
   simulate->add_option("--scene-set", sa.scene_set,
-                       "scene set: demo, paper-pawns, paper-kings, paper-stacks, far, walls, enemy");
+                       "scene set: demo, paper-pawns, paper-kings, paper-stacks, far, walls, enemy, occlusion, "
+                       "moving, clutter");
   simulate->add_option("--seed", sa.seed, "random seed");
   simulate->add_option("--frames", sa.frames, "frames to render")->check(CLI::Range(1, 10000));
+  simulate->add_option("--effects", sa.effects,
+                       "effect levels of a bench set, e.g. noise=1,device=0,mount=2,jitter=1,pose=1 "
+                       "(1 = expected, 0 = off; 'off' = all 0)");
   simulate->add_option("--constellations", sa.constellations, "constellations of a bench set")
       ->check(CLI::Range(1, 1000));
   simulate->add_option("--out", sa.out, "output directory")->required();
@@ -424,6 +437,8 @@ int main(int argc, char** argv) {
       ->required();
   bench->add_option("--config", bo.config, "TOML configuration file");
   bench->add_option("--json", bo.json, "also write the results as JSON");
+  bench->add_flag("--misses", bo.misses,
+                  "print every miss, confusion and false detection (robot frame of the true pose, mm)");
 
   CLI::App* dbc =
       app.add_subcommand("can-dbc", "Print the DBC description of the CAN protocol (default base id)");

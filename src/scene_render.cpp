@@ -11,16 +11,32 @@
 
 namespace kp {
 
-void add_element(Scene& s, ElementClass c, float x, float y) {
-  float base = 0.0f;
+float figure_top_mm(Figure f) {
+  switch (f) {
+    case Figure::kColumn:
+      return 250.0f;
+    case Figure::kChessKing:
+      return 270.0f;
+    case Figure::kQueen:
+      return 245.0f;
+    case Figure::kBlock:
+      return 230.0f;
+    case Figure::kPlate:
+      return 260.0f;
+  }
+  return 250.0f;
+}
+
+void add_element(Scene& s, ElementClass c, float x, float y, Figure figure, float yaw) {
+  const int id = static_cast<int>(s.truth.size());
   int pawns_below = 0;
   switch (c) {
     case ElementClass::kPawn:
-      s.cylinders.push_back({x, y, 100.0f, 0.0f, 50.0f, static_cast<int>(s.truth.size())});
+      s.cylinders.push_back({x, y, 100.0f, 0.0f, 50.0f, id});
       s.truth.push_back({c, x, y, 50.0f});
       return;
     case ElementClass::kTwoPawns:
-      s.cylinders.push_back({x, y, 100.0f, 0.0f, 100.0f, static_cast<int>(s.truth.size())});
+      s.cylinders.push_back({x, y, 100.0f, 0.0f, 100.0f, id});
       s.truth.push_back({c, x, y, 100.0f});
       return;
     case ElementClass::kKing:
@@ -35,17 +51,71 @@ void add_element(Scene& s, ElementClass c, float x, float y) {
     case ElementClass::kRobot:
       return;
   }
-  base = 50.0f * static_cast<float>(pawns_below);
-  const int id = static_cast<int>(s.truth.size());
-  s.cylinders.push_back({x, y, 100.0f, 0.0f, base + 50.0f, id});          // pawns below + the king's own base
-  s.cylinders.push_back({x, y, 40.0f, base + 50.0f, base + 200.0f, id});  // figure
-  s.cylinders.push_back({x, y, 60.0f, base + 200.0f, base + 250.0f, id});  // head
-  s.truth.push_back({c, x, y, base + 250.0f});
+  const float b = 50.0f * static_cast<float>(pawns_below) + 50.0f;  // top of the king's own base
+  s.cylinders.push_back({x, y, 100.0f, 0.0f, b, id});                // pawns below + the king's own base
+  auto cyl = [&](float r, float z0, float z1) { s.cylinders.push_back({x, y, r, b + z0, b + z1, id}); };
+  auto box = [&](float hx, float hy, float z0, float z1) {
+    s.boxes.push_back({x, y, hx, hy, b + z0, b + z1, yaw, id});
+  };
+  switch (figure) {  // heights above the base's top
+    case Figure::kColumn:
+      cyl(40.0f, 0.0f, 150.0f);
+      cyl(60.0f, 150.0f, 200.0f);
+      break;
+    case Figure::kChessKing:
+      cyl(70.0f, 0.0f, 40.0f);
+      cyl(50.0f, 40.0f, 100.0f);
+      cyl(35.0f, 100.0f, 140.0f);
+      cyl(55.0f, 140.0f, 165.0f);
+      cyl(30.0f, 165.0f, 190.0f);
+      box(6.0f, 6.0f, 190.0f, 220.0f);  // the cross
+      box(25.0f, 6.0f, 200.0f, 212.0f);
+      break;
+    case Figure::kQueen:
+      cyl(60.0f, 0.0f, 30.0f);
+      cyl(30.0f, 30.0f, 120.0f);
+      cyl(65.0f, 120.0f, 175.0f);
+      cyl(15.0f, 175.0f, 195.0f);
+      break;
+    case Figure::kBlock:
+      box(60.0f, 60.0f, 0.0f, 180.0f);
+      break;
+    case Figure::kPlate:
+      box(80.0f, 10.0f, 0.0f, 210.0f);
+      break;
+  }
+  s.truth.push_back({c, x, y, b + figure_top_mm(figure) - 50.0f});
 }
 
-void add_robot(Scene& s, float x, float y, float yaw, float sx, float sy, float h) {
+void add_robot(Scene& s, float x, float y, float yaw, float sx, float sy, float h, RobotShape shape) {
   const int id = static_cast<int>(s.truth.size());
-  s.boxes.push_back({x, y, sx / 2, sy / 2, 0.0f, h, yaw, id});
+  switch (shape) {
+    case RobotShape::kBox:
+      s.boxes.push_back({x, y, sx / 2, sy / 2, 0.0f, h, yaw, id});
+      break;
+    case RobotShape::kCylinder:
+      s.cylinders.push_back({x, y, sx / 2, 0.0f, h, id});
+      break;
+    case RobotShape::kRounded: {  // two crossing boxes and a cylinder in each corner
+      const float r = 50.0f, c = std::cos(yaw), sn = std::sin(yaw);
+      s.boxes.push_back({x, y, sx / 2, sy / 2 - r, 0.0f, h, yaw, id});
+      s.boxes.push_back({x, y, sx / 2 - r, sy / 2, 0.0f, h, yaw, id});
+      for (const float ax : {-1.0f, 1.0f}) {
+        for (const float ay : {-1.0f, 1.0f}) {
+          const float lx = ax * (sx / 2 - r), ly = ay * (sy / 2 - r);
+          s.cylinders.push_back({x + c * lx - sn * ly, y + sn * lx + c * ly, r, 0.0f, h, id});
+        }
+      }
+      break;
+    }
+    case RobotShape::kSkirted: {  // a wide base, a narrower body set back, an arm reaching forward
+      const float c = std::cos(yaw), sn = std::sin(yaw);
+      s.boxes.push_back({x, y, sx / 2, sy / 2, 0.0f, 120.0f, yaw, id});
+      s.boxes.push_back({x - 0.15f * sx * c, y - 0.15f * sx * sn, 0.3f * sx, 0.4f * sy, 120.0f, h, yaw, id});
+      s.boxes.push_back({x + 0.45f * sx * c, y + 0.45f * sx * sn, 0.2f * sx, 30.0f, 160.0f, 200.0f, yaw, id});
+      break;
+    }
+  }
   s.cylinders.push_back({x, y, 40.0f, h, h + 80.0f, id});
   s.truth.push_back({ElementClass::kRobot, x, y, h + 80.0f});
 }

@@ -4,7 +4,9 @@
 #include <fmt/format.h>
 #include <toml++/toml.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <numbers>
 #include <random>
 
@@ -21,10 +23,30 @@ const char* const kSets[] = {"paper-pawns", "paper-kings", "paper-stacks", "far"
 std::vector<ElementClass> repeat(ElementClass c, int n) {
   return std::vector<ElementClass>(static_cast<std::size_t>(n), c);
 }
+
+// An enemy robot of the k-th shape (cycling) and a random size (220-350 mm across, body 250-350 mm high) at x
+// and a y in [y0, y1] where it stands clear of every element already placed (none if 50 tries find no room).
+void add_random_robot(Scene& sc, float x, float y0, float y1, float yaw, int k, std::mt19937& rng) {
+  std::uniform_real_distribution<float> size(220.0f, 350.0f), high(250.0f, 350.0f), ys(y0, y1);
+  const auto shape = static_cast<RobotShape>(k % kRobotShapeCount);
+  float sx = size(rng);
+  const float sy = size(rng), h = high(rng);
+  // a cylinder robot is at least 300 mm across: narrower, it would be a king on a pawn to this method
+  if (shape == RobotShape::kCylinder) sx = std::max(sx, 300.0f);
+  const float reach = shape == RobotShape::kCylinder ? sx / 2 : std::hypot(sx, sy) / 2;
+  for (int attempt = 0; attempt < 50; ++attempt) {
+    const float y = ys(rng);
+    bool clear = true;
+    for (const TrueObject& t : sc.truth) clear = clear && std::hypot(t.x_mm - x, t.y_mm - y) > reach + 130.0f;
+    if (!clear) continue;
+    add_robot(sc, x, y, yaw, sx, sy, h, shape);
+    return;
+  }
+}
 }  // namespace
 
 Scene place_elements(const std::vector<ElementClass>& classes, unsigned seed, float min_range,
-                     float max_range, bool allow_hidden) {
+                     float max_range, bool allow_hidden, bool vary_figures) {
   Scene s;
   s.pose = {150.0f, 1050.0f, 0.0f};
   s.noise_sigma_raw = 0.9;  // the real sensor's sd on a clean plane (kinect-v1.md: 0.93 raw units)
@@ -35,6 +57,9 @@ Scene place_elements(const std::vector<ElementClass>& classes, unsigned seed, fl
     float r, b, half, h;
   };
   std::vector<Placed> placed;
+  std::mt19937 figure_rng(seed ^ 0x9e3779b9u);  // its own stream: the placement stays the same
+  std::uniform_int_distribution<int> figure(0, kFigureCount - 1);
+  std::uniform_real_distribution<float> figure_yaw(0.0f, 3.14159f);
   for (ElementClass c : classes) {
     for (int attempt = 0; attempt < 1000; ++attempt) {
       const float r = range(rng), b = bearing(rng);
@@ -55,7 +80,8 @@ Scene place_elements(const std::vector<ElementClass>& classes, unsigned seed, fl
         }
       }
       if (!ok) continue;
-      add_element(s, c, x, y);
+      const Figure f = vary_figures ? static_cast<Figure>(figure(figure_rng)) : Figure::kColumn;
+      add_element(s, c, x, y, f, vary_figures ? figure_yaw(figure_rng) : 0.0f);
       placed.push_back({r, b, half, h});
       break;
     }
@@ -67,7 +93,43 @@ std::vector<std::string> scene_set_names() {
   return {std::begin(kSets), std::end(kSets)};
 }
 
-bool make_scene_set(const std::string& name, unsigned seed, int constellations, std::vector<SimScene>& out) {
+bool parse_effect_levels(const std::string& text, EffectLevels& out, std::string& error) {
+  EffectLevels l;
+  if (text == "off") {
+    out = {0.0, 0.0, 0.0, 0.0, 0.0};
+    return true;
+  }
+  std::size_t at = 0;
+  while (at < text.size()) {
+    const std::size_t end = std::min(text.find(',', at), text.size());
+    const std::string item = text.substr(at, end - at);
+    const std::size_t eq = item.find('=');
+    double* target = nullptr;
+    const std::string key = item.substr(0, eq);
+    if (key == "noise") target = &l.noise;
+    if (key == "device") target = &l.device;
+    if (key == "mount") target = &l.mount;
+    if (key == "jitter") target = &l.jitter;
+    if (key == "pose") target = &l.pose;
+    char* stop = nullptr;
+    const std::string value = eq == std::string::npos ? std::string() : item.substr(eq + 1);
+    const double v = std::strtod(value.c_str(), &stop);
+    if (!target || value.empty() || *stop != '\0' || !(v >= 0.0 && v <= 10.0)) {
+      error = fmt::format(
+          "bad effect level '{}': expected NAME=LEVEL with NAME one of noise, device, mount, jitter, pose and "
+          "LEVEL in [0, 10], or 'off'",
+          item);
+      return false;
+    }
+    *target = v;
+    at = end + 1;
+  }
+  out = l;
+  return true;
+}
+
+bool make_scene_set(const std::string& name, unsigned seed, int constellations, std::vector<SimScene>& out,
+                    const EffectLevels& levels) {
   out.clear();
   std::mt19937 rng(seed * 7919u + 17u);
   std::normal_distribution<float> mount_err(0.0f, 0.25f), height_err(0.0f, 3.0f), pos_err(0.0f, 15.0f),
@@ -76,44 +138,44 @@ bool make_scene_set(const std::string& name, unsigned seed, int constellations, 
     const unsigned s = seed * 1000u + static_cast<unsigned>(k);
     Scene sc;
     if (name == "paper-pawns") {
-      sc = place_elements(repeat(ElementClass::kPawn, 10), s, 600.0f, 3000.0f);
+      sc = place_elements(repeat(ElementClass::kPawn, 10), s, 600.0f, 3000.0f, false, true);
     } else if (name == "paper-kings") {
       auto c = repeat(ElementClass::kPawn, 8);
       c.push_back(ElementClass::kKing);
       c.push_back(ElementClass::kKing);
-      sc = place_elements(c, s, 600.0f, 3000.0f);
+      sc = place_elements(c, s, 600.0f, 3000.0f, false, true);
     } else if (name == "paper-stacks") {
       sc = place_elements({ElementClass::kKing, ElementClass::kKing, ElementClass::kKingOnPawn,
                            ElementClass::kKingOnTwoPawns},
-                          s, 600.0f, 3000.0f);
+                          s, 600.0f, 3000.0f, false, true);
     } else if (name == "far") {
-      sc = place_elements(repeat(ElementClass::kPawn, 8), s, 2500.0f, 3500.0f);
+      sc = place_elements(repeat(ElementClass::kPawn, 8), s, 2500.0f, 3500.0f, false, true);
     } else if (name == "walls") {  // elements 100-250 mm from the far and side walls, all in view
       sc.pose = {200.0f, 1050.0f, 0.0f};
       sc.noise_sigma_raw = 0.9;
       add_border_walls(sc);
       std::uniform_real_distribution<float> gap(100.0f, 250.0f), along(700.0f, 1400.0f), x(2300.0f, 2600.0f);
       add_element(sc, ElementClass::kPawn, 3000.0f - gap(rng), along(rng));
-      add_element(sc, ElementClass::kKing, x(rng), 2100.0f - gap(rng));
+      add_element(sc, ElementClass::kKing, x(rng), 2100.0f - gap(rng), static_cast<Figure>(k % kFigureCount),
+                  0.3f * static_cast<float>(k));
       add_element(sc, ElementClass::kPawn, x(rng), gap(rng));
       add_element(sc, ElementClass::kTwoPawns, 2750.0f, 1650.0f);
     } else if (name == "enemy") {
       auto c = repeat(ElementClass::kPawn, 5);
       c.push_back(ElementClass::kKing);
-      sc = place_elements(c, s, 600.0f, 2200.0f);
-      std::uniform_real_distribution<float> ry(500.0f, 1600.0f), yaw(0.0f, 3.14159f);
-      add_robot(sc, 2500.0f, ry(rng), yaw(rng), 300.0f, 300.0f, 330.0f);
+      sc = place_elements(c, s, 600.0f, 2200.0f, false, true);
+      std::uniform_real_distribution<float> yaw(0.0f, 3.14159f);
+      add_random_robot(sc, 2500.0f, 500.0f, 1600.0f, yaw(rng), k, rng);
     } else if (name == "occlusion") {  // kings and stacks in front of pawns: some partly or wholly hidden
       sc = place_elements(
           {ElementClass::kKing, ElementClass::kKingOnPawn, ElementClass::kPawn, ElementClass::kPawn,
            ElementClass::kPawn, ElementClass::kTwoPawns, ElementClass::kPawn, ElementClass::kPawn},
-          s, 700.0f, 2600.0f, true);
-      std::uniform_real_distribution<float> ry(700.0f, 1400.0f);
-      add_robot(sc, 1700.0f, ry(rng), 0.5f, 320.0f, 280.0f, 330.0f);
+          s, 700.0f, 2600.0f, true, true);
+      add_random_robot(sc, 1700.0f, 600.0f, 1500.0f, 0.5f, k + 1, rng);
     } else if (name == "clutter") {  // people, bags and boxes just outside the border walls, in view
       auto c = repeat(ElementClass::kPawn, 6);
       c.push_back(ElementClass::kKing);
-      sc = place_elements(c, s, 600.0f, 2600.0f);
+      sc = place_elements(c, s, 600.0f, 2600.0f, false, true);
       std::uniform_real_distribution<float> along(1400.0f, 2900.0f), gap(60.0f, 500.0f), size(80.0f, 250.0f),
           high(60.0f, 450.0f), yaw(0.0f, 3.14159f), far_y(300.0f, 1800.0f);
       for (int j = 0; j < 6; ++j) {
@@ -136,20 +198,42 @@ bool make_scene_set(const std::string& name, unsigned seed, int constellations, 
     } else if (name == "moving") {
       auto c = repeat(ElementClass::kPawn, 6);
       c.push_back(ElementClass::kKing);
-      sc = place_elements(c, s, 900.0f, 2800.0f);
+      sc = place_elements(c, s, 900.0f, 2800.0f, false, true);
     } else {
       return false;
     }
     compute_visibility(sc);
-    sc.effects = kinect_v1_effects();
-    sc.noise_sigma_raw = kKinectV1SigmaRaw;
-    sc.mount.pitch_deg += mount_err(rng);  // the real mount differs from the configured one
-    sc.mount.roll_deg += mount_err(rng);
-    sc.mount.height_mm += height_err(rng);
+    const EffectLevels& L = levels;
+    if (L.noise > 0.0) {  // the measured sensor model, its noise and edge effects scaled
+      sc.effects = kinect_v1_effects();
+      sc.effects.noise_sigma_per_m *= L.noise;
+      sc.effects.correlated_sigma_raw *= L.noise;
+      sc.effects.dropout = std::min(1.0, sc.effects.dropout * L.noise);
+      sc.effects.edge_drop = std::min(0.5, sc.effects.edge_drop * L.noise);
+      sc.effects.edge_fatten = std::min(0.5, sc.effects.edge_fatten * L.noise);
+    } else {
+      sc.effects = SensorEffects{};
+    }
+    sc.noise_sigma_raw = kKinectV1SigmaRaw * L.noise;
+    // per-device calibration error: the true constants are not the nominal ones the firmware is given
+    std::uniform_real_distribution<double> unit(-1.0, 1.0), corner(0.0, 3.0);
+    const double d_offset = 1.5 * unit(rng), d_scale = 0.01 * unit(rng), d_focal = 0.005 * unit(rng),
+                 d_cx = 4.0 * unit(rng), d_cy = 4.0 * unit(rng), d_corner = corner(rng);
+    sc.device.depth_offset_raw += L.device * d_offset;
+    sc.device.depth_scale_cm *= 1.0 + L.device * d_scale;
+    sc.device.focal_px *= 1.0 + L.device * d_focal;
+    sc.device.cx_px += L.device * d_cx;
+    sc.device.cy_px += L.device * d_cy;
+    sc.effects.corner_distortion_raw = L.device * d_corner;
+    // the real mount differs from the configured one
+    sc.mount.pitch_deg += L.mount * mount_err(rng);
+    sc.mount.roll_deg += L.mount * mount_err(rng);
+    sc.mount.height_mm += L.mount * height_err(rng);
     SimScene sim{sc, sc.pose, {}};
-    sim.reported_pose.x_mm += pos_err(rng);  // odometry-like pose error
-    sim.reported_pose.y_mm += pos_err(rng);
-    sim.reported_pose.heading_rad += heading_err(rng);
+    sim.reported_pose.x_mm += static_cast<float>(L.pose) * pos_err(rng);  // odometry-like pose error
+    sim.reported_pose.y_mm += static_cast<float>(L.pose) * pos_err(rng);
+    sim.reported_pose.heading_rad += static_cast<float>(L.pose) * heading_err(rng);
+    sim.accel_noise_counts = 8.0 * L.jitter;
     if (name == "moving") {  // driving at 0.3 m/s with a 3 Hz pitch bounce; odometry drifts
       const double pitch0 = sc.mount.pitch_deg;
       std::normal_distribution<float> jitter(0.0f, 0.1f), drift(0.0f, 1.0f);
@@ -158,11 +242,13 @@ bool make_scene_set(const std::string& name, unsigned seed, int constellations, 
         FrameState st;
         st.true_pose = sc.pose;
         st.true_pose.x_mm += 10.0f * static_cast<float>(f);
-        odo.x_mm =
-            sim.reported_pose.x_mm + 10.0f * static_cast<float>(f) * 1.01f;  // 1 % odometry scale error
-        odo.y_mm += drift(rng);
+        // 1 % odometry scale error
+        odo.x_mm = sim.reported_pose.x_mm + 10.0f * static_cast<float>(f) * (1.0f + 0.01f * static_cast<float>(L.pose));
+        odo.y_mm += static_cast<float>(L.pose) * drift(rng);
         st.reported_pose = odo;
-        st.pitch_deg = pitch0 + 0.6 * std::sin(2.0 * std::numbers::pi * 3.0 * f / 30.0) + jitter(rng);
+        const double phase = 2.0 * std::numbers::pi * 3.0 * f / 30.0;
+        st.pitch_deg = pitch0 + L.jitter * (0.6 * std::sin(phase) + jitter(rng));
+        st.bounce_g = L.jitter * 0.05 * std::sin(phase);
         sim.frames.push_back(st);
       }
     }
@@ -178,10 +264,12 @@ std::string truth_toml(const SimScene& s, const std::string& set_name) {
       "set = \"{}\"\n\n[true_pose]\nx_mm = {:.1f}\ny_mm = {:.1f}\nheading_deg = {:.3f}\n\n"
       "[reported_pose]\nx_mm = {:.1f}\ny_mm = {:.1f}\nheading_deg = {:.3f}\n\n"
       "[true_mount]\npitch_deg = {:.3f}\nroll_deg = {:.3f}\nheight_mm = {:.1f}\n\n"
-      "[device]\ndepth_scale_cm = {}\ndepth_offset_raw = {}\nfocal_px = {}\n\n",
+      "[device]\ndepth_scale_cm = {:.2f}\ndepth_offset_raw = {:.3f}\nfocal_px = {:.3f}\ncx_px = {:.3f}\ncy_px = "
+      "{:.3f}\ncorner_distortion_raw = {:.3f}\n\n",
       set_name, sc.pose.x_mm, sc.pose.y_mm, sc.pose.heading_rad / kDeg, s.reported_pose.x_mm,
       s.reported_pose.y_mm, s.reported_pose.heading_rad / kDeg, sc.mount.pitch_deg, sc.mount.roll_deg,
-      sc.mount.height_mm, sc.device.depth_scale_cm, sc.device.depth_offset_raw, sc.device.focal_px);
+      sc.mount.height_mm, sc.device.depth_scale_cm, sc.device.depth_offset_raw, sc.device.focal_px,
+      sc.device.cx_px, sc.device.cy_px, sc.effects.corner_distortion_raw);
   const float c = std::cos(sc.pose.heading_rad), sn = std::sin(sc.pose.heading_rad);
   for (const TrueObject& o : sc.truth) {
     float rx, ry;

@@ -36,8 +36,8 @@ struct Image {
     vtx[i] = {x, y, h, x};
   }
   // The visible front half of a cylinder at (cx, cy) seen from the origin: columns = angle, rows = height.
-  void cylinder(int u0, int v0, float cx, float cy, float r, float top, int cols) {
-    const int rows = static_cast<int>(top / 2.0f);
+  void cylinder(int u0, int v0, float cx, float cy, float r, float top, int cols, float bottom = 0.0f) {
+    const int rows = static_cast<int>((top - bottom) / 2.0f);
     for (int k = 0; k < cols; ++k) {
       // the half facing the origin: from 90 to 270 degrees around the direction away from the sensor
       const double a = std::atan2(cy, cx) + std::numbers::pi * (0.5 + static_cast<double>(k) / (cols - 1));
@@ -77,7 +77,8 @@ TEST(Classifier, PawnSocketFitGivesTheCentreBehindTheVisibleArc) {
 
 TEST(Classifier, KingOnTwoPawnsAndTheSmallClusterRule) {
   Image im;
-  im.cylinder(100, 50, 1500, 0, 100, 348, 60);  // 60 x 174 px
+  im.cylinder(118, 50, 1500, 0, 40, 348, 24, 150);  // the figure: 24 x 99 px
+  im.cylinder(100, 149, 1500, 0, 100, 150, 60);     // two pawns and the king's base: 60 x 75 px
   for (int u = 0; u < 10; ++u)                  // a 10 x 15 = 150 px blob: below the paper's 200
     for (int v = 0; v < 15; ++v) im.set(300 + u, 50 + v, 1500, 600 - 3.0f * u, 60 - 3.0f * v);
   ClassifyStats st;
@@ -85,6 +86,22 @@ TEST(Classifier, KingOnTwoPawnsAndTheSmallClusterRule) {
   ASSERT_EQ(d.size(), 1u);
   EXPECT_EQ(d[0].cls, ElementClass::kKingOnTwoPawns);
   EXPECT_EQ(st.too_small, 1u);
+}
+
+// A cylinder of a pawn's radius but full width up to 348 mm passes the socket test and is as tall as a king on
+// two pawns, but no king's figure is that wide: it is a robot (a round one, or a flat front that fits a circle).
+TEST(Classifier, AFullWidthTallCylinderIsTheRobotNotAKing) {
+  Image im;
+  im.cylinder(100, 50, 1500, 0, 100, 348, 60);  // 60 x 174 px
+  ClassifyStats st;
+  const auto d = run(im, ClassifyConfig{}, st);
+  ASSERT_EQ(d.size(), 1u);
+  EXPECT_EQ(d[0].cls, ElementClass::kRobot);
+  ClassifyConfig wide;
+  wide.king_max_upper_width_mm = 250.0;  // allow wide figures: the same cluster is a king on two pawns
+  const auto k = run(im, wide, st);
+  ASSERT_EQ(k.size(), 1u);
+  EXPECT_EQ(k[0].cls, ElementClass::kKingOnTwoPawns);
 }
 
 TEST(Classifier, ABoxIsTheEnemyRobotAndALowWallStripIsDropped) {

@@ -308,5 +308,71 @@ TEST(E2ESynthetic, EnemyRobotIsOneDetectionNextToElements) {
   EXPECT_EQ(f.false_positives, 0u);
 }
 
+// Every king figure shape, alone and on one or two pawns, at near, middle and far range, turned, with the
+// measured sensor model: the right class, within 20 mm (the socket decides, whatever stands on it).
+TEST(E2ESynthetic, EveryKingFigureIsItsClassAtEveryRange) {
+  Pipeline p{Config{}};
+  std::vector<std::uint16_t> raw(kPixels);
+  std::mt19937 rng(11);
+  int checked = 0;
+  for (int f = 0; f < kFigureCount; ++f) {
+    for (const ElementClass c : {ElementClass::kKing, ElementClass::kKingOnPawn, ElementClass::kKingOnTwoPawns}) {
+      for (const float range : {900.0f, 1800.0f, 2700.0f}) {
+        Scene s;
+        s.pose = {150.0f, 1050.0f, 0.0f};
+        s.effects = kinect_v1_effects();
+        s.noise_sigma_raw = kKinectV1SigmaRaw;
+        add_border_walls(s);
+        add_element(s, c, 150.0f + range, 1050.0f - 0.2f * range, static_cast<Figure>(f),
+                    0.7f * static_cast<float>(f));
+        render_depth(s, raw.data(), rng);
+        const FrameResult& r = p.process(raw.data(), 0, s.pose);
+        const FrameScore fs = score_frame(r.view(), s.truth, 20.0f);
+        EXPECT_EQ(r.count, 1u) << "figure " << f << " " << class_name(c) << " at " << range << " mm";
+        EXPECT_EQ(fs.class_correct, 1u) << "figure " << f << " " << class_name(c) << " at " << range << " mm";
+        ++checked;
+      }
+    }
+  }
+  EXPECT_EQ(checked, kFigureCount * 9);
+}
+
+// Every enemy robot shape, the smallest and largest sizes, near and far, next to a pawn: one robot detection
+// within 300 mm of its centre (it is seen from one side), the pawn still found.
+TEST(E2ESynthetic, EveryRobotShapeIsOneRobotDetection) {
+  Pipeline p{Config{}};
+  std::vector<std::uint16_t> raw(kPixels);
+  std::mt19937 rng(12);
+  for (int k = 0; k < kRobotShapeCount; ++k) {
+    const auto shape = static_cast<RobotShape>(k);
+    for (const float size : {220.0f, 350.0f}) {
+      for (const float range : {1200.0f, 2600.0f}) {
+        Scene s;
+        s.pose = {150.0f, 1050.0f, 0.0f};
+        s.effects = kinect_v1_effects();
+        s.noise_sigma_raw = kKinectV1SigmaRaw;
+        add_border_walls(s);
+        const float sx = shape == RobotShape::kCylinder ? std::max(size, 300.0f) : size;
+        add_robot(s, 150.0f + range, 1200.0f, 0.3f * static_cast<float>(k), sx, size, 300.0f, shape);
+        add_element(s, ElementClass::kPawn, 150.0f + 0.6f * range, 850.0f);
+        render_depth(s, raw.data(), rng);
+        const FrameResult& r = p.process(raw.data(), 0, s.pose);
+        const FrameScore fs = score_frame(r.view(), s.truth, 300.0f);
+        const std::string what = "shape " + std::to_string(k) + " size " + std::to_string(size) + " at " +
+                                 std::to_string(range);
+        EXPECT_EQ(r.count, 2u) << what;
+        EXPECT_EQ(fs.class_correct, 2u) << what;
+        if (fs.class_correct != 2u) {
+          for (const ClusterVerdict& v : p.classifier().verdicts())
+            std::printf("  %s px %u h %.0f-%.0f ext %.0fx%.0f fitpts %u r %.1f rms %.1f/%.1f at (%.0f, %.0f)\n",
+                        std::string(verdict_name(v.verdict)).c_str(), v.pixels, v.min_h_mm, v.max_h_mm,
+                        v.extent_x_mm, v.extent_y_mm, v.fit_points, v.radius_mm, v.rms_mm, v.max_rms_mm, v.x_mm,
+                        v.y_mm);
+        }
+      }
+    }
+  }
+}
+
 }  // namespace
 }  // namespace kp

@@ -10,6 +10,7 @@ struct BenchOptions {
   std::vector<std::string> dirs;  ///< constellation directories (truth.toml + dump), or their parents
   std::string config;             ///< TOML config ("" = defaults)
   std::string json;               ///< also write the results here ("" = no)
+  bool misses = false;            ///< print every miss, confusion and false detection (robot frame)
 };
 
 /// Prints per set the paper's table and recall, precision, confusion and position error; returns the exit

@@ -43,6 +43,8 @@ struct ClassifyConfig {
       3.0;  ///< ... plus this many raw depth steps at its range (noise spreads it)
   FitMethod fit_method = FitMethod::kKnownRadius;
   double robot_min_height_mm = 120.0;  ///< a non-element cluster this tall is the enemy robot (mm)
+  double king_max_upper_width_mm = 190.0;  ///< a king's figure is at most this wide across the line of sight
+                                           ///< above 150 mm (mm; a 120 mm block turned 45 degrees: 170)
   double robot_min_width_mm = 160.0;   ///< ... and, if taller than two_pawns_max, this wide above 150 mm (mm)
 };
 
@@ -65,6 +67,7 @@ enum class Verdict : std::uint8_t {
   kRadius = 5,          ///< fitted radius outside radius +- tolerance
   kResidual = 6,        ///< fit residual above the limit
   kBetweenClasses = 7,  ///< highest point between a pawn's and two pawns' (a wall's top, 70 mm)
+  kWideAbove = 8,       ///< a king by height and socket, but wider above 150 mm than any figure (a robot)
 };
 
 /// The classifier's record of one cluster.

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -48,8 +49,16 @@ struct Cluster {
   float nearest_d2 = 1e18f;                       ///< its squared horizontal distance (mm^2)
   float up_min_x_mm = 1e9f, up_max_x_mm = -1e9f;  ///< footprint of the vertices above kUpperHeightMm (mm)
   float up_min_y_mm = 1e9f, up_max_y_mm = -1e9f;  ///< (a robot is wide up there, a king's figure is not)
+  float up_min_t = 1e9f, up_max_t = -1e9f;        ///< bearing tangent (y / x) range of the vertices above
+                                                  ///< kUpperHeightMm that lie ahead (x > 1 mm)
   float upper_extent_mm() const {
     return up_max_x_mm < up_min_x_mm ? 0.0f : std::max(up_max_x_mm - up_min_x_mm, up_max_y_mm - up_min_y_mm);
+  }
+  /// Width above kUpperHeightMm across the line of sight (mm): from pixel directions, which depth noise
+  /// hardly moves; 0 if nothing ahead is that high.
+  float upper_width_mm() const {
+    if (up_max_t < up_min_t) return 0.0f;
+    return std::hypot(mean_x(), mean_y()) * (std::atan(up_max_t) - std::atan(up_min_t));
   }
   float mean_x() const { return pixels ? static_cast<float>(sum_x_mm / pixels) : 0.0f; }
   float mean_y() const { return pixels ? static_cast<float>(sum_y_mm / pixels) : 0.0f; }
@@ -78,6 +87,11 @@ inline void Cluster::add(const Vertex& p) {
     up_max_x_mm = std::max(up_max_x_mm, p.x_mm);
     up_min_y_mm = std::min(up_min_y_mm, p.y_mm);
     up_max_y_mm = std::max(up_max_y_mm, p.y_mm);
+    if (p.x_mm > 1.0f) {
+      const float t = p.y_mm / p.x_mm;
+      up_min_t = std::min(up_min_t, t);
+      up_max_t = std::max(up_max_t, t);
+    }
   }
 }
 

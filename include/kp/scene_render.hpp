@@ -65,11 +65,33 @@ SensorEffects kinect_v1_effects();
 /// The independent noise that goes with it (raw units).
 inline constexpr double kKinectV1SigmaRaw = 0.45;
 
-/// Adds an element's cylinders; a king is a pawn base, a 40 mm radius figure and a 60 mm radius head.
-void add_element(Scene& s, ElementClass c, float x_mm, float y_mm);
-/// Adds an enemy robot body (box) with a beacon mast on top.
+/// The figure on a king's (or queen's) base: the rules do not fix it, so several plausible ones.
+enum class Figure {
+  kColumn,      ///< 40 mm radius column and a 60 mm radius head, top 250 mm above its base's floor
+  kChessKing,   ///< tapered chess king with a collar and a cross, top 270 mm
+  kQueen,       ///< slim waist, wide crown and a knob, top 245 mm
+  kBlock,       ///< a 120 x 120 mm block (cardboard figure), top 230 mm
+  kPlate,       ///< a 160 x 20 mm cut-out board, top 260 mm
+};
+inline constexpr int kFigureCount = 5;
+/// Top of a figure above its own pawn base's floor (mm).
+float figure_top_mm(Figure f);
+
+/// Adds an element's primitives; a king is a pawn base with a figure (default: the column).
+void add_element(Scene& s, ElementClass c, float x_mm, float y_mm, Figure figure = Figure::kColumn,
+                 float figure_yaw_rad = 0.0f);
+
+/// An enemy robot's body; all carry a 40 mm radius, 80 mm beacon mast on top.
+enum class RobotShape {
+  kBox,       ///< size_x by size_y
+  kCylinder,  ///< diameter size_x
+  kRounded,   ///< size_x by size_y with corners rounded to a 50 mm radius
+  kSkirted,   ///< a size_x by size_y base to 120 mm and a narrower upper body with an arm sticking out
+};
+inline constexpr int kRobotShapeCount = 4;
+/// Adds an enemy robot with a beacon mast on top (centre, yaw, sizes, body height in mm / rad).
 void add_robot(Scene& s, float x_mm, float y_mm, float yaw_rad, float size_x_mm, float size_y_mm,
-               float height_mm);
+               float height_mm, RobotShape shape = RobotShape::kBox);
 /// Adds the 70 mm high, 22 mm thick border walls around a 3000 x 2100 field.
 void add_border_walls(Scene& s, float length_mm = 3000.0f, float width_mm = 2100.0f);
 

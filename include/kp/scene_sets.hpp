@@ -10,9 +10,10 @@ namespace kp {
 
 /// The robot's state in one frame of a moving constellation.
 struct FrameState {
-  Pose2D true_pose;      ///< where the robot is
-  Pose2D reported_pose;  ///< what odometry says
-  double pitch_deg;      ///< the sensor's true pitch in this frame (bouncing)
+  Pose2D true_pose;        ///< where the robot is
+  Pose2D reported_pose;    ///< what odometry says
+  double pitch_deg;        ///< the sensor's true pitch in this frame (bouncing)
+  double bounce_g = 0.0;   ///< the bounce's own vertical acceleration (g)
 };
 
 /// One simulated constellation: the scene and the pose the firmware is told (odometry-like error).
@@ -20,6 +21,7 @@ struct SimScene {
   Scene scene;
   Pose2D reported_pose;            ///< what the firmware gets (field frame)
   std::vector<FrameState> frames;  ///< per frame, for a moving robot (empty: standing still)
+  double accel_noise_counts = 8.0;  ///< accelerometer noise (counts, 819 per g)
 };
 
 /// A ground-truth file as read back.
@@ -31,16 +33,35 @@ struct Truth {
 };
 
 /// Elements placed in front of a robot at (150, 1050) looking along +x, between min and max range, inside the
-/// field and not hidden behind one another (a low element may stand in front of a far one).
+/// field and not hidden behind one another (a low element may stand in front of a far one). With
+/// vary_figures, each king gets one of the figure shapes at random (the placement does not change).
 Scene place_elements(const std::vector<ElementClass>& classes, unsigned seed, float min_range_mm = 700.0f,
-                     float max_range_mm = 2800.0f, bool allow_hidden = false);
+                     float max_range_mm = 2800.0f, bool allow_hidden = false, bool vary_figures = false);
+
+/// How strongly each effect is applied to a set's constellations: 1 is the expected size (below), 0 is off,
+/// 2 is twice as large. The sweep (scripts/bench-sweep) varies one at a time.
+struct EffectLevels {
+  double noise = 1.0;   ///< the measured sensor model: every noise sigma, dropouts, ragged edges (x level);
+                        ///< IR shadows on when > 0
+  double device = 1.0;  ///< per-device calibration error: disparity offset uniform +-1.5 raw, scale +-1 %,
+                        ///< focal length +-0.5 %, principal point +-4 px, corners 0-3 raw farther
+  double mount = 1.0;   ///< mount error: pitch and roll sigma 0.25 degree, height sigma 3 mm
+  double jitter = 1.0;  ///< moving set: bounce amplitude 0.6 degree, pitch jitter sigma 0.1 degree, the
+                        ///< bounce's acceleration 0.05 g and accelerometer noise 8 counts
+  double pose = 1.0;    ///< pose handed to the firmware: sigma 15 mm and 0.5 degree; odometry drift 1 mm
+                        ///< per frame and 1 % scale while moving
+};
+
+/// Parses "noise=1,device=0.5,..." (any subset, or "off" for all 0); false with a message on a bad list.
+bool parse_effect_levels(const std::string& text, EffectLevels& out, std::string& error);
 
 /// The names simulate --scene-set accepts.
 std::vector<std::string> scene_set_names();
 
 /// Builds a set's constellations (effects on: the measured Kinect model, mount and pose errors);
 /// false for an unknown name.
-bool make_scene_set(const std::string& name, unsigned seed, int constellations, std::vector<SimScene>& out);
+bool make_scene_set(const std::string& name, unsigned seed, int constellations, std::vector<SimScene>& out,
+                    const EffectLevels& levels = {});
 
 /// The ground-truth file of a constellation (TOML).
 std::string truth_toml(const SimScene& s, const std::string& set_name);
