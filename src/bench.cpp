@@ -170,16 +170,18 @@ int run_bench(const BenchOptions& o) {
           ++score.confusion[tc][kMissed];
           if (o.misses)
             fmt::print("  {} frame {}: missed {} at ({:.0f}, {:.0f}) mm, {:.0f} % visible\n", dir.string(),
-                       frame_index - 1, class_name(robot_truth[i].cls), robot_truth[i].x_mm, robot_truth[i].y_mm,
-                       100.0f * robot_truth[i].visible);
+                       frame_index - 1, class_name(robot_truth[i].cls), robot_truth[i].x_mm,
+                       robot_truth[i].y_mm, 100.0f * robot_truth[i].visible);
           continue;
         }
         const Detection& d = in_robot[static_cast<std::size_t>(m)];
         if (o.misses && d.cls != robot_truth[i].cls)
-          fmt::print("  {} frame {}: {} at ({:.0f}, {:.0f}) mm ({:.0f} % visible) detected as {} at ({:.0f}, {:.0f})\n",
-                     dir.string(), frame_index - 1, class_name(robot_truth[i].cls), robot_truth[i].x_mm,
-                     robot_truth[i].y_mm, 100.0f * robot_truth[i].visible, class_name(d.cls), d.robot_x_mm,
-                     d.robot_y_mm);
+          fmt::print(
+              "  {} frame {}: {} at ({:.0f}, {:.0f}) mm ({:.0f} % visible) detected as {} at ({:.0f}, "
+              "{:.0f})\n",
+              dir.string(), frame_index - 1, class_name(robot_truth[i].cls), robot_truth[i].x_mm,
+              robot_truth[i].y_mm, 100.0f * robot_truth[i].visible, class_name(d.cls), d.robot_x_mm,
+              d.robot_y_mm);
         ++score.confusion[tc][static_cast<int>(d.cls)];
         ++score.matched;
         if (static_cast<int>(d.cls) == tc) {
@@ -277,12 +279,12 @@ int run_bench(const BenchOptions& o) {
         "\"class_accuracy\": {:.4f}, \"hidden_missed\": {}, \"false_positives\": {}, \"detections\": {}, "
         "\"recall_by_class\": "
         "{{{}}}, "
-        "\"position_error_by_range\": [{}], \"position_error\": {{\"median_mm\": {:.2f}, \"p90_mm\": {:.2f}}}, "
+        "\"position_error_by_range\": [{}], \"position_error\": {{\"median_mm\": {:.2f}, \"p90_mm\": "
+        "{:.2f}}}, "
         "\"latency_us\": {{\"median\": {:.1f}, \"p99\": {:.1f}}}}}",
         first_set ? "" : ", ", name, cons_json, recall / 100, precision / 100, class_acc / 100,
         s.hidden_missed, s.false_positives, s.detections, per_class, err_json, percentile(all_errors, 0.5),
-        percentile(all_errors, 0.9), percentile(s.latency_us, 0.5),
-        percentile(s.latency_us, 0.99));
+        percentile(all_errors, 0.9), percentile(s.latency_us, 0.5), percentile(s.latency_us, 0.99));
     first_set = false;
   }
   json += "]}\n";

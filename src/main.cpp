@@ -281,12 +281,10 @@ int simulate_set(const SimulateArgs& a) {
       kp::AccelSample
           acc;  // gravity seen by the pitched sensor, plus the bounce's own acceleration and noise
       const double p = sc.mount.pitch_deg * 3.14159265 / 180.0;
-      acc.accel_y =
-          static_cast<std::int16_t>(std::lround(-819.0 * (1.0 + bounce_g) * std::cos(p) +
-                                                       sim.accel_noise_counts * accel_noise(rng)));
-      acc.accel_z =
-          static_cast<std::int16_t>(std::lround(819.0 * (1.0 + bounce_g) * std::sin(p) +
-                                                       sim.accel_noise_counts * accel_noise(rng)));
+      acc.accel_y = static_cast<std::int16_t>(
+          std::lround(-819.0 * (1.0 + bounce_g) * std::cos(p) + sim.accel_noise_counts * accel_noise(rng)));
+      acc.accel_z = static_cast<std::int16_t>(
+          std::lround(819.0 * (1.0 + bounce_g) * std::sin(p) + sim.accel_noise_counts * accel_noise(rng)));
       if (!w.write_depth(raw.data(), host, ts, err) || !w.write_accel(acc, host + 0.001, ts, err)) {
         fmt::print(stderr, "kinect-perception: {}\n", err);
         return kExitDump;
@@ -418,9 +416,10 @@ int main(int argc, char** argv) {
 
   SimulateArgs sa;
   CLI::App* simulate = app.add_subcommand("simulate", "Render a synthetic scene set into a fakenect dump");
-  simulate->add_option("--scene-set", sa.scene_set,
-                       "scene set: demo, paper-pawns, paper-kings, paper-stacks, far, walls, enemy, occlusion, "
-                       "moving, clutter");
+  simulate->add_option(
+      "--scene-set", sa.scene_set,
+      "scene set: demo, paper-pawns, paper-kings, paper-stacks, far, walls, enemy, occlusion, "
+      "moving, clutter");
   simulate->add_option("--seed", sa.seed, "random seed");
   simulate->add_option("--frames", sa.frames, "frames to render")->check(CLI::Range(1, 10000));
   simulate->add_option("--effects", sa.effects,

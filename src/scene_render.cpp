@@ -52,7 +52,7 @@ void add_element(Scene& s, ElementClass c, float x, float y, Figure figure, floa
       return;
   }
   const float b = 50.0f * static_cast<float>(pawns_below) + 50.0f;  // top of the king's own base
-  s.cylinders.push_back({x, y, 100.0f, 0.0f, b, id});                // pawns below + the king's own base
+  s.cylinders.push_back({x, y, 100.0f, 0.0f, b, id});               // pawns below + the king's own base
   auto cyl = [&](float r, float z0, float z1) { s.cylinders.push_back({x, y, r, b + z0, b + z1, id}); };
   auto box = [&](float hx, float hy, float z0, float z1) {
     s.boxes.push_back({x, y, hx, hy, b + z0, b + z1, yaw, id});

@@ -116,7 +116,8 @@ bool parse_effect_levels(const std::string& text, EffectLevels& out, std::string
     const double v = std::strtod(value.c_str(), &stop);
     if (!target || value.empty() || *stop != '\0' || !(v >= 0.0 && v <= 10.0)) {
       error = fmt::format(
-          "bad effect level '{}': expected NAME=LEVEL with NAME one of noise, device, mount, jitter, pose and "
+          "bad effect level '{}': expected NAME=LEVEL with NAME one of noise, device, mount, jitter, pose "
+          "and "
           "LEVEL in [0, 10], or 'off'",
           item);
       return false;
@@ -243,7 +244,8 @@ bool make_scene_set(const std::string& name, unsigned seed, int constellations, 
         st.true_pose = sc.pose;
         st.true_pose.x_mm += 10.0f * static_cast<float>(f);
         // 1 % odometry scale error
-        odo.x_mm = sim.reported_pose.x_mm + 10.0f * static_cast<float>(f) * (1.0f + 0.01f * static_cast<float>(L.pose));
+        odo.x_mm = sim.reported_pose.x_mm +
+                   10.0f * static_cast<float>(f) * (1.0f + 0.01f * static_cast<float>(L.pose));
         odo.y_mm += static_cast<float>(L.pose) * drift(rng);
         st.reported_pose = odo;
         const double phase = 2.0 * std::numbers::pi * 3.0 * f / 30.0;
@@ -264,7 +266,8 @@ std::string truth_toml(const SimScene& s, const std::string& set_name) {
       "set = \"{}\"\n\n[true_pose]\nx_mm = {:.1f}\ny_mm = {:.1f}\nheading_deg = {:.3f}\n\n"
       "[reported_pose]\nx_mm = {:.1f}\ny_mm = {:.1f}\nheading_deg = {:.3f}\n\n"
       "[true_mount]\npitch_deg = {:.3f}\nroll_deg = {:.3f}\nheight_mm = {:.1f}\n\n"
-      "[device]\ndepth_scale_cm = {:.2f}\ndepth_offset_raw = {:.3f}\nfocal_px = {:.3f}\ncx_px = {:.3f}\ncy_px = "
+      "[device]\ndepth_scale_cm = {:.2f}\ndepth_offset_raw = {:.3f}\nfocal_px = {:.3f}\ncx_px = "
+      "{:.3f}\ncy_px = "
       "{:.3f}\ncorner_distortion_raw = {:.3f}\n\n",
       set_name, sc.pose.x_mm, sc.pose.y_mm, sc.pose.heading_rad / kDeg, s.reported_pose.x_mm,
       s.reported_pose.y_mm, s.reported_pose.heading_rad / kDeg, sc.mount.pitch_deg, sc.mount.roll_deg,

@@ -79,7 +79,7 @@ TEST(Classifier, KingOnTwoPawnsAndTheSmallClusterRule) {
   Image im;
   im.cylinder(118, 50, 1500, 0, 40, 348, 24, 150);  // the figure: 24 x 99 px
   im.cylinder(100, 149, 1500, 0, 100, 150, 60);     // two pawns and the king's base: 60 x 75 px
-  for (int u = 0; u < 10; ++u)                  // a 10 x 15 = 150 px blob: below the paper's 200
+  for (int u = 0; u < 10; ++u)                      // a 10 x 15 = 150 px blob: below the paper's 200
     for (int v = 0; v < 15; ++v) im.set(300 + u, 50 + v, 1500, 600 - 3.0f * u, 60 - 3.0f * v);
   ClassifyStats st;
   const auto d = run(im, ClassifyConfig{}, st);
@@ -88,8 +88,9 @@ TEST(Classifier, KingOnTwoPawnsAndTheSmallClusterRule) {
   EXPECT_EQ(st.too_small, 1u);
 }
 
-// A cylinder of a pawn's radius but full width up to 348 mm passes the socket test and is as tall as a king on
-// two pawns, but no king's figure is that wide: it is a robot (a round one, or a flat front that fits a circle).
+// A cylinder of a pawn's radius but full width up to 348 mm passes the socket test and is as tall as a king
+// on two pawns, but no king's figure is that wide: it is a robot (a round one, or a flat front that fits a
+// circle).
 TEST(Classifier, AFullWidthTallCylinderIsTheRobotNotAKing) {
   Image im;
   im.cylinder(100, 50, 1500, 0, 100, 348, 60);  // 60 x 174 px

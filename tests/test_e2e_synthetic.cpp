@@ -316,7 +316,8 @@ TEST(E2ESynthetic, EveryKingFigureIsItsClassAtEveryRange) {
   std::mt19937 rng(11);
   int checked = 0;
   for (int f = 0; f < kFigureCount; ++f) {
-    for (const ElementClass c : {ElementClass::kKing, ElementClass::kKingOnPawn, ElementClass::kKingOnTwoPawns}) {
+    for (const ElementClass c :
+         {ElementClass::kKing, ElementClass::kKingOnPawn, ElementClass::kKingOnTwoPawns}) {
       for (const float range : {900.0f, 1800.0f, 2700.0f}) {
         Scene s;
         s.pose = {150.0f, 1050.0f, 0.0f};
@@ -358,16 +359,16 @@ TEST(E2ESynthetic, EveryRobotShapeIsOneRobotDetection) {
         render_depth(s, raw.data(), rng);
         const FrameResult& r = p.process(raw.data(), 0, s.pose);
         const FrameScore fs = score_frame(r.view(), s.truth, 300.0f);
-        const std::string what = "shape " + std::to_string(k) + " size " + std::to_string(size) + " at " +
-                                 std::to_string(range);
+        const std::string what =
+            "shape " + std::to_string(k) + " size " + std::to_string(size) + " at " + std::to_string(range);
         EXPECT_EQ(r.count, 2u) << what;
         EXPECT_EQ(fs.class_correct, 2u) << what;
         if (fs.class_correct != 2u) {
           for (const ClusterVerdict& v : p.classifier().verdicts())
-            std::printf("  %s px %u h %.0f-%.0f ext %.0fx%.0f fitpts %u r %.1f rms %.1f/%.1f at (%.0f, %.0f)\n",
-                        std::string(verdict_name(v.verdict)).c_str(), v.pixels, v.min_h_mm, v.max_h_mm,
-                        v.extent_x_mm, v.extent_y_mm, v.fit_points, v.radius_mm, v.rms_mm, v.max_rms_mm, v.x_mm,
-                        v.y_mm);
+            std::printf(
+                "  %s px %u h %.0f-%.0f ext %.0fx%.0f fitpts %u r %.1f rms %.1f/%.1f at (%.0f, %.0f)\n",
+                std::string(verdict_name(v.verdict)).c_str(), v.pixels, v.min_h_mm, v.max_h_mm, v.extent_x_mm,
+                v.extent_y_mm, v.fit_points, v.radius_mm, v.rms_mm, v.max_rms_mm, v.x_mm, v.y_mm);
         }
       }
     }

@@ -42,10 +42,10 @@ struct ClassifyConfig {
   double max_element_extent_raw =
       3.0;  ///< ... plus this many raw depth steps at its range (noise spreads it)
   FitMethod fit_method = FitMethod::kKnownRadius;
-  double robot_min_height_mm = 120.0;  ///< a non-element cluster this tall is the enemy robot (mm)
+  double robot_min_height_mm = 120.0;      ///< a non-element cluster this tall is the enemy robot (mm)
   double king_max_upper_width_mm = 190.0;  ///< a king's figure is at most this wide across the line of sight
                                            ///< above 150 mm (mm; a 120 mm block turned 45 degrees: 170)
-  double robot_min_width_mm = 160.0;   ///< ... and, if taller than two_pawns_max, this wide above 150 mm (mm)
+  double robot_min_width_mm = 160.0;  ///< ... and, if taller than two_pawns_max, this wide above 150 mm (mm)
 };
 
 /// Counters of one classification pass.

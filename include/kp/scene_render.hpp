@@ -67,11 +67,11 @@ inline constexpr double kKinectV1SigmaRaw = 0.45;
 
 /// The figure on a king's (or queen's) base: the rules do not fix it, so several plausible ones.
 enum class Figure {
-  kColumn,      ///< 40 mm radius column and a 60 mm radius head, top 250 mm above its base's floor
-  kChessKing,   ///< tapered chess king with a collar and a cross, top 270 mm
-  kQueen,       ///< slim waist, wide crown and a knob, top 245 mm
-  kBlock,       ///< a 120 x 120 mm block (cardboard figure), top 230 mm
-  kPlate,       ///< a 160 x 20 mm cut-out board, top 260 mm
+  kColumn,     ///< 40 mm radius column and a 60 mm radius head, top 250 mm above its base's floor
+  kChessKing,  ///< tapered chess king with a collar and a cross, top 270 mm
+  kQueen,      ///< slim waist, wide crown and a knob, top 245 mm
+  kBlock,      ///< a 120 x 120 mm block (cardboard figure), top 230 mm
+  kPlate,      ///< a 160 x 20 mm cut-out board, top 260 mm
 };
 inline constexpr int kFigureCount = 5;
 /// Top of a figure above its own pawn base's floor (mm).

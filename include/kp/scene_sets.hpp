@@ -10,17 +10,17 @@ namespace kp {
 
 /// The robot's state in one frame of a moving constellation.
 struct FrameState {
-  Pose2D true_pose;        ///< where the robot is
-  Pose2D reported_pose;    ///< what odometry says
-  double pitch_deg;        ///< the sensor's true pitch in this frame (bouncing)
-  double bounce_g = 0.0;   ///< the bounce's own vertical acceleration (g)
+  Pose2D true_pose;       ///< where the robot is
+  Pose2D reported_pose;   ///< what odometry says
+  double pitch_deg;       ///< the sensor's true pitch in this frame (bouncing)
+  double bounce_g = 0.0;  ///< the bounce's own vertical acceleration (g)
 };
 
 /// One simulated constellation: the scene and the pose the firmware is told (odometry-like error).
 struct SimScene {
   Scene scene;
-  Pose2D reported_pose;            ///< what the firmware gets (field frame)
-  std::vector<FrameState> frames;  ///< per frame, for a moving robot (empty: standing still)
+  Pose2D reported_pose;             ///< what the firmware gets (field frame)
+  std::vector<FrameState> frames;   ///< per frame, for a moving robot (empty: standing still)
   double accel_noise_counts = 8.0;  ///< accelerometer noise (counts, 819 per g)
 };
 
