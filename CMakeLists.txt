@@ -42,6 +42,8 @@ add_library(kp_core STATIC
   src/labeling.cpp
   src/circle_fit.cpp
   src/classifier.cpp
+  src/calibration.cpp
+  src/calibrate_dump.cpp
   src/pipeline.cpp
   src/config.cpp
   src/dump_reader.cpp

@@ -14,6 +14,7 @@
 #include <map>
 #include <memory>
 
+#include "kp/calibrate_dump.hpp"
 #include "kp/can_encoder.hpp"
 #include "kp/config.hpp"
 #include "kp/dump_reader.hpp"
@@ -46,7 +47,9 @@ struct SetScore {
   long detections = 0, false_positives = 0, matched = 0, class_correct = 0;
   long hidden_missed = 0;  ///< mostly hidden elements not detected (allowed)
   std::vector<float> errors[3];
-  std::vector<float> latency_us;  ///< raw frame in -> CAN frames built, per frame (us)
+  std::vector<float> latency_us;              ///< raw frame in -> CAN frames built, per frame (us)
+  int calibration_tried = 0, calibrated = 0;  ///< constellations (with --calibrate)
+  std::vector<float> calibration_before_mm, calibration_after_mm;  ///< depth RMS of the calibration fits
 };
 
 float percentile(std::vector<float> v, double q) {
@@ -87,7 +90,6 @@ int run_bench(const BenchOptions& o) {
                "kinect-perception: bench: no constellation (a directory with truth.toml) in the arguments\n");
     return 2;
   }
-  Pipeline pipeline(cfg);
   const CanEncoder encoder(cfg.can);
   std::array<kp_can_frame, kMaxCanFramesPerFrame> can_out{};
   std::vector<std::uint16_t> raw(kPixels);
@@ -106,6 +108,24 @@ int run_bench(const BenchOptions& o) {
       return 1;
     }
     SetScore& score = sets[set];
+    // the sensor as the team calibrated it (calibration/: pawns at known spots, same device), or nominal
+    Config con_cfg = cfg;
+    if (o.calibrate) {
+      ++score.calibration_tried;
+      Truth ct;
+      DumpCalibration cal;
+      const fs::path cdir = dir / "calibration";
+      if (fs::exists(cdir / "truth.toml") && read_truth((cdir / "truth.toml").string(), ct, err) &&
+          calibrate_from_dump(cdir.string(), ct.objects, ct.reported_pose, cfg, cal, err) && cal.fit.ok) {
+        con_cfg.device = cal.fit.device;
+        ++score.calibrated;
+        score.calibration_before_mm.push_back(static_cast<float>(cal.fit.range_rms_before_mm));
+        score.calibration_after_mm.push_back(static_cast<float>(cal.fit.range_rms_after_mm));
+      } else if (o.misses) {
+        fmt::print("  {}: not calibrated: {}\n", dir.string(), cal.fit.error.empty() ? err : cal.fit.error);
+      }
+    }
+    Pipeline pipeline(con_cfg);
     Constellation con;
     con.name = dir.filename().string();
     for (const TrueObject& t : truth) con.elements += t.cls == ElementClass::kRobot ? 0 : 1;
@@ -271,18 +291,25 @@ int run_bench(const BenchOptions& o) {
           b ? ", " : "", kRangeEdges[b], kRangeEdges[b + 1], percentile(s.errors[b], 0.5),
           percentile(s.errors[b], 0.9), s.errors[b].size());
     }
+    if (s.calibration_tried)
+      fmt::print(
+          "  calibrated {} of {} constellations from their calibration dumps (depth RMS on the known "
+          "pawns: median {:.1f} mm before, {:.1f} mm after)\n",
+          s.calibrated, s.calibration_tried, percentile(s.calibration_before_mm, 0.5),
+          percentile(s.calibration_after_mm, 0.5));
     fmt::print(
         "  latency (raw frame in to CAN frames built, this machine): median {:.0f} us, p99 {:.0f} us\n",
         percentile(s.latency_us, 0.5), percentile(s.latency_us, 0.99));
     json += fmt::format(
         "{}{{\"set\": \"{}\", \"constellations\": [{}], \"recall\": {:.4f}, \"precision\": {:.4f}, "
-        "\"class_accuracy\": {:.4f}, \"hidden_missed\": {}, \"false_positives\": {}, \"detections\": {}, "
+        "\"class_accuracy\": {:.4f}, \"calibrated\": {}, \"hidden_missed\": {}, \"false_positives\": {}, "
+        "\"detections\": {}, "
         "\"recall_by_class\": "
         "{{{}}}, "
         "\"position_error_by_range\": [{}], \"position_error\": {{\"median_mm\": {:.2f}, \"p90_mm\": "
         "{:.2f}}}, "
         "\"latency_us\": {{\"median\": {:.1f}, \"p99\": {:.1f}}}}}",
-        first_set ? "" : ", ", name, cons_json, recall / 100, precision / 100, class_acc / 100,
+        first_set ? "" : ", ", name, cons_json, recall / 100, precision / 100, class_acc / 100, s.calibrated,
         s.hidden_missed, s.false_positives, s.detections, per_class, err_json, percentile(all_errors, 0.5),
         percentile(all_errors, 0.9), percentile(s.latency_us, 0.5), percentile(s.latency_us, 0.99));
     first_set = false;

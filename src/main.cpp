@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "kp/bench.hpp"
+#include "kp/calibrate_dump.hpp"
 #include "kp/can_encoder.hpp"
 #include "kp/can_input.hpp"
 #include "kp/can_log.hpp"
@@ -235,7 +236,53 @@ struct SimulateArgs {
   std::string effects;  ///< effect levels (scene sets only)
 };
 
-// A named bench set: OUT/c0, OUT/c1, ... each a dump of the constellation plus its truth.toml.
+// One constellation's dump (depth and accelerometer files) and its truth.toml in dir; false after a message.
+bool write_constellation(const std::string& dir, kp::SimScene& sim, int max_frames,
+                         const std::string& set_name, std::mt19937& rng, std::vector<std::uint16_t>& raw) {
+  std::string err;
+  kp::DumpWriter w;
+  if (!w.open(dir, err)) {
+    fmt::print(stderr, "kinect-perception: {}\n", err);
+    return false;
+  }
+  const int frames =
+      sim.frames.empty() ? max_frames : std::min<int>(max_frames, static_cast<int>(sim.frames.size()));
+  sim.frames.resize(sim.frames.empty() ? 0 : static_cast<std::size_t>(frames));
+  std::normal_distribution<double> accel_noise(0.0, 1.0);  // x sim.accel_noise_counts (819 per g)
+  for (int f = 0; f < frames; ++f) {
+    kp::Scene sc = sim.scene;
+    double bounce_g = 0.0;
+    if (!sim.frames.empty()) {  // a moving, bouncing robot: this frame's pose and pitch
+      sc.pose = sim.frames[static_cast<std::size_t>(f)].true_pose;
+      sc.mount.pitch_deg = sim.frames[static_cast<std::size_t>(f)].pitch_deg;
+      bounce_g = sim.frames[static_cast<std::size_t>(f)].bounce_g;
+    }
+    kp::render_depth(sc, raw.data(), rng);
+    const double host = 1700000000.0 + f / 30.0;
+    const auto ts = 2000000u * static_cast<unsigned>(f + 1);
+    kp::AccelSample acc;  // gravity seen by the pitched sensor, plus the bounce's own acceleration and noise
+    const double p = sc.mount.pitch_deg * 3.14159265 / 180.0;
+    acc.accel_y = static_cast<std::int16_t>(
+        std::lround(-819.0 * (1.0 + bounce_g) * std::cos(p) + sim.accel_noise_counts * accel_noise(rng)));
+    acc.accel_z = static_cast<std::int16_t>(
+        std::lround(819.0 * (1.0 + bounce_g) * std::sin(p) + sim.accel_noise_counts * accel_noise(rng)));
+    if (!w.write_depth(raw.data(), host, ts, err) || !w.write_accel(acc, host + 0.001, ts, err)) {
+      fmt::print(stderr, "kinect-perception: {}\n", err);
+      return false;
+    }
+  }
+  std::FILE* t = std::fopen((dir + "/truth.toml").c_str(), "w");
+  const std::string truth = kp::truth_toml(sim, set_name);
+  const bool ok = w.close(err) && t && std::fputs(truth.c_str(), t) >= 0;
+  if ((t && std::fclose(t) != 0) || !ok) {
+    fmt::print(stderr, "kinect-perception: cannot write {}\n", dir);
+    return false;
+  }
+  return true;
+}
+
+// A named bench set: OUT/c0, OUT/c1, ... each a dump of the constellation plus its truth.toml, and in
+// OUT/cK/calibration the same sensor on pawns at known spots.
 int simulate_set(const SimulateArgs& a) {
   std::vector<kp::SimScene> scenes;
   kp::EffectLevels levels;
@@ -254,52 +301,85 @@ int simulate_set(const SimulateArgs& a) {
   std::filesystem::create_directories(a.out, ec);
   std::mt19937 rng(a.seed);
   std::vector<std::uint16_t> raw(kp::kPixels);
-  std::string err;
   for (std::size_t k = 0; k < scenes.size(); ++k) {
-    const std::string dir = fmt::format("{}/c{}", a.out, k);
-    kp::DumpWriter w;
-    if (!w.open(dir, err)) {
-      fmt::print(stderr, "kinect-perception: {}\n", err);
-      return kExitArgs;
-    }
     kp::SimScene& sim = scenes[k];
-    const int frames =
-        sim.frames.empty() ? a.frames : std::min<int>(a.frames, static_cast<int>(sim.frames.size()));
-    sim.frames.resize(sim.frames.empty() ? 0 : static_cast<std::size_t>(frames));
-    std::normal_distribution<double> accel_noise(0.0, 1.0);  // x sim.accel_noise_counts (819 per g)
-    for (int f = 0; f < frames; ++f) {
-      kp::Scene sc = sim.scene;
-      double bounce_g = 0.0;
-      if (!sim.frames.empty()) {  // a moving, bouncing robot: this frame's pose and pitch
-        sc.pose = sim.frames[static_cast<std::size_t>(f)].true_pose;
-        sc.mount.pitch_deg = sim.frames[static_cast<std::size_t>(f)].pitch_deg;
-        bounce_g = sim.frames[static_cast<std::size_t>(f)].bounce_g;
-      }
-      kp::render_depth(sc, raw.data(), rng);
-      const double host = 1700000000.0 + f / 30.0;
-      const auto ts = 2000000u * static_cast<unsigned>(f + 1);
-      kp::AccelSample
-          acc;  // gravity seen by the pitched sensor, plus the bounce's own acceleration and noise
-      const double p = sc.mount.pitch_deg * 3.14159265 / 180.0;
-      acc.accel_y = static_cast<std::int16_t>(
-          std::lround(-819.0 * (1.0 + bounce_g) * std::cos(p) + sim.accel_noise_counts * accel_noise(rng)));
-      acc.accel_z = static_cast<std::int16_t>(
-          std::lround(819.0 * (1.0 + bounce_g) * std::sin(p) + sim.accel_noise_counts * accel_noise(rng)));
-      if (!w.write_depth(raw.data(), host, ts, err) || !w.write_accel(acc, host + 0.001, ts, err)) {
-        fmt::print(stderr, "kinect-perception: {}\n", err);
-        return kExitDump;
-      }
-    }
-    std::FILE* t = std::fopen((dir + "/truth.toml").c_str(), "w");
-    const std::string truth = kp::truth_toml(scenes[k], a.scene_set);
-    if (!w.close(err) || !t || std::fputs(truth.c_str(), t) < 0 || std::fclose(t) != 0) {
-      fmt::print(stderr, "kinect-perception: cannot write {}\n", dir);
+    const std::string dir = fmt::format("{}/c{}", a.out, k);
+    if (!write_constellation(dir, sim, a.frames, a.scene_set, rng, raw)) return kExitDump;
+    // the same sensor seen on pawns at known spots: what a team records to calibrate its Kinect
+    std::mt19937 calib_rng(a.seed * 131u + static_cast<unsigned>(k));
+    kp::SimScene calib = kp::calibration_scene(sim, a.seed * 100u + static_cast<unsigned>(k));
+    if (!write_constellation(dir + "/calibration", calib, std::min(a.frames, 5), "calibration", calib_rng,
+                             raw))
       return kExitDump;
-    }
   }
   fmt::print(stderr,
              "kinect-perception: wrote {} constellations x {} frames of scene set '{}' (seed {}) to {}\n",
              scenes.size(), a.frames, a.scene_set, a.seed, a.out);
+  return kExitOk;
+}
+
+struct CalibrateArgs {
+  std::string dump_dir, known, pose, config, out;
+};
+
+// kinect-perception calibrate: the device constants from a dump of elements at known spots.
+int run_calibrate(const CalibrateArgs& a) {
+  kp::Config cfg;
+  std::string err;
+  if (!a.config.empty() && !kp::load_config_file(a.config, cfg, err)) {
+    fmt::print(stderr, "kinect-perception: {}\n", err);
+    return kExitArgs;
+  }
+  const std::string known = a.known.empty() ? a.dump_dir + "/truth.toml" : a.known;
+  kp::Truth truth;
+  if (!kp::read_truth(known, truth, err)) {
+    fmt::print(stderr, "kinect-perception: {}\n", err);
+    return kExitArgs;
+  }
+  kp::Pose2D pose = truth.reported_pose;
+  if (!a.pose.empty() && !kp::parse_pose_arg(a.pose, pose, err)) {
+    fmt::print(stderr, "kinect-perception: --pose: {}\n", err);
+    return kExitArgs;
+  }
+  kp::DumpCalibration cal;
+  if (!kp::calibrate_from_dump(a.dump_dir, truth.objects, pose, cfg, cal, err)) {
+    fmt::print(stderr, "kinect-perception: {}\n", err);
+    return kExitDump;
+  }
+  fmt::print(
+      stderr,
+      "kinect-perception: calibrate: {} frames, {} detections matched to the {} known elements ahead\n",
+      cal.frames, cal.matched, cal.known);
+  if (!cal.fit.ok) {
+    fmt::print(stderr, "kinect-perception: calibration failed: {}\n", cal.fit.error);
+    return kExitDump;
+  }
+  const kp::DeviceConstants& d = cal.fit.device;
+  fmt::print(
+      stderr,
+      "kinect-perception: depth error (RMS) {:.1f} -> {:.1f} mm, across the line of sight {:.1f} -> {:.1f} "
+      "mm; "
+      "offset {:+.2f} raw, scale {:+.2f} %, focal {:+.2f} %, principal point column {:+.1f} px (robot placed "
+      "{:+.1f} mm sideways of the pose)\n",
+      cal.fit.range_rms_before_mm, cal.fit.range_rms_after_mm, cal.fit.lateral_rms_before_mm,
+      cal.fit.lateral_rms_after_mm, d.depth_offset_raw - cfg.device.depth_offset_raw,
+      100.0 * (d.depth_scale_cm / cfg.device.depth_scale_cm - 1.0),
+      100.0 * (d.focal_px / cfg.device.focal_px - 1.0), d.cx_px - cfg.device.cx_px,
+      cal.fit.placement_error_mm);
+  const std::string text = fmt::format(
+      "# This Kinect's constants (kinect-perception calibrate {}): put them in the [device] section of the "
+      "config.\n{}",
+      a.dump_dir, kp::device_toml(d));
+  if (a.out.empty()) {
+    std::fputs(text.c_str(), stdout);
+    return kExitOk;
+  }
+  std::FILE* f = std::fopen(a.out.c_str(), "w");
+  const bool ok = f && std::fputs(text.c_str(), f) >= 0;
+  if ((f && std::fclose(f) != 0) || !ok) {
+    fmt::print(stderr, "kinect-perception: cannot write {}\n", a.out);
+    return kExitArgs;
+  }
   return kExitOk;
 }
 
@@ -429,6 +509,17 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 1000));
   simulate->add_option("--out", sa.out, "output directory")->required();
 
+  CalibrateArgs ca;
+  CLI::App* calibrate = app.add_subcommand(
+      "calibrate", "Fit this Kinect's depth constants from a dump of pawns at known spots (prints [device])");
+  calibrate->add_option("DUMP_DIR", ca.dump_dir, "fakenect dump of the calibration scene")->required();
+  calibrate->add_option("--known", ca.known,
+                        "TOML file of the elements' field positions ([[object]] class, x_mm, y_mm) and the "
+                        "robot's [reported_pose] (default: DUMP_DIR/truth.toml)");
+  calibrate->add_option("--pose", ca.pose, "robot pose X_MM,Y_MM,HEADING_DEG (default: the file's)");
+  calibrate->add_option("--config", ca.config, "TOML configuration file (mount, thresholds)");
+  calibrate->add_option("--out", ca.out, "write the [device] section here (default: standard output)");
+
   kp::BenchOptions bo;
   CLI::App* bench =
       app.add_subcommand("bench", "Replay simulated constellations and score them like the paper");
@@ -436,6 +527,8 @@ int main(int argc, char** argv) {
       ->required();
   bench->add_option("--config", bo.config, "TOML configuration file");
   bench->add_option("--json", bo.json, "also write the results as JSON");
+  bench->add_flag("--calibrate", bo.calibrate,
+                  "first calibrate each constellation's sensor from its calibration/ dump (as a team would)");
   bench->add_flag("--misses", bo.misses,
                   "print every miss, confusion and false detection (robot frame of the true pose, mm)");
 
@@ -461,6 +554,7 @@ int main(int argc, char** argv) {
   if (*run) return kp::run_live(ro);
   if (*bench) return kp::run_bench(bo);
   if (*simulate) return run_simulate(sa);
+  if (*calibrate) return run_calibrate(ca);
   if (*config) return run_config(check);
   if (*dbc) {
     fmt::print("{}", kp::can_dbc_text());

@@ -259,6 +259,32 @@ bool make_scene_set(const std::string& name, unsigned seed, int constellations, 
   return true;
 }
 
+SimScene calibration_scene(const SimScene& like, unsigned seed) {
+  Scene sc;
+  sc.pose = {150.0f, 1050.0f, 0.0f};
+  sc.mount = like.scene.mount;
+  sc.device = like.scene.device;
+  sc.effects = like.scene.effects;
+  sc.noise_sigma_raw = like.scene.noise_sigma_raw;
+  sc.dead_columns = like.scene.dead_columns;
+  add_border_walls(sc);
+  // rows ahead of the robot, bearings staggered from row to row so that no pawn hides another's socket
+  const float rows[] = {650.0f, 1050.0f, 1500.0f, 1950.0f, 2400.0f, 2650.0f};
+  for (int i = 0; i < 6; ++i) {
+    for (const float b : {i % 2 ? -5.0f : -15.0f, i % 2 ? 15.0f : 5.0f})
+      add_element(sc, ElementClass::kPawn, sc.pose.x_mm + rows[i] * std::cos(b * kDeg),
+                  sc.pose.y_mm + rows[i] * std::sin(b * kDeg));
+  }
+  // (placed so that none hides another: visible is left at 1, which saves 13 renders)
+  std::mt19937 rng(seed * 31u + 7u);
+  std::normal_distribution<float> pos(0.0f, 2.0f), heading(0.0f, 0.15f * kDeg);
+  SimScene sim{sc, sc.pose, {}};
+  sim.reported_pose.x_mm += pos(rng);
+  sim.reported_pose.y_mm += pos(rng);
+  sim.reported_pose.heading_rad += heading(rng);
+  return sim;
+}
+
 std::string truth_toml(const SimScene& s, const std::string& set_name) {
   const Scene& sc = s.scene;
   std::string t = fmt::format(

@@ -14,6 +14,7 @@ add_executable(kp_unit_tests
   test_config.cpp
   test_dump_reader.cpp
   test_pose_log.cpp
+  test_calibration.cpp
   test_reference_equivalence.cpp
   reference_pipeline.cpp
   speed/speed_frames.cpp
@@ -83,7 +84,7 @@ set_tests_properties(SystemdUnit.VerifiesClean PROPERTIES LABELS unit)
 add_test(NAME Bench.SmallSetsWithAllEffects
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/bench_check.py $<TARGET_FILE:kinect-perception>
     ${CMAKE_CURRENT_BINARY_DIR}/bench_check ${CMAKE_CROSSCOMPILING_EMULATOR})
-set_tests_properties(Bench.SmallSetsWithAllEffects PROPERTIES LABELS e2e TIMEOUT 600)
+set_tests_properties(Bench.SmallSetsWithAllEffects PROPERTIES LABELS e2e TIMEOUT 1200)
 
 if(NOT CMAKE_CROSSCOMPILING)
   add_subdirectory(speed)

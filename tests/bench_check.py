@@ -1,6 +1,8 @@
 #!/usr/bin/python3
-"""E2E: renders small bench sets with every sensor and robot effect on, benches them, and asserts minimum
-recall / precision (below the measured values with a margin, above the paper's 84.4 / 87.4 / 83.5 %).
+"""E2E: renders small bench sets with every sensor and robot effect on (per-device calibration error too),
+benches them, and asserts minimum recall / precision / class accuracy (below the measured values with a margin,
+above the paper's 84.4 / 87.4 / 83.5 %); benches them again with each constellation's Kinect calibrated from its
+calibration dump and asserts the median position error of the paper-like sets.
 
 usage: bench_check.py BINARY WORKDIR [EMULATOR...]
 """
@@ -11,8 +13,10 @@ import subprocess
 import sys
 
 MIN = {"paper-pawns": (0.95, 0.97), "paper-kings": (0.95, 0.97), "paper-stacks": (0.90, 0.90), "walls": (0.90, 0.95),
-       "moving": (0.90, 0.97), "occlusion": (0.60, 0.97)}
-MIN_CLASS_ACCURACY = {"occlusion": 0.97, "moving": 0.97}
+       "moving": (0.90, 0.97), "occlusion": (0.60, 0.97), "enemy": (0.90, 0.97), "clutter": (0.90, 0.97)}
+MIN_CLASS_ACCURACY = {"occlusion": 0.97, "moving": 0.97, "enemy": 0.97, "clutter": 0.97}
+# calibrated: median position error (mm) at most
+MAX_MEDIAN_CALIBRATED = {"paper-pawns": 10.0, "paper-kings": 10.0, "paper-stacks": 10.0}
 
 
 def main():
@@ -20,22 +24,36 @@ def main():
     run = sys.argv[3:] + [binary]
     shutil.rmtree(work, ignore_errors=True)
     os.makedirs(work)
+    # under an emulator (the arm64 cross run) rendering is ~20x slower: fewer constellations and frames
+    size = ["--constellations", "2", "--frames", "2"] if sys.argv[3:] else ["--constellations", "3", "--frames", "3"]
     for name in MIN:
-        subprocess.run(run + ["simulate", "--scene-set", name, "--seed", "5", "--constellations", "3", "--frames", "3",
+        subprocess.run(run + ["simulate", "--scene-set", name, "--seed", "5"] + size + [
                               "--out", os.path.join(work, name)], check=True, stderr=subprocess.DEVNULL)
     out = os.path.join(work, "bench.json")
     table = subprocess.run(run + ["bench"] + [os.path.join(work, n) for n in MIN] + ["--json", out], check=True,
                            capture_output=True, text=True).stdout
     print(table)
     results = {s["set"]: s for s in json.load(open(out))["sets"]}
+    cal_out = os.path.join(work, "bench-calibrated.json")
+    print(subprocess.run(run + ["bench", "--calibrate"] + [os.path.join(work, n) for n in MAX_MEDIAN_CALIBRATED] +
+                         ["--json", cal_out], check=True, capture_output=True, text=True).stdout)
+    calibrated = {s["set"]: s for s in json.load(open(cal_out))["sets"]}
     bad = 0
+    for name, limit in MAX_MEDIAN_CALIBRATED.items():
+        s = calibrated.get(name)
+        ok = s is not None and s["calibrated"] > 0 and s["position_error"]["median_mm"] <= limit
+        print("%s %s calibrated: %d constellations, median position error %.1f mm (<= %.0f; nominal constants: "
+              "%.1f mm)" % ("ok  " if ok else "FAIL", name, s["calibrated"] if s else 0,
+                            s["position_error"]["median_mm"] if s else 0, limit,
+                            results[name]["position_error"]["median_mm"] if name in results else 0))
+        bad += 0 if ok else 1
     for name, (min_recall, min_precision) in MIN.items():
         s = results.get(name)
         ok = (s is not None and s["recall"] >= min_recall and s["precision"] >= min_precision and
               s["class_accuracy"] >= MIN_CLASS_ACCURACY.get(name, 0.0))
-        print("%s %s: recall %.3f (>= %.2f), precision %.3f (>= %.2f)" %
+        print("%s %s: recall %.3f (>= %.2f), precision %.3f (>= %.2f), class accuracy %.3f (>= %.2f)" %
               ("ok  " if ok else "FAIL", name, s["recall"] if s else 0, min_recall, s["precision"] if s else 0,
-               min_precision))
+               min_precision, s["class_accuracy"] if s else 0, MIN_CLASS_ACCURACY.get(name, 0.0)))
         bad += 0 if ok else 1
     return 1 if bad else 0
 

@@ -270,6 +270,36 @@ TEST_F(Cli, UnreadableDumpExits1AndACorruptFrameLosesNothingElse) {
   EXPECT_NE(r.output.find("above the 11-bit maximum 2047"), std::string::npos);
 }
 
+// A set's calibration dump (the same simulated Kinect, off its nominal constants, on 12 pawns at known
+// spots): calibrate finds the device's offset, scale and focal length and writes a [device] section the
+// config loader takes; a dump of nothing known is refused with a reason.
+TEST_F(Cli, CalibrateFitsTheSimulatedDevicesConstants) {
+  const fs::path set = dir_ / "pawns";
+  ASSERT_EQ(
+      run("simulate --scene-set paper-pawns --seed 2 --constellations 1 --frames 2 --out " + set.string())
+          .status,
+      0);
+  const fs::path cal = dir_ / "device.toml";
+  const Result r = run("calibrate " + (set / "c0" / "calibration").string() + " --out " + cal.string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("24 detections matched to the 12 known elements"), std::string::npos) << r.output;
+  const std::string truth = slurp(set / "c0" / "truth.toml"), fitted = slurp(cal);
+  auto value = [](const std::string& text, const std::string& key) {
+    const std::size_t at = text.find("\n" + key + " = ");
+    return at == std::string::npos ? 0.0 : std::stod(text.substr(at + key.size() + 4));
+  };
+  EXPECT_NEAR(value(fitted, "depth_offset_raw"), value(truth, "depth_offset_raw"), 0.6) << fitted << truth;
+  EXPECT_NEAR(value(fitted, "depth_scale_cm") / value(truth, "depth_scale_cm"), 1.0, 0.003)
+      << fitted << truth;
+  EXPECT_NEAR(value(fitted, "focal_px") / value(truth, "focal_px"), 1.0, 0.003) << fitted << truth;
+  EXPECT_EQ(run("config --check " + cal.string()).status, 0);
+  // the demo dump has no pawns at the spots of this truth file: nothing to fit
+  const Result bad = run("calibrate " + (dir_ / "demo").string() + " --known " +
+                         (set / "c0" / "calibration" / "truth.toml").string());
+  EXPECT_EQ(bad.status, 1) << bad.output;
+  EXPECT_NE(bad.output.find("calibration failed"), std::string::npos) << bad.output;
+}
+
 TEST(CliConfig, PrintsTheDocumentedDefaults) {
   const Result r = run("config");
   EXPECT_EQ(r.status, 0);

@@ -11,6 +11,7 @@ struct BenchOptions {
   std::string config;             ///< TOML config ("" = defaults)
   std::string json;               ///< also write the results here ("" = no)
   bool misses = false;            ///< print every miss, confusion and false detection (robot frame)
+  bool calibrate = false;         ///< calibrate each constellation's sensor from its calibration/ dump first
 };
 
 /// Prints per set the paper's table and recall, precision, confusion and position error; returns the exit

@@ -63,6 +63,11 @@ std::vector<std::string> scene_set_names();
 bool make_scene_set(const std::string& name, unsigned seed, int constellations, std::vector<SimScene>& out,
                     const EffectLevels& levels = {});
 
+/// The calibration constellation of a set's constellation: the same sensor (device, mount, effects) in the
+/// robot's usual start pose, 12 pawns at known spots 0.65-2.8 m ahead, none hidden; the reported pose is the
+/// true one off by what placing the robot by hand gives (sigma 2 mm, 0.15 degree).
+SimScene calibration_scene(const SimScene& like, unsigned seed);
+
 /// The ground-truth file of a constellation (TOML).
 std::string truth_toml(const SimScene& s, const std::string& set_name);
 
