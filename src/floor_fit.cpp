@@ -2,15 +2,71 @@
 #include "kp/floor_fit.hpp"
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <numbers>
 
 namespace kp {
 
+namespace {
+
+constexpr int kLanes = 8;  // independent partial sums: the compiler turns the lane loops into vector adds
+
+// Sums over the inliers of the plane z = a x + b y + c (|residual| <= band), lane by lane in float (the
+// coordinates are centred, so float keeps ~7 digits of sums that stay below 1e11), then added in double.
+struct PlaneSums {
+  double n = 0, sx = 0, sy = 0, sz = 0, sxx = 0, sxy = 0, syy = 0, sxz = 0, syz = 0;
+};
+
+// GCC vector extensions: 8 floats, two NEON registers on the robot's ARM board, one AVX register here.
+typedef float V8 __attribute__((vector_size(32)));
+
+PlaneSums plane_sums(const float* __restrict xs, const float* __restrict ys, const float* __restrict zs,
+                     std::size_t count, float a, float b, float c, float band) {
+  const V8 va = {a, a, a, a, a, a, a, a}, vb = {b, b, b, b, b, b, b, b}, vc = {c, c, c, c, c, c, c, c};
+  const V8 vband = {band, band, band, band, band, band, band, band};
+  const V8 zero = {}, one = zero + 1.0f;
+  PlaneSums out;
+  constexpr std::size_t kBlock = 1024;  // flush the float lanes into double every kBlock samples
+  for (std::size_t start = 0; start < count; start += kBlock) {
+    const std::size_t end = std::min(count, start + kBlock);
+    V8 n = zero, sx = zero, sy = zero, sz = zero, sxx = zero, sxy = zero, syy = zero, sxz = zero, syz = zero;
+    for (std::size_t i = start; i < end; i += kLanes) {
+      V8 x, y, z;  // (loaded by memcpy: a function returning V8 would change the ABI without AVX)
+      std::memcpy(&x, xs + i, sizeof x);
+      std::memcpy(&y, ys + i, sizeof y);
+      std::memcpy(&z, zs + i, sizeof z);
+      const V8 r = z - (va * x + vb * y + vc);
+      const V8 w = (r <= vband) & (r >= -vband) ? one : zero;
+      const V8 wx = w * x, wy = w * y;
+      n += w;
+      sx += wx;
+      sy += wy;
+      sz += w * z;
+      sxx += wx * x;
+      sxy += wx * y;
+      syy += wy * y;
+      sxz += wx * z;
+      syz += wy * z;
+    }
+    for (int k = 0; k < kLanes; ++k) {
+      out.n += n[k], out.sx += sx[k], out.sy += sy[k], out.sz += sz[k], out.sxx += sxx[k];
+      out.sxy += sxy[k], out.syy += syy[k], out.sxz += sxz[k], out.syz += syz[k];
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
 FloorFitter::FloorFitter(const FloorConfig& cfg) : cfg_(cfg) {
   const int step = cfg_.sample_step_px < 1 ? 1 : cfg_.sample_step_px;
   cfg_.sample_step_px = step;
-  samples_.reserve(static_cast<std::size_t>((kWidth / step + 1) * (kHeight / step + 1)));
+  const auto most = static_cast<std::size_t>((kWidth / step + 1) * (kHeight / step + 1) + kLanes);
+  xs_.resize(most);
+  ys_.resize(most);
+  zs_.resize(most);
 }
 
 FloorPlane FloorFitter::fit(const std::uint16_t* raw, const DepthModel& model, const RobotRays& rays) {
@@ -19,65 +75,80 @@ FloorPlane FloorFitter::fit(const std::uint16_t* raw, const DepthModel& model, c
     fallback.fallback_reason = "floor fit disabled";
     return fallback;
   }
-  samples_.clear();
   const float band0 = static_cast<float>(cfg_.search_band_mm);
   const float max_r2 = static_cast<float>(cfg_.max_range_mm * cfg_.max_range_mm);
-  for (int v = 0; v < kHeight; v += cfg_.sample_step_px) {
-    for (int u = 0; u < kWidth; u += cfg_.sample_step_px) {
-      const int i = v * kWidth + u;
-      const float d = model.depth_mm(raw[i]);
-      if (d <= 0.0f) continue;
-      const Vec3f p = rays.point(i, d);
-      if (std::fabs(p.z) > band0 || p.x * p.x + p.y * p.y > max_r2) continue;
-      samples_.push_back(p);
+  // Every sample pixel is kept, in order; one that is invalid or far from the configured floor gets a z no
+  // band admits. No compaction and no branch: the loop vectorises, and whether a pixel sees the floor is
+  // data, not a pattern a branch predictor could learn. x and y are centred on where the optical axis meets
+  // the floor (float sums of squares then stay accurate).
+  const Vec3f o = rays.origin(), col = rays.column_term(), axis = rays.row_term(kHeight / 2);
+  const float reach = axis.z < -1e-3f ? std::min(-o.z / axis.z, static_cast<float>(cfg_.max_range_mm)) : 0.0f;
+  const float x0 = o.x + reach * axis.x, y0 = o.y + reach * axis.y;
+  const float* xu = model.ray_x_table();
+  const int step = cfg_.sample_step_px;
+  const int cols = (kWidth + step - 1) / step;
+  // (vector + scalar broadcasts the scalar; no function returns a V8, which would change the ABI without AVX)
+  const V8 zero = {};
+  const V8 vox = zero + o.x, voy = zero + o.y, voz = zero + o.z, vcx = zero + col.x, vcy = zero + col.y,
+           vcz = zero + col.z, vx0 = zero + x0, vy0 = zero + y0, vband = zero + band0, vr2 = zero + max_r2,
+           vfar = zero + 1e30f;
+  std::size_t count = 0;
+  for (int v = 0; v < kHeight; v += step) {
+    const Vec3f row = rays.row_term(v);
+    const V8 vrx = zero + row.x, vry = zero + row.y, vrz = zero + row.z;
+    const std::uint16_t* r = raw + v * kWidth;
+    float* __restrict xs = xs_.data() + count;
+    float* __restrict ys = ys_.data() + count;
+    float* __restrict zs = zs_.data() + count;
+    int j = 0;
+    for (; j + kLanes <= cols; j += kLanes) {  // 8 samples: depths by table lookup, the rest as vectors
+      V8 d, c;
+      for (int k = 0; k < kLanes; ++k) {
+        d[k] = model.depth_mm(r[(j + k) * step]);
+        c[k] = xu[(j + k) * step];
+      }
+      const V8 x = vox + d * (c * vcx + vrx), y = voy + d * (c * vcy + vry), z = voz + d * (c * vcz + vrz);
+      const auto keep = (d > zero) & (z <= vband) & (z >= -vband) & (x * x + y * y <= vr2);
+      const V8 xc = x - vx0, yc = y - vy0, zk = keep ? z : vfar;
+      std::memcpy(xs + j, &xc, sizeof xc);
+      std::memcpy(ys + j, &yc, sizeof yc);
+      std::memcpy(zs + j, &zk, sizeof zk);
     }
+    for (; j < cols; ++j) {  // (a sample step that does not divide 640 leaves a few)
+      const int u = j * step;
+      const float d = model.depth_mm(r[u]);
+      const float c = xu[u];
+      const float x = o.x + d * (c * col.x + row.x), y = o.y + d * (c * col.y + row.y),
+                  z = o.z + d * (c * col.z + row.z);
+      const bool keep = (d > 0.0f) & (std::fabs(z) <= band0) & (x * x + y * y <= max_r2);
+      xs[j] = x - x0;
+      ys[j] = y - y0;
+      zs[j] = keep ? z : 1e30f;
+    }
+    count += static_cast<std::size_t>(cols);
   }
+  const std::size_t padded = (count + kLanes - 1) / kLanes * kLanes;
+  for (std::size_t k = count; k < padded; ++k) xs_[k] = 0.0f, ys_[k] = 0.0f, zs_[k] = 1e30f;
 
-  double a = 0.0, b = 0.0, c = 0.0;
+  // in centred coordinates: z = a x' + b y' + cc, with cc = c + a x0 + b y0
+  double a = 0.0, b = 0.0, cc = 0.0;
   const int iters = cfg_.iterations < 1 ? 1 : cfg_.iterations;
   const double shrink = std::pow(cfg_.final_band_mm / cfg_.search_band_mm, 1.0 / iters);
   double band = cfg_.search_band_mm;
   std::uint32_t n = 0;
-  double rms = 0.0, min_x = 0, max_x = 0, min_y = 0, max_y = 0, mean_x = 0, mean_y = 0;
   for (int it = 0; it < iters; ++it) {
     band *= shrink;  // the first pass already uses a tighter band than the search band
-    // normal equations of z = a x + b y + c over the inliers, as plain sums (double: x^2 sums reach 1e11)
-    double sx = 0, sy = 0, sz = 0, sxx = 0, sxy = 0, syy = 0, sxz = 0, syz = 0;
-    float lo_x = 1e30f, hi_x = -1e30f, lo_y = 1e30f, hi_y = -1e30f;
-    const auto fa = static_cast<float>(a), fb = static_cast<float>(b), fc = static_cast<float>(c);
-    const auto fband = static_cast<float>(band);
-    n = 0;
-    for (const Vec3f& p : samples_) {
-      if (std::fabs(p.z - (fa * p.x + fb * p.y + fc)) > fband) continue;
-      const double x = p.x, y = p.y, z = p.z;
-      sx += x;
-      sy += y;
-      sz += z;
-      sxx += x * x;
-      sxy += x * y;
-      syy += y * y;
-      sxz += x * z;
-      syz += y * z;
-      ++n;
-      lo_x = std::min(lo_x, p.x);
-      hi_x = std::max(hi_x, p.x);
-      lo_y = std::min(lo_y, p.y);
-      hi_y = std::max(hi_y, p.y);
-    }
-    min_x = lo_x;
-    max_x = hi_x;
-    min_y = lo_y;
-    max_y = hi_y;
-    mean_x = sx;
-    mean_y = sy;
+    const PlaneSums ps = plane_sums(xs_.data(), ys_.data(), zs_.data(), padded, static_cast<float>(a),
+                                    static_cast<float>(b), static_cast<float>(cc), static_cast<float>(band));
+    n = static_cast<std::uint32_t>(ps.n);
     if (n < static_cast<std::uint32_t>(cfg_.min_points)) {
       fallback.fallback_reason = "too little floor visible";
       fallback.points = n;
       return fallback;
     }
     Eigen::Matrix3d ata;
-    ata << sxx, sxy, sx, sxy, syy, sy, sx, sy, static_cast<double>(n);
-    const Eigen::Vector3d atb(sxz, syz, sz);
+    ata << ps.sxx, ps.sxy, ps.sx, ps.sxy, ps.syy, ps.sy, ps.sx, ps.sy, ps.n;
+    const Eigen::Vector3d atb(ps.sxz, ps.syz, ps.sz);
     const Eigen::Vector3d sol = ata.ldlt().solve(atb);
     if (!sol.allFinite()) {
       fallback.fallback_reason = "degenerate floor samples";
@@ -85,17 +156,49 @@ FloorPlane FloorFitter::fit(const std::uint16_t* raw, const DepthModel& model, c
     }
     a = sol.x();
     b = sol.y();
-    c = sol.z();
+    cc = sol.z();
   }
-  mean_x /= n;
-  mean_y /= n;
-  double ss = 0.0;
-  for (const Vec3f& p : samples_) {
-    const double r = p.z - (a * p.x + b * p.y + c);
-    if (std::fabs(r) <= band) ss += r * r;
+  // the inliers' spread, mean and residual of the last band (lane by lane, like the sums)
+  double min_x = 1e30, max_x = -1e30, min_y = 1e30, max_y = -1e30, mean_x = 0.0, mean_y = 0.0, ss = 0.0;
+  {
+    const V8 one = zero + 1.0f, va = zero + static_cast<float>(a), vb = zero + static_cast<float>(b),
+             vc = zero + static_cast<float>(cc), last_band = zero + static_cast<float>(band);
+    V8 lo_x = zero + 1e30f, hi_x = zero - 1e30f, lo_y = lo_x, hi_y = hi_x, sx = zero, sy = zero, srr = zero,
+       cnt = zero;
+    for (std::size_t k = 0; k < padded; k += kLanes) {
+      V8 x, y, z;
+      std::memcpy(&x, xs_.data() + k, sizeof x);
+      std::memcpy(&y, ys_.data() + k, sizeof y);
+      std::memcpy(&z, zs_.data() + k, sizeof z);
+      const V8 r = z - (va * x + vb * y + vc);
+      const auto in = (r <= last_band) & (r >= -last_band);
+      lo_x = in & (x < lo_x) ? x : lo_x;
+      hi_x = in & (x > hi_x) ? x : hi_x;
+      lo_y = in & (y < lo_y) ? y : lo_y;
+      hi_y = in & (y > hi_y) ? y : hi_y;
+      const V8 w = in ? one : zero;
+      sx += w * x;
+      sy += w * y;
+      srr += w * r * r;
+      cnt += w;
+    }
+    double inliers = 0.0;
+    for (int k = 0; k < kLanes; ++k) {
+      min_x = std::min(min_x, double{lo_x[k]});
+      max_x = std::max(max_x, double{hi_x[k]});
+      min_y = std::min(min_y, double{lo_y[k]});
+      max_y = std::max(max_y, double{hi_y[k]});
+      mean_x += sx[k];
+      mean_y += sy[k];
+      ss += srr[k];
+      inliers += cnt[k];
+    }
+    n = std::max(static_cast<std::uint32_t>(inliers), 1u);
   }
-  rms = std::sqrt(ss / n);
-
+  const double c = cc - a * x0 - b * y0;
+  mean_x = mean_x / n + x0;
+  mean_y = mean_y / n + y0;
+  const double rms = std::sqrt(ss / n);
   if (max_x - min_x < cfg_.min_spread_mm || max_y - min_y < cfg_.min_spread_mm) {
     fallback.fallback_reason = "floor samples too concentrated";
     fallback.points = n;

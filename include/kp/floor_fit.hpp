@@ -34,7 +34,9 @@ class FloorFitter {
 
  private:
   FloorConfig cfg_;
-  std::vector<Vec3f> samples_;
+  // samples near the configured floor, structure of arrays, x and y relative to their mean (mm); padded to
+  // a multiple of kLanes with samples that never pass the band test
+  std::vector<float> xs_, ys_, zs_;
 };
 
 /// Height of a robot-frame point above a plane (mm).
