@@ -12,6 +12,27 @@ namespace kp {
 namespace {
 
 constexpr float kWallBin = 5.0f;  // histogram bin of the face search (mm)
+
+// GCC vector extensions: 8 floats / 8 lane masks (two NEON registers on the robot's board, one AVX register
+// here). Vector + scalar broadcasts the scalar; no function returns one (that would change the ABI without
+// AVX).
+typedef float V8 __attribute__((vector_size(32)));
+typedef std::int32_t I8 __attribute__((vector_size(32)));
+typedef std::uint8_t B8 __attribute__((vector_size(8)));  // eight mask bytes
+
+// Eight mask bytes (0 / 1) as lane masks (0 / -1), and back; a word's set bytes are counted with popcount.
+inline void lanes_from_bytes(const std::uint8_t* m, I8& out) {
+  B8 b;
+  std::memcpy(&b, m, sizeof b);
+  out = __builtin_convertvector(b != 0, I8);
+}
+inline std::uint64_t bytes_from_lanes(const I8& lanes, std::uint8_t* m) {
+  const B8 b = __builtin_convertvector(lanes & 1, B8);
+  std::uint64_t w;
+  std::memcpy(&w, &b, sizeof w);
+  std::memcpy(m, &w, sizeof w);
+  return w;
+}
 constexpr int kMaxWallBins = 128;
 
 // Inward distance of a field point from each border (mm).
@@ -160,21 +181,40 @@ FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, cons
   // on every 2nd row and column go to the face histograms.
   const float search = static_cast<float>(cfg.wall_search_mm);
   WallHistograms hist{search, std::min(kMaxWallBins, static_cast<int>(2.0f * search / kWallBin) + 1)};
-  for_each_group(mask, [&](int i) {
-    const int v = i / kWidth, u = i - v * kWidth;
-    const float d = model.depth_mm(raw[i]);
-    const Vertex q = g.vertex(u, v, d);
-    const bool cand = mask[i] != 0 && d > 0.0f;
-    if (walls && cand && q.h_mm >= w_lo && q.h_mm <= w_hi && ((u | v) & 1) == 0) {
-      float fx, fy, s[kBorders];
-      robot_to_field(*pose, q.x_mm, q.y_mm, cos_h, sin_h, fx, fy);
-      border_distances(fx, fy, length, width, s);
-      hist.add(s);
+  {
+    const V8 zero = {};
+    const V8 vox = zero + g.ox, voy = zero + g.oy, vh0 = zero + g.h0, vax = zero + g.ax, vay = zero + g.ay,
+             vah = zero + g.ah, vlo = zero + h_lo, vhi = zero + h_hi;
+    for (int i = 0; i < kPixels; i += kGroup) {
+      std::uint64_t word;
+      std::memcpy(&word, mask + i, kGroup);
+      if (!word) continue;
+      const int v = i / kWidth, u0 = i - v * kWidth;  // a group never straddles two rows (640 = 80 x 8)
+      const auto r = static_cast<std::size_t>(v);
+      V8 d, c;
+      I8 was;
+      std::memcpy(&c, g.xu + u0, sizeof c);
+      lanes_from_bytes(mask + i, was);
+      for (int k = 0; k < kGroup; ++k) d[k] = model.depth_mm(raw[i + k]);
+      // PixelGeometry::vertex, eight at a time, in the same order of operations (the same floats)
+      const V8 x = vox + d * (c * vax + g.bx[r]), y = voy + d * (c * vay + g.by[r]),
+               h = vh0 + d * (c * vah + g.bh[r]);
+      const I8 cand = was & (d > zero);
+      const I8 keep = cand & (h > vlo) & (h <= vhi);
+      for (int k = 0; k < kGroup; ++k)
+        vertices[i + k] = {x[k], y[k], h[k], d[k]};  // also for pixels off the mask (never read there)
+      bytes_from_lanes(keep, mask + i);
+      if (walls && (v & 1) == 0) {  // wall-top samples on every 2nd row and column go to the histograms
+        for (int k = 0; k < kGroup; k += 2) {
+          if (!cand[k] || h[k] < w_lo || h[k] > w_hi) continue;
+          float fx, fy, sd[kBorders];
+          robot_to_field(*pose, x[k], y[k], cos_h, sin_h, fx, fy);
+          border_distances(fx, fy, length, width, sd);
+          hist.add(sd);
+        }
+      }
     }
-    const bool keep = cand && q.h_mm > h_lo && q.h_mm <= h_hi;
-    mask[i] = keep;
-    vertices[i] = q;  // also for pixels off the mask (never read there): no branch
-  });
+  }
   if (walls) hist.estimate(cfg.wall_min_points, st.walls);
 
   // with a face found, points must stay clear of it (by mm or raw steps); otherwise the margin applies
@@ -194,51 +234,94 @@ FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, cons
                                   st.walls[2].found ? -1e9f : fy_lo, st.walls[3].found ? -1e9f : -fy_hi};
   const bool boxes = !cfg.static_map.empty() || !cfg.self_mask.empty();
   std::uint32_t wall_masked = 0, kept = 0, in_height = 0;
-  for_each_group(mask, [&](int i) {
-    const bool cand = mask[i] != 0;
-    const Vertex& q = vertices[i];
-    bool keep = cand, wall = false;
-    if (pose) {
-      float fx, fy, sb[kBorders];
-      robot_to_field(*pose, q.x_mm, q.y_mm, cos_h, sin_h, fx, fy);
-      border_distances(fx, fy, length, width, sb);
-      const float clear = std::max(clear_mm, q.depth_mm * q.depth_mm * clear_per_mm2);
-      // a border whose face was found replaces the margin on that side (lim_lo is then -inf)
-      const float signed_f[kBorders] = {fx, -fx, fy, -fy};
-      bool outside = false;
-      for (int k = 0; k < kBorders; ++k) {
-        wall |= sb[k] < face[k] + clear;
-        outside |= signed_f[k] < lim_lo[k];
+  if (!boxes) {  // eight pixels at a time, the same tests as below in the same order of operations
+    const V8 zero = {};
+    const V8 px = zero + (pose ? pose->x_mm : 0.0f), py = zero + (pose ? pose->y_mm : 0.0f),
+             vc = zero + cos_h, vs = zero + sin_h, vlen = zero + length, vwid = zero + width,
+             vclear = zero + clear_mm, vcpm = zero + clear_per_mm2, vrange = zero + range,
+             vhalf = zero + half_w;
+    const I8 any = zero < (any_wall ? zero + 1.0f : zero);
+    for (int i = 0; i < kPixels; i += kGroup) {
+      std::uint64_t word;
+      std::memcpy(&word, mask + i, kGroup);
+      if (!word) continue;
+      V8 x, y, d;
+      I8 cand;
+      lanes_from_bytes(mask + i, cand);
+      for (int k = 0; k < kGroup; ++k) {
+        const Vertex& q = vertices[i + k];
+        x[k] = q.x_mm;
+        y[k] = q.y_mm;
+        d[k] = q.depth_mm;
       }
-      wall &= any_wall & cand;
-      keep = cand & !wall & !outside;
+      I8 keep, wall = cand & 0;
+      if (pose) {
+        const V8 fx = px + vc * x - vs * y, fy = py + vs * x + vc * y;  // robot_to_field
+        const V8 t = d * d * vcpm;
+        const V8 clear = vclear < t ? t : vclear;  // std::max(clear_mm, t)
+        wall = (fx < (zero + face[0]) + clear) | ((vlen - fx) < (zero + face[1]) + clear) |
+               (fy < (zero + face[2]) + clear) | ((vwid - fy) < (zero + face[3]) + clear);
+        const I8 outside = (fx < zero + lim_lo[0]) | (-fx < zero + lim_lo[1]) | (fy < zero + lim_lo[2]) |
+                           (-fy < zero + lim_lo[3]);
+        wall = wall & any & cand;
+        keep = cand & ~wall & ~outside;
+      } else {
+        keep = cand & (x > zero) & (x <= vrange) & (y <= vhalf) & (y >= -vhalf);
+      }
+      in_height += static_cast<std::uint32_t>(__builtin_popcountll(word));  // the bytes are 0 or 1
+      const B8 wb = __builtin_convertvector(wall & 1, B8);
+      std::uint64_t ww;
+      std::memcpy(&ww, &wb, sizeof ww);
+      wall_masked += static_cast<std::uint32_t>(__builtin_popcountll(ww));
+      kept += static_cast<std::uint32_t>(__builtin_popcountll(bytes_from_lanes(keep, mask + i)));
+    }
+  } else {
+    for_each_group(mask, [&](int i) {
+      const bool cand = mask[i] != 0;
+      const Vertex& q = vertices[i];
+      bool keep = cand, wall = false;
+      if (pose) {
+        float fx, fy, sb[kBorders];
+        robot_to_field(*pose, q.x_mm, q.y_mm, cos_h, sin_h, fx, fy);
+        border_distances(fx, fy, length, width, sb);
+        const float clear = std::max(clear_mm, q.depth_mm * q.depth_mm * clear_per_mm2);
+        // a border whose face was found replaces the margin on that side (lim_lo is then -inf)
+        const float signed_f[kBorders] = {fx, -fx, fy, -fy};
+        bool outside = false;
+        for (int k = 0; k < kBorders; ++k) {
+          wall |= sb[k] < face[k] + clear;
+          outside |= signed_f[k] < lim_lo[k];
+        }
+        wall &= any_wall & cand;
+        keep = cand & !wall & !outside;
+        if (keep && boxes) {
+          for (const Box3& bx : cfg.static_map) {
+            if (fx >= bx.x_min - inflate && fx <= bx.x_max + inflate && fy >= bx.y_min - inflate &&
+                fy <= bx.y_max + inflate && q.h_mm >= bx.z_min && q.h_mm <= bx.z_max) {
+              ++st.static_masked;
+              keep = false;
+              break;
+            }
+          }
+        }
+      } else {
+        keep = cand & (q.x_mm > 0.0f) & (q.x_mm <= range) & (std::fabs(q.y_mm) <= half_w);
+      }
       if (keep && boxes) {
-        for (const Box3& bx : cfg.static_map) {
-          if (fx >= bx.x_min - inflate && fx <= bx.x_max + inflate && fy >= bx.y_min - inflate &&
-              fy <= bx.y_max + inflate && q.h_mm >= bx.z_min && q.h_mm <= bx.z_max) {
-            ++st.static_masked;
+        for (const Box3& bx : cfg.self_mask) {
+          if (bx.contains(q.x_mm, q.y_mm, q.h_mm)) {
+            ++st.self_masked;
             keep = false;
             break;
           }
         }
       }
-    } else {
-      keep = cand & (q.x_mm > 0.0f) & (q.x_mm <= range) & (std::fabs(q.y_mm) <= half_w);
-    }
-    if (keep && boxes) {
-      for (const Box3& bx : cfg.self_mask) {
-        if (bx.contains(q.x_mm, q.y_mm, q.h_mm)) {
-          ++st.self_masked;
-          keep = false;
-          break;
-        }
-      }
-    }
-    in_height += cand;
-    wall_masked += wall;
-    kept += keep;
-    mask[i] = keep;
-  });
+      in_height += cand;
+      wall_masked += wall;
+      kept += keep;
+      mask[i] = keep;
+    });
+  }
   st.in_height = in_height;
   st.wall_masked = wall_masked;
   st.kept = kept;
