@@ -15,6 +15,8 @@ set(KP_MARCH "" CACHE STRING "Target CPU for -march (empty: the compiler's defau
 # The same float expression gives the same bits wherever it is inlined (no fused multiply-add contraction):
 # the fast paths and the reference implementation agree at every threshold, and x86 and ARM builds alike.
 add_compile_options(-ffp-contract=off)
+# Nothing reads errno after a math call: without it sqrt is one instruction and vectorises (same results).
+add_compile_options(-fno-math-errno)
 if(KP_MARCH)
   add_compile_options(-march=${KP_MARCH})
 endif()

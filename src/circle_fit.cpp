@@ -78,6 +78,56 @@ CircleFit fit_circle_geometric(std::span<const Point2f> pts, const CircleFit& in
   return f;
 }
 
+namespace {
+
+// GCC vector extensions: 8 floats (see field_filter.cpp).
+typedef float V8 __attribute__((vector_size(32)));
+
+// Gauss-Newton normal equations of the known-radius fit at centre (cx, cy), 8 points at a time in float
+// relative to the centre (dx, dy stay within a few hundred mm, so float keeps them to a micrometre).
+struct KnownRadiusSums {
+  double xx = 0, xy = 0, yy = 0, ex = 0, ey = 0;
+};
+
+KnownRadiusSums known_radius_sums(std::span<const Point2f> pts, double cx, double cy, double radius) {
+  const V8 zero = {};
+  const V8 vcx = zero + static_cast<float>(cx), vcy = zero + static_cast<float>(cy),
+           vr = zero + static_cast<float>(radius), tiny = zero + 1e-9f, one = zero + 1.0f;
+  V8 sxx = zero, sxy = zero, syy = zero, sex = zero, sey = zero;
+  const std::size_t n = pts.size();
+  for (std::size_t i = 0; i < n; i += 8) {
+    V8 px = zero, py = zero, valid = zero;
+    for (std::size_t k = 0; k < 8 && i + k < n; ++k) {
+      px[k] = pts[i + k].x;
+      py[k] = pts[i + k].y;
+      valid[k] = 1.0f;
+    }
+    const V8 dx = px - vcx, dy = py - vcy;
+    V8 dist;
+    const V8 d2 = dx * dx + dy * dy;
+    for (int k = 0; k < 8; ++k) dist[k] = std::sqrt(d2[k]);  // (vectorised by the compiler: sqrtps)
+    const V8 w = dist < tiny ? zero : valid;                 // a point at the centre has no direction
+    const V8 inv = w / (dist < tiny ? one : dist);
+    const V8 ux = dx * inv, uy = dy * inv, e = (dist - vr) * w;
+    sxx += ux * ux;
+    sxy += ux * uy;
+    syy += uy * uy;
+    sex -= ux * e;
+    sey -= uy * e;
+  }
+  KnownRadiusSums out;
+  for (int k = 0; k < 8; ++k) {
+    out.xx += sxx[k];
+    out.xy += sxy[k];
+    out.yy += syy[k];
+    out.ex += sex[k];
+    out.ey += sey[k];
+  }
+  return out;
+}
+
+}  // namespace
+
 CircleFit fit_circle_known_radius(std::span<const Point2f> pts, double radius, double cx0, double cy0,
                                   int iterations) {
   CircleFit f;
@@ -86,17 +136,10 @@ CircleFit fit_circle_known_radius(std::span<const Point2f> pts, double radius, d
   f.r = radius;
   if (pts.size() < 2) return f;
   for (int it = 0; it < iterations; ++it) {
-    Eigen::Matrix2d jtj = Eigen::Matrix2d::Zero();
-    Eigen::Vector2d jte = Eigen::Vector2d::Zero();
-    for (const Point2f& p : pts) {
-      const double dx = p.x - f.cx, dy = p.y - f.cy;
-      const double dist = std::sqrt(dx * dx + dy * dy);
-      if (dist < 1e-9) continue;
-      const Eigen::Vector2d j(-dx / dist, -dy / dist);
-      jtj.noalias() += j * j.transpose();
-      jte.noalias() += j * (dist - radius);
-    }
-    jtj.diagonal().array() += 1e-6;
+    const KnownRadiusSums s = known_radius_sums(pts, f.cx, f.cy, radius);
+    Eigen::Matrix2d jtj;
+    jtj << s.xx + 1e-6, s.xy, s.xy, s.yy + 1e-6;
+    const Eigen::Vector2d jte(s.ex, s.ey);
     const Eigen::Vector2d step = jtj.ldlt().solve(-jte);
     if (!step.allFinite()) return f;
     f.cx += step(0);

@@ -3,6 +3,7 @@
 #include "kp/labeling.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstring>
 
@@ -47,6 +48,27 @@ Labeler::Labeler(const LabelConfig& cfg, double depth_scale_cm)
   merged_.reserve(maxc);
 }
 
+namespace {
+
+// The first nonzero mask byte at or after column u of a row (kWidth if none): 8 bytes per load, the byte
+// found by counting trailing zero bits (little-endian: byte k of the word is column base + k).
+inline int next_set(const std::uint8_t* m, int u) {
+  static_assert(std::endian::native == std::endian::little && kWidth % 8 == 0);
+  int base = u & ~7;
+  if (base >= kWidth) return kWidth;
+  std::uint64_t w;
+  std::memcpy(&w, m + base, 8);
+  w &= ~std::uint64_t{0} << (8 * (u - base));
+  while (!w) {
+    base += 8;
+    if (base >= kWidth) return kWidth;
+    std::memcpy(&w, m + base, 8);
+  }
+  return base + std::countr_zero(w) / 8;
+}
+
+}  // namespace
+
 std::uint32_t Labeler::find(std::uint32_t i) {
   while (parent_[i] != i) {
     parent_[i] = parent_[parent_[i]];  // path halving
@@ -79,11 +101,7 @@ void Labeler::label(const std::uint8_t* mask, const Vertex* vertices) {
     const Vertex* p = vertices + v * kWidth;
     int u = 0;
     for (;;) {
-      while (u < kWidth && !m[u]) {  // empty stretches 8 bytes at a time
-        std::uint64_t w = 1;
-        if ((u & 7) == 0 && u + 8 <= kWidth) std::memcpy(&w, m + u, 8);
-        u += w ? 1 : 8;
-      }
+      u = next_set(m, u);
       if (u >= kWidth) break;
       const int begin = u++;
       while (u < kWidth && m[u] && close(p[u - 1], p[u])) ++u;
