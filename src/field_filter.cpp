@@ -4,6 +4,8 @@
 
 #include <Eigen/Core>
 #include <algorithm>
+#include <array>
+#include <bit>
 #include <cmath>
 #include <cstring>
 
@@ -26,10 +28,16 @@ inline void lanes_from_bytes(const std::uint8_t* m, I8& out) {
   std::memcpy(&b, m, sizeof b);
   out = __builtin_convertvector(b != 0, I8);
 }
-inline std::uint64_t bytes_from_lanes(const I8& lanes, std::uint8_t* m) {
-  const B8 b = __builtin_convertvector(lanes & 1, B8);
+typedef std::uint8_t B32 __attribute__((vector_size(32)));
+inline std::uint64_t word_from_lanes(const I8& lanes) {  // the low byte of each lane (a byte shuffle)
+  const B32 bytes = reinterpret_cast<B32>(lanes & 1);
+  const B8 b = __builtin_shufflevector(bytes, bytes, 0, 4, 8, 12, 16, 20, 24, 28);
   std::uint64_t w;
   std::memcpy(&w, &b, sizeof w);
+  return w;
+}
+inline std::uint64_t bytes_from_lanes(const I8& lanes, std::uint8_t* m) {
+  const std::uint64_t w = word_from_lanes(lanes);
   std::memcpy(m, &w, sizeof w);
   return w;
 }
@@ -85,33 +93,36 @@ struct WallHistograms {
 // pass 2 keeps. Returns the pixels with a valid raw value.
 constexpr float kSlack = 1.0f;  // mm
 
-std::uint32_t candidates(const std::uint16_t* raw, const DepthModel& model, const PixelGeometry& g, float lo,
-                         float hi, std::uint8_t* mask) {
-  const DeviceConstants& dc = model.constants();
-  const auto scale = static_cast<float>(10.0 * dc.depth_scale_cm);  // D (mm) = scale / t
-  const float lo_t = lo - kSlack - g.h0, hi_t = hi + kSlack - g.h0;
-  const auto off = static_cast<float>(dc.depth_offset_raw);
-  const std::uint16_t rmin = model.raw_valid_min(), rmax = model.raw_valid_max();
-  const float sa = scale * g.ah;
-  const float* __restrict xu = g.xu;  // locals: mask bytes could otherwise alias g's members
-  std::uint32_t valid = 0;
-  for (int v = 0; v < kHeight; ++v) {
-    const float sb = scale * g.bh[static_cast<std::size_t>(v)];
-    const std::uint16_t* __restrict r = raw + v * kWidth;
-    std::uint8_t* __restrict m = mask + v * kWidth;
-    std::uint32_t row_valid = 0;
+// The constants of pass 1 (below), made once per frame.
+struct CandidateTest {
+  float scale, lo_t, hi_t, off, sa;
+  std::uint16_t rmin, rmax;
+  CandidateTest(const DepthModel& model, const PixelGeometry& g, float lo, float hi) {
+    const DeviceConstants& dc = model.constants();
+    scale = static_cast<float>(10.0 * dc.depth_scale_cm);  // D (mm) = scale / t
+    lo_t = lo - kSlack - g.h0;
+    hi_t = hi + kSlack - g.h0;
+    off = static_cast<float>(dc.depth_offset_raw);
+    rmin = model.raw_valid_min();
+    rmax = model.raw_valid_max();
+    sa = scale * g.ah;
+  }
+  // One row: mask bytes 0 / 1; returns the row's pixels with a valid raw value.
+  std::uint32_t row(const std::uint16_t* __restrict r, const float* __restrict xu, float bh,
+                    std::uint8_t* __restrict m) const {
+    const float sb = scale * bh;
+    std::uint32_t valid = 0;
     for (int u = 0; u < kWidth; ++u) {
       const std::uint16_t q = r[u];
       const float t = off - static_cast<float>(q);
       const float sk = sa * xu[u] + sb;
       const bool ok = (q >= rmin) & (q <= rmax);
       m[u] = static_cast<std::uint8_t>(ok & (lo_t * t < sk) & (sk <= hi_t * t));
-      row_valid += ok;
+      valid += ok;
     }
-    valid += row_valid;
+    return valid;
   }
-  return valid;
-}
+};
 
 constexpr int kGroup = 8;  // pixels tested together: a group without a candidate costs one load
 
@@ -124,6 +135,19 @@ inline void for_each_group(const std::uint8_t* mask, F&& f) {
     std::memcpy(&w, mask + i, kGroup);
     if (!w) continue;
     for (int k = 0; k < kGroup; ++k) f(i + k);
+  }
+}
+
+// Calls f(i) for the first pixel index of every group of kGroup pixels marked in busy (row by row, in order).
+template <class Busy, class F>
+inline void for_each_busy_group(const Busy& busy, F&& f) {
+  for (int v = 0; v < kHeight; ++v) {
+    for (std::size_t w = 0; w < busy[static_cast<std::size_t>(v)].size(); ++w) {
+      for (std::uint64_t bits = busy[static_cast<std::size_t>(v)][w]; bits; bits &= bits - 1) {
+        const int gi = static_cast<int>(w * 64) + std::countr_zero(bits);
+        f(v * kWidth + gi * kGroup);
+      }
+    }
   }
 }
 
@@ -172,48 +196,65 @@ FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, cons
   const float w_lo = static_cast<float>(cfg.wall_height_mm) - 15.0f;
   const float w_hi = static_cast<float>(cfg.wall_height_mm) + 10.0f;
 
-  // 1. Candidates from raw values alone (the wall-top band is included when faces are searched).
+  // 1. Candidates from raw values alone (the wall-top band is included when faces are searched), row by row,
+  // and right away (while the row is in the cache) 2. the exact vertices of the candidates and the height
+  // test (paper: y > 0 and y <= 35 cm); wall-top samples on every 2nd row and column go to the face
+  // histograms. Which groups of 8 still hold a mask pixel is kept per row for pass 3 (80 bits).
   const PixelGeometry g(model, rays, floor);
-  st.valid_depth = candidates(raw, model, g, walls ? std::min(h_lo, w_lo) : h_lo,
-                              walls ? std::max(h_hi, w_hi) : h_hi, mask);
-
-  // 2. Exact vertices of the candidates and the height test (paper: y > 0 and y <= 35 cm); wall-top samples
-  // on every 2nd row and column go to the face histograms.
+  const CandidateTest cand_test(model, g, walls ? std::min(h_lo, w_lo) : h_lo,
+                                walls ? std::max(h_hi, w_hi) : h_hi);
   const float search = static_cast<float>(cfg.wall_search_mm);
   WallHistograms hist{search, std::min(kMaxWallBins, static_cast<int>(2.0f * search / kWallBin) + 1)};
+  constexpr int kGroupsPerRow = kWidth / kGroup;
+  static_assert(kGroupsPerRow % 4 == 0);
+  std::array<std::array<std::uint64_t, (kGroupsPerRow + 63) / 64>, kHeight> busy{};
   {
     const V8 zero = {};
     const V8 vox = zero + g.ox, voy = zero + g.oy, vh0 = zero + g.h0, vax = zero + g.ax, vay = zero + g.ay,
              vah = zero + g.ah, vlo = zero + h_lo, vhi = zero + h_hi;
-    for (int i = 0; i < kPixels; i += kGroup) {
-      std::uint64_t word;
-      std::memcpy(&word, mask + i, kGroup);
-      if (!word) continue;
-      const int v = i / kWidth, u0 = i - v * kWidth;  // a group never straddles two rows (640 = 80 x 8)
+    std::uint32_t valid = 0;
+    for (int v = 0; v < kHeight; ++v) {
       const auto r = static_cast<std::size_t>(v);
-      V8 d, c;
-      I8 was;
-      std::memcpy(&c, g.xu + u0, sizeof c);
-      lanes_from_bytes(mask + i, was);
-      for (int k = 0; k < kGroup; ++k) d[k] = model.depth_mm(raw[i + k]);
-      // PixelGeometry::vertex, eight at a time, in the same order of operations (the same floats)
-      const V8 x = vox + d * (c * vax + g.bx[r]), y = voy + d * (c * vay + g.by[r]),
-               h = vh0 + d * (c * vah + g.bh[r]);
-      const I8 cand = was & (d > zero);
-      const I8 keep = cand & (h > vlo) & (h <= vhi);
-      for (int k = 0; k < kGroup; ++k)
-        vertices[i + k] = {x[k], y[k], h[k], d[k]};  // also for pixels off the mask (never read there)
-      bytes_from_lanes(keep, mask + i);
-      if (walls && (v & 1) == 0) {  // wall-top samples on every 2nd row and column go to the histograms
-        for (int k = 0; k < kGroup; k += 2) {
-          if (!cand[k] || h[k] < w_lo || h[k] > w_hi) continue;
-          float fx, fy, sd[kBorders];
-          robot_to_field(*pose, x[k], y[k], cos_h, sin_h, fx, fy);
-          border_distances(fx, fy, length, width, sd);
-          hist.add(sd);
+      valid += cand_test.row(raw + v * kWidth, g.xu, g.bh[r], mask + v * kWidth);
+      for (int gi = 0; gi < kGroupsPerRow; ++gi) {
+        const int u0 = gi * kGroup, i = v * kWidth + u0;
+        if (gi % 4 == 0) {  // four empty groups (32 bytes) are skipped with one test
+          std::uint64_t w4[4];
+          std::memcpy(w4, mask + i, sizeof w4);
+          if (!(w4[0] | w4[1] | w4[2] | w4[3])) {
+            gi += 3;
+            continue;
+          }
+        }
+        std::uint64_t word;
+        std::memcpy(&word, mask + i, kGroup);
+        if (!word) continue;
+        V8 d, c;
+        I8 was;
+        std::memcpy(&c, g.xu + u0, sizeof c);
+        lanes_from_bytes(mask + i, was);
+        for (int k = 0; k < kGroup; ++k) d[k] = model.depth_mm(raw[i + k]);
+        // PixelGeometry::vertex, eight at a time, in the same order of operations (the same floats)
+        const V8 x = vox + d * (c * vax + g.bx[r]), y = voy + d * (c * vay + g.by[r]),
+                 h = vh0 + d * (c * vah + g.bh[r]);
+        const I8 cand = was & (d > zero);
+        const I8 keep = cand & (h > vlo) & (h <= vhi);
+        for (int k = 0; k < kGroup; ++k)
+          vertices[i + k] = {x[k], y[k], h[k], d[k]};  // also for pixels off the mask (never read there)
+        if (bytes_from_lanes(keep, mask + i))
+          busy[r][static_cast<std::size_t>(gi / 64)] |= std::uint64_t{1} << (gi % 64);
+        if (walls && (v & 1) == 0) {  // wall-top samples on every 2nd row and column go to the histograms
+          for (int k = 0; k < kGroup; k += 2) {
+            if (!cand[k] || h[k] < w_lo || h[k] > w_hi) continue;
+            float fx, fy, sd[kBorders];
+            robot_to_field(*pose, x[k], y[k], cos_h, sin_h, fx, fy);
+            border_distances(fx, fy, length, width, sd);
+            hist.add(sd);
+          }
         }
       }
     }
+    st.valid_depth = valid;
   }
   if (walls) hist.estimate(cfg.wall_min_points, st.walls);
 
@@ -241,10 +282,9 @@ FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, cons
              vclear = zero + clear_mm, vcpm = zero + clear_per_mm2, vrange = zero + range,
              vhalf = zero + half_w;
     const I8 any = zero < (any_wall ? zero + 1.0f : zero);
-    for (int i = 0; i < kPixels; i += kGroup) {
+    for_each_busy_group(busy, [&](int i) {
       std::uint64_t word;
       std::memcpy(&word, mask + i, kGroup);
-      if (!word) continue;
       V8 x, y, d;
       I8 cand;
       lanes_from_bytes(mask + i, cand);
@@ -269,12 +309,9 @@ FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, cons
         keep = cand & (x > zero) & (x <= vrange) & (y <= vhalf) & (y >= -vhalf);
       }
       in_height += static_cast<std::uint32_t>(__builtin_popcountll(word));  // the bytes are 0 or 1
-      const B8 wb = __builtin_convertvector(wall & 1, B8);
-      std::uint64_t ww;
-      std::memcpy(&ww, &wb, sizeof ww);
-      wall_masked += static_cast<std::uint32_t>(__builtin_popcountll(ww));
+      wall_masked += static_cast<std::uint32_t>(__builtin_popcountll(word_from_lanes(wall)));
       kept += static_cast<std::uint32_t>(__builtin_popcountll(bytes_from_lanes(keep, mask + i)));
-    }
+    });
   } else {
     for_each_group(mask, [&](int i) {
       const bool cand = mask[i] != 0;
