@@ -4,6 +4,8 @@
 #include <Eigen/Dense>
 #include <cmath>
 
+#include "kp/simd.hpp"
+
 namespace kp {
 
 double circle_rms(std::span<const Point2f> pts, double cx, double cy, double r) {
@@ -80,8 +82,7 @@ CircleFit fit_circle_geometric(std::span<const Point2f> pts, const CircleFit& in
 
 namespace {
 
-// GCC vector extensions: 8 floats (see field_filter.cpp).
-typedef float V8 __attribute__((vector_size(32)));
+using simd::V8;
 
 // Gauss-Newton normal equations of the known-radius fit at centre (cx, cy), 8 points at a time in float
 // relative to the centre (dx, dy stay within a few hundred mm, so float keeps them to a micrometre).

@@ -9,39 +9,20 @@
 #include <cmath>
 #include <cstring>
 
+#include "kp/simd.hpp"
+
 namespace kp {
 
 namespace {
 
 constexpr float kWallBin = 5.0f;  // histogram bin of the face search (mm)
-
-// GCC vector extensions: 8 floats / 8 lane masks (two NEON registers on the robot's board, one AVX register
-// here). Vector + scalar broadcasts the scalar; no function returns one (that would change the ABI without
-// AVX).
-typedef float V8 __attribute__((vector_size(32)));
-typedef std::int32_t I8 __attribute__((vector_size(32)));
-typedef std::uint8_t B8 __attribute__((vector_size(8)));  // eight mask bytes
-
-// Eight mask bytes (0 / 1) as lane masks (0 / -1), and back; a word's set bytes are counted with popcount.
-inline void lanes_from_bytes(const std::uint8_t* m, I8& out) {
-  B8 b;
-  std::memcpy(&b, m, sizeof b);
-  out = __builtin_convertvector(b != 0, I8);
-}
-typedef std::uint8_t B32 __attribute__((vector_size(32)));
-inline std::uint64_t word_from_lanes(const I8& lanes) {  // the low byte of each lane (a byte shuffle)
-  const B32 bytes = reinterpret_cast<B32>(lanes & 1);
-  const B8 b = __builtin_shufflevector(bytes, bytes, 0, 4, 8, 12, 16, 20, 24, 28);
-  std::uint64_t w;
-  std::memcpy(&w, &b, sizeof w);
-  return w;
-}
-inline std::uint64_t bytes_from_lanes(const I8& lanes, std::uint8_t* m) {
-  const std::uint64_t w = word_from_lanes(lanes);
-  std::memcpy(m, &w, sizeof w);
-  return w;
-}
 constexpr int kMaxWallBins = 128;
+
+using simd::bytes_from_lanes;
+using simd::I8;
+using simd::lanes_from_bytes;
+using simd::V8;
+using simd::word_from_lanes;
 
 // Inward distance of a field point from each border (mm).
 inline void border_distances(float fx, float fy, float length, float width, float s[kBorders]) {
@@ -285,15 +266,10 @@ FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, cons
     for_each_busy_group(busy, [&](int i) {
       std::uint64_t word;
       std::memcpy(&word, mask + i, kGroup);
-      V8 x, y, d;
+      V8 x, y, h, d;
       I8 cand;
       lanes_from_bytes(mask + i, cand);
-      for (int k = 0; k < kGroup; ++k) {
-        const Vertex& q = vertices[i + k];
-        x[k] = q.x_mm;
-        y[k] = q.y_mm;
-        d[k] = q.depth_mm;
-      }
+      simd::load_vertices(vertices + i, x, y, h, d);
       I8 keep, wall = cand & 0;
       if (pose) {
         const V8 fx = px + vc * x - vs * y, fy = py + vs * x + vc * y;  // robot_to_field

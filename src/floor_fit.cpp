@@ -7,6 +7,8 @@
 #include <cstring>
 #include <numbers>
 
+#include "kp/simd.hpp"
+
 namespace kp {
 
 namespace {
@@ -19,8 +21,7 @@ struct PlaneSums {
   double n = 0, sx = 0, sy = 0, sz = 0, sxx = 0, sxy = 0, syy = 0, sxz = 0, syz = 0;
 };
 
-// GCC vector extensions: 8 floats, two NEON registers on the robot's ARM board, one AVX register here.
-typedef float V8 __attribute__((vector_size(32)));
+using simd::V8;
 
 PlaneSums plane_sums(const float* __restrict xs, const float* __restrict ys, const float* __restrict zs,
                      std::size_t count, float a, float b, float c, float band) {

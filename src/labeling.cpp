@@ -7,6 +7,8 @@
 #include <cmath>
 #include <cstring>
 
+#include "kp/simd.hpp"
+
 namespace kp {
 
 void Cluster::merge(const Cluster& o) {
@@ -50,24 +52,89 @@ Labeler::Labeler(const LabelConfig& cfg, double depth_scale_cm)
 
 namespace {
 
-// The first nonzero mask byte at or after column u of a row (kWidth if none): 8 bytes per load, the byte
-// found by counting trailing zero bits (little-endian: byte k of the word is column base + k).
-inline int next_set(const std::uint8_t* m, int u) {
-  static_assert(std::endian::native == std::endian::little && kWidth % 8 == 0);
-  int base = u & ~7;
-  if (base >= kWidth) return kWidth;
-  std::uint64_t w;
-  std::memcpy(&w, m + base, 8);
-  w &= ~std::uint64_t{0} << (8 * (u - base));
-  while (!w) {
-    base += 8;
-    if (base >= kWidth) return kWidth;
-    std::memcpy(&w, m + base, 8);
+constexpr int kWords = kWidth / 64;  // a row as a bitset
+static_assert(kWidth % 64 == 0 && std::endian::native == std::endian::little);
+
+// Eight mask bytes 0 / 1 (little-endian word) to eight bits: byte k to bit k.
+inline std::uint64_t pack_bytes(std::uint64_t w) {
+  return (w * 0x0102040810204080ull) >> 56;
+}
+
+// The first column at or after pos whose bit in bits is clear (kWidth if none).
+inline int next_clear(const std::uint64_t* bits, int pos) {
+  if (pos >= kWidth) return kWidth;
+  int w = pos / 64;
+  std::uint64_t free = ~bits[w] & (~std::uint64_t{0} << (pos % 64));
+  while (!free) {
+    if (++w == kWords) return kWidth;
+    free = ~bits[w];
   }
-  return base + std::countr_zero(w) / 8;
+  return w * 64 + std::countr_zero(free);
 }
 
 }  // namespace
+
+std::uint64_t Labeler::links8(const Vertex* p) const {
+  using simd::V8;
+  V8 ax, ay, ah, ad, bx, by, bh, bd;
+  simd::load_vertices(p - 1, ax, ay, ah, ad);
+  simd::load_vertices(p, bx, by, bh, bd);
+  const V8 zero = {};
+  // close(), eight at a time in the same order of operations
+  const V8 d = ad > bd ? ad : bd;
+  const V8 t = d * d * tol_raw_per_mm2_;
+  const V8 tol = t < zero + tol_mm_ ? zero + tol_mm_ : t;
+  const V8 dx = ax - bx, dy = ay - by, dh = ah - bh;
+  const simd::I8 ok = (dx <= tol) & (dx >= -tol) & (dy <= tol) & (dy >= -tol) & (dh <= tol) & (dh >= -tol);
+  return pack_bytes(simd::word_from_lanes(ok));
+}
+
+void Labeler::encode_row(int v, const std::uint8_t* m, const Vertex* p) {
+  // bitsets of the row: mask pixels, and links (a mask pixel that joins its left neighbour)
+  std::uint64_t on[kWords], link[kWords];
+  for (int w = 0; w < kWords; ++w) {
+    std::uint64_t bits = 0, joined = 0;
+    std::uint64_t words[8];  // 64 mask bytes; most rows are mostly empty
+    std::memcpy(words, m + w * 64, sizeof words);
+    std::uint64_t any = 0;
+    for (const std::uint64_t x : words) any |= x;
+    on[w] = 0;
+    link[w] = 0;
+    if (!any) continue;
+    for (int g = 0; g < 8; ++g) {
+      const int u0 = w * 64 + g * 8;
+      const std::uint64_t word = words[g];
+      if (!word) continue;
+      bits |= pack_bytes(word) << (8 * g);
+      std::uint64_t l = 0;
+      if (u0 > 0) {
+        l = links8(p + u0);
+      } else {  // the row's first pixel has no left neighbour (and vertices[-1] does not exist)
+        for (int k = 1; k < 8; ++k) l |= static_cast<std::uint64_t>(close(p[k - 1], p[k])) << k;
+      }
+      joined |= l << (8 * g);
+    }
+    on[w] = bits;
+    link[w] = joined;
+  }
+  std::uint64_t carry = 0;  // the left neighbour's mask bit across word boundaries
+  for (int w = 0; w < kWords; ++w) {
+    const std::uint64_t left = (on[w] << 1) | carry;
+    carry = on[w] >> 63;
+    link[w] &= on[w] & left;
+  }
+  // a run starts at a mask pixel not linked to its left neighbour and goes on while pixels are linked
+  for (int w = 0; w < kWords; ++w) {
+    for (std::uint64_t starts = on[w] & ~link[w]; starts; starts &= starts - 1) {
+      const int begin = w * 64 + std::countr_zero(starts);
+      const int end = next_clear(link, begin + 1);
+      const auto idx = static_cast<std::uint32_t>(runs_.size());
+      runs_.push_back({static_cast<std::uint16_t>(v), static_cast<std::uint16_t>(begin),
+                       static_cast<std::uint16_t>(end), idx});
+      parent_[idx] = idx;
+    }
+  }
+}
 
 std::uint32_t Labeler::find(std::uint32_t i) {
   while (parent_[i] != i) {
@@ -97,19 +164,7 @@ void Labeler::label(const std::uint8_t* mask, const Vertex* vertices) {
   // Run-length encoding; a run also ends where two horizontal neighbours fail the 3D test.
   for (int v = 0; v < kHeight; ++v) {
     row_start_[static_cast<std::size_t>(v)] = static_cast<std::uint32_t>(runs_.size());
-    const std::uint8_t* m = mask + v * kWidth;
-    const Vertex* p = vertices + v * kWidth;
-    int u = 0;
-    for (;;) {
-      u = next_set(m, u);
-      if (u >= kWidth) break;
-      const int begin = u++;
-      while (u < kWidth && m[u] && close(p[u - 1], p[u])) ++u;
-      const auto idx = static_cast<std::uint32_t>(runs_.size());
-      runs_.push_back({static_cast<std::uint16_t>(v), static_cast<std::uint16_t>(begin),
-                       static_cast<std::uint16_t>(u), idx});
-      parent_[idx] = idx;
-    }
+    encode_row(v, mask + v * kWidth, vertices + v * kWidth);
   }
   row_start_[kHeight] = static_cast<std::uint32_t>(runs_.size());
 

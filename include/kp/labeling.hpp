@@ -122,6 +122,10 @@ class Labeler {
   }
 
  private:
+  /// Bit k: close(p[k - 1], p[k]) for the eight pixels from p (p[-1] must be readable).
+  std::uint64_t links8(const Vertex* p) const;
+  /// One row's runs (mask bits and links as bitsets), appended to runs_.
+  void encode_row(int v, const std::uint8_t* m, const Vertex* p);
   std::uint32_t find(std::uint32_t i);
   void unite(std::uint32_t a, std::uint32_t b);
   void join_stacked_parts();
