@@ -11,6 +11,73 @@
 
 namespace kp {
 
+void Cluster::add_run(const Vertex* p, int n) {
+  using simd::I8;
+  using simd::V8;
+  int k = 0;
+  if (n >= 32) {  // (folding the lanes back costs about as much as ten pixels one by one)
+    const V8 zero = {}, one = zero + 1.0f, big = zero + 1e9f, upper = zero + kUpperHeightMm;
+    V8 sx = zero, sy = zero, lo_h = big, hi_h = -big, lo_x = big, hi_x = -big, lo_y = big, hi_y = -big;
+    V8 best = zero + 1e18f, ulx = big, uhx = -big, uly = big, uhy = -big, ult = big, uht = -big;
+    for (; k + 8 <= n; k += 8) {
+      V8 x, y, h, d;
+      simd::load_vertices(p + k, x, y, h, d);
+      sx += x;
+      sy += y;
+      lo_h = h < lo_h ? h : lo_h;
+      hi_h = h > hi_h ? h : hi_h;
+      lo_x = x < lo_x ? x : lo_x;
+      hi_x = x > hi_x ? x : hi_x;
+      lo_y = y < lo_y ? y : lo_y;
+      hi_y = y > hi_y ? y : hi_y;
+      const V8 d2 = x * x + y * y;
+      best = d2 < best ? d2 : best;
+      const I8 up = h > upper;
+      ulx = up & (x < ulx) ? x : ulx;
+      uhx = up & (x > uhx) ? x : uhx;
+      uly = up & (y < uly) ? y : uly;
+      uhy = up & (y > uhy) ? y : uhy;
+      const I8 ahead = up & (x > one);
+      const V8 t = y / (ahead ? x : one);
+      ult = ahead & (t < ult) ? t : ult;
+      uht = ahead & (t > uht) ? t : uht;
+    }
+    double run_x = 0.0, run_y = 0.0;
+    float nearest = 1e18f;
+    for (int j = 0; j < 8; ++j) {
+      run_x += sx[j];
+      run_y += sy[j];
+      min_h_mm = std::min(min_h_mm, lo_h[j]);
+      max_h_mm = std::max(max_h_mm, hi_h[j]);
+      min_x_mm = std::min(min_x_mm, lo_x[j]);
+      max_x_mm = std::max(max_x_mm, hi_x[j]);
+      min_y_mm = std::min(min_y_mm, lo_y[j]);
+      max_y_mm = std::max(max_y_mm, hi_y[j]);
+      nearest = std::min(nearest, best[j]);
+      up_min_x_mm = std::min(up_min_x_mm, ulx[j]);
+      up_max_x_mm = std::max(up_max_x_mm, uhx[j]);
+      up_min_y_mm = std::min(up_min_y_mm, uly[j]);
+      up_max_y_mm = std::max(up_max_y_mm, uhy[j]);
+      up_min_t = std::min(up_min_t, ult[j]);
+      up_max_t = std::max(up_max_t, uht[j]);
+    }
+    pixels += static_cast<std::uint32_t>(k);
+    sum_x_mm += run_x;
+    sum_y_mm += run_y;
+    if (nearest < nearest_d2) {  // the first vertex at that distance, as add() would have kept it
+      for (int j = 0; j < k; ++j) {
+        if (p[j].x_mm * p[j].x_mm + p[j].y_mm * p[j].y_mm == nearest) {
+          nearest_d2 = nearest;
+          nearest_x_mm = p[j].x_mm;
+          nearest_y_mm = p[j].y_mm;
+          break;
+        }
+      }
+    }
+  }
+  for (; k < n; ++k) add(p[k]);  // the tail (and short runs) one by one
+}
+
 void Cluster::merge(const Cluster& o) {
   pixels += o.pixels;
   sum_x_mm += o.sum_x_mm;
@@ -217,7 +284,7 @@ void Labeler::label(const std::uint8_t* mask, const Vertex* vertices) {
     // a local accumulator per run: the cluster in memory is written once per run, not per pixel
     const Vertex* p = vertices + runs_[r].row * kWidth;
     Cluster acc;
-    for (int u = runs_[r].begin; u < runs_[r].end; ++u) acc.add(p[u]);
+    acc.add_run(p + runs_[r].begin, runs_[r].end - runs_[r].begin);
     clusters_[c].merge(acc);
   }
   join_stacked_parts();
