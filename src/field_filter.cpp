@@ -220,8 +220,7 @@ FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, cons
                  h = vh0 + d * (c * vah + g.bh[r]);
         const I8 cand = was & (d > zero);
         const I8 keep = cand & (h > vlo) & (h <= vhi);
-        for (int k = 0; k < kGroup; ++k)
-          vertices[i + k] = {x[k], y[k], h[k], d[k]};  // also for pixels off the mask (never read there)
+        simd::store_vertices(x, y, h, d, vertices + i);  // also for pixels off the mask (never read there)
         if (bytes_from_lanes(keep, mask + i))
           busy[r][static_cast<std::size_t>(gi / 64)] |= std::uint64_t{1} << (gi % 64);
         if (walls && (v & 1) == 0) {  // wall-top samples on every 2nd row and column go to the histograms
