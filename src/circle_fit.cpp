@@ -3,6 +3,7 @@
 
 #include <Eigen/Dense>
 #include <cmath>
+#include <cstring>
 
 #include "kp/simd.hpp"
 
@@ -96,12 +97,22 @@ KnownRadiusSums known_radius_sums(std::span<const Point2f> pts, double cx, doubl
            vr = zero + static_cast<float>(radius), tiny = zero + 1e-9f, one = zero + 1.0f;
   V8 sxx = zero, sxy = zero, syy = zero, sex = zero, sey = zero;
   const std::size_t n = pts.size();
+  static_assert(sizeof(Point2f) == 8);
   for (std::size_t i = 0; i < n; i += 8) {
-    V8 px = zero, py = zero, valid = zero;
-    for (std::size_t k = 0; k < 8 && i + k < n; ++k) {
-      px[k] = pts[i + k].x;
-      py[k] = pts[i + k].y;
-      valid[k] = 1.0f;
+    V8 px = zero, py = zero, valid = zero + 1.0f;
+    if (i + 8 <= n) {  // eight points: two loads and a de-interleave
+      V8 a, b;
+      std::memcpy(&a, pts.data() + i, sizeof a);
+      std::memcpy(&b, pts.data() + i + 4, sizeof b);
+      px = __builtin_shufflevector(a, b, 0, 2, 4, 6, 8, 10, 12, 14);
+      py = __builtin_shufflevector(a, b, 1, 3, 5, 7, 9, 11, 13, 15);
+    } else {
+      valid = zero;
+      for (std::size_t k = 0; i + k < n; ++k) {
+        px[k] = pts[i + k].x;
+        py[k] = pts[i + k].y;
+        valid[k] = 1.0f;
+      }
     }
     const V8 dx = px - vcx, dy = py - vcy;
     V8 dist;

@@ -19,7 +19,8 @@ void Cluster::add_run(const Vertex* p, int n) {
     const V8 zero = {}, one = zero + 1.0f, big = zero + 1e9f, upper = zero + kUpperHeightMm;
     V8 sx = zero, sy = zero, lo_h = big, hi_h = -big, lo_x = big, hi_x = -big, lo_y = big, hi_y = -big;
     V8 best = zero + 1e18f, ulx = big, uhx = -big, uly = big, uhy = -big, ult = big, uht = -big;
-    for (; k + 8 <= n; k += 8) {
+    I8 best_at = {}, at = {0, 1, 2, 3, 4, 5, 6, 7};  // per lane: the first pixel at the best distance
+    for (; k + 8 <= n; k += 8, at += 8) {
       V8 x, y, h, d;
       simd::load_vertices(p + k, x, y, h, d);
       sx += x;
@@ -31,7 +32,9 @@ void Cluster::add_run(const Vertex* p, int n) {
       lo_y = y < lo_y ? y : lo_y;
       hi_y = y > hi_y ? y : hi_y;
       const V8 d2 = x * x + y * y;
-      best = d2 < best ? d2 : best;
+      const I8 better = d2 < best;
+      best = better ? d2 : best;
+      best_at = better ? at : best_at;
       const I8 up = h > upper;
       ulx = up & (x < ulx) ? x : ulx;
       uhx = up & (x > uhx) ? x : uhx;
@@ -44,7 +47,12 @@ void Cluster::add_run(const Vertex* p, int n) {
     }
     double run_x = 0.0, run_y = 0.0;
     float nearest = 1e18f;
+    int nearest_at = 0;
     for (int j = 0; j < 8; ++j) {
+      if (best[j] < nearest || (best[j] == nearest && best_at[j] < nearest_at)) {
+        nearest = best[j];
+        nearest_at = best_at[j];
+      }
       run_x += sx[j];
       run_y += sy[j];
       min_h_mm = std::min(min_h_mm, lo_h[j]);
@@ -53,7 +61,6 @@ void Cluster::add_run(const Vertex* p, int n) {
       max_x_mm = std::max(max_x_mm, hi_x[j]);
       min_y_mm = std::min(min_y_mm, lo_y[j]);
       max_y_mm = std::max(max_y_mm, hi_y[j]);
-      nearest = std::min(nearest, best[j]);
       up_min_x_mm = std::min(up_min_x_mm, ulx[j]);
       up_max_x_mm = std::max(up_max_x_mm, uhx[j]);
       up_min_y_mm = std::min(up_min_y_mm, uly[j]);
@@ -65,14 +72,9 @@ void Cluster::add_run(const Vertex* p, int n) {
     sum_x_mm += run_x;
     sum_y_mm += run_y;
     if (nearest < nearest_d2) {  // the first vertex at that distance, as add() would have kept it
-      for (int j = 0; j < k; ++j) {
-        if (p[j].x_mm * p[j].x_mm + p[j].y_mm * p[j].y_mm == nearest) {
-          nearest_d2 = nearest;
-          nearest_x_mm = p[j].x_mm;
-          nearest_y_mm = p[j].y_mm;
-          break;
-        }
-      }
+      nearest_d2 = nearest;
+      nearest_x_mm = p[nearest_at].x_mm;
+      nearest_y_mm = p[nearest_at].y_mm;
     }
   }
   for (; k < n; ++k) add(p[k]);  // the tail (and short runs) one by one

@@ -63,6 +63,10 @@ TEST(ReferenceEquivalence, FastPathsMatchTheStraightforwardImplementation) {
       EXPECT_EQ(a.min_x_mm, b.min_x_mm);
       EXPECT_EQ(a.max_y_mm, b.max_y_mm);
       EXPECT_EQ(a.upper_extent_mm(), b.upper_extent_mm());
+      EXPECT_EQ(a.nearest_x_mm, b.nearest_x_mm);  // the first vertex nearest to the robot, exactly
+      EXPECT_EQ(a.nearest_y_mm, b.nearest_y_mm);
+      EXPECT_EQ(a.up_min_t, b.up_min_t);
+      EXPECT_EQ(a.up_max_t, b.up_max_t);
       EXPECT_NEAR(a.mean_x(), b.mean_x(), 0.01);
       EXPECT_NEAR(a.mean_y(), b.mean_y(), 0.01);
     }
