@@ -2,10 +2,12 @@
 #include "kp/classifier.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <numbers>
 
 #include "kp/field_filter.hpp"
+#include "kp/simd.hpp"
 
 namespace kp {
 
@@ -71,7 +73,21 @@ std::size_t Classifier::classify(std::span<const Run> runs, std::span<const Clus
   for (const Run& run : runs) {
     if (run.label >= nc || clusters[run.label].pixels < min_px) continue;
     const Vertex* p = vertices + run.row * kWidth;
-    for (int u = run.begin; u < run.end; ++u) {
+    int u = run.begin;
+    for (; u + 8 <= run.end; u += 8) {  // eight heights at a time; most of a cluster is above the slice
+      simd::V8 x, y, h, d;
+      simd::load_vertices(p + u, x, y, h, d);
+      const simd::V8 zero = {};
+      std::uint64_t in = simd::word_from_lanes((h >= zero + s_lo) & (h <= zero + s_hi));
+      for (; in; in &= in - 1) {
+        const int k = std::countr_zero(in) / 8;
+        slice_[ns] = {x[k], y[k]};
+        slice_cluster_[ns] = run.label;
+        ++offset_[run.label + 2];
+        ++ns;
+      }
+    }
+    for (; u < run.end; ++u) {
       if (p[u].h_mm >= s_lo && p[u].h_mm <= s_hi) {
         slice_[ns] = {p[u].x_mm, p[u].y_mm};
         slice_cluster_[ns] = run.label;

@@ -15,7 +15,7 @@ void Cluster::add_run(const Vertex* p, int n) {
   using simd::I8;
   using simd::V8;
   int k = 0;
-  if (n >= 32) {  // (folding the lanes back costs about as much as ten pixels one by one)
+  if (n >= 16) {  // (folding the lanes back costs about as much as ten pixels one by one)
     const V8 zero = {}, one = zero + 1.0f, big = zero + 1e9f, upper = zero + kUpperHeightMm;
     V8 sx = zero, sy = zero, lo_h = big, hi_h = -big, lo_x = big, hi_x = -big, lo_y = big, hi_y = -big;
     V8 best = zero + 1e18f, ulx = big, uhx = -big, uly = big, uhy = -big, ult = big, uht = -big;
