@@ -338,7 +338,7 @@ int run_calibrate(const CalibrateArgs& a) {
   }
   kp::Pose2D pose = truth.reported_pose;
   if (!a.pose.empty() && !kp::parse_pose_arg(a.pose, pose, err)) {
-    fmt::print(stderr, "kinect-perception: --pose: {}\n", err);
+    fmt::print(stderr, "kinect-perception: {}\n", err);
     return kExitArgs;
   }
   kp::DumpCalibration cal;
