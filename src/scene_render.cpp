@@ -244,9 +244,11 @@ void render_depth(const Scene& s, std::uint16_t* out, std::mt19937& rng, std::ve
       const float h = hit_box(b, o, d);
       if (h < t) t = h, id = b.truth;
     }
-    if (ids) (*ids)[static_cast<std::size_t>(i)] = id;
-    if (fx.shadows && t < kInf && occluded(s, projector, {o.x + t * d.x, o.y + t * d.y, o.z + t * d.z}))
+    if (fx.shadows && t < kInf && occluded(s, projector, {o.x + t * d.x, o.y + t * d.y, o.z + t * d.z})) {
       t = -1.0f;
+      id = -1;  // in the projector's shadow the sensor sees nothing
+    }
+    if (ids) (*ids)[static_cast<std::size_t>(i)] = id;
     depth[static_cast<std::size_t>(i)] = t;  // -1: in the projector's shadow
   }
 
@@ -306,8 +308,10 @@ void render_depth(const Scene& s, std::uint16_t* out, std::mt19937& rng, std::ve
 }
 
 void compute_visibility(Scene& s) {
-  Scene clean = s;  // geometry only
+  Scene clean = s;  // geometry, and the IR shadows if the scene has them (a shadowed part is not seen)
   clean.effects = SensorEffects{};
+  clean.effects.shadows = s.effects.shadows;
+  clean.effects.projector_offset_mm = s.effects.projector_offset_mm;
   clean.noise_sigma_raw = 0.0;
   std::vector<std::uint16_t> raw(kPixels);
   std::vector<int> ids;
@@ -316,6 +320,7 @@ void compute_visibility(Scene& s) {
   std::vector<int> seen(s.truth.size(), 0);
   for (int id : ids)
     if (id >= 0) ++seen[static_cast<std::size_t>(id)];
+  clean.effects.shadows = false;  // alone, an element does not shadow what the sensor sees of it
   for (std::size_t k = 0; k < s.truth.size(); ++k) {
     Scene alone = clean;
     alone.cylinders.clear();

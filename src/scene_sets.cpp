@@ -203,7 +203,6 @@ bool make_scene_set(const std::string& name, unsigned seed, int constellations, 
     } else {
       return false;
     }
-    compute_visibility(sc);
     const EffectLevels& L = levels;
     if (L.noise > 0.0) {  // the measured sensor model, its noise and edge effects scaled
       sc.effects = kinect_v1_effects();
@@ -230,6 +229,7 @@ bool make_scene_set(const std::string& name, unsigned seed, int constellations, 
     sc.mount.pitch_deg += L.mount * mount_err(rng);
     sc.mount.roll_deg += L.mount * mount_err(rng);
     sc.mount.height_mm += L.mount * height_err(rng);
+    compute_visibility(sc);  // as this sensor sees it: true mount, true constants, IR shadows
     SimScene sim{sc, sc.pose, {}};
     sim.reported_pose.x_mm += static_cast<float>(L.pose) * pos_err(rng);  // odometry-like pose error
     sim.reported_pose.y_mm += static_cast<float>(L.pose) * pos_err(rng);

@@ -96,10 +96,11 @@ void add_robot(Scene& s, float x_mm, float y_mm, float yaw_rad, float size_x_mm,
 void add_border_walls(Scene& s, float length_mm = 3000.0f, float width_mm = 2100.0f);
 
 /// Renders one raw 11-bit frame (640 x 480) by ray casting; noise drawn from rng. With ids, also the truth
-/// index of what each pixel sees (-1: floor or field parts).
+/// index of what each pixel sees (-1: floor, field parts, or nothing: the projector's shadow).
 void render_depth(const Scene& s, std::uint16_t* out, std::mt19937& rng, std::vector<int>* ids = nullptr);
 
-/// Sets every TrueObject's visible share: its pixels in the scene over its pixels with nothing else there.
+/// Sets every TrueObject's visible share: its pixels in the scene (hidden by nothing, and out of the IR
+/// projector's shadow if the scene has shadows) over its pixels with nothing else there.
 void compute_visibility(Scene& s);
 
 /// The demo scene set: a paper-like constellation seen from the robot's start side.
