@@ -11,73 +11,111 @@
 
 namespace kp {
 
+namespace {
+
+// Lane-wise minimum / maximum folded over the eight lanes (three shuffles), as std::min / std::max would.
+inline float fold_min(const simd::V8& v) {
+  simd::V8 m = v;
+  m = m < __builtin_shufflevector(m, m, 4, 5, 6, 7, 0, 1, 2, 3)
+          ? m
+          : __builtin_shufflevector(m, m, 4, 5, 6, 7, 0, 1, 2, 3);
+  m = m < __builtin_shufflevector(m, m, 2, 3, 0, 1, 6, 7, 4, 5)
+          ? m
+          : __builtin_shufflevector(m, m, 2, 3, 0, 1, 6, 7, 4, 5);
+  m = m < __builtin_shufflevector(m, m, 1, 0, 3, 2, 5, 4, 7, 6)
+          ? m
+          : __builtin_shufflevector(m, m, 1, 0, 3, 2, 5, 4, 7, 6);
+  return m[0];
+}
+inline float fold_max(const simd::V8& v) {
+  simd::V8 m = v;
+  m = m > __builtin_shufflevector(m, m, 4, 5, 6, 7, 0, 1, 2, 3)
+          ? m
+          : __builtin_shufflevector(m, m, 4, 5, 6, 7, 0, 1, 2, 3);
+  m = m > __builtin_shufflevector(m, m, 2, 3, 0, 1, 6, 7, 4, 5)
+          ? m
+          : __builtin_shufflevector(m, m, 2, 3, 0, 1, 6, 7, 4, 5);
+  m = m > __builtin_shufflevector(m, m, 1, 0, 3, 2, 5, 4, 7, 6)
+          ? m
+          : __builtin_shufflevector(m, m, 1, 0, 3, 2, 5, 4, 7, 6);
+  return m[0];
+}
+
+}  // namespace
+
 void Cluster::add_run(const Vertex* p, int n) {
   using simd::I8;
   using simd::V8;
-  int k = 0;
-  if (n >= 16) {  // (folding the lanes back costs about as much as ten pixels one by one)
-    const V8 zero = {}, one = zero + 1.0f, big = zero + 1e9f, upper = zero + kUpperHeightMm;
-    V8 sx = zero, sy = zero, lo_h = big, hi_h = -big, lo_x = big, hi_x = -big, lo_y = big, hi_y = -big;
-    V8 best = zero + 1e18f, ulx = big, uhx = -big, uly = big, uhy = -big, ult = big, uht = -big;
-    I8 best_at = {}, at = {0, 1, 2, 3, 4, 5, 6, 7};  // per lane: the first pixel at the best distance
-    for (; k + 8 <= n; k += 8, at += 8) {
-      V8 x, y, h, d;
-      simd::load_vertices(p + k, x, y, h, d);
-      sx += x;
-      sy += y;
-      lo_h = h < lo_h ? h : lo_h;
-      hi_h = h > hi_h ? h : hi_h;
-      lo_x = x < lo_x ? x : lo_x;
-      hi_x = x > hi_x ? x : hi_x;
-      lo_y = y < lo_y ? y : lo_y;
-      hi_y = y > hi_y ? y : hi_y;
-      const V8 d2 = x * x + y * y;
-      const I8 better = d2 < best;
-      best = better ? d2 : best;
-      best_at = better ? at : best_at;
-      const I8 up = h > upper;
-      ulx = up & (x < ulx) ? x : ulx;
-      uhx = up & (x > uhx) ? x : uhx;
-      uly = up & (y < uly) ? y : uly;
-      uhy = up & (y > uhy) ? y : uhy;
-      const I8 ahead = up & (x > one);
-      const V8 t = y / (ahead ? x : one);
-      ult = ahead & (t < ult) ? t : ult;
-      uht = ahead & (t > uht) ? t : uht;
-    }
-    double run_x = 0.0, run_y = 0.0;
-    float nearest = 1e18f;
-    int nearest_at = 0;
-    for (int j = 0; j < 8; ++j) {
-      if (best[j] < nearest || (best[j] == nearest && best_at[j] < nearest_at)) {
-        nearest = best[j];
-        nearest_at = best_at[j];
-      }
-      run_x += sx[j];
-      run_y += sy[j];
-      min_h_mm = std::min(min_h_mm, lo_h[j]);
-      max_h_mm = std::max(max_h_mm, hi_h[j]);
-      min_x_mm = std::min(min_x_mm, lo_x[j]);
-      max_x_mm = std::max(max_x_mm, hi_x[j]);
-      min_y_mm = std::min(min_y_mm, lo_y[j]);
-      max_y_mm = std::max(max_y_mm, hi_y[j]);
-      up_min_x_mm = std::min(up_min_x_mm, ulx[j]);
-      up_max_x_mm = std::max(up_max_x_mm, uhx[j]);
-      up_min_y_mm = std::min(up_min_y_mm, uly[j]);
-      up_max_y_mm = std::max(up_max_y_mm, uhy[j]);
-      up_min_t = std::min(up_min_t, ult[j]);
-      up_max_t = std::max(up_max_t, uht[j]);
-    }
-    pixels += static_cast<std::uint32_t>(k);
-    sum_x_mm += run_x;
-    sum_y_mm += run_y;
-    if (nearest < nearest_d2) {  // the first vertex at that distance, as add() would have kept it
-      nearest_d2 = nearest;
-      nearest_x_mm = p[nearest_at].x_mm;
-      nearest_y_mm = p[nearest_at].y_mm;
-    }
+  if (n < 8) {
+    for (int k = 0; k < n; ++k) add(p[k]);
+    return;
   }
-  for (; k < n; ++k) add(p[k]);  // the tail (and short runs) one by one
+  const V8 zero = {}, one = zero + 1.0f, big = zero + 1e9f, upper = zero + kUpperHeightMm;
+  V8 sx = zero, sy = zero, lo_h = big, hi_h = -big, lo_x = big, hi_x = -big, lo_y = big, hi_y = -big;
+  V8 best = zero + 1e18f, ulx = big, uhx = -big, uly = big, uhy = -big, ult = big, uht = -big;
+  I8 best_at = {};  // per lane: the first pixel at the best distance
+  const I8 lane = {0, 1, 2, 3, 4, 5, 6, 7};
+  // chunks of eight; a run whose length is no multiple of 8 ends with a chunk that overlaps the one before
+  // (minimum, maximum and nearest do not mind a pixel seen twice; the sums take only its new lanes)
+  for (int k = 0; k < n; k += 8) {
+    const int at0 = k + 8 <= n ? k : n - 8;
+    V8 x, y, h, d;
+    simd::load_vertices(p + at0, x, y, h, d);
+    const I8 at = lane + at0;
+    const V8 fresh = at >= k ? one : zero;
+    sx += x * fresh;
+    sy += y * fresh;
+    lo_h = h < lo_h ? h : lo_h;
+    hi_h = h > hi_h ? h : hi_h;
+    lo_x = x < lo_x ? x : lo_x;
+    hi_x = x > hi_x ? x : hi_x;
+    lo_y = y < lo_y ? y : lo_y;
+    hi_y = y > hi_y ? y : hi_y;
+    const V8 d2 = x * x + y * y;
+    const I8 better = (d2 < best) | ((d2 == best) & (at < best_at));
+    best = better ? d2 : best;
+    best_at = better ? at : best_at;
+    const I8 up = h > upper;
+    ulx = up & (x < ulx) ? x : ulx;
+    uhx = up & (x > uhx) ? x : uhx;
+    uly = up & (y < uly) ? y : uly;
+    uhy = up & (y > uhy) ? y : uhy;
+    const I8 ahead = up & (x > one);
+    const V8 t = y / (ahead ? x : one);
+    ult = ahead & (t < ult) ? t : ult;
+    uht = ahead & (t > uht) ? t : uht;
+  }
+  double run_x = 0.0, run_y = 0.0;
+  float nearest = 1e18f;
+  int nearest_at = 0;
+  for (int j = 0; j < 8; ++j) {
+    if (best[j] < nearest || (best[j] == nearest && best_at[j] < nearest_at)) {
+      nearest = best[j];
+      nearest_at = best_at[j];
+    }
+    run_x += sx[j];
+    run_y += sy[j];
+  }
+  min_h_mm = std::min(min_h_mm, fold_min(lo_h));
+  max_h_mm = std::max(max_h_mm, fold_max(hi_h));
+  min_x_mm = std::min(min_x_mm, fold_min(lo_x));
+  max_x_mm = std::max(max_x_mm, fold_max(hi_x));
+  min_y_mm = std::min(min_y_mm, fold_min(lo_y));
+  max_y_mm = std::max(max_y_mm, fold_max(hi_y));
+  up_min_x_mm = std::min(up_min_x_mm, fold_min(ulx));
+  up_max_x_mm = std::max(up_max_x_mm, fold_max(uhx));
+  up_min_y_mm = std::min(up_min_y_mm, fold_min(uly));
+  up_max_y_mm = std::max(up_max_y_mm, fold_max(uhy));
+  up_min_t = std::min(up_min_t, fold_min(ult));
+  up_max_t = std::max(up_max_t, fold_max(uht));
+  pixels += static_cast<std::uint32_t>(n);
+  sum_x_mm += run_x;
+  sum_y_mm += run_y;
+  if (nearest < nearest_d2) {  // the first vertex at that distance, as add() would have kept it
+    nearest_d2 = nearest;
+    nearest_x_mm = p[nearest_at].x_mm;
+    nearest_y_mm = p[nearest_at].y_mm;
+  }
 }
 
 void Cluster::merge(const Cluster& o) {

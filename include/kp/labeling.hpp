@@ -63,8 +63,8 @@ struct Cluster {
   float mean_x() const { return pixels ? static_cast<float>(sum_x_mm / pixels) : 0.0f; }
   float mean_y() const { return pixels ? static_cast<float>(sum_y_mm / pixels) : 0.0f; }
   inline void add(const Vertex& p);
-  /// add() for n consecutive vertices (a run), eight at a time; min, max and the nearest vertex exactly as
-  /// add() gives them, the sums in a different order (float per run, then double).
+  /// add() for n consecutive vertices (a run), eight at a time from 8 on; min, max and the nearest vertex
+  /// exactly as add() gives them, the sums in a different order (float per lane, then double).
   void add_run(const Vertex* p, int n);
   void merge(const Cluster& o);
 };
