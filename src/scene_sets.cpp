@@ -287,18 +287,29 @@ SimScene calibration_scene(const SimScene& like, unsigned seed) {
 
 std::string truth_toml(const SimScene& s, const std::string& set_name) {
   const Scene& sc = s.scene;
+  const MountConfig nominal_mount;
+  const DeviceConstants nominal_device;
   std::string t = fmt::format(
       "# Ground truth of one simulated constellation (kinect-perception simulate).\n"
       "set = \"{}\"\n\n[true_pose]\nx_mm = {:.1f}\ny_mm = {:.1f}\nheading_deg = {:.3f}\n\n"
       "[reported_pose]\nx_mm = {:.1f}\ny_mm = {:.1f}\nheading_deg = {:.3f}\n\n"
+      "[nominal_mount]  # what the firmware is configured with (the defaults)\npitch_deg = {:.3f}\nroll_deg "
+      "= "
+      "{:.3f}\nheight_mm = {:.1f}\n\n"
       "[true_mount]\npitch_deg = {:.3f}\nroll_deg = {:.3f}\nheight_mm = {:.1f}\n\n"
-      "[device]\ndepth_scale_cm = {:.2f}\ndepth_offset_raw = {:.3f}\nfocal_px = {:.3f}\ncx_px = "
+      "[nominal_device]  # the paper's constants, the firmware's defaults\ndepth_scale_cm = {:.2f}\n"
+      "depth_offset_raw = {:.3f}\nfocal_px = {:.3f}\ncx_px = {:.3f}\ncy_px = {:.3f}\n\n"
+      "[device]  # the true constants of this simulated Kinect\ndepth_scale_cm = {:.2f}\ndepth_offset_raw = "
+      "{:.3f}\nfocal_px = {:.3f}\ncx_px = "
       "{:.3f}\ncy_px = "
       "{:.3f}\ncorner_distortion_raw = {:.3f}\n\n",
       set_name, sc.pose.x_mm, sc.pose.y_mm, sc.pose.heading_rad / kDeg, s.reported_pose.x_mm,
-      s.reported_pose.y_mm, s.reported_pose.heading_rad / kDeg, sc.mount.pitch_deg, sc.mount.roll_deg,
-      sc.mount.height_mm, sc.device.depth_scale_cm, sc.device.depth_offset_raw, sc.device.focal_px,
-      sc.device.cx_px, sc.device.cy_px, sc.effects.corner_distortion_raw);
+      s.reported_pose.y_mm, s.reported_pose.heading_rad / kDeg, nominal_mount.pitch_deg,
+      nominal_mount.roll_deg, nominal_mount.height_mm, sc.mount.pitch_deg, sc.mount.roll_deg,
+      sc.mount.height_mm, nominal_device.depth_scale_cm, nominal_device.depth_offset_raw,
+      nominal_device.focal_px, nominal_device.cx_px, nominal_device.cy_px, sc.device.depth_scale_cm,
+      sc.device.depth_offset_raw, sc.device.focal_px, sc.device.cx_px, sc.device.cy_px,
+      sc.effects.corner_distortion_raw);
   const float c = std::cos(sc.pose.heading_rad), sn = std::sin(sc.pose.heading_rad);
   for (const TrueObject& o : sc.truth) {
     float rx, ry;
