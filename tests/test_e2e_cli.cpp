@@ -283,7 +283,8 @@ TEST_F(Cli, CalibrateFitsTheSimulatedDevicesConstants) {
   const Result r = run("calibrate " + (set / "c0" / "calibration").string() + " --out " + cal.string());
   ASSERT_EQ(r.status, 0) << r.output;
   EXPECT_NE(r.output.find("24 detections matched to the 12 known elements"), std::string::npos) << r.output;
-  const std::string truth = slurp(set / "c0" / "truth.toml"), fitted = slurp(cal);
+  const std::string whole = slurp(set / "c0" / "truth.toml"), fitted = slurp(cal);
+  const std::string truth = whole.substr(whole.find("\n[device]"));  // the true constants, not the nominal
   auto value = [](const std::string& text, const std::string& key) {
     const std::size_t at = text.find("\n" + key + " = ");
     return at == std::string::npos ? 0.0 : std::stod(text.substr(at + key.size() + 4));
