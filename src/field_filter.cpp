@@ -111,11 +111,10 @@ constexpr int kGroup = 8;  // pixels tested together: a group without a candidat
 // them, so f must handle mask[i] == 0 itself: no branch per pixel).
 template <class F>
 inline void for_each_group(const std::uint8_t* mask, F&& f) {
-  for (int i = 0; i < kPixels; i += kGroup) {
-    std::uint64_t w;
-    std::memcpy(&w, mask + i, kGroup);
-    if (!w) continue;
-    for (int k = 0; k < kGroup; ++k) f(i + k);
+  for (int v = 0; v < kHeight; ++v) {
+    simd::for_each_busy_group_in_row(mask + v * kWidth, [&](int g, std::uint64_t) {
+      for (int k = 0; k < kGroup; ++k) f(v * kWidth + g * kGroup + k);
+    });
   }
 }
 
@@ -187,7 +186,6 @@ FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, cons
   const float search = static_cast<float>(cfg.wall_search_mm);
   WallHistograms hist{search, std::min(kMaxWallBins, static_cast<int>(2.0f * search / kWallBin) + 1)};
   constexpr int kGroupsPerRow = kWidth / kGroup;
-  static_assert(kGroupsPerRow % 4 == 0);
   std::array<std::array<std::uint64_t, (kGroupsPerRow + 63) / 64>, kHeight> busy{};
   {
     const V8 zero = {};
@@ -197,19 +195,8 @@ FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, cons
     for (int v = 0; v < kHeight; ++v) {
       const auto r = static_cast<std::size_t>(v);
       valid += cand_test.row(raw + v * kWidth, g.xu, g.bh[r], mask + v * kWidth);
-      for (int gi = 0; gi < kGroupsPerRow; ++gi) {
+      simd::for_each_busy_group_in_row(mask + v * kWidth, [&](int gi, std::uint64_t) {
         const int u0 = gi * kGroup, i = v * kWidth + u0;
-        if (gi % 4 == 0) {  // four empty groups (32 bytes) are skipped with one test
-          std::uint64_t w4[4];
-          std::memcpy(w4, mask + i, sizeof w4);
-          if (!(w4[0] | w4[1] | w4[2] | w4[3])) {
-            gi += 3;
-            continue;
-          }
-        }
-        std::uint64_t word;
-        std::memcpy(&word, mask + i, kGroup);
-        if (!word) continue;
         V8 d, c;
         I8 was;
         std::memcpy(&c, g.xu + u0, sizeof c);
@@ -232,7 +219,7 @@ FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, cons
             hist.add(sd);
           }
         }
-      }
+      });
     }
     st.valid_depth = valid;
   }

@@ -13,32 +13,21 @@ namespace kp {
 
 namespace {
 
-// Lane-wise minimum / maximum folded over the eight lanes (three shuffles), as std::min / std::max would.
-inline float fold_min(const simd::V8& v) {
+// The smallest (or largest) of the eight lanes, in three shuffle steps; as std::min / std::max would give.
+template <bool kMax>
+inline float fold(const simd::V8& v) {
   simd::V8 m = v;
-  m = m < __builtin_shufflevector(m, m, 4, 5, 6, 7, 0, 1, 2, 3)
-          ? m
-          : __builtin_shufflevector(m, m, 4, 5, 6, 7, 0, 1, 2, 3);
-  m = m < __builtin_shufflevector(m, m, 2, 3, 0, 1, 6, 7, 4, 5)
-          ? m
-          : __builtin_shufflevector(m, m, 2, 3, 0, 1, 6, 7, 4, 5);
-  m = m < __builtin_shufflevector(m, m, 1, 0, 3, 2, 5, 4, 7, 6)
-          ? m
-          : __builtin_shufflevector(m, m, 1, 0, 3, 2, 5, 4, 7, 6);
+  auto step = [&m](const simd::V8& other) { m = (kMax ? m > other : m < other) ? m : other; };
+  step(__builtin_shufflevector(m, m, 4, 5, 6, 7, 0, 1, 2, 3));
+  step(__builtin_shufflevector(m, m, 2, 3, 0, 1, 6, 7, 4, 5));
+  step(__builtin_shufflevector(m, m, 1, 0, 3, 2, 5, 4, 7, 6));
   return m[0];
 }
+inline float fold_min(const simd::V8& v) {
+  return fold<false>(v);
+}
 inline float fold_max(const simd::V8& v) {
-  simd::V8 m = v;
-  m = m > __builtin_shufflevector(m, m, 4, 5, 6, 7, 0, 1, 2, 3)
-          ? m
-          : __builtin_shufflevector(m, m, 4, 5, 6, 7, 0, 1, 2, 3);
-  m = m > __builtin_shufflevector(m, m, 2, 3, 0, 1, 6, 7, 4, 5)
-          ? m
-          : __builtin_shufflevector(m, m, 2, 3, 0, 1, 6, 7, 4, 5);
-  m = m > __builtin_shufflevector(m, m, 1, 0, 3, 2, 5, 4, 7, 6)
-          ? m
-          : __builtin_shufflevector(m, m, 1, 0, 3, 2, 5, 4, 7, 6);
-  return m[0];
+  return fold<true>(v);
 }
 
 }  // namespace
@@ -198,32 +187,18 @@ std::uint64_t Labeler::links8(const Vertex* p) const {
 
 void Labeler::encode_row(int v, const std::uint8_t* m, const Vertex* p) {
   // bitsets of the row: mask pixels, and links (a mask pixel that joins its left neighbour)
-  std::uint64_t on[kWords], link[kWords];
-  for (int w = 0; w < kWords; ++w) {
-    std::uint64_t bits = 0, joined = 0;
-    std::uint64_t words[8];  // 64 mask bytes; most rows are mostly empty
-    std::memcpy(words, m + w * 64, sizeof words);
-    std::uint64_t any = 0;
-    for (const std::uint64_t x : words) any |= x;
-    on[w] = 0;
-    link[w] = 0;
-    if (!any) continue;
-    for (int g = 0; g < 8; ++g) {
-      const int u0 = w * 64 + g * 8;
-      const std::uint64_t word = words[g];
-      if (!word) continue;
-      bits |= pack_bytes(word) << (8 * g);
-      std::uint64_t l = 0;
-      if (u0 > 0) {
-        l = links8(p + u0);
-      } else {  // the row's first pixel has no left neighbour (and vertices[-1] does not exist)
-        for (int k = 1; k < 8; ++k) l |= static_cast<std::uint64_t>(close(p[k - 1], p[k])) << k;
-      }
-      joined |= l << (8 * g);
+  std::uint64_t on[kWords] = {}, link[kWords] = {};
+  simd::for_each_busy_group_in_row(m, [&](int g, std::uint64_t word) {
+    const int u0 = g * 8;
+    std::uint64_t l = 0;
+    if (u0 > 0) {
+      l = links8(p + u0);
+    } else {  // the row's first pixel has no left neighbour (and vertices[-1] does not exist)
+      for (int k = 1; k < 8; ++k) l |= static_cast<std::uint64_t>(close(p[k - 1], p[k])) << k;
     }
-    on[w] = bits;
-    link[w] = joined;
-  }
+    on[g / 8] |= pack_bytes(word) << (8 * (g % 8));
+    link[g / 8] |= l << (8 * (g % 8));
+  });
   std::uint64_t carry = 0;  // the left neighbour's mask bit across word boundaries
   for (int w = 0; w < kWords; ++w) {
     const std::uint64_t left = (on[w] << 1) | carry;

@@ -34,8 +34,8 @@ class FloorFitter {
 
  private:
   FloorConfig cfg_;
-  // samples near the configured floor, structure of arrays, x and y relative to their mean (mm); padded to
-  // a multiple of kLanes with samples that never pass the band test
+  // samples near the configured floor, structure of arrays, x and y relative to where the optical axis meets
+  // the floor (mm); padded to a multiple of kLanes with samples that never pass the band test
   std::vector<float> xs_, ys_, zs_;
 };
 

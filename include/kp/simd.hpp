@@ -41,6 +41,22 @@ inline std::uint64_t bytes_from_lanes(const I8& lanes, std::uint8_t* m) {
   return w;
 }
 
+/// Calls f(g, word) for every nonzero group of eight mask bytes of one 640-byte row, in order (g: group
+/// index, 0-79; word: its bytes, byte k = column 8 g + k); 64 empty bytes cost one test.
+template <class F>
+inline void for_each_busy_group_in_row(const std::uint8_t* row, F&& f) {
+  static_assert(kWidth % 64 == 0);
+  for (int g0 = 0; g0 < kWidth / 8; g0 += 8) {
+    std::uint64_t words[8];
+    std::memcpy(words, row + 8 * g0, sizeof words);
+    std::uint64_t any = 0;
+    for (const std::uint64_t w : words) any |= w;
+    if (!any) continue;
+    for (int k = 0; k < 8; ++k)
+      if (words[k]) f(g0 + k, words[k]);
+  }
+}
+
 /// Eight consecutive vertices as four vectors (x, y, h, depth): four loads and a transpose.
 inline void load_vertices(const Vertex* p, V8& x, V8& y, V8& h, V8& d) {
   static_assert(sizeof(Vertex) == 16);
