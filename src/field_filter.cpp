@@ -78,6 +78,7 @@ constexpr float kSlack = 1.0f;  // mm
 struct CandidateTest {
   float scale, lo_t, hi_t, off, sa;
   std::uint16_t rmin, rmax;
+  float xu_min, xu_max;  // range of x_u over the columns (1)
   CandidateTest(const DepthModel& model, const PixelGeometry& g, float lo, float hi) {
     const DeviceConstants& dc = model.constants();
     scale = static_cast<float>(10.0 * dc.depth_scale_cm);  // D (mm) = scale / t
@@ -87,47 +88,80 @@ struct CandidateTest {
     rmin = model.raw_valid_min();
     rmax = model.raw_valid_max();
     sa = scale * g.ah;
+    xu_min = *std::min_element(g.xu, g.xu + kWidth);
+    xu_max = *std::max_element(g.xu, g.xu + kWidth);
   }
-  // One row: mask bytes 0 / 1; returns the row's pixels with a valid raw value.
-  std::uint32_t row(const std::uint16_t* __restrict r, const float* __restrict xu, float bh,
-                    std::uint8_t* __restrict m) const {
+
+  // The raw values [qa, qb] outside which no pixel of a row passes the test (false: none passes): for some
+  // S k of the row's range [s_lo, s_hi], lo_t t < S k and S k <= hi_t t, so lo_t t < s_hi and
+  // hi_t t >= s_lo, each a half-line of t = offset - raw; in double, widened by kWindowSlack raw steps
+  // (float rounding in the exact test moves a threshold by far less).
+  bool window(float sb, std::uint16_t& qa, std::uint16_t& qb) const {
+    constexpr double kWindowSlack = 2.0;  // raw
+    const double s1 = double{sa} * xu_min + sb, s2 = double{sa} * xu_max + sb;
+    const double s_lo = std::min(s1, s2), s_hi = std::max(s1, s2);
+    double t_lo = -1e9, t_hi = 1e9;
+    if (lo_t > 0.0f) t_hi = std::min(t_hi, s_hi / lo_t);
+    if (lo_t < 0.0f) t_lo = std::max(t_lo, s_hi / lo_t);
+    if (hi_t > 0.0f) t_lo = std::max(t_lo, s_lo / hi_t);
+    if (hi_t < 0.0f) t_hi = std::min(t_hi, s_lo / hi_t);
+    const double q_lo = std::max(static_cast<double>(rmin), off - t_hi - kWindowSlack);
+    const double q_hi = std::min(static_cast<double>(rmax), off - t_lo + kWindowSlack);
+    if (!(q_lo <= q_hi)) return false;
+    qa = static_cast<std::uint16_t>(std::floor(q_lo));
+    qb = static_cast<std::uint16_t>(std::ceil(q_hi));
+    return true;
+  }
+
+  // One row: mask bytes 0 / 1 and the row's bitset; counts the row's pixels with a valid raw value in valid
+  // (per lane; at most kHeight * kWidth / 16 = 19 200). Blocks of 32 pixels none of whose raw values lies in
+  // the row's window are cleared without the exact test.
+  void row(const std::uint16_t* __restrict r, const float* __restrict xu, float bh,
+           std::uint8_t* __restrict m, MaskRow& bits, simd::S16& valid) const {
+    using simd::U16;
+    constexpr int kBlock = 32;
     const float sb = scale * bh;
-    std::uint32_t valid = 0;
-    for (int u = 0; u < kWidth; ++u) {
-      const std::uint16_t q = r[u];
-      const float t = off - static_cast<float>(q);
-      const float sk = sa * xu[u] + sb;
-      const bool ok = (q >= rmin) & (q <= rmax);
-      m[u] = static_cast<std::uint8_t>(ok & (lo_t * t < sk) & (sk <= hi_t * t));
-      valid += ok;
+    std::uint16_t qa = 0, qb = 0;
+    const bool open = window(sb, qa, qb);
+    const U16 none = {};
+    const U16 vmin = none + rmin, vspan = none + static_cast<std::uint16_t>(rmax - rmin), va = none + qa,
+              vwin = none + static_cast<std::uint16_t>(qb - qa);
+    bits = {};
+    for (int c = 0; c < kWidth; c += kBlock) {
+      U16 q0, q1;
+      std::memcpy(&q0, r + c, sizeof q0);
+      std::memcpy(&q1, r + c + 16, sizeof q1);
+      // unsigned wrap-around: q - a <= b - a is a <= q <= b; a true lane is -1
+      valid -= ((q0 - vmin) <= vspan) + ((q1 - vmin) <= vspan);
+      if (!open || !simd::any(((q0 - va) <= vwin) | ((q1 - va) <= vwin))) {
+        std::memset(m + c, 0, kBlock);
+        continue;
+      }
+      for (int k = 0; k < kBlock; ++k) {
+        const std::uint16_t q = r[c + k];
+        const float t = off - static_cast<float>(q);
+        const float sk = sa * xu[c + k] + sb;
+        const bool ok = (q >= rmin) & (q <= rmax);
+        m[c + k] = static_cast<std::uint8_t>(ok & (lo_t * t < sk) & (sk <= hi_t * t));
+      }
+      for (int j = 0; j < kBlock / 8; ++j) {
+        std::uint64_t b;
+        std::memcpy(&b, m + c + 8 * j, sizeof b);
+        bits[static_cast<std::size_t>(c / 64)] |= simd::bits_from_bytes(b) << ((c % 64) + 8 * j);
+      }
     }
-    return valid;
   }
 };
 
 constexpr int kGroup = 8;  // pixels tested together: a group without a candidate costs one load
 
-// Calls f(i) for each index of every group of kGroup mask bytes that holds a nonzero byte (for all kGroup of
-// them, so f must handle mask[i] == 0 itself: no branch per pixel).
+// Calls f(row bits, g, i) for every group g of kGroup pixels (first pixel index i) whose bits hold a set bit,
+// row by row, in order.
 template <class F>
-inline void for_each_group(const std::uint8_t* mask, F&& f) {
+inline void for_each_busy_group(MaskRow* bits, F&& f) {
   for (int v = 0; v < kHeight; ++v) {
-    simd::for_each_busy_group_in_row(mask + v * kWidth, [&](int g, std::uint64_t) {
-      for (int k = 0; k < kGroup; ++k) f(v * kWidth + g * kGroup + k);
-    });
-  }
-}
-
-// Calls f(i) for the first pixel index of every group of kGroup pixels marked in busy (row by row, in order).
-template <class Busy, class F>
-inline void for_each_busy_group(const Busy& busy, F&& f) {
-  for (int v = 0; v < kHeight; ++v) {
-    for (std::size_t w = 0; w < busy[static_cast<std::size_t>(v)].size(); ++w) {
-      for (std::uint64_t bits = busy[static_cast<std::size_t>(v)][w]; bits; bits &= bits - 1) {
-        const int gi = static_cast<int>(w * 64) + std::countr_zero(bits);
-        f(v * kWidth + gi * kGroup);
-      }
-    }
+    MaskRow& row = bits[v];
+    simd::for_each_busy_group_in_bits(row, [&](int g) { f(row, g, v * kWidth + g * kGroup); });
   }
 }
 
@@ -157,7 +191,8 @@ PixelGeometry::PixelGeometry(const DepthModel& model, const RobotRays& rays, con
 
 FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, const RobotRays& rays,
                          const FloorPlane& floor, const FieldFilterConfig& cfg,
-                         const std::optional<Pose2D>& pose, std::uint8_t* mask, Vertex* vertices) {
+                         const std::optional<Pose2D>& pose, std::uint8_t* mask, Vertex* vertices,
+                         MaskRow* bits) {
   static_assert(kPixels % 8 == 0);
   FilterStats st;
   const float h_lo = static_cast<float>(cfg.floor_margin_mm);
@@ -179,23 +214,22 @@ FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, cons
   // 1. Candidates from raw values alone (the wall-top band is included when faces are searched), row by row,
   // and right away (while the row is in the cache) 2. the exact vertices of the candidates and the height
   // test (paper: y > 0 and y <= 35 cm); wall-top samples on every 2nd row and column go to the face
-  // histograms. Which groups of 8 still hold a mask pixel is kept per row for pass 3 (80 bits).
+  // histograms. The row bitsets then hold what pass 2 kept: pass 3 visits only their groups.
   const PixelGeometry g(model, rays, floor);
   const CandidateTest cand_test(model, g, walls ? std::min(h_lo, w_lo) : h_lo,
                                 walls ? std::max(h_hi, w_hi) : h_hi);
   const float search = static_cast<float>(cfg.wall_search_mm);
   WallHistograms hist{search, std::min(kMaxWallBins, static_cast<int>(2.0f * search / kWallBin) + 1)};
-  constexpr int kGroupsPerRow = kWidth / kGroup;
-  std::array<std::array<std::uint64_t, (kGroupsPerRow + 63) / 64>, kHeight> busy{};
   {
     const V8 zero = {};
     const V8 vox = zero + g.ox, voy = zero + g.oy, vh0 = zero + g.h0, vax = zero + g.ax, vay = zero + g.ay,
              vah = zero + g.ah, vlo = zero + h_lo, vhi = zero + h_hi;
-    std::uint32_t valid = 0;
+    simd::S16 valid = {};
     for (int v = 0; v < kHeight; ++v) {
       const auto r = static_cast<std::size_t>(v);
-      valid += cand_test.row(raw + v * kWidth, g.xu, g.bh[r], mask + v * kWidth);
-      simd::for_each_busy_group_in_row(mask + v * kWidth, [&](int gi, std::uint64_t) {
+      MaskRow& row_bits = bits[r];
+      cand_test.row(raw + v * kWidth, g.xu, g.bh[r], mask + v * kWidth, row_bits, valid);
+      simd::for_each_busy_group_in_bits(row_bits, [&](int gi) {
         const int u0 = gi * kGroup, i = v * kWidth + u0;
         V8 d, c;
         I8 was;
@@ -208,8 +242,7 @@ FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, cons
         const I8 cand = was & (d > zero);
         const I8 keep = cand & (h > vlo) & (h <= vhi);
         simd::store_vertices(x, y, h, d, vertices + i);  // also for pixels off the mask (never read there)
-        if (bytes_from_lanes(keep, mask + i))
-          busy[r][static_cast<std::size_t>(gi / 64)] |= std::uint64_t{1} << (gi % 64);
+        simd::set_group_bits(row_bits, gi, simd::bits_from_bytes(bytes_from_lanes(keep, mask + i)));
         if (walls && (v & 1) == 0) {  // wall-top samples on every 2nd row and column go to the histograms
           for (int k = 0; k < kGroup; k += 2) {
             if (!cand[k] || h[k] < w_lo || h[k] > w_hi) continue;
@@ -221,7 +254,7 @@ FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, cons
         }
       });
     }
-    st.valid_depth = valid;
+    for (int k = 0; k < 16; ++k) st.valid_depth += static_cast<std::uint32_t>(valid[k]);
   }
   if (walls) hist.estimate(cfg.wall_min_points, st.walls);
 
@@ -249,7 +282,7 @@ FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, cons
              vclear = zero + clear_mm, vcpm = zero + clear_per_mm2, vrange = zero + range,
              vhalf = zero + half_w;
     const I8 any = zero < (any_wall ? zero + 1.0f : zero);
-    for_each_busy_group(busy, [&](int i) {
+    for_each_busy_group(bits, [&](MaskRow& row_bits, int gi, int i) {
       std::uint64_t word;
       std::memcpy(&word, mask + i, kGroup);
       V8 x, y, h, d;
@@ -272,53 +305,60 @@ FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, cons
       }
       in_height += static_cast<std::uint32_t>(__builtin_popcountll(word));  // the bytes are 0 or 1
       wall_masked += static_cast<std::uint32_t>(__builtin_popcountll(word_from_lanes(wall)));
-      kept += static_cast<std::uint32_t>(__builtin_popcountll(bytes_from_lanes(keep, mask + i)));
+      const std::uint64_t kept_bits = simd::bits_from_bytes(bytes_from_lanes(keep, mask + i));
+      simd::set_group_bits(row_bits, gi, kept_bits);
+      kept += static_cast<std::uint32_t>(std::popcount(kept_bits));
     });
   } else {
-    for_each_group(mask, [&](int i) {
-      const bool cand = mask[i] != 0;
-      const Vertex& q = vertices[i];
-      bool keep = cand, wall = false;
-      if (pose) {
-        float fx, fy, sb[kBorders];
-        robot_to_field(*pose, q.x_mm, q.y_mm, cos_h, sin_h, fx, fy);
-        border_distances(fx, fy, length, width, sb);
-        const float clear = std::max(clear_mm, q.depth_mm * q.depth_mm * clear_per_mm2);
-        // a border whose face was found replaces the margin on that side (lim_lo is then -inf)
-        const float signed_f[kBorders] = {fx, -fx, fy, -fy};
-        bool outside = false;
-        for (int k = 0; k < kBorders; ++k) {
-          wall |= sb[k] < face[k] + clear;
-          outside |= signed_f[k] < lim_lo[k];
+    for_each_busy_group(bits, [&](MaskRow& row_bits, int gi, int i0) {
+      std::uint64_t kept_bits = 0;
+      for (int i = i0; i < i0 + kGroup; ++i) {
+        const bool cand = mask[i] != 0;
+        const Vertex& q = vertices[i];
+        bool keep = cand, wall = false;
+        if (pose) {
+          float fx, fy, sb[kBorders];
+          robot_to_field(*pose, q.x_mm, q.y_mm, cos_h, sin_h, fx, fy);
+          border_distances(fx, fy, length, width, sb);
+          const float clear = std::max(clear_mm, q.depth_mm * q.depth_mm * clear_per_mm2);
+          // a border whose face was found replaces the margin on that side (lim_lo is then -inf)
+          const float signed_f[kBorders] = {fx, -fx, fy, -fy};
+          bool outside = false;
+          for (int k = 0; k < kBorders; ++k) {
+            wall |= sb[k] < face[k] + clear;
+            outside |= signed_f[k] < lim_lo[k];
+          }
+          wall &= any_wall & cand;
+          keep = cand & !wall & !outside;
+          if (keep && boxes) {
+            for (const Box3& bx : cfg.static_map) {
+              if (fx >= bx.x_min - inflate && fx <= bx.x_max + inflate && fy >= bx.y_min - inflate &&
+                  fy <= bx.y_max + inflate && q.h_mm >= bx.z_min && q.h_mm <= bx.z_max) {
+                ++st.static_masked;
+                keep = false;
+                break;
+              }
+            }
+          }
+        } else {
+          keep = cand & (q.x_mm > 0.0f) & (q.x_mm <= range) & (std::fabs(q.y_mm) <= half_w);
         }
-        wall &= any_wall & cand;
-        keep = cand & !wall & !outside;
         if (keep && boxes) {
-          for (const Box3& bx : cfg.static_map) {
-            if (fx >= bx.x_min - inflate && fx <= bx.x_max + inflate && fy >= bx.y_min - inflate &&
-                fy <= bx.y_max + inflate && q.h_mm >= bx.z_min && q.h_mm <= bx.z_max) {
-              ++st.static_masked;
+          for (const Box3& bx : cfg.self_mask) {
+            if (bx.contains(q.x_mm, q.y_mm, q.h_mm)) {
+              ++st.self_masked;
               keep = false;
               break;
             }
           }
         }
-      } else {
-        keep = cand & (q.x_mm > 0.0f) & (q.x_mm <= range) & (std::fabs(q.y_mm) <= half_w);
+        in_height += cand;
+        wall_masked += wall;
+        kept += keep;
+        mask[i] = keep;
+        kept_bits |= std::uint64_t{keep} << (i - i0);
       }
-      if (keep && boxes) {
-        for (const Box3& bx : cfg.self_mask) {
-          if (bx.contains(q.x_mm, q.y_mm, q.h_mm)) {
-            ++st.self_masked;
-            keep = false;
-            break;
-          }
-        }
-      }
-      in_height += cand;
-      wall_masked += wall;
-      kept += keep;
-      mask[i] = keep;
+      simd::set_group_bits(row_bits, gi, kept_bits);
     });
   }
   st.in_height = in_height;

@@ -136,6 +136,7 @@ Labeler::Labeler(const LabelConfig& cfg, double depth_scale_cm)
       // one raw step at depth D is D^2 / (10 * scale_cm) mm (derivative of D = 10 scale / (offset - raw))
       tol_raw_per_mm2_(static_cast<float>(cfg.join_tolerance_raw / (10.0 * depth_scale_cm))) {
   runs_.reserve(kPixels);
+  bits_.resize(kHeight);
   row_start_.resize(kHeight + 1);
   parent_.resize(kPixels);
   cluster_of_root_.resize(kPixels);
@@ -148,13 +149,8 @@ Labeler::Labeler(const LabelConfig& cfg, double depth_scale_cm)
 
 namespace {
 
-constexpr int kWords = kWidth / 64;  // a row as a bitset
+constexpr int kWords = kRowWords;  // a row as a bitset
 static_assert(kWidth % 64 == 0 && std::endian::native == std::endian::little);
-
-// Eight mask bytes 0 / 1 (little-endian word) to eight bits: byte k to bit k.
-inline std::uint64_t pack_bytes(std::uint64_t w) {
-  return (w * 0x0102040810204080ull) >> 56;
-}
 
 // The first column at or after pos whose bit in bits is clear (kWidth if none).
 inline int next_clear(const std::uint64_t* bits, int pos) {
@@ -182,13 +178,13 @@ std::uint64_t Labeler::links8(const Vertex* p) const {
   const V8 tol = t < zero + tol_mm_ ? zero + tol_mm_ : t;
   const V8 dx = ax - bx, dy = ay - by, dh = ah - bh;
   const simd::I8 ok = (dx <= tol) & (dx >= -tol) & (dy <= tol) & (dy >= -tol) & (dh <= tol) & (dh >= -tol);
-  return pack_bytes(simd::word_from_lanes(ok));
+  return simd::bits_from_bytes(simd::word_from_lanes(ok));
 }
 
-void Labeler::encode_row(int v, const std::uint8_t* m, const Vertex* p) {
-  // bitsets of the row: mask pixels, and links (a mask pixel that joins its left neighbour)
-  std::uint64_t on[kWords] = {}, link[kWords] = {};
-  simd::for_each_busy_group_in_row(m, [&](int g, std::uint64_t word) {
+void Labeler::encode_row(int v, const MaskRow& on, const Vertex* p) {
+  // links as a bitset: a mask pixel that joins its left neighbour
+  std::uint64_t link[kWords] = {};
+  simd::for_each_busy_group_in_bits(on, [&](int g) {
     const int u0 = g * 8;
     std::uint64_t l = 0;
     if (u0 > 0) {
@@ -196,7 +192,6 @@ void Labeler::encode_row(int v, const std::uint8_t* m, const Vertex* p) {
     } else {  // the row's first pixel has no left neighbour (and vertices[-1] does not exist)
       for (int k = 1; k < 8; ++k) l |= static_cast<std::uint64_t>(close(p[k - 1], p[k])) << k;
     }
-    on[g / 8] |= pack_bytes(word) << (8 * (g % 8));
     link[g / 8] |= l << (8 * (g % 8));
   });
   std::uint64_t carry = 0;  // the left neighbour's mask bit across word boundaries
@@ -238,6 +233,20 @@ void Labeler::unite(std::uint32_t a, std::uint32_t b) {
 }
 
 void Labeler::label(const std::uint8_t* mask, const Vertex* vertices) {
+  for (int v = 0; v < kHeight; ++v) {
+    MaskRow& row = bits_[static_cast<std::size_t>(v)];
+    row = {};
+    simd::for_each_busy_group_in_row(mask + v * kWidth, [&](int g, std::uint64_t word) {
+      // any nonzero byte is a mask pixel: its top bit set after adding 0x7f to its low seven bits
+      constexpr std::uint64_t kLow7 = 0x7f7f7f7f7f7f7f7full;
+      const std::uint64_t nonzero = ((((word & kLow7) + kLow7) | word) >> 7) & 0x0101010101010101ull;
+      row[static_cast<std::size_t>(g / 8)] |= simd::bits_from_bytes(nonzero) << (8 * (g % 8));
+    });
+  }
+  label(bits_.data(), vertices);
+}
+
+void Labeler::label(const MaskRow* bits, const Vertex* vertices) {
   runs_.clear();
   clusters_.clear();
   overflow_ = false;
@@ -246,7 +255,7 @@ void Labeler::label(const std::uint8_t* mask, const Vertex* vertices) {
   // Run-length encoding; a run also ends where two horizontal neighbours fail the 3D test.
   for (int v = 0; v < kHeight; ++v) {
     row_start_[static_cast<std::size_t>(v)] = static_cast<std::uint32_t>(runs_.size());
-    encode_row(v, mask + v * kWidth, vertices + v * kWidth);
+    encode_row(v, bits[v], vertices + v * kWidth);
   }
   row_start_[kHeight] = static_cast<std::uint32_t>(runs_.size());
 

@@ -21,6 +21,7 @@ Pipeline::Pipeline(const Config& cfg)
       labeler_(cfg.label, cfg.device.depth_scale_cm),
       classifier_(cfg.classify, cfg.device.depth_scale_cm, cfg.label.max_clusters),
       mask_(kPixels),
+      bits_(kHeight),
       vertices_(kPixels) {}
 
 const FrameResult& Pipeline::process(const std::uint16_t* raw, std::uint32_t device_timestamp,
@@ -36,12 +37,13 @@ const FrameResult& Pipeline::process(const std::uint16_t* raw, std::uint32_t dev
   r.timing.floor_us = us_since(t0);
 
   // 3b. Validity: above the floor, below 350 mm, inside the field (paper 4.1) -> mask + point matrix.
-  r.filter = filter_field(raw, model_, rays_, r.floor, cfg_.field, pose, mask_.data(), vertices_.data());
+  r.filter = filter_field(raw, model_, rays_, r.floor, cfg_.field, pose, mask_.data(), vertices_.data(),
+                          bits_.data());
   const auto t2 = Clock::now();
   r.timing.filter_us = us_since(t1);
 
   // 4. RLE + union-find with the 3D test, stacked parts joined (paper 4.2).
-  labeler_.label(mask_.data(), vertices_.data());
+  labeler_.label(bits_.data(), vertices_.data());
   r.stacked_joins = labeler_.stacked_joins();
   r.label_overflow = labeler_.overflow();
   const auto t3 = Clock::now();

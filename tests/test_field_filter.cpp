@@ -20,8 +20,19 @@ struct Fixture {
     std::mt19937 rng(1);
     render_depth(s, raw.data(), rng);
   }
+  std::vector<MaskRow> bits = std::vector<MaskRow>(kHeight);
   FilterStats run(const FieldFilterConfig& c, const std::optional<Pose2D>& pose) {
-    return filter_field(raw.data(), model, rays, FloorPlane{}, c, pose, mask.data(), vtx.data());
+    const FilterStats st =
+        filter_field(raw.data(), model, rays, FloorPlane{}, c, pose, mask.data(), vtx.data(), bits.data());
+    // the row bitsets are the mask bytes, bit for byte
+    int differ = 0;
+    for (int i = 0; i < kPixels; ++i) {
+      const std::uint64_t word =
+          bits[static_cast<std::size_t>(i / kWidth)][static_cast<std::size_t>(i % kWidth / 64)];
+      differ += ((word >> (i % 64)) & 1) != mask[static_cast<std::size_t>(i)];
+    }
+    EXPECT_EQ(differ, 0);
+    return st;
   }
 };
 
@@ -120,6 +131,69 @@ TEST(FieldFilter, WallFacesAreFoundWhereThePoseErrorPutsThem) {
       EXPECT_LT(f.vtx[static_cast<std::size_t>(i)].x_mm, 2100.0f - 1200.0f - 20.0f + 1.0f);
     }
     EXPECT_GT(st.kept, 1000u);
+  }
+}
+
+// The candidate pass skips blocks of 32 pixels whose raw values all lie outside a per-row window; the mask
+// must still be exactly the per-pixel test. Pixels are placed just around the height limits (and on the
+// floor), for camera heights below and above the limits and with roll, pitch and a tilted fitted floor.
+TEST(FieldFilter, TheRawWindowNeverDropsAPixelThePerPixelTestKeeps) {
+  struct Case {
+    double height_mm, pitch_deg, roll_deg;
+    FloorPlane floor;
+  };
+  const Case cases[] = {{255, 14.5, 0, {}},
+                        {330, 20, 2.5, {0.01f, -0.02f, 4.0f, true}},
+                        {450, 30, -3, {-0.015f, 0.01f, -6.0f, true}},
+                        {10, 2, 1, {}}};  // below the floor margin: the window's other signs
+  std::mt19937 rng(7);
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.height_mm);
+    DepthModel model{DeviceConstants{}};
+    MountConfig mc;
+    mc.height_mm = c.height_mm;
+    mc.pitch_deg = c.pitch_deg;
+    mc.roll_deg = c.roll_deg;
+    const RobotRays rays(model, mc);
+    const PixelGeometry g(model, rays, c.floor);
+    FieldFilterConfig cfg;
+    cfg.no_pose_max_range_mm = 1e6;
+    cfg.no_pose_half_width_mm = 1e6;
+    const float lo = static_cast<float>(cfg.floor_margin_mm), hi = static_cast<float>(cfg.max_height_mm);
+    std::vector<std::uint16_t> raw(kPixels, kRawNoReading);
+    std::uniform_real_distribution<float> near(-3.0f, 3.0f), any(0.0f, 1.0f);
+    std::normal_distribution<float> floor_noise(0.0f, 4.0f);
+    for (int v = 0; v < kHeight; ++v) {
+      for (int u = 0; u < kWidth; ++u) {
+        const float pick = any(rng);
+        const float h = pick < 0.9f ? floor_noise(rng) : (pick < 0.95f ? lo : hi) + near(rng);
+        const float rise = g.rise(u, v);  // height per mm of depth along the ray
+        if (std::fabs(rise) < 1e-4f) continue;
+        const float d = (h - g.h0) / rise;
+        if (d < 500.0f || d > 4000.0f) continue;
+        const double q = std::round(model.raw_for_depth(d)) + (any(rng) < 0.5f ? 0 : 1);
+        raw[static_cast<std::size_t>(v * kWidth + u)] = static_cast<std::uint16_t>(q);
+      }
+    }
+    std::vector<std::uint8_t> mask(kPixels);
+    std::vector<Vertex> vtx(kPixels);
+    std::vector<MaskRow> bits(kHeight);
+    const FilterStats st = filter_field(raw.data(), model, rays, c.floor, cfg, std::nullopt, mask.data(),
+                                        vtx.data(), bits.data());
+    int differ = 0, kept = 0, valid = 0;
+    for (int i = 0; i < kPixels; ++i) {
+      const std::uint16_t q = raw[static_cast<std::size_t>(i)];
+      valid += q >= model.raw_valid_min() && q <= model.raw_valid_max();
+      const float d = model.depth_mm(q);
+      const Vertex p = g.vertex(i % kWidth, i / kWidth, d);
+      const bool keep = d > 0.0f && p.h_mm > lo && p.h_mm <= hi && p.x_mm > 0.0f;
+      kept += keep;
+      differ += keep != (mask[static_cast<std::size_t>(i)] != 0);
+    }
+    EXPECT_EQ(differ, 0);
+    EXPECT_EQ(st.kept, static_cast<std::uint32_t>(kept));
+    EXPECT_EQ(st.valid_depth, static_cast<std::uint32_t>(valid));
+    EXPECT_GT(kept, 1000);
   }
 }
 

@@ -89,10 +89,12 @@ struct PixelGeometry {
   }
 };
 
-/// Builds the mask and the organised point matrix; vertices are meaningful at mask pixels only.
+/// Builds the mask (bytes 0 / 1, and as kHeight row bitsets in bits) and the organised point matrix; vertices
+/// are meaningful at mask pixels only.
 FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, const RobotRays& rays,
                          const FloorPlane& floor, const FieldFilterConfig& cfg,
-                         const std::optional<Pose2D>& pose, std::uint8_t* mask, Vertex* vertices);
+                         const std::optional<Pose2D>& pose, std::uint8_t* mask, Vertex* vertices,
+                         MaskRow* bits);
 
 /// Robot-frame (x, y) to field frame with the pose.
 inline void robot_to_field(const Pose2D& pose, float rx, float ry, float cos_h, float sin_h, float& fx,

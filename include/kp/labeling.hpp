@@ -103,7 +103,9 @@ class Labeler {
  public:
   Labeler(const LabelConfig& cfg, double depth_scale_cm);
 
-  /// Labels the mask; vertices are read for mask pixels only.
+  /// Labels the mask given as kHeight row bitsets; vertices are read for mask pixels only.
+  void label(const MaskRow* bits, const Vertex* vertices);
+  /// The same for a mask of bytes (nonzero = mask pixel).
   void label(const std::uint8_t* mask, const Vertex* vertices);
 
   std::span<const Run> runs() const { return {runs_.data(), runs_.size()}; }
@@ -128,7 +130,7 @@ class Labeler {
   /// Bit k: close(p[k - 1], p[k]) for the eight pixels from p (p[-1] must be readable).
   std::uint64_t links8(const Vertex* p) const;
   /// One row's runs (mask bits and links as bitsets), appended to runs_.
-  void encode_row(int v, const std::uint8_t* m, const Vertex* p);
+  void encode_row(int v, const MaskRow& on, const Vertex* p);
   std::uint32_t find(std::uint32_t i);
   void unite(std::uint32_t a, std::uint32_t b);
   void join_stacked_parts();
@@ -137,6 +139,7 @@ class Labeler {
   float tol_mm_;
   float tol_raw_per_mm2_;
   std::vector<Run> runs_;
+  std::vector<MaskRow> bits_;             ///< label(mask bytes): the mask as row bitsets
   std::vector<std::uint32_t> row_start_;  ///< first run of each row, plus one past the end
   std::vector<std::uint32_t> parent_;     ///< union-find over runs
   std::vector<std::uint32_t> cluster_of_root_;

@@ -54,6 +54,7 @@ class Pipeline {
   const DepthModel& model() const { return model_; }
   const RobotRays& rays() const { return rays_; }
   const std::uint8_t* mask() const { return mask_.data(); }
+  const MaskRow* mask_bits() const { return bits_.data(); }
   const Vertex* vertices() const { return vertices_.data(); }
   const Labeler& labeler() const { return labeler_; }
   const Classifier& classifier() const { return classifier_; }
@@ -66,6 +67,7 @@ class Pipeline {
   Labeler labeler_;
   Classifier classifier_;
   std::vector<std::uint8_t> mask_;
+  std::vector<MaskRow> bits_;  ///< the mask as row bitsets
   std::vector<Vertex> vertices_;
   FrameResult result_;
 };

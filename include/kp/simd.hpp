@@ -1,6 +1,7 @@
 // Eight-lane vectors (GCC vector extensions) and the loads and packs the stages share.
 #pragma once
 
+#include <bit>
 #include <cstdint>
 #include <cstring>
 #include <type_traits>
@@ -15,8 +16,23 @@ namespace kp::simd {
 // AVX that changes the ABI, and GCC warns); results come back through references.
 typedef float V8 __attribute__((vector_size(32)));
 typedef std::int32_t I8 __attribute__((vector_size(32)));
-typedef std::uint8_t B8 __attribute__((vector_size(8)));    ///< eight mask bytes
-typedef std::uint8_t B32 __attribute__((vector_size(32)));  ///< the bytes of an I8
+typedef std::uint8_t B8 __attribute__((vector_size(8)));     ///< eight mask bytes
+typedef std::uint8_t B32 __attribute__((vector_size(32)));   ///< the bytes of an I8
+typedef std::uint16_t U16 __attribute__((vector_size(32)));  ///< sixteen raw values
+typedef std::int16_t S16 __attribute__((vector_size(32)));   ///< sixteen lane masks (0 / -1) or counts
+
+/// Whether any lane is nonzero.
+inline bool any(const S16& v) {
+#if defined(__AVX__)
+  typedef long long Q4 __attribute__((vector_size(32)));
+  const Q4 q = reinterpret_cast<Q4>(v);
+  return !__builtin_ia32_ptestz256(q, q);
+#else
+  std::uint64_t w[4];
+  std::memcpy(w, &v, sizeof w);
+  return (w[0] | w[1] | w[2] | w[3]) != 0;
+#endif
+}
 
 /// Eight mask bytes (0 / 1) as lane masks (0 / -1).
 inline void lanes_from_bytes(const std::uint8_t* m, I8& out) {
@@ -39,6 +55,31 @@ inline std::uint64_t bytes_from_lanes(const I8& lanes, std::uint8_t* m) {
   const std::uint64_t w = word_from_lanes(lanes);
   std::memcpy(m, &w, sizeof w);
   return w;
+}
+
+/// Eight mask bytes 0 / 1 (a little-endian word) as eight bits: byte k to bit k.
+inline std::uint64_t bits_from_bytes(std::uint64_t w) {
+  return (w * 0x0102040810204080ull) >> 56;
+}
+
+/// Calls f(g) for every group of eight columns (g: 0-79, columns 8 g to 8 g + 7) of a row bitset that holds
+/// a set bit, in order; an empty row costs kRowWords tests.
+template <class F>
+inline void for_each_busy_group_in_bits(const MaskRow& row, F&& f) {
+  for (int w = 0; w < kRowWords; ++w) {
+    for (std::uint64_t bits = row[static_cast<std::size_t>(w)]; bits;) {
+      const int b = std::countr_zero(bits) / 8;
+      bits &= ~(std::uint64_t{0xff} << (8 * b));
+      f(w * 8 + b);
+    }
+  }
+}
+
+/// Sets the eight bits of group g (columns 8 g to 8 g + 7) of a row bitset to the low byte of bits8.
+inline void set_group_bits(MaskRow& row, int g, std::uint64_t bits8) {
+  std::uint64_t& w = row[static_cast<std::size_t>(g / 8)];
+  const int shift = 8 * (g % 8);
+  w = (w & ~(std::uint64_t{0xff} << shift)) | ((bits8 & 0xff) << shift);
 }
 
 /// Calls f(g, word) for every nonzero group of eight mask bytes of one 640-byte row, in order (g: group

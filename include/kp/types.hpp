@@ -14,6 +14,10 @@ inline constexpr int kHeight = 480;                   ///< depth image rows (px)
 inline constexpr int kPixels = kWidth * kHeight;      ///< pixels per depth frame
 inline constexpr std::uint16_t kRawNoReading = 2047;  ///< raw disparity meaning "no reading"
 inline constexpr std::size_t kMaxDetections = 64;     ///< detections reported per frame, at most
+inline constexpr int kRowWords = kWidth / 64;         ///< 64-bit words of one mask row as a bitset
+
+/// A mask row as a bitset: bit u % 64 of word u / 64 is column u.
+using MaskRow = std::array<std::uint64_t, kRowWords>;
 
 /// A point in a right-handed metric frame (mm).
 struct Vec3f {

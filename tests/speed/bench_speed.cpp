@@ -42,6 +42,7 @@ struct Prepared {
   SpeedFrame frame;
   std::unique_ptr<Pipeline> pipeline;
   std::vector<std::uint8_t> mask;
+  std::vector<MaskRow> bits;
   std::vector<Vertex> vertices;
   FloorPlane floor;
   std::uint32_t mask_pixels = 0;
@@ -79,12 +80,23 @@ void whole_frame(benchmark::State& state, const Prepared& p) {
   const CanEncoder enc(p.frame.cfg.can);
   std::array<kp_can_frame, kMaxCanFramesPerFrame> out{};
   std::size_t sent = 0, dets = 0;
+  std::array<std::vector<double>, 4> in_frame;  // the pipeline's own stage times (us) inside the frame
   timed(state, [&] {
     const FrameResult& r = pl.process(p.frame.raw.data(), 0, p.frame.pose);
     sent = enc.encode_frame(r, CanFrameInfo{}, out);
     dets = r.count;
     benchmark::DoNotOptimize(out.data());
+    in_frame[0].push_back(r.timing.floor_us);
+    in_frame[1].push_back(r.timing.filter_us);
+    in_frame[2].push_back(r.timing.label_us);
+    in_frame[3].push_back(r.timing.classify_us);
   });
+  const char* names[] = {"in_frame_floor_us", "in_frame_filter_us", "in_frame_label_us",
+                         "in_frame_classify_us"};
+  for (std::size_t k = 0; k < in_frame.size(); ++k) {
+    std::sort(in_frame[k].begin(), in_frame[k].end());
+    if (!in_frame[k].empty()) state.counters[names[k]] = in_frame[k][in_frame[k].size() / 2];
+  }
   state.counters["detections"] = static_cast<double>(dets);
   state.counters["can_frames"] = static_cast<double>(sent);
   state.counters["mask_pixels"] = p.mask_pixels;
@@ -100,10 +112,11 @@ void stage_filter(benchmark::State& state, const Prepared& p) {
   const Pipeline& pl = *p.pipeline;
   std::vector<std::uint8_t> mask(kPixels);
   std::vector<Vertex> vertices(kPixels);
+  std::vector<MaskRow> bits(kHeight);
   FilterStats st;
   timed(state, [&] {
     st = filter_field(p.frame.raw.data(), pl.model(), pl.rays(), p.floor, p.frame.cfg.field, p.frame.pose,
-                      mask.data(), vertices.data());
+                      mask.data(), vertices.data(), bits.data());
     benchmark::DoNotOptimize(st);
   });
   state.counters["valid_px"] = st.valid_depth;
@@ -114,7 +127,7 @@ void stage_filter(benchmark::State& state, const Prepared& p) {
 void stage_label(benchmark::State& state, const Prepared& p) {
   Labeler l(p.frame.cfg.label, p.frame.cfg.device.depth_scale_cm);
   timed(state, [&] {
-    l.label(p.mask.data(), p.vertices.data());
+    l.label(p.bits.data(), p.vertices.data());
     benchmark::DoNotOptimize(l.clusters().data());
   });
   state.counters["clusters"] = static_cast<double>(l.clusters().size());
@@ -178,27 +191,161 @@ void pcl_organised(benchmark::State& state, const Prepared& p) {
   state.counters["clusters"] = static_cast<double>(n);
 }
 
-void pcl_euclidean(benchmark::State& state, const Prepared& p) {
+/// The mask's vertices as an unorganised cloud in metres.
+pcl::PointCloud<pcl::PointXYZ>::Ptr euclidean_cloud(const Prepared& p) {
   auto cloud = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
   for (int i = 0; i < kPixels; ++i) {
     const Vertex& v = p.vertices[static_cast<std::size_t>(i)];
     if (p.mask[static_cast<std::size_t>(i)])
       cloud->push_back({v.x_mm * 1e-3f, v.y_mm * 1e-3f, v.h_mm * 1e-3f});
   }
+  return cloud;
+}
+
+/// PCL's Euclidean cluster extraction (KdTree, 2 cm) from scratch; returns the clusters found.
+std::size_t euclidean_clusters(const pcl::PointCloud<pcl::PointXYZ>::Ptr& cloud) {
+  auto tree = std::make_shared<pcl::search::KdTree<pcl::PointXYZ>>();
+  tree->setInputCloud(cloud);
+  pcl::EuclideanClusterExtraction<pcl::PointXYZ> ec;
+  ec.setClusterTolerance(0.02);
+  ec.setMinClusterSize(1);
+  ec.setSearchMethod(tree);
+  ec.setInputCloud(cloud);
+  std::vector<pcl::PointIndices> clusters;
+  ec.extract(clusters);
+  return clusters.size();
+}
+
+void pcl_euclidean(benchmark::State& state, const Prepared& p) {
+  const auto cloud = euclidean_cloud(p);
   std::size_t n = 0;
-  timed(state, [&] {
-    auto tree = std::make_shared<pcl::search::KdTree<pcl::PointXYZ>>();
-    tree->setInputCloud(cloud);
-    pcl::EuclideanClusterExtraction<pcl::PointXYZ> ec;
-    ec.setClusterTolerance(0.02);
-    ec.setMinClusterSize(1);
-    ec.setSearchMethod(tree);
-    ec.setInputCloud(cloud);
-    std::vector<pcl::PointIndices> clusters;
-    ec.extract(clusters);
-    n = clusters.size();
-  });
+  timed(state, [&] { n = euclidean_clusters(cloud); });
   state.counters["clusters"] = static_cast<double>(n);
+}
+
+// --- side by side ----------------------------------------------------------------------------------------
+// The machine's speed drifts by tens of percent within seconds here, so a ratio of two medians taken one
+// after the other can be off by as much. A pair runs both bodies in each iteration, alternating which goes
+// first, and reports the median of the per-iteration ratios b / a (and each side's median, us).
+
+template <class A, class B>
+void paired(benchmark::State& state, A&& a, B&& b) {
+  std::vector<double> ta, tb, ratio;
+  const auto n = static_cast<std::size_t>(state.max_iterations);
+  ta.reserve(n);
+  tb.reserve(n);
+  ratio.reserve(n);
+  const auto time = [](auto&& body) {
+    const auto t0 = Clock::now();
+    body();
+    return std::chrono::duration<double>(Clock::now() - t0).count() * 1e6;
+  };
+  bool a_first = true;
+  for (auto _ : state) {
+    double us_a = 0, us_b = 0;
+    if (a_first) {
+      us_a = time(a);
+      us_b = time(b);
+    } else {
+      us_b = time(b);
+      us_a = time(a);
+    }
+    a_first = !a_first;
+    state.SetIterationTime((us_a + us_b) * 1e-6);
+    ta.push_back(us_a);
+    tb.push_back(us_b);
+    ratio.push_back(us_b / us_a);
+  }
+  const auto median = [](std::vector<double>& v) {
+    std::sort(v.begin(), v.end());
+    return v[v.size() / 2];
+  };
+  state.counters["a_median_us"] = median(ta);
+  state.counters["b_median_us"] = median(tb);
+  state.counters["ratio_median"] = median(ratio);
+}
+
+struct Peers {
+  cv::Mat mask, labels;
+  explicit Peers(const Prepared& p)
+      : mask(kHeight, kWidth, CV_8U, const_cast<std::uint8_t*>(p.mask.data())),
+        labels(kHeight, kWidth, CV_32S) {}
+  int spaghetti() { return cv::connectedComponents(mask, labels, 8, CV_32S, cv::CCL_SPAGHETTI); }
+};
+
+struct Ours {
+  Pipeline& pl;
+  const Prepared& p;
+  CanEncoder enc;
+  std::array<kp_can_frame, kMaxCanFramesPerFrame> out{};
+  explicit Ours(const Prepared& q) : pl(*q.pipeline), p(q), enc(q.frame.cfg.can) {}
+  void frame() {
+    const FrameResult& r = pl.process(p.frame.raw.data(), 0, p.frame.pose);
+    benchmark::DoNotOptimize(enc.encode_frame(r, CanFrameInfo{}, out));
+  }
+};
+
+void pair_frame_spaghetti(benchmark::State& state, const Prepared& p) {
+  Ours ours(p);
+  Peers peers(p);
+  paired(
+      state, [&] { ours.frame(); }, [&] { benchmark::DoNotOptimize(peers.spaghetti()); });
+}
+
+void pair_label_spaghetti(benchmark::State& state, const Prepared& p) {
+  Labeler l(p.frame.cfg.label, p.frame.cfg.device.depth_scale_cm);
+  Peers peers(p);
+  paired(
+      state, [&] { l.label(p.bits.data(), p.vertices.data()); },
+      [&] { benchmark::DoNotOptimize(peers.spaghetti()); });
+}
+
+void pair_occ_label(benchmark::State& state, const Prepared& p) {
+  Labeler l(p.frame.cfg.label, p.frame.cfg.device.depth_scale_cm);
+  const auto cloud = organised_cloud(p);
+  auto cmp = std::make_shared<pcl::EuclideanClusterComparator<pcl::PointXYZ, pcl::Label>>();
+  cmp->setInputCloud(cloud);
+  cmp->setDistanceThreshold(0.02f, false);
+  pcl::OrganizedConnectedComponentSegmentation<pcl::PointXYZ, pcl::Label> seg(cmp);
+  seg.setInputCloud(cloud);
+  paired(
+      state, [&] { l.label(p.bits.data(), p.vertices.data()); },
+      [&] {
+        pcl::PointCloud<pcl::Label> labels;
+        std::vector<pcl::PointIndices> indices;
+        seg.segment(labels, indices);
+        benchmark::DoNotOptimize(indices.size());
+      });
+}
+
+// PCL's Euclidean clustering takes about a second: each iteration times it once and our frame as the median
+// of 31 runs right before it.
+void pair_euclidean_frame(benchmark::State& state, const Prepared& p) {
+  Ours ours(p);
+  auto cloud = euclidean_cloud(p);
+  std::vector<double> ratio, ours_us, theirs_us;
+  for (auto _ : state) {
+    std::array<double, 31> t{};
+    for (double& x : t) {
+      const auto t0 = Clock::now();
+      ours.frame();
+      x = std::chrono::duration<double>(Clock::now() - t0).count() * 1e6;
+    }
+    std::sort(t.begin(), t.end());
+    const auto t0 = Clock::now();
+    benchmark::DoNotOptimize(euclidean_clusters(cloud));
+    const double them = std::chrono::duration<double>(Clock::now() - t0).count() * 1e6;
+    state.SetIterationTime(them * 1e-6);
+    ours_us.push_back(t[15]);
+    theirs_us.push_back(them);
+    ratio.push_back(them / t[15]);
+  }
+  std::sort(ratio.begin(), ratio.end());
+  std::sort(ours_us.begin(), ours_us.end());
+  std::sort(theirs_us.begin(), theirs_us.end());
+  state.counters["a_median_us"] = ours_us[ours_us.size() / 2];
+  state.counters["b_median_us"] = theirs_us[theirs_us.size() / 2];
+  state.counters["ratio_median"] = ratio[ratio.size() / 2];
 }
 
 void prepare(const std::string& real_dir, const std::string& config_dir, const std::string& only) {
@@ -209,6 +356,7 @@ void prepare(const std::string& real_dir, const std::string& config_dir, const s
     const FrameResult& r = p.pipeline->process(p.frame.raw.data(), 0, p.frame.pose);
     p.floor = r.floor;
     p.mask.assign(p.pipeline->mask(), p.pipeline->mask() + kPixels);
+    p.bits.assign(p.pipeline->mask_bits(), p.pipeline->mask_bits() + kHeight);
     p.vertices.assign(p.pipeline->vertices(), p.pipeline->vertices() + kPixels);
     p.mask_pixels = r.filter.kept;
     prepared().push_back(std::move(p));
@@ -236,7 +384,13 @@ void register_all(int frames) {
         "peer.opencv_spaghetti4c", [](benchmark::State& s, const Prepared& q) { opencv_cc(s, q, 4); },
         frames);
     add("peer.pcl_organized_cc", pcl_organised, std::max(3, frames / 3));
-    if (n == "sim-paper-pawns" || n == "real-bugarena") add("peer.pcl_euclidean", pcl_euclidean, 2);
+    add("pair.frame_vs_spaghetti", pair_frame_spaghetti, frames);
+    add("pair.label_vs_spaghetti", pair_label_spaghetti, frames);
+    add("pair.label_vs_pcl_organized_cc", pair_occ_label, std::max(3, frames / 3));
+    if (n == "sim-paper-pawns" || n == "sim-demo" || n == "real-bugarena") {
+      add("peer.pcl_euclidean", pcl_euclidean, 2);
+      add("pair.frame_vs_pcl_euclidean", pair_euclidean_frame, 3);
+    }
   }
 }
 

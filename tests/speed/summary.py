@@ -21,6 +21,14 @@ def load_benchmarks(path):
         if not m:
             continue
         what, frame = m.groups()
+        if what.startswith("pair."):
+            out.setdefault(frame, {})[what] = {
+                "a_median_us": round(b["a_median_us"], 1),
+                "b_median_us": round(b["b_median_us"], 1),
+                "ratio_median": round(b["ratio_median"], 2),
+                "iterations": b.get("iterations"),
+            }
+            continue
         out.setdefault(frame, {})[what] = {
             "median_us": round(b["median_us"], 1),
             "p99_us": round(b["p99_us"], 1),
@@ -74,6 +82,11 @@ def main():
                        for k, v in b.items() if k.startswith("stage.")},
             "peers": {k.split(".", 1)[1]: {"median_us": v["median_us"], "p99_us": v["p99_us"]}
                       for k, v in b.items() if k.startswith("peer.")},
+            # each pair ran both sides in every iteration (alternating which first): the median of the
+            # per-iteration ratios, which the machine's drift does not move as it moves separate medians
+            "paired": {k.split(".", 1)[1]: {"ours_median_us": v["a_median_us"], "peer_median_us": v["b_median_us"],
+                                            "peer_over_ours": v["ratio_median"], "iterations": v["iterations"]}
+                       for k, v in b.items() if k.startswith("pair.")},
             "ratios": {
                 "frame_over_spaghetti": ratio(frame.get("median_us"), sp.get("median_us")),
                 "label_over_spaghetti": ratio(label.get("median_us"), sp.get("median_us")),
@@ -92,8 +105,19 @@ def main():
             r["pi4_estimate"]["share_of_one_core_at_30hz"] = round(
                 max(r["pi4_estimate"].values()) / FRAME_BUDGET_US, 3)
         report["frames"][name] = r
+        pr = r["paired"]
+        def inv(key):  # ours over the peer, from a pair
+            v = pr.get(key, {}).get("peer_over_ours")
+            return round(1.0 / v, 2) if v else None
+        r["paired_ratios"] = {
+            "frame_over_spaghetti": inv("frame_vs_spaghetti"),
+            "label_over_spaghetti": inv("label_vs_spaghetti"),
+            "pcl_organized_cc_over_label": pr.get("label_vs_pcl_organized_cc", {}).get("peer_over_ours"),
+            "pcl_euclidean_over_frame": pr.get("frame_vs_pcl_euclidean", {}).get("peer_over_ours"),
+        }
         if name.startswith("sim-"):
-            ra = r["ratios"]
+            ra = dict(r["ratios"])
+            ra.update({k: v for k, v in r["paired_ratios"].items() if v is not None})
             checks = {
                 "frame <= 2x spaghetti": ra["frame_over_spaghetti"] is not None and ra["frame_over_spaghetti"] <= 2,
                 "label <= 1x spaghetti": ra["label_over_spaghetti"] is not None and ra["label_over_spaghetti"] <= 1,
@@ -105,6 +129,7 @@ def main():
                 checks["frame >= 1000x faster than pcl euclidean"] = ra["pcl_euclidean_over_frame"] >= 1000
             for k, ok in checks.items():
                 targets.setdefault(k, []).append(name if not ok else None)
+    report["targets_from"] = "paired ratios where a pair ran, else ratios of separate medians"
     report["targets_on_simulated_frames"] = {
         k: ("met" if not any(v) else "missed on " + ", ".join(x for x in v if x)) for k, v in targets.items()}
     json.dump(report, sys.stdout, indent=2)
