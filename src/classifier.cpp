@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <bit>
 #include <cmath>
+#include <cstring>
 #include <numbers>
 
 #include "kp/field_filter.hpp"
@@ -58,7 +59,7 @@ Classifier::Classifier(const ClassifyConfig& cfg, double depth_scale_cm, int max
 }
 
 std::size_t Classifier::classify(std::span<const Run> runs, std::span<const Cluster> clusters,
-                                 const Vertex* vertices, const std::optional<Pose2D>& pose,
+                                 const VertexImage& vertices, const std::optional<Pose2D>& pose,
                                  std::span<Detection> out, ClassifyStats& stats) {
   stats = {};
   verdicts_.clear();
@@ -72,24 +73,27 @@ std::size_t Classifier::classify(std::span<const Run> runs, std::span<const Clus
   const float s_lo = static_cast<float>(cfg_.slice_min_mm), s_hi = static_cast<float>(cfg_.slice_max_mm);
   for (const Run& run : runs) {
     if (run.label >= nc || clusters[run.label].pixels < min_px) continue;
-    const Vertex* p = vertices + run.row * kWidth;
+    const int row = run.row * kWidth;
+    const float* px = vertices.x_mm() + row;
+    const float* py = vertices.y_mm() + row;
+    const float* ph = vertices.h_mm() + row;
     int u = run.begin;
     for (; u + 8 <= run.end; u += 8) {  // eight heights at a time; most of a cluster is above the slice
-      simd::V8 x, y, h, d;
-      simd::load_vertices(p + u, x, y, h, d);
+      simd::V8 h;
+      std::memcpy(&h, ph + u, sizeof h);
       const simd::V8 zero = {};
       std::uint64_t in = simd::word_from_lanes((h >= zero + s_lo) & (h <= zero + s_hi));
       for (; in; in &= in - 1) {
-        const int k = std::countr_zero(in) / 8;
-        slice_[ns] = {x[k], y[k]};
+        const int k = u + std::countr_zero(in) / 8;
+        slice_[ns] = {px[k], py[k]};
         slice_cluster_[ns] = run.label;
         ++offset_[run.label + 2];
         ++ns;
       }
     }
     for (; u < run.end; ++u) {
-      if (p[u].h_mm >= s_lo && p[u].h_mm <= s_hi) {
-        slice_[ns] = {p[u].x_mm, p[u].y_mm};
+      if (ph[u] >= s_lo && ph[u] <= s_hi) {
+        slice_[ns] = {px[u], py[u]};
         slice_cluster_[ns] = run.label;
         ++offset_[run.label + 2];
         ++ns;

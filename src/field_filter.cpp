@@ -191,7 +191,7 @@ PixelGeometry::PixelGeometry(const DepthModel& model, const RobotRays& rays, con
 
 FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, const RobotRays& rays,
                          const FloorPlane& floor, const FieldFilterConfig& cfg,
-                         const std::optional<Pose2D>& pose, std::uint8_t* mask, Vertex* vertices,
+                         const std::optional<Pose2D>& pose, std::uint8_t* mask, VertexImage& vertices,
                          MaskRow* bits) {
   static_assert(kPixels % 8 == 0);
   FilterStats st;
@@ -241,7 +241,11 @@ FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, cons
                  h = vh0 + d * (c * vah + g.bh[r]);
         const I8 cand = was & (d > zero);
         const I8 keep = cand & (h > vlo) & (h <= vhi);
-        simd::store_vertices(x, y, h, d, vertices + i);  // also for pixels off the mask (never read there)
+        // stored also for pixels off the mask (never read there)
+        std::memcpy(vertices.x_mm() + i, &x, sizeof x);
+        std::memcpy(vertices.y_mm() + i, &y, sizeof y);
+        std::memcpy(vertices.h_mm() + i, &h, sizeof h);
+        std::memcpy(vertices.depth_mm() + i, &d, sizeof d);
         simd::set_group_bits(row_bits, gi, simd::bits_from_bytes(bytes_from_lanes(keep, mask + i)));
         if (walls && (v & 1) == 0) {  // wall-top samples on every 2nd row and column go to the histograms
           for (int k = 0; k < kGroup; k += 2) {
@@ -285,10 +289,12 @@ FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, cons
     for_each_busy_group(bits, [&](MaskRow& row_bits, int gi, int i) {
       std::uint64_t word;
       std::memcpy(&word, mask + i, kGroup);
-      V8 x, y, h, d;
+      V8 x, y, d;
       I8 cand;
       lanes_from_bytes(mask + i, cand);
-      simd::load_vertices(vertices + i, x, y, h, d);
+      std::memcpy(&x, vertices.x_mm() + i, sizeof x);
+      std::memcpy(&y, vertices.y_mm() + i, sizeof y);
+      std::memcpy(&d, vertices.depth_mm() + i, sizeof d);
       I8 keep, wall = cand & 0;
       if (pose) {
         const V8 fx = px + vc * x - vs * y, fy = py + vs * x + vc * y;  // robot_to_field
@@ -314,7 +320,7 @@ FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, cons
       std::uint64_t kept_bits = 0;
       for (int i = i0; i < i0 + kGroup; ++i) {
         const bool cand = mask[i] != 0;
-        const Vertex& q = vertices[i];
+        const Vertex q = vertices.at(i);
         bool keep = cand, wall = false;
         if (pose) {
           float fx, fy, sb[kBorders];

@@ -32,11 +32,11 @@ inline float fold_max(const simd::V8& v) {
 
 }  // namespace
 
-void Cluster::add_run(const Vertex* p, int n) {
+void Cluster::add_run(const VertexImage& v, int i, int n) {
   using simd::I8;
   using simd::V8;
   if (n < 8) {
-    for (int k = 0; k < n; ++k) add(p[k]);
+    for (int k = 0; k < n; ++k) add(v.at(i + k));
     return;
   }
   const V8 zero = {}, one = zero + 1.0f, big = zero + 1e9f, upper = zero + kUpperHeightMm;
@@ -48,8 +48,10 @@ void Cluster::add_run(const Vertex* p, int n) {
   // (minimum, maximum and nearest do not mind a pixel seen twice; the sums take only its new lanes)
   for (int k = 0; k < n; k += 8) {
     const int at0 = k + 8 <= n ? k : n - 8;
-    V8 x, y, h, d;
-    simd::load_vertices(p + at0, x, y, h, d);
+    V8 x, y, h;
+    std::memcpy(&x, v.x_mm() + i + at0, sizeof x);
+    std::memcpy(&y, v.y_mm() + i + at0, sizeof y);
+    std::memcpy(&h, v.h_mm() + i + at0, sizeof h);
     const I8 at = lane + at0;
     const V8 fresh = at >= k ? one : zero;
     sx += x * fresh;
@@ -102,8 +104,8 @@ void Cluster::add_run(const Vertex* p, int n) {
   sum_y_mm += run_y;
   if (nearest < nearest_d2) {  // the first vertex at that distance, as add() would have kept it
     nearest_d2 = nearest;
-    nearest_x_mm = p[nearest_at].x_mm;
-    nearest_y_mm = p[nearest_at].y_mm;
+    nearest_x_mm = v.x_mm()[i + nearest_at];
+    nearest_y_mm = v.y_mm()[i + nearest_at];
   }
 }
 
@@ -166,11 +168,17 @@ inline int next_clear(const std::uint64_t* bits, int pos) {
 
 }  // namespace
 
-std::uint64_t Labeler::links8(const Vertex* p) const {
+std::uint64_t Labeler::links8(const VertexImage& v, int i) const {
   using simd::V8;
   V8 ax, ay, ah, ad, bx, by, bh, bd;
-  simd::load_vertices(p - 1, ax, ay, ah, ad);
-  simd::load_vertices(p, bx, by, bh, bd);
+  std::memcpy(&ax, v.x_mm() + i - 1, sizeof ax);
+  std::memcpy(&ay, v.y_mm() + i - 1, sizeof ay);
+  std::memcpy(&ah, v.h_mm() + i - 1, sizeof ah);
+  std::memcpy(&ad, v.depth_mm() + i - 1, sizeof ad);
+  std::memcpy(&bx, v.x_mm() + i, sizeof bx);
+  std::memcpy(&by, v.y_mm() + i, sizeof by);
+  std::memcpy(&bh, v.h_mm() + i, sizeof bh);
+  std::memcpy(&bd, v.depth_mm() + i, sizeof bd);
   const V8 zero = {};
   // close(), eight at a time in the same order of operations
   const V8 d = ad > bd ? ad : bd;
@@ -181,16 +189,17 @@ std::uint64_t Labeler::links8(const Vertex* p) const {
   return simd::bits_from_bytes(simd::word_from_lanes(ok));
 }
 
-void Labeler::encode_row(int v, const MaskRow& on, const Vertex* p) {
+void Labeler::encode_row(int v, const MaskRow& on, const VertexImage& p) {
+  const int i0 = v * kWidth;
   // links as a bitset: a mask pixel that joins its left neighbour
   std::uint64_t link[kWords] = {};
   simd::for_each_busy_group_in_bits(on, [&](int g) {
     const int u0 = g * 8;
     std::uint64_t l = 0;
     if (u0 > 0) {
-      l = links8(p + u0);
+      l = links8(p, i0 + u0);
     } else {  // the row's first pixel has no left neighbour (and vertices[-1] does not exist)
-      for (int k = 1; k < 8; ++k) l |= static_cast<std::uint64_t>(close(p[k - 1], p[k])) << k;
+      for (int k = 1; k < 8; ++k) l |= static_cast<std::uint64_t>(close(p.at(i0 + k - 1), p.at(i0 + k))) << k;
     }
     link[g / 8] |= l << (8 * (g % 8));
   });
@@ -232,7 +241,7 @@ void Labeler::unite(std::uint32_t a, std::uint32_t b) {
   }
 }
 
-void Labeler::label(const std::uint8_t* mask, const Vertex* vertices) {
+void Labeler::label(const std::uint8_t* mask, const VertexImage& vertices) {
   for (int v = 0; v < kHeight; ++v) {
     MaskRow& row = bits_[static_cast<std::size_t>(v)];
     row = {};
@@ -246,7 +255,7 @@ void Labeler::label(const std::uint8_t* mask, const Vertex* vertices) {
   label(bits_.data(), vertices);
 }
 
-void Labeler::label(const MaskRow* bits, const Vertex* vertices) {
+void Labeler::label(const MaskRow* bits, const VertexImage& vertices) {
   runs_.clear();
   clusters_.clear();
   overflow_ = false;
@@ -255,7 +264,7 @@ void Labeler::label(const MaskRow* bits, const Vertex* vertices) {
   // Run-length encoding; a run also ends where two horizontal neighbours fail the 3D test.
   for (int v = 0; v < kHeight; ++v) {
     row_start_[static_cast<std::size_t>(v)] = static_cast<std::uint32_t>(runs_.size());
-    encode_row(v, bits[v], vertices + v * kWidth);
+    encode_row(v, bits[v], vertices);
   }
   row_start_[kHeight] = static_cast<std::uint32_t>(runs_.size());
 
@@ -265,8 +274,7 @@ void Labeler::label(const MaskRow* bits, const Vertex* vertices) {
     const std::uint32_t a_end = row_start_[static_cast<std::size_t>(v)];
     std::uint32_t b = a_end;
     const std::uint32_t b_end = row_start_[static_cast<std::size_t>(v + 1)];
-    const Vertex* up = vertices + (v - 1) * kWidth;
-    const Vertex* cur = vertices + v * kWidth;
+    const int up = (v - 1) * kWidth, cur = v * kWidth;
     while (a < a_end && b < b_end) {
       const Run& ra = runs_[a];
       const Run& rb = runs_[b];
@@ -274,7 +282,7 @@ void Labeler::label(const MaskRow* bits, const Vertex* vertices) {
       const int hi = std::min(ra.end, rb.end);
       if (lo < hi && find(a) != find(b)) {
         for (int u = lo; u < hi; ++u) {
-          if (close(up[u], cur[u])) {
+          if (close(vertices.at(up + u), vertices.at(cur + u))) {
             unite(a, b);
             break;
           }
@@ -306,9 +314,8 @@ void Labeler::label(const MaskRow* bits, const Vertex* vertices) {
     runs_[r].label = c;
     if (c == kNone) continue;
     // a local accumulator per run: the cluster in memory is written once per run, not per pixel
-    const Vertex* p = vertices + runs_[r].row * kWidth;
     Cluster acc;
-    acc.add_run(p + runs_[r].begin, runs_[r].end - runs_[r].begin);
+    acc.add_run(vertices, runs_[r].row * kWidth + runs_[r].begin, runs_[r].end - runs_[r].begin);
     clusters_[c].merge(acc);
   }
   join_stacked_parts();

@@ -22,7 +22,7 @@ Pipeline::Pipeline(const Config& cfg)
       classifier_(cfg.classify, cfg.device.depth_scale_cm, cfg.label.max_clusters),
       mask_(kPixels),
       bits_(kHeight),
-      vertices_(kPixels) {}
+      vertices_() {}
 
 const FrameResult& Pipeline::process(const std::uint16_t* raw, std::uint32_t device_timestamp,
                                      const std::optional<Pose2D>& pose) {
@@ -37,21 +37,21 @@ const FrameResult& Pipeline::process(const std::uint16_t* raw, std::uint32_t dev
   r.timing.floor_us = us_since(t0);
 
   // 3b. Validity: above the floor, below 350 mm, inside the field (paper 4.1) -> mask + point matrix.
-  r.filter = filter_field(raw, model_, rays_, r.floor, cfg_.field, pose, mask_.data(), vertices_.data(),
-                          bits_.data());
+  r.filter =
+      filter_field(raw, model_, rays_, r.floor, cfg_.field, pose, mask_.data(), vertices_, bits_.data());
   const auto t2 = Clock::now();
   r.timing.filter_us = us_since(t1);
 
   // 4. RLE + union-find with the 3D test, stacked parts joined (paper 4.2).
-  labeler_.label(bits_.data(), vertices_.data());
+  labeler_.label(bits_.data(), vertices_);
   r.stacked_joins = labeler_.stacked_joins();
   r.label_overflow = labeler_.overflow();
   const auto t3 = Clock::now();
   r.timing.label_us = us_since(t2);
 
   // 5. Height classes and socket circle fit (paper 4.3).
-  r.count = classifier_.classify(labeler_.runs(), labeler_.clusters(), vertices_.data(), pose, r.detections,
-                                 r.classify);
+  r.count =
+      classifier_.classify(labeler_.runs(), labeler_.clusters(), vertices_, pose, r.detections, r.classify);
   r.timing.classify_us = us_since(t3);
   r.timing.total_us = us_since(t0);
   return r;

@@ -29,11 +29,11 @@ TEST(Classifier, HeightBoundaries) {
 
 struct Image {
   std::vector<std::uint8_t> mask = std::vector<std::uint8_t>(kPixels, 0);
-  std::vector<Vertex> vtx = std::vector<Vertex>(kPixels);
+  VertexImage vtx;
   void set(int u, int v, float x, float y, float h) {
     const auto i = static_cast<std::size_t>(v * kWidth + u);
     mask[i] = 1;
-    vtx[i] = {x, y, h, x};
+    vtx.set(static_cast<int>(i), {x, y, h, x});
   }
   // The visible front half of a cylinder at (cx, cy) seen from the origin: columns = angle, rows = height.
   void cylinder(int u0, int v0, float cx, float cy, float r, float top, int cols, float bottom = 0.0f) {
@@ -51,10 +51,10 @@ struct Image {
 std::vector<Detection> run(const Image& im, const ClassifyConfig& cc, ClassifyStats& st,
                            const std::optional<Pose2D>& pose = std::nullopt) {
   Labeler l(LabelConfig{}, 34400.0);
-  l.label(im.mask.data(), im.vtx.data());
+  l.label(im.mask.data(), im.vtx);
   Classifier c(cc, 34400.0, 4096);
   std::vector<Detection> out(kMaxDetections);
-  out.resize(c.classify(l.runs(), l.clusters(), im.vtx.data(), pose, out, st));
+  out.resize(c.classify(l.runs(), l.clusters(), im.vtx, pose, out, st));
   return out;
 }
 
@@ -129,8 +129,7 @@ TEST(Classifier, ATallNarrowClusterIsNotTheRobot) {
               40);  // a 90 mm wide figure, 300 mm high, no socket slice at 20-45 mm
   for (int v = 0; v < kHeight; ++v)
     for (int u = 0; u < kWidth; ++u)
-      if (im.mask[static_cast<std::size_t>(v * kWidth + u)] &&
-          im.vtx[static_cast<std::size_t>(v * kWidth + u)].h_mm < 150)
+      if (im.mask[static_cast<std::size_t>(v * kWidth + u)] && im.vtx.at(v * kWidth + u).h_mm < 150)
         im.mask[static_cast<std::size_t>(v * kWidth + u)] = 0;  // only the part above 150 mm is in view
   ClassifyStats st;
   const auto d = run(im, ClassifyConfig{}, st);

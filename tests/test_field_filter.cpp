@@ -15,7 +15,7 @@ struct Fixture {
   RobotRays rays{model, MountConfig{}};
   std::vector<std::uint16_t> raw = std::vector<std::uint16_t>(kPixels);
   std::vector<std::uint8_t> mask = std::vector<std::uint8_t>(kPixels);
-  std::vector<Vertex> vtx = std::vector<Vertex>(kPixels);
+  VertexImage vtx;
   void render(const Scene& s) {
     std::mt19937 rng(1);
     render_depth(s, raw.data(), rng);
@@ -23,7 +23,7 @@ struct Fixture {
   std::vector<MaskRow> bits = std::vector<MaskRow>(kHeight);
   FilterStats run(const FieldFilterConfig& c, const std::optional<Pose2D>& pose) {
     const FilterStats st =
-        filter_field(raw.data(), model, rays, FloorPlane{}, c, pose, mask.data(), vtx.data(), bits.data());
+        filter_field(raw.data(), model, rays, FloorPlane{}, c, pose, mask.data(), vtx, bits.data());
     // the row bitsets are the mask bytes, bit for byte
     int differ = 0;
     for (int i = 0; i < kPixels; ++i) {
@@ -50,7 +50,7 @@ TEST(FieldFilter, FloorIsDroppedAndAPawnIsKeptWithItsHeights) {
   float max_h = 0;
   for (int i = 0; i < kPixels; ++i) {
     if (!f.mask[static_cast<std::size_t>(i)]) continue;
-    const Vertex& v = f.vtx[static_cast<std::size_t>(i)];
+    const Vertex v = f.vtx.at(i);
     max_h = std::max(max_h, v.h_mm);
     EXPECT_GT(v.h_mm, 15.0f);
     EXPECT_LE(std::hypot(v.x_mm - 1000.0f, v.y_mm), 112.0f);  // on the pawn (side or top), 1000 mm ahead
@@ -69,7 +69,7 @@ TEST(FieldFilter, OutsideTheFieldAndAboveTheLimitAreDropped) {
   f.run(FieldFilterConfig{}, kPose);
   for (int i = 0; i < kPixels; ++i) {
     if (!f.mask[static_cast<std::size_t>(i)]) continue;
-    const Vertex& v = f.vtx[static_cast<std::size_t>(i)];
+    const Vertex v = f.vtx.at(i);
     EXPECT_LT(v.x_mm, 2100.0f - 300.0f - 40.0f + 1.0f);  // field y 2100 - margin, in robot x
     EXPECT_LE(v.h_mm, 360.0f);
   }
@@ -88,7 +88,7 @@ TEST(FieldFilter, WithoutAPoseTheRobotFrameRangeApplies) {
   int far = 0, near = 0;
   for (int i = 0; i < kPixels; ++i) {
     if (!f.mask[static_cast<std::size_t>(i)]) continue;
-    (f.vtx[static_cast<std::size_t>(i)].x_mm > 1300 ? far : near)++;
+    (f.vtx.at(i).x_mm > 1300 ? far : near)++;
   }
   EXPECT_EQ(far, 0);
   EXPECT_GT(near, 1000);
@@ -128,7 +128,7 @@ TEST(FieldFilter, WallFacesAreFoundWhereThePoseErrorPutsThem) {
     for (int i = 0; i < kPixels;
          ++i) {  // nothing is kept within 20 mm of the face, all of the pawn's front is
       if (!f.mask[static_cast<std::size_t>(i)]) continue;
-      EXPECT_LT(f.vtx[static_cast<std::size_t>(i)].x_mm, 2100.0f - 1200.0f - 20.0f + 1.0f);
+      EXPECT_LT(f.vtx.at(i).x_mm, 2100.0f - 1200.0f - 20.0f + 1.0f);
     }
     EXPECT_GT(st.kept, 1000u);
   }
@@ -176,10 +176,10 @@ TEST(FieldFilter, TheRawWindowNeverDropsAPixelThePerPixelTestKeeps) {
       }
     }
     std::vector<std::uint8_t> mask(kPixels);
-    std::vector<Vertex> vtx(kPixels);
+    VertexImage vtx;
     std::vector<MaskRow> bits(kHeight);
-    const FilterStats st = filter_field(raw.data(), model, rays, c.floor, cfg, std::nullopt, mask.data(),
-                                        vtx.data(), bits.data());
+    const FilterStats st =
+        filter_field(raw.data(), model, rays, c.floor, cfg, std::nullopt, mask.data(), vtx, bits.data());
     int differ = 0, kept = 0, valid = 0;
     for (int i = 0; i < kPixels; ++i) {
       const std::uint16_t q = raw[static_cast<std::size_t>(i)];

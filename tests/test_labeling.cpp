@@ -10,11 +10,11 @@ namespace {
 
 struct Image {
   std::vector<std::uint8_t> mask = std::vector<std::uint8_t>(kPixels, 0);
-  std::vector<Vertex> vtx = std::vector<Vertex>(kPixels);
+  VertexImage vtx;
   void set(int u, int v, float x, float y, float h, float d = 1000.0f) {
     const auto i = static_cast<std::size_t>(v * kWidth + u);
     mask[i] = 1;
-    vtx[i] = {x, y, h, d};
+    vtx.set(static_cast<int>(i), {x, y, h, d});
   }
 };
 
@@ -25,7 +25,7 @@ TEST(Labeling, ARunIsSplitByThe20mmTest) {
   // ten pixels in row 10, 5 mm apart in y, with a jump of 25 mm between columns 104 and 105
   for (int k = 0; k < 10; ++k) im.set(100 + k, 10, 1000.0f, -5.0f * k - (k >= 5 ? 25.0f : 0.0f), 30.0f);
   Labeler l(LabelConfig{}, kScale);
-  l.label(im.mask.data(), im.vtx.data());
+  l.label(im.mask.data(), im.vtx);
   ASSERT_EQ(l.runs().size(), 2u);
   EXPECT_EQ(l.runs()[0].begin, 100);
   EXPECT_EQ(l.runs()[0].end, 105);
@@ -38,7 +38,7 @@ TEST(Labeling, A19mmStepDoesNotSplit) {
   Image im;
   for (int k = 0; k < 10; ++k) im.set(100 + k, 10, 1000.0f, -5.0f * k - (k >= 5 ? 14.0f : 0.0f), 30.0f);
   Labeler l(LabelConfig{}, kScale);
-  l.label(im.mask.data(), im.vtx.data());
+  l.label(im.mask.data(), im.vtx);
   EXPECT_EQ(l.runs().size(), 1u);
   EXPECT_EQ(l.clusters().size(), 1u);
 }
@@ -51,7 +51,7 @@ TEST(Labeling, RowsJoinOnlyWhenTheirVerticesAreClose) {
     im.set(u, 22, 1060, -float(u), 35);  // 60 mm farther: a different object
   }
   Labeler l(LabelConfig{}, kScale);
-  l.label(im.mask.data(), im.vtx.data());
+  l.label(im.mask.data(), im.vtx);
   ASSERT_EQ(l.clusters().size(), 2u);
   EXPECT_EQ(l.cluster_at(55, 20), l.cluster_at(55, 21));
   EXPECT_NE(l.cluster_at(55, 21), l.cluster_at(55, 22));
@@ -68,7 +68,7 @@ TEST(Labeling, LabelCollisionsResolveToOneObject) {
   }
   for (int u = 10; u <= 30; ++u) im.set(u, 5, 1000, -float(u - 10), 40);
   Labeler l(LabelConfig{}, kScale);
-  l.label(im.mask.data(), im.vtx.data());
+  l.label(im.mask.data(), im.vtx);
   ASSERT_EQ(l.clusters().size(), 1u);
   EXPECT_EQ(l.clusters()[0].pixels, 15u + 21u);
   EXPECT_EQ(l.cluster_at(10, 0), l.cluster_at(30, 0));
@@ -80,12 +80,12 @@ TEST(Labeling, ToleranceGrowsWithRange) {
   for (int k = 0; k < 4; ++k) im.set(10 + k, 5, 3000, -30.0f * k, 30, 3000);
   for (int k = 0; k < 4; ++k) im.set(10 + k, 50, 1000, -30.0f * k, 30, 1000);
   Labeler l(LabelConfig{}, kScale);
-  l.label(im.mask.data(), im.vtx.data());
+  l.label(im.mask.data(), im.vtx);
   EXPECT_EQ(l.clusters().size(), 1u + 4u);
   LabelConfig paper;
   paper.join_tolerance_raw = 0.0;  // the paper's fixed 2 cm
   Labeler lp(paper, kScale);
-  lp.label(im.mask.data(), im.vtx.data());
+  lp.label(im.mask.data(), im.vtx);
   EXPECT_EQ(lp.clusters().size(), 8u);
 }
 
@@ -101,7 +101,7 @@ TEST(Labeling, StackedPartsWithOverlappingFootprintsAreJoined) {
   for (int v = 0; v < 10; ++v)
     for (int u = 0; u < 6; ++u) im.set(300 + u, 180 + v, 1000, -400 - 4.0f * u, 250 - 19.0f * v);
   Labeler l(LabelConfig{}, kScale);
-  l.label(im.mask.data(), im.vtx.data());
+  l.label(im.mask.data(), im.vtx);
   EXPECT_EQ(l.stacked_joins(), 1u);
   ASSERT_EQ(l.clusters().size(), 2u);
   EXPECT_EQ(l.cluster_at(110, 205), l.cluster_at(109, 185));
@@ -118,7 +118,7 @@ TEST(Labeling, TooManyClustersAreCountedNotAllocated) {
   LabelConfig c;
   c.max_clusters = 100;
   Labeler l(c, kScale);
-  l.label(im.mask.data(), im.vtx.data());
+  l.label(im.mask.data(), im.vtx);
   EXPECT_TRUE(l.overflow());
   EXPECT_EQ(l.clusters().size(), 100u);
 }

@@ -31,7 +31,7 @@ TEST(ReferenceEquivalence, FastPathsMatchTheStraightforwardImplementation) {
       mask_diff += (p.mask()[k] != 0) != (ref.mask[k] != 0);
       if (!ref.mask[k] || !p.mask()[k]) continue;
       ++kept;
-      const Vertex &a = p.vertices()[k], &b = ref.vertices[k];
+      const Vertex a = p.vertices().at(i), &b = ref.vertices[k];
       max_vertex_err = std::max({max_vertex_err, std::fabs(a.x_mm - b.x_mm), std::fabs(a.y_mm - b.y_mm),
                                  std::fabs(a.h_mm - b.h_mm), std::fabs(a.depth_mm - b.depth_mm)});
     }
@@ -75,7 +75,9 @@ TEST(ReferenceEquivalence, FastPathsMatchTheStraightforwardImplementation) {
     Classifier c(f.cfg.classify, f.cfg.device.depth_scale_cm, f.cfg.label.max_clusters);
     std::array<Detection, kMaxDetections> dets{};
     ClassifyStats st;
-    const std::size_t n = c.classify(ref.runs, ref.clusters, ref.vertices.data(), f.pose, dets, st);
+    VertexImage ref_vertices;
+    for (int i = 0; i < kPixels; ++i) ref_vertices.set(i, ref.vertices[static_cast<std::size_t>(i)]);
+    const std::size_t n = c.classify(ref.runs, ref.clusters, ref_vertices, f.pose, dets, st);
     ASSERT_EQ(n, r.count);
     EXPECT_GT(n, 0u);
     for (std::size_t k = 0; k < n; ++k) {

@@ -98,8 +98,9 @@ class Classifier {
   Classifier(const ClassifyConfig& cfg, double depth_scale_cm, int max_clusters);
 
   /// Writes detections sorted by range; returns how many.
-  std::size_t classify(std::span<const Run> runs, std::span<const Cluster> clusters, const Vertex* vertices,
-                       const std::optional<Pose2D>& pose, std::span<Detection> out, ClassifyStats& stats);
+  std::size_t classify(std::span<const Run> runs, std::span<const Cluster> clusters,
+                       const VertexImage& vertices, const std::optional<Pose2D>& pose,
+                       std::span<Detection> out, ClassifyStats& stats);
 
   /// What happened to each cluster of at least min_pixels in the last frame.
   std::span<const ClusterVerdict> verdicts() const { return {verdicts_.data(), verdicts_.size()}; }

@@ -93,7 +93,7 @@ struct PixelGeometry {
 /// are meaningful at mask pixels only.
 FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, const RobotRays& rays,
                          const FloorPlane& floor, const FieldFilterConfig& cfg,
-                         const std::optional<Pose2D>& pose, std::uint8_t* mask, Vertex* vertices,
+                         const std::optional<Pose2D>& pose, std::uint8_t* mask, VertexImage& vertices,
                          MaskRow* bits);
 
 /// Robot-frame (x, y) to field frame with the pose.

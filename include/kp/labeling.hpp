@@ -63,9 +63,9 @@ struct Cluster {
   float mean_x() const { return pixels ? static_cast<float>(sum_x_mm / pixels) : 0.0f; }
   float mean_y() const { return pixels ? static_cast<float>(sum_y_mm / pixels) : 0.0f; }
   inline void add(const Vertex& p);
-  /// add() for n consecutive vertices (a run), eight at a time from 8 on; min, max and the nearest vertex
-  /// exactly as add() gives them, the sums in a different order (float per lane, then double).
-  void add_run(const Vertex* p, int n);
+  /// add() for the n consecutive vertices from pixel i (a run), eight at a time from 8 on; min, max and the
+  /// nearest vertex exactly as add() gives them, the sums in a different order (float per lane, then double).
+  void add_run(const VertexImage& v, int i, int n);
   void merge(const Cluster& o);
 };
 
@@ -104,9 +104,9 @@ class Labeler {
   Labeler(const LabelConfig& cfg, double depth_scale_cm);
 
   /// Labels the mask given as kHeight row bitsets; vertices are read for mask pixels only.
-  void label(const MaskRow* bits, const Vertex* vertices);
+  void label(const MaskRow* bits, const VertexImage& vertices);
   /// The same for a mask of bytes (nonzero = mask pixel).
-  void label(const std::uint8_t* mask, const Vertex* vertices);
+  void label(const std::uint8_t* mask, const VertexImage& vertices);
 
   std::span<const Run> runs() const { return {runs_.data(), runs_.size()}; }
   std::span<const Cluster> clusters() const { return {clusters_.data(), clusters_.size()}; }
@@ -127,10 +127,10 @@ class Labeler {
   }
 
  private:
-  /// Bit k: close(p[k - 1], p[k]) for the eight pixels from p (p[-1] must be readable).
-  std::uint64_t links8(const Vertex* p) const;
+  /// Bit k: close(pixel i + k - 1, pixel i + k) for k = 0-7 (pixel i - 1 must exist).
+  std::uint64_t links8(const VertexImage& v, int i) const;
   /// One row's runs (mask bits and links as bitsets), appended to runs_.
-  void encode_row(int v, const MaskRow& on, const Vertex* p);
+  void encode_row(int v, const MaskRow& on, const VertexImage& p);
   std::uint32_t find(std::uint32_t i);
   void unite(std::uint32_t a, std::uint32_t b);
   void join_stacked_parts();

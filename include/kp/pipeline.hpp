@@ -55,7 +55,7 @@ class Pipeline {
   const RobotRays& rays() const { return rays_; }
   const std::uint8_t* mask() const { return mask_.data(); }
   const MaskRow* mask_bits() const { return bits_.data(); }
-  const Vertex* vertices() const { return vertices_.data(); }
+  const VertexImage& vertices() const { return vertices_; }
   const Labeler& labeler() const { return labeler_; }
   const Classifier& classifier() const { return classifier_; }
 
@@ -68,7 +68,7 @@ class Pipeline {
   Classifier classifier_;
   std::vector<std::uint8_t> mask_;
   std::vector<MaskRow> bits_;  ///< the mask as row bitsets
-  std::vector<Vertex> vertices_;
+  VertexImage vertices_;
   FrameResult result_;
 };
 

@@ -98,39 +98,4 @@ inline void for_each_busy_group_in_row(const std::uint8_t* row, F&& f) {
   }
 }
 
-/// Eight consecutive vertices as four vectors (x, y, h, depth): four loads and a transpose.
-inline void load_vertices(const Vertex* p, V8& x, V8& y, V8& h, V8& d) {
-  static_assert(sizeof(Vertex) == 16);
-  V8 a, b, c, e;  // two vertices each
-  std::memcpy(&a, p, sizeof a);
-  std::memcpy(&b, p + 2, sizeof b);
-  std::memcpy(&c, p + 4, sizeof c);
-  std::memcpy(&e, p + 6, sizeof e);
-  const V8 ab_lo = __builtin_shufflevector(a, b, 0, 4, 8, 12, 1, 5, 9, 13);
-  const V8 ab_hi = __builtin_shufflevector(a, b, 2, 6, 10, 14, 3, 7, 11, 15);
-  const V8 ce_lo = __builtin_shufflevector(c, e, 0, 4, 8, 12, 1, 5, 9, 13);
-  const V8 ce_hi = __builtin_shufflevector(c, e, 2, 6, 10, 14, 3, 7, 11, 15);
-  x = __builtin_shufflevector(ab_lo, ce_lo, 0, 1, 2, 3, 8, 9, 10, 11);
-  y = __builtin_shufflevector(ab_lo, ce_lo, 4, 5, 6, 7, 12, 13, 14, 15);
-  h = __builtin_shufflevector(ab_hi, ce_hi, 0, 1, 2, 3, 8, 9, 10, 11);
-  d = __builtin_shufflevector(ab_hi, ce_hi, 4, 5, 6, 7, 12, 13, 14, 15);
-}
-
-/// The inverse: four vectors stored as eight consecutive vertices.
-inline void store_vertices(const V8& x, const V8& y, const V8& h, const V8& d, Vertex* p) {
-  const V8 xy_lo = __builtin_shufflevector(x, y, 0, 8, 1, 9, 2, 10, 3, 11);  // x0 y0 x1 y1 x2 y2 x3 y3
-  const V8 xy_hi = __builtin_shufflevector(x, y, 4, 12, 5, 13, 6, 14, 7, 15);
-  const V8 hd_lo = __builtin_shufflevector(h, d, 0, 8, 1, 9, 2, 10, 3, 11);
-  const V8 hd_hi = __builtin_shufflevector(h, d, 4, 12, 5, 13, 6, 14, 7, 15);
-  const V8 a = __builtin_shufflevector(xy_lo, hd_lo, 0, 1, 8, 9, 2, 3, 10, 11);  // vertices 0, 1
-  const V8 b = __builtin_shufflevector(xy_lo, hd_lo, 4, 5, 12, 13, 6, 7, 14, 15);
-  const V8 c = __builtin_shufflevector(xy_hi, hd_hi, 0, 1, 8, 9, 2, 3, 10, 11);
-  const V8 e = __builtin_shufflevector(xy_hi, hd_hi, 4, 5, 12, 13, 6, 7, 14, 15);
-  static_assert(std::is_trivially_copyable_v<Vertex>);  // (void*: it has default member initialisers)
-  std::memcpy(static_cast<void*>(p), &a, sizeof a);
-  std::memcpy(static_cast<void*>(p + 2), &b, sizeof b);
-  std::memcpy(static_cast<void*>(p + 4), &c, sizeof c);
-  std::memcpy(static_cast<void*>(p + 6), &e, sizeof e);
-}
-
 }  // namespace kp::simd

@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <optional>
 #include <string_view>
+#include <vector>
 
 namespace kp {
 
@@ -32,6 +33,36 @@ struct Vertex {
   float y_mm = 0.0f;      ///< left of the robot reference point (mm)
   float h_mm = 0.0f;      ///< height above the floor plane seen by the sensor (mm)
   float depth_mm = 0.0f;  ///< depth along the optical axis (mm); 0 = invalid
+};
+
+/// The organised point matrix as four planes of kPixels floats (structure of arrays: eight neighbouring
+/// pixels' x, y, h or depth load as one vector each, with no transpose). Sized once at construction.
+class VertexImage {
+ public:
+  VertexImage() : data_(4 * static_cast<std::size_t>(kPixels)) {}
+  float* x_mm() { return data_.data(); }                    ///< forward, per pixel (mm)
+  float* y_mm() { return data_.data() + kPixels; }          ///< left, per pixel (mm)
+  float* h_mm() { return data_.data() + 2 * kPixels; }      ///< height above the floor, per pixel (mm)
+  float* depth_mm() { return data_.data() + 3 * kPixels; }  ///< optical depth, per pixel (mm; 0 = invalid)
+  const float* x_mm() const { return data_.data(); }
+  const float* y_mm() const { return data_.data() + kPixels; }
+  const float* h_mm() const { return data_.data() + 2 * kPixels; }
+  const float* depth_mm() const { return data_.data() + 3 * kPixels; }
+  /// The vertex of pixel i (i = v * kWidth + u).
+  Vertex at(int i) const {
+    const auto k = static_cast<std::size_t>(i);
+    return {data_[k], data_[k + kPixels], data_[k + 2 * kPixels], data_[k + 3 * kPixels]};
+  }
+  void set(int i, const Vertex& p) {
+    const auto k = static_cast<std::size_t>(i);
+    data_[k] = p.x_mm;
+    data_[k + kPixels] = p.y_mm;
+    data_[k + 2 * kPixels] = p.h_mm;
+    data_[k + 3 * kPixels] = p.depth_mm;
+  }
+
+ private:
+  std::vector<float> data_;
 };
 
 /// The robot's pose in the field frame (origin at the red-side corner away from the start areas).

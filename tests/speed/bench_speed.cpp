@@ -43,7 +43,7 @@ struct Prepared {
   std::unique_ptr<Pipeline> pipeline;
   std::vector<std::uint8_t> mask;
   std::vector<MaskRow> bits;
-  std::vector<Vertex> vertices;
+  VertexImage vertices;
   FloorPlane floor;
   std::uint32_t mask_pixels = 0;
 };
@@ -111,12 +111,12 @@ void stage_floor(benchmark::State& state, const Prepared& p) {
 void stage_filter(benchmark::State& state, const Prepared& p) {
   const Pipeline& pl = *p.pipeline;
   std::vector<std::uint8_t> mask(kPixels);
-  std::vector<Vertex> vertices(kPixels);
+  VertexImage vertices;
   std::vector<MaskRow> bits(kHeight);
   FilterStats st;
   timed(state, [&] {
     st = filter_field(p.frame.raw.data(), pl.model(), pl.rays(), p.floor, p.frame.cfg.field, p.frame.pose,
-                      mask.data(), vertices.data(), bits.data());
+                      mask.data(), vertices, bits.data());
     benchmark::DoNotOptimize(st);
   });
   state.counters["valid_px"] = st.valid_depth;
@@ -127,7 +127,7 @@ void stage_filter(benchmark::State& state, const Prepared& p) {
 void stage_label(benchmark::State& state, const Prepared& p) {
   Labeler l(p.frame.cfg.label, p.frame.cfg.device.depth_scale_cm);
   timed(state, [&] {
-    l.label(p.bits.data(), p.vertices.data());
+    l.label(p.bits.data(), p.vertices);
     benchmark::DoNotOptimize(l.clusters().data());
   });
   state.counters["clusters"] = static_cast<double>(l.clusters().size());
@@ -139,7 +139,7 @@ void stage_classify(benchmark::State& state, const Prepared& p) {
   std::array<Detection, kMaxDetections> dets{};
   ClassifyStats st;
   timed(state, [&] {
-    benchmark::DoNotOptimize(c.classify(l.runs(), l.clusters(), p.vertices.data(), p.frame.pose, dets, st));
+    benchmark::DoNotOptimize(c.classify(l.runs(), l.clusters(), p.vertices, p.frame.pose, dets, st));
   });
 }
 
@@ -165,7 +165,7 @@ pcl::PointCloud<pcl::PointXYZ>::Ptr organised_cloud(const Prepared& p) {
   auto cloud = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>(kWidth, kHeight);
   const float nan = std::numeric_limits<float>::quiet_NaN();
   for (int i = 0; i < kPixels; ++i) {
-    const Vertex& v = p.vertices[static_cast<std::size_t>(i)];
+    const Vertex v = p.vertices.at(i);
     (*cloud)[static_cast<std::size_t>(i)] =
         p.mask[static_cast<std::size_t>(i)] ? pcl::PointXYZ(v.x_mm * 1e-3f, v.y_mm * 1e-3f, v.h_mm * 1e-3f)
                                             : pcl::PointXYZ(nan, nan, nan);
@@ -195,7 +195,7 @@ void pcl_organised(benchmark::State& state, const Prepared& p) {
 pcl::PointCloud<pcl::PointXYZ>::Ptr euclidean_cloud(const Prepared& p) {
   auto cloud = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
   for (int i = 0; i < kPixels; ++i) {
-    const Vertex& v = p.vertices[static_cast<std::size_t>(i)];
+    const Vertex v = p.vertices.at(i);
     if (p.mask[static_cast<std::size_t>(i)])
       cloud->push_back({v.x_mm * 1e-3f, v.y_mm * 1e-3f, v.h_mm * 1e-3f});
   }
@@ -296,7 +296,7 @@ void pair_label_spaghetti(benchmark::State& state, const Prepared& p) {
   Labeler l(p.frame.cfg.label, p.frame.cfg.device.depth_scale_cm);
   Peers peers(p);
   paired(
-      state, [&] { l.label(p.bits.data(), p.vertices.data()); },
+      state, [&] { l.label(p.bits.data(), p.vertices); },
       [&] { benchmark::DoNotOptimize(peers.spaghetti()); });
 }
 
@@ -309,7 +309,7 @@ void pair_occ_label(benchmark::State& state, const Prepared& p) {
   pcl::OrganizedConnectedComponentSegmentation<pcl::PointXYZ, pcl::Label> seg(cmp);
   seg.setInputCloud(cloud);
   paired(
-      state, [&] { l.label(p.bits.data(), p.vertices.data()); },
+      state, [&] { l.label(p.bits.data(), p.vertices); },
       [&] {
         pcl::PointCloud<pcl::Label> labels;
         std::vector<pcl::PointIndices> indices;
@@ -357,7 +357,7 @@ void prepare(const std::string& real_dir, const std::string& config_dir, const s
     p.floor = r.floor;
     p.mask.assign(p.pipeline->mask(), p.pipeline->mask() + kPixels);
     p.bits.assign(p.pipeline->mask_bits(), p.pipeline->mask_bits() + kHeight);
-    p.vertices.assign(p.pipeline->vertices(), p.pipeline->vertices() + kPixels);
+    p.vertices = p.pipeline->vertices();
     p.mask_pixels = r.filter.kept;
     prepared().push_back(std::move(p));
   }
