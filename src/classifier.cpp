@@ -82,9 +82,9 @@ std::size_t Classifier::classify(std::span<const Run> runs, std::span<const Clus
       simd::V8 h;
       std::memcpy(&h, ph + u, sizeof h);
       const simd::V8 zero = {};
-      std::uint64_t in = simd::word_from_lanes((h >= zero + s_lo) & (h <= zero + s_hi));
+      std::uint32_t in = simd::bits_from_lanes((h >= zero + s_lo) & (h <= zero + s_hi));
       for (; in; in &= in - 1) {
-        const int k = u + std::countr_zero(in) / 8;
+        const int k = u + std::countr_zero(in);
         slice_[ns] = {px[k], py[k]};
         slice_cluster_[ns] = run.label;
         ++offset_[run.label + 2];

@@ -18,11 +18,8 @@ namespace {
 constexpr float kWallBin = 5.0f;  // histogram bin of the face search (mm)
 constexpr int kMaxWallBins = 128;
 
-using simd::bytes_from_lanes;
 using simd::I8;
-using simd::lanes_from_bytes;
 using simd::V8;
-using simd::word_from_lanes;
 
 // Inward distance of a field point from each border (mm).
 inline void border_distances(float fx, float fy, float length, float width, float s[kBorders]) {
@@ -113,9 +110,9 @@ struct CandidateTest {
     return true;
   }
 
-  // One row: mask bytes 0 / 1 and the row's bitset; counts the row's pixels with a valid raw value in valid
-  // (per lane; at most kHeight * kWidth / 16 = 19 200). Blocks of 32 pixels none of whose raw values lies in
-  // the row's window are cleared without the exact test.
+  // One row's bitset (the mask bytes of the row are cleared: filter_field writes them last); counts the row's
+  // pixels with a valid raw value in valid (per lane; at most kHeight * kWidth / 16 = 19 200). Blocks of 32
+  // pixels none of whose raw values lies in the row's window are cleared without the exact test.
   void row(const std::uint16_t* __restrict r, const float* __restrict xu, float bh,
            std::uint8_t* __restrict m, MaskRow& bits, simd::S16& valid) const {
     using simd::U16;
@@ -127,27 +124,27 @@ struct CandidateTest {
     const U16 vmin = none + rmin, vspan = none + static_cast<std::uint16_t>(rmax - rmin), va = none + qa,
               vwin = none + static_cast<std::uint16_t>(qb - qa);
     bits = {};
+    std::memset(m, 0, kWidth);
+    const V8 vzero = {};
+    const V8 voff = vzero + off, vsa = vzero + sa, vsb = vzero + sb, vlo = vzero + lo_t, vhi = vzero + hi_t,
+             vrmin = vzero + static_cast<float>(rmin), vrmax = vzero + static_cast<float>(rmax);
     for (int c = 0; c < kWidth; c += kBlock) {
       U16 q0, q1;
       std::memcpy(&q0, r + c, sizeof q0);
       std::memcpy(&q1, r + c + 16, sizeof q1);
       // unsigned wrap-around: q - a <= b - a is a <= q <= b; a true lane is -1
       valid -= ((q0 - vmin) <= vspan) + ((q1 - vmin) <= vspan);
-      if (!open || !simd::any(((q0 - va) <= vwin) | ((q1 - va) <= vwin))) {
-        std::memset(m + c, 0, kBlock);
-        continue;
-      }
-      for (int k = 0; k < kBlock; ++k) {
-        const std::uint16_t q = r[c + k];
-        const float t = off - static_cast<float>(q);
-        const float sk = sa * xu[c + k] + sb;
-        const bool ok = (q >= rmin) & (q <= rmax);
-        m[c + k] = static_cast<std::uint8_t>(ok & (lo_t * t < sk) & (sk <= hi_t * t));
-      }
-      for (int j = 0; j < kBlock / 8; ++j) {
-        std::uint64_t b;
-        std::memcpy(&b, m + c + 8 * j, sizeof b);
-        bits[static_cast<std::size_t>(c / 64)] |= simd::bits_from_bytes(b) << ((c % 64) + 8 * j);
+      if (!open || !simd::any(((q0 - va) <= vwin) | ((q1 - va) <= vwin))) continue;
+      for (int j = 0; j < kBlock; j += 8) {  // the exact test, eight pixels at a time
+        simd::H8 q8;
+        V8 x8;
+        std::memcpy(&q8, r + c + j, sizeof q8);
+        std::memcpy(&x8, xu + c + j, sizeof x8);
+        const V8 q = __builtin_convertvector(q8, V8);
+        const V8 t = voff - q;
+        const V8 sk = vsa * x8 + vsb;
+        const I8 in = (q >= vrmin) & (q <= vrmax) & (vlo * t < sk) & (sk <= vhi * t);
+        bits[static_cast<std::size_t>(c / 64)] |= std::uint64_t{simd::bits_from_lanes(in)} << ((c + j) % 64);
       }
     }
   }
@@ -155,13 +152,14 @@ struct CandidateTest {
 
 constexpr int kGroup = 8;  // pixels tested together: a group without a candidate costs one load
 
-// Calls f(row bits, g, i) for every group g of kGroup pixels (first pixel index i) whose bits hold a set bit,
-// row by row, in order.
+// Calls f(row bits, g, i, bits8) for every group g of kGroup pixels (first pixel index i, its bits bits8)
+// that holds a set bit, row by row, in order.
 template <class F>
 inline void for_each_busy_group(MaskRow* bits, F&& f) {
   for (int v = 0; v < kHeight; ++v) {
     MaskRow& row = bits[v];
-    simd::for_each_busy_group_in_bits(row, [&](int g) { f(row, g, v * kWidth + g * kGroup); });
+    simd::for_each_busy_group_in_bits(
+        row, [&](int g, std::uint32_t bits8) { f(row, g, v * kWidth + g * kGroup, bits8); });
   }
 }
 
@@ -229,12 +227,12 @@ FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, cons
       const auto r = static_cast<std::size_t>(v);
       MaskRow& row_bits = bits[r];
       cand_test.row(raw + v * kWidth, g.xu, g.bh[r], mask + v * kWidth, row_bits, valid);
-      simd::for_each_busy_group_in_bits(row_bits, [&](int gi) {
+      simd::for_each_busy_group_in_bits(row_bits, [&](int gi, std::uint32_t bits8) {
         const int u0 = gi * kGroup, i = v * kWidth + u0;
         V8 d, c;
         I8 was;
         std::memcpy(&c, g.xu + u0, sizeof c);
-        lanes_from_bytes(mask + i, was);
+        simd::lanes_from_bits(bits8, was);
         for (int k = 0; k < kGroup; ++k) d[k] = model.depth_mm(raw[i + k]);
         // PixelGeometry::vertex, eight at a time, in the same order of operations (the same floats)
         const V8 x = vox + d * (c * vax + g.bx[r]), y = voy + d * (c * vay + g.by[r]),
@@ -246,7 +244,7 @@ FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, cons
         std::memcpy(vertices.y_mm() + i, &y, sizeof y);
         std::memcpy(vertices.h_mm() + i, &h, sizeof h);
         std::memcpy(vertices.depth_mm() + i, &d, sizeof d);
-        simd::set_group_bits(row_bits, gi, simd::bits_from_bytes(bytes_from_lanes(keep, mask + i)));
+        simd::set_group_bits(row_bits, gi, simd::bits_from_lanes(keep));
         if (walls && (v & 1) == 0) {  // wall-top samples on every 2nd row and column go to the histograms
           for (int k = 0; k < kGroup; k += 2) {
             if (!cand[k] || h[k] < w_lo || h[k] > w_hi) continue;
@@ -286,12 +284,10 @@ FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, cons
              vclear = zero + clear_mm, vcpm = zero + clear_per_mm2, vrange = zero + range,
              vhalf = zero + half_w;
     const I8 any = zero < (any_wall ? zero + 1.0f : zero);
-    for_each_busy_group(bits, [&](MaskRow& row_bits, int gi, int i) {
-      std::uint64_t word;
-      std::memcpy(&word, mask + i, kGroup);
+    for_each_busy_group(bits, [&](MaskRow& row_bits, int gi, int i, std::uint32_t bits8) {
       V8 x, y, d;
       I8 cand;
-      lanes_from_bytes(mask + i, cand);
+      simd::lanes_from_bits(bits8, cand);
       std::memcpy(&x, vertices.x_mm() + i, sizeof x);
       std::memcpy(&y, vertices.y_mm() + i, sizeof y);
       std::memcpy(&d, vertices.depth_mm() + i, sizeof d);
@@ -309,17 +305,17 @@ FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, cons
       } else {
         keep = cand & (x > zero) & (x <= vrange) & (y <= vhalf) & (y >= -vhalf);
       }
-      in_height += static_cast<std::uint32_t>(__builtin_popcountll(word));  // the bytes are 0 or 1
-      wall_masked += static_cast<std::uint32_t>(__builtin_popcountll(word_from_lanes(wall)));
-      const std::uint64_t kept_bits = simd::bits_from_bytes(bytes_from_lanes(keep, mask + i));
+      in_height += static_cast<std::uint32_t>(std::popcount(bits8));
+      wall_masked += static_cast<std::uint32_t>(std::popcount(simd::bits_from_lanes(wall)));
+      const std::uint32_t kept_bits = simd::bits_from_lanes(keep);
       simd::set_group_bits(row_bits, gi, kept_bits);
       kept += static_cast<std::uint32_t>(std::popcount(kept_bits));
     });
   } else {
-    for_each_busy_group(bits, [&](MaskRow& row_bits, int gi, int i0) {
+    for_each_busy_group(bits, [&](MaskRow& row_bits, int gi, int i0, std::uint32_t bits8) {
       std::uint64_t kept_bits = 0;
       for (int i = i0; i < i0 + kGroup; ++i) {
-        const bool cand = mask[i] != 0;
+        const bool cand = (bits8 >> (i - i0)) & 1u;
         const Vertex q = vertices.at(i);
         bool keep = cand, wall = false;
         if (pose) {
@@ -361,12 +357,16 @@ FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, cons
         in_height += cand;
         wall_masked += wall;
         kept += keep;
-        mask[i] = keep;
         kept_bits |= std::uint64_t{keep} << (i - i0);
       }
       simd::set_group_bits(row_bits, gi, kept_bits);
     });
   }
+  // the mask bytes (cleared row by row in pass 1) of the groups that kept a pixel
+  for_each_busy_group(bits, [&](MaskRow&, int, int i, std::uint32_t bits8) {
+    const std::uint64_t bytes = simd::bytes_from_bits(bits8);
+    std::memcpy(mask + i, &bytes, sizeof bytes);
+  });
   st.in_height = in_height;
   st.wall_masked = wall_masked;
   st.kept = kept;

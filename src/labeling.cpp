@@ -186,14 +186,14 @@ std::uint64_t Labeler::links8(const VertexImage& v, int i) const {
   const V8 tol = t < zero + tol_mm_ ? zero + tol_mm_ : t;
   const V8 dx = ax - bx, dy = ay - by, dh = ah - bh;
   const simd::I8 ok = (dx <= tol) & (dx >= -tol) & (dy <= tol) & (dy >= -tol) & (dh <= tol) & (dh >= -tol);
-  return simd::bits_from_bytes(simd::word_from_lanes(ok));
+  return simd::bits_from_lanes(ok);
 }
 
 void Labeler::encode_row(int v, const MaskRow& on, const VertexImage& p) {
   const int i0 = v * kWidth;
   // links as a bitset: a mask pixel that joins its left neighbour
   std::uint64_t link[kWords] = {};
-  simd::for_each_busy_group_in_bits(on, [&](int g) {
+  simd::for_each_busy_group_in_bits(on, [&](int g, std::uint32_t) {
     const int u0 = g * 8;
     std::uint64_t l = 0;
     if (u0 > 0) {

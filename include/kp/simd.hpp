@@ -5,6 +5,10 @@
 #include <cstdint>
 #include <cstring>
 
+#if defined(__aarch64__)
+#include <arm_neon.h>
+#endif
+
 #include "kp/types.hpp"
 
 namespace kp::simd {
@@ -15,9 +19,8 @@ namespace kp::simd {
 // AVX that changes the ABI, and GCC warns); results come back through references.
 typedef float V8 __attribute__((vector_size(32)));
 typedef std::int32_t I8 __attribute__((vector_size(32)));
-typedef std::uint8_t B8 __attribute__((vector_size(8)));     ///< eight mask bytes
-typedef std::uint8_t B32 __attribute__((vector_size(32)));   ///< the bytes of an I8
 typedef std::uint16_t U16 __attribute__((vector_size(32)));  ///< sixteen raw values
+typedef std::uint16_t H8 __attribute__((vector_size(16)));   ///< eight raw values
 typedef std::int16_t S16 __attribute__((vector_size(32)));   ///< sixteen lane masks (0 / -1) or counts
 
 /// Whether any lane is nonzero.
@@ -33,27 +36,40 @@ inline bool any(const S16& v) {
 #endif
 }
 
-/// Eight mask bytes (0 / 1) as lane masks (0 / -1).
-inline void lanes_from_bytes(const std::uint8_t* m, I8& out) {
-  B8 b;
-  std::memcpy(&b, m, sizeof b);
-  out = __builtin_convertvector(b != 0, I8);
+/// Lane masks as eight bits: bit k set where lane k is true (movemask on x86, two NEON sums on ARM).
+inline std::uint32_t bits_from_lanes(const I8& lanes) {
+#if defined(__AVX__)
+  typedef float F8 __attribute__((vector_size(32)));
+  return static_cast<std::uint32_t>(__builtin_ia32_movmskps256(reinterpret_cast<F8>(lanes)));
+#elif defined(__aarch64__)
+  uint32x4_t lo, hi;
+  std::memcpy(&lo, &lanes, sizeof lo);
+  std::memcpy(&hi, reinterpret_cast<const char*>(&lanes) + sizeof lo, sizeof hi);
+  const uint32x4_t w = {1, 2, 4, 8};
+  return vaddvq_u32(vandq_u32(lo, w)) | (vaddvq_u32(vandq_u32(hi, w)) << 4);
+#else
+  std::uint32_t bits = 0;
+  for (int k = 0; k < 8; ++k) bits |= static_cast<std::uint32_t>(lanes[k] & 1) << k;
+  return bits;
+#endif
 }
 
-/// Lane masks as eight bytes 0 / 1 in a word (byte k = lane k: little-endian).
-inline std::uint64_t word_from_lanes(const I8& lanes) {
-  const B32 bytes = reinterpret_cast<B32>(lanes & 1);
-  const B8 b = __builtin_shufflevector(bytes, bytes, 0, 4, 8, 12, 16, 20, 24, 28);
-  std::uint64_t w;
-  std::memcpy(&w, &b, sizeof w);
-  return w;
+/// Eight bits (bit k = lane k) as lane masks.
+inline void lanes_from_bits(std::uint32_t bits, I8& out) {
+  const I8 weight = {1, 2, 4, 8, 16, 32, 64, 128};
+  out = ((weight & static_cast<std::int32_t>(bits)) != 0);
 }
 
-/// ... stored as mask bytes; returns the word.
-inline std::uint64_t bytes_from_lanes(const I8& lanes, std::uint8_t* m) {
-  const std::uint64_t w = word_from_lanes(lanes);
-  std::memcpy(m, &w, sizeof w);
-  return w;
+/// Eight bits as eight mask bytes 0 / 1 in a little-endian word (bit k to byte k).
+inline std::uint64_t bytes_from_bits(std::uint32_t bits) {
+#if defined(__BMI2__)
+  return __builtin_ia32_pdep_di(bits, 0x0101010101010101ull);
+#else
+  // byte k keeps bit k of bits repeated in every byte; a nonzero byte becomes 1
+  const std::uint64_t x = (std::uint64_t{bits & 0xffu} * 0x0101010101010101ull) & 0x8040201008040201ull;
+  constexpr std::uint64_t kLow7 = 0x7f7f7f7f7f7f7f7full;
+  return ((((x & kLow7) + kLow7) | x) >> 7) & 0x0101010101010101ull;
+#endif
 }
 
 /// Eight mask bytes 0 / 1 (a little-endian word) as eight bits: byte k to bit k.
@@ -61,15 +77,17 @@ inline std::uint64_t bits_from_bytes(std::uint64_t w) {
   return (w * 0x0102040810204080ull) >> 56;
 }
 
-/// Calls f(g) for every group of eight columns (g: 0-79, columns 8 g to 8 g + 7) of a row bitset that holds
-/// a set bit, in order; an empty row costs kRowWords tests.
+/// Calls f(g, bits8) for every group of eight columns (g: 0-79, columns 8 g to 8 g + 7) of a row bitset that
+/// holds a set bit, in order (bits8: the group's bits, bit k = column 8 g + k); an empty row costs kRowWords
+/// tests.
 template <class F>
 inline void for_each_busy_group_in_bits(const MaskRow& row, F&& f) {
   for (int w = 0; w < kRowWords; ++w) {
     for (std::uint64_t bits = row[static_cast<std::size_t>(w)]; bits;) {
       const int b = std::countr_zero(bits) / 8;
+      const auto bits8 = static_cast<std::uint32_t>(bits >> (8 * b)) & 0xffu;
       bits &= ~(std::uint64_t{0xff} << (8 * b));
-      f(w * 8 + b);
+      f(w * 8 + b, bits8);
     }
   }
 }
