@@ -78,10 +78,11 @@ FloorPlane FloorFitter::fit(const std::uint16_t* raw, const DepthModel& model, c
   }
   const float band0 = static_cast<float>(cfg_.search_band_mm);
   const float max_r2 = static_cast<float>(cfg_.max_range_mm * cfg_.max_range_mm);
-  // Every sample pixel is kept, in order; one that is invalid or far from the configured floor gets a z no
-  // band admits. No compaction and no branch: the loop vectorises, and whether a pixel sees the floor is
-  // data, not a pattern a branch predictor could learn. x and y are centred on where the optical axis meets
-  // the floor (float sums of squares then stay accurate).
+  // Sample pixels are kept eight at a time, in order; one that is invalid or far from the configured floor
+  // gets a z no band admits, and eight of which none is near the floor are not kept at all (the rows above
+  // the horizon and beyond the range: about half). No branch per sample: the loop vectorises, and whether a
+  // pixel sees the floor is data, not a pattern a branch predictor could learn. x and y are centred on where
+  // the optical axis meets the floor (float sums of squares then stay accurate).
   const Vec3f o = rays.origin(), col = rays.column_term(), axis = rays.row_term(kHeight / 2);
   const float reach = axis.z < -1e-3f ? std::min(-o.z / axis.z, static_cast<float>(cfg_.max_range_mm)) : 0.0f;
   const float x0 = o.x + reach * axis.x, y0 = o.y + reach * axis.y;
@@ -98,9 +99,6 @@ FloorPlane FloorFitter::fit(const std::uint16_t* raw, const DepthModel& model, c
     const Vec3f row = rays.row_term(v);
     const V8 vrx = zero + row.x, vry = zero + row.y, vrz = zero + row.z;
     const std::uint16_t* r = raw + v * kWidth;
-    float* __restrict xs = xs_.data() + count;
-    float* __restrict ys = ys_.data() + count;
-    float* __restrict zs = zs_.data() + count;
     int j = 0;
     for (; j + kLanes <= cols; j += kLanes) {  // 8 samples: depths by table lookup, the rest as vectors
       V8 d, c;
@@ -110,10 +108,12 @@ FloorPlane FloorFitter::fit(const std::uint16_t* raw, const DepthModel& model, c
       }
       const V8 x = vox + d * (c * vcx + vrx), y = voy + d * (c * vcy + vry), z = voz + d * (c * vcz + vrz);
       const auto keep = (d > zero) & (z <= vband) & (z >= -vband) & (x * x + y * y <= vr2);
+      if (!simd::bits_from_lanes(keep)) continue;
       const V8 xc = x - vx0, yc = y - vy0, zk = keep ? z : vfar;
-      std::memcpy(xs + j, &xc, sizeof xc);
-      std::memcpy(ys + j, &yc, sizeof yc);
-      std::memcpy(zs + j, &zk, sizeof zk);
+      std::memcpy(xs_.data() + count, &xc, sizeof xc);
+      std::memcpy(ys_.data() + count, &yc, sizeof yc);
+      std::memcpy(zs_.data() + count, &zk, sizeof zk);
+      count += kLanes;
     }
     for (; j < cols; ++j) {  // (a sample step that does not divide 640 leaves a few)
       const int u = j * step;
@@ -122,11 +122,12 @@ FloorPlane FloorFitter::fit(const std::uint16_t* raw, const DepthModel& model, c
       const float x = o.x + d * (c * col.x + row.x), y = o.y + d * (c * col.y + row.y),
                   z = o.z + d * (c * col.z + row.z);
       const bool keep = (d > 0.0f) & (std::fabs(z) <= band0) & (x * x + y * y <= max_r2);
-      xs[j] = x - x0;
-      ys[j] = y - y0;
-      zs[j] = keep ? z : 1e30f;
+      if (!keep) continue;
+      xs_[count] = x - x0;
+      ys_[count] = y - y0;
+      zs_[count] = z;
+      ++count;
     }
-    count += static_cast<std::size_t>(cols);
   }
   const std::size_t padded = (count + kLanes - 1) / kLanes * kLanes;
   for (std::size_t k = count; k < padded; ++k) xs_[k] = 0.0f, ys_[k] = 0.0f, zs_[k] = 1e30f;
