@@ -23,12 +23,13 @@ std::string_view class_name(ElementClass c) {
 }
 
 DepthModel::DepthModel(const DeviceConstants& c) : c_(c), ray_x_(kWidth), ray_y_(kHeight) {
+  const float scale = depth_scale_f(), offset = depth_offset_f();
   for (int raw = 0; raw < 2048; ++raw) {
     float d = 0.0f;
-    const double denom = c_.depth_offset_raw - raw;
-    if (raw != kRawNoReading && denom > 0.0) {
-      const double depth = 10.0 * c_.depth_scale_cm / denom;  // paper: d' = -raw/34400 + 1090/34400, D = 1/d'
-      if (depth >= c_.min_depth_mm && depth <= c_.max_depth_mm) d = static_cast<float>(depth);
+    const float denom = offset - static_cast<float>(raw);  // exact: small integers and the offset
+    if (raw != kRawNoReading && denom > 0.0f) {
+      const float depth = scale / denom;  // paper: d' = -raw/34400 + 1090/34400, D = 1/d'
+      if (depth >= c_.min_depth_mm && depth <= c_.max_depth_mm) d = depth;
     }
     depth_lut_[static_cast<std::size_t>(raw)] = d;
   }

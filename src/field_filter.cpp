@@ -221,7 +221,8 @@ FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, cons
   {
     const V8 zero = {};
     const V8 vox = zero + g.ox, voy = zero + g.oy, vh0 = zero + g.h0, vax = zero + g.ax, vay = zero + g.ay,
-             vah = zero + g.ah, vlo = zero + h_lo, vhi = zero + h_hi;
+             vah = zero + g.ah, vlo = zero + h_lo, vhi = zero + h_hi, vdoff = zero + model.depth_offset_f(),
+             vdscale = zero + model.depth_scale_f(), vone = zero + 1.0f;
     simd::S16 valid = {};
     for (int v = 0; v < kHeight; ++v) {
       const auto r = static_cast<std::size_t>(v);
@@ -229,11 +230,16 @@ FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, cons
       cand_test.row(raw + v * kWidth, g.xu, g.bh[r], mask + v * kWidth, row_bits, valid);
       simd::for_each_busy_group_in_bits(row_bits, [&](int gi, std::uint32_t bits8) {
         const int u0 = gi * kGroup, i = v * kWidth + u0;
-        V8 d, c;
+        V8 c;
         I8 was;
+        simd::H8 q8;
         std::memcpy(&c, g.xu + u0, sizeof c);
+        std::memcpy(&q8, raw + i, sizeof q8);
         simd::lanes_from_bits(bits8, was);
-        for (int k = 0; k < kGroup; ++k) d[k] = model.depth_mm(raw[i + k]);
+        // DepthModel::depth_mm by division, eight at a time (the same floats); a candidate's raw value is
+        // valid (pass 1), the others get depth 0 as from the table
+        const V8 t = vdoff - __builtin_convertvector(q8, V8);
+        const V8 d = was ? vdscale / (was ? t : vone) : zero;
         // PixelGeometry::vertex, eight at a time, in the same order of operations (the same floats)
         const V8 x = vox + d * (c * vax + g.bx[r]), y = voy + d * (c * vay + g.by[r]),
                  h = vh0 + d * (c * vah + g.bh[r]);

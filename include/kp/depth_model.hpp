@@ -26,8 +26,14 @@ class DepthModel {
  public:
   explicit DepthModel(const DeviceConstants& c);
 
-  /// Optical-axis depth of a raw value (mm); 0 for invalid raw values (2047, >= offset, outside range).
+  /// Optical-axis depth of a raw value (mm); 0 for invalid raw values (2047, >= offset, outside range). A
+  /// valid entry is depth_scale_f() / (depth_offset_f() - raw) in float: code that divides eight at a time
+  /// gets the same floats.
   float depth_mm(std::uint16_t raw) const { return depth_lut_[raw & 2047u]; }
+  /// 10 depth_scale_cm as a float (mm * raw units).
+  float depth_scale_f() const { return static_cast<float>(10.0 * c_.depth_scale_cm); }
+  /// depth_offset_raw as a float (raw units).
+  float depth_offset_f() const { return static_cast<float>(c_.depth_offset_raw); }
 
   /// Camera-frame ray of pixel (u, v) scaled so that its Z component is -1: point = depth * ray.
   Vec3f camera_ray(int u, int v) const;
