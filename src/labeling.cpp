@@ -313,10 +313,7 @@ void Labeler::label(const MaskRow* bits, const VertexImage& vertices) {
     const std::uint32_t c = cluster_of_root_[root];
     runs_[r].label = c;
     if (c == kNone) continue;
-    // a local accumulator per run: the cluster in memory is written once per run, not per pixel
-    Cluster acc;
-    acc.add_run(vertices, runs_[r].row * kWidth + runs_[r].begin, runs_[r].end - runs_[r].begin);
-    clusters_[c].merge(acc);
+    clusters_[c].add_run(vertices, runs_[r].row * kWidth + runs_[r].begin, runs_[r].end - runs_[r].begin);
   }
   join_stacked_parts();
 }
