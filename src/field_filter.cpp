@@ -252,8 +252,10 @@ FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, cons
         std::memcpy(vertices.depth_mm() + i, &d, sizeof d);
         simd::set_group_bits(row_bits, gi, simd::bits_from_lanes(keep));
         if (walls && (v & 1) == 0) {  // wall-top samples on every 2nd row and column go to the histograms
-          for (int k = 0; k < kGroup; k += 2) {
-            if (!cand[k] || h[k] < w_lo || h[k] > w_hi) continue;
+          // (lanes whose bit is 0x55: the even columns)
+          const I8 top = cand & (h >= zero + w_lo) & (h <= zero + w_hi);
+          for (std::uint32_t in = simd::bits_from_lanes(top) & 0x55u; in; in &= in - 1) {
+            const int k = std::countr_zero(in);
             float fx, fy, sd[kBorders];
             robot_to_field(*pose, x[k], y[k], cos_h, sin_h, fx, fy);
             border_distances(fx, fy, length, width, sd);

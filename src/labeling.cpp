@@ -185,7 +185,11 @@ std::uint64_t Labeler::links8(const VertexImage& v, int i) const {
   const V8 t = d * d * tol_raw_per_mm2_;
   const V8 tol = t < zero + tol_mm_ ? zero + tol_mm_ : t;
   const V8 dx = ax - bx, dy = ay - by, dh = ah - bh;
-  const simd::I8 ok = (dx <= tol) & (dx >= -tol) & (dy <= tol) & (dy >= -tol) & (dh <= tol) & (dh >= -tol);
+  // |a| as the sign bit cleared (std::fabs): a NaN stays NaN and fails, as in close()
+  const auto abs = [](const V8& a) {
+    return reinterpret_cast<V8>(reinterpret_cast<simd::I8>(a) & 0x7fffffff);
+  };
+  const simd::I8 ok = (abs(dx) <= tol) & (abs(dy) <= tol) & (abs(dh) <= tol);
   return simd::bits_from_lanes(ok);
 }
 
