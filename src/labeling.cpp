@@ -185,11 +185,13 @@ std::uint64_t Labeler::links8(const VertexImage& v, int i) const {
   const V8 t = d * d * tol_raw_per_mm2_;
   const V8 tol = t < zero + tol_mm_ ? zero + tol_mm_ : t;
   const V8 dx = ax - bx, dy = ay - by, dh = ah - bh;
-  // |a| as the sign bit cleared (std::fabs): a NaN stays NaN and fails, as in close()
-  const auto abs = [](const V8& a) {
-    return reinterpret_cast<V8>(reinterpret_cast<simd::I8>(a) & 0x7fffffff);
-  };
-  const simd::I8 ok = (abs(dx) <= tol) & (abs(dy) <= tol) & (abs(dh) <= tol);
+  // |d| as the sign bit cleared (std::fabs): a NaN stays NaN and fails, as in close()
+  const simd::I8 sign_off = {0x7fffffff, 0x7fffffff, 0x7fffffff, 0x7fffffff,
+                             0x7fffffff, 0x7fffffff, 0x7fffffff, 0x7fffffff};
+  const V8 abs_x = reinterpret_cast<V8>(reinterpret_cast<simd::I8>(dx) & sign_off);
+  const V8 abs_y = reinterpret_cast<V8>(reinterpret_cast<simd::I8>(dy) & sign_off);
+  const V8 abs_h = reinterpret_cast<V8>(reinterpret_cast<simd::I8>(dh) & sign_off);
+  const simd::I8 ok = (abs_x <= tol) & (abs_y <= tol) & (abs_h <= tol);
   return simd::bits_from_lanes(ok);
 }
 
