@@ -318,27 +318,32 @@ void pair_occ_label(benchmark::State& state, const Prepared& p) {
       });
 }
 
-// PCL's Euclidean clustering takes about a second: each iteration times it once and our frame as the median
-// of 31 runs right before it.
+// PCL's Euclidean clustering takes a few hundred milliseconds: each iteration times it once and our frame as
+// the median of 32 runs, half right before it and half right after.
 void pair_euclidean_frame(benchmark::State& state, const Prepared& p) {
   Ours ours(p);
   auto cloud = euclidean_cloud(p);
   std::vector<double> ratio, ours_us, theirs_us;
-  for (auto _ : state) {
-    std::array<double, 31> t{};
-    for (double& x : t) {
+  const auto our_runs = [&](double* t, int n) {
+    for (int k = 0; k < n; ++k) {
       const auto t0 = Clock::now();
       ours.frame();
-      x = std::chrono::duration<double>(Clock::now() - t0).count() * 1e6;
+      t[k] = std::chrono::duration<double>(Clock::now() - t0).count() * 1e6;
     }
-    std::sort(t.begin(), t.end());
+  };
+  for (auto _ : state) {
+    std::array<double, 32> t{};
+    our_runs(t.data(), 16);
     const auto t0 = Clock::now();
     benchmark::DoNotOptimize(euclidean_clusters(cloud));
     const double them = std::chrono::duration<double>(Clock::now() - t0).count() * 1e6;
+    our_runs(t.data() + 16, 16);
+    std::sort(t.begin(), t.end());
+    const double us = 0.5 * (t[15] + t[16]);
     state.SetIterationTime(them * 1e-6);
-    ours_us.push_back(t[15]);
+    ours_us.push_back(us);
     theirs_us.push_back(them);
-    ratio.push_back(them / t[15]);
+    ratio.push_back(them / us);
   }
   std::sort(ratio.begin(), ratio.end());
   std::sort(ours_us.begin(), ours_us.end());
@@ -389,7 +394,7 @@ void register_all(int frames) {
     add("pair.label_vs_pcl_organized_cc", pair_occ_label, std::max(3, frames / 3));
     if (n == "sim-paper-pawns" || n == "sim-demo" || n == "real-bugarena") {
       add("peer.pcl_euclidean", pcl_euclidean, 2);
-      add("pair.frame_vs_pcl_euclidean", pair_euclidean_frame, 3);
+      add("pair.frame_vs_pcl_euclidean", pair_euclidean_frame, 5);
     }
   }
 }
