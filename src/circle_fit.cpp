@@ -156,7 +156,9 @@ CircleFit fit_circle_known_radius(std::span<const Point2f> pts, double radius, d
     if (!step.allFinite()) return f;
     f.cx += step(0);
     f.cy += step(1);
-    if (step.norm() < 1e-4) break;
+    // converged: the float sums put a floor of ~1e-4 mm under the steps (a far pawn's fit wandered there for
+    // all its iterations); a micrometre is far below anything the detections carry
+    if (step.norm() < 1e-3) break;
   }
   f.rms = circle_rms(pts, f.cx, f.cy, f.r);
   f.ok = true;
