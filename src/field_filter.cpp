@@ -124,7 +124,7 @@ struct CandidateTest {
     const U16 vmin = none + rmin, vspan = none + static_cast<std::uint16_t>(rmax - rmin), va = none + qa,
               vwin = none + static_cast<std::uint16_t>(qb - qa);
     bits = {};
-    std::memset(m, 0, kWidth);
+    if (m) std::memset(m, 0, kWidth);
     const V8 vzero = {};
     const V8 voff = vzero + off, vsa = vzero + sa, vsb = vzero + sb, vlo = vzero + lo_t, vhi = vzero + hi_t,
              vrmin = vzero + static_cast<float>(rmin), vrmax = vzero + static_cast<float>(rmax);
@@ -151,6 +151,20 @@ struct CandidateTest {
 };
 
 constexpr int kGroup = 8;  // pixels tested together: a group without a candidate costs one load
+
+}  // namespace
+
+void mask_bytes_from_bits(const MaskRow* bits, std::uint8_t* mask, bool clear) {
+  if (clear) std::memset(mask, 0, kPixels);
+  for (int v = 0; v < kHeight; ++v) {
+    simd::for_each_busy_group_in_bits(bits[v], [&](int g, std::uint32_t bits8) {
+      const std::uint64_t bytes = simd::bytes_from_bits(bits8);
+      std::memcpy(mask + v * kWidth + g * kGroup, &bytes, sizeof bytes);
+    });
+  }
+}
+
+namespace {
 
 // Calls f(row bits, g, i, bits8) for every group g of kGroup pixels (first pixel index i, its bits bits8)
 // that holds a set bit, row by row, in order.
@@ -227,7 +241,7 @@ FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, cons
     for (int v = 0; v < kHeight; ++v) {
       const auto r = static_cast<std::size_t>(v);
       MaskRow& row_bits = bits[r];
-      cand_test.row(raw + v * kWidth, g.xu, g.bh[r], mask + v * kWidth, row_bits, valid);
+      cand_test.row(raw + v * kWidth, g.xu, g.bh[r], mask ? mask + v * kWidth : nullptr, row_bits, valid);
       simd::for_each_busy_group_in_bits(row_bits, [&](int gi, std::uint32_t bits8) {
         const int u0 = gi * kGroup, i = v * kWidth + u0;
         V8 c;
@@ -370,11 +384,7 @@ FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, cons
       simd::set_group_bits(row_bits, gi, kept_bits);
     });
   }
-  // the mask bytes (cleared row by row in pass 1) of the groups that kept a pixel
-  for_each_busy_group(bits, [&](MaskRow&, int, int i, std::uint32_t bits8) {
-    const std::uint64_t bytes = simd::bytes_from_bits(bits8);
-    std::memcpy(mask + i, &bytes, sizeof bytes);
-  });
+  if (mask) mask_bytes_from_bits(bits, mask, false);
   st.in_height = in_height;
   st.wall_masked = wall_masked;
   st.kept = kept;

@@ -67,6 +67,7 @@ void Cluster::add_run(const VertexImage& v, int i, int n) {
     best = better ? d2 : best;
     best_at = better ? at : best_at;
     const I8 up = h > upper;
+    if (!simd::bits_from_lanes(up)) continue;  // (pawns never reach kUpperHeightMm)
     ulx = up & (x < ulx) ? x : ulx;
     uhx = up & (x > uhx) ? x : uhx;
     uly = up & (y < uly) ? y : uly;

@@ -24,6 +24,11 @@ Pipeline::Pipeline(const Config& cfg)
       bits_(kHeight),
       vertices_() {}
 
+const std::uint8_t* Pipeline::mask() const {
+  mask_bytes_from_bits(bits_.data(), mask_.data(), true);
+  return mask_.data();
+}
+
 const FrameResult& Pipeline::process(const std::uint16_t* raw, std::uint32_t device_timestamp,
                                      const std::optional<Pose2D>& pose) {
   FrameResult& r = result_;
@@ -37,8 +42,7 @@ const FrameResult& Pipeline::process(const std::uint16_t* raw, std::uint32_t dev
   r.timing.floor_us = us_since(t0);
 
   // 3b. Validity: above the floor, below 350 mm, inside the field (paper 4.1) -> mask + point matrix.
-  r.filter =
-      filter_field(raw, model_, rays_, r.floor, cfg_.field, pose, mask_.data(), vertices_, bits_.data());
+  r.filter = filter_field(raw, model_, rays_, r.floor, cfg_.field, pose, nullptr, vertices_, bits_.data());
   const auto t2 = Clock::now();
   r.timing.filter_us = us_since(t1);
 

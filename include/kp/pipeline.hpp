@@ -53,7 +53,9 @@ class Pipeline {
   const Config& config() const { return cfg_; }
   const DepthModel& model() const { return model_; }
   const RobotRays& rays() const { return rays_; }
-  const std::uint8_t* mask() const { return mask_.data(); }
+  /// The last frame's mask as bytes 0 / 1, made from the row bitsets when asked for (the frame itself only
+  /// needs the bits; this writes 307 200 bytes).
+  const std::uint8_t* mask() const;
   const MaskRow* mask_bits() const { return bits_.data(); }
   const VertexImage& vertices() const { return vertices_; }
   const Labeler& labeler() const { return labeler_; }
@@ -66,8 +68,8 @@ class Pipeline {
   FloorFitter floor_;
   Labeler labeler_;
   Classifier classifier_;
-  std::vector<std::uint8_t> mask_;
-  std::vector<MaskRow> bits_;  ///< the mask as row bitsets
+  mutable std::vector<std::uint8_t> mask_;  ///< mask(): bytes of bits_
+  std::vector<MaskRow> bits_;               ///< the mask as row bitsets
   VertexImage vertices_;
   FrameResult result_;
 };
