@@ -30,6 +30,6 @@ target_link_libraries(kp_speed PRIVATE kp_core benchmark::benchmark ${OpenCV_LIB
 
 # The benchmark program works on every frame (a couple of iterations; no timing is asserted).
 add_test(NAME Speed.BenchmarkRunsOnEveryFrame
-  COMMAND kp_speed --frames 2 --benchmark_filter=-peer.pcl_euclidean --benchmark_format=json
+  COMMAND kp_speed --frames 2 --benchmark_filter=-pcl_euclidean --benchmark_format=json
     --benchmark_out=${CMAKE_CURRENT_BINARY_DIR}/speed-smoke.json)
 set_tests_properties(Speed.BenchmarkRunsOnEveryFrame PROPERTIES LABELS unit TIMEOUT 300)
