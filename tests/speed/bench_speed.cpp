@@ -174,20 +174,32 @@ pcl::PointCloud<pcl::PointXYZ>::Ptr organised_cloud(const Prepared& p) {
   return cloud;
 }
 
-void pcl_organised(benchmark::State& state, const Prepared& p) {
-  const auto cloud = organised_cloud(p);
-  auto cmp = std::make_shared<pcl::EuclideanClusterComparator<pcl::PointXYZ, pcl::Label>>();
-  cmp->setInputCloud(cloud);
-  cmp->setDistanceThreshold(0.02f, false);
-  pcl::OrganizedConnectedComponentSegmentation<pcl::PointXYZ, pcl::Label> seg(cmp);
-  seg.setInputCloud(cloud);
-  std::size_t n = 0;
-  timed(state, [&] {
+/// PCL's organised connected components with the Euclidean comparator (2 cm) over the frame's mask.
+struct PclOrganised {
+  pcl::PointCloud<pcl::PointXYZ>::Ptr cloud;
+  std::shared_ptr<pcl::EuclideanClusterComparator<pcl::PointXYZ, pcl::Label>> cmp;
+  pcl::OrganizedConnectedComponentSegmentation<pcl::PointXYZ, pcl::Label> seg;
+  explicit PclOrganised(const Prepared& p)
+      : cloud(organised_cloud(p)),
+        cmp(std::make_shared<pcl::EuclideanClusterComparator<pcl::PointXYZ, pcl::Label>>()),
+        seg(cmp) {
+    cmp->setInputCloud(cloud);
+    cmp->setDistanceThreshold(0.02f, false);
+    seg.setInputCloud(cloud);
+  }
+  /// One labelling; returns the clusters found.
+  std::size_t segment() {
     pcl::PointCloud<pcl::Label> labels;  // fresh outputs each frame (segment() does not reset old ones)
     std::vector<pcl::PointIndices> indices;
     seg.segment(labels, indices);
-    n = indices.size();
-  });
+    return indices.size();
+  }
+};
+
+void pcl_organised(benchmark::State& state, const Prepared& p) {
+  PclOrganised occ(p);
+  std::size_t n = 0;
+  timed(state, [&] { n = occ.segment(); });
   state.counters["clusters"] = static_cast<double>(n);
 }
 
@@ -302,20 +314,9 @@ void pair_label_spaghetti(benchmark::State& state, const Prepared& p) {
 
 void pair_occ_label(benchmark::State& state, const Prepared& p) {
   Labeler l(p.frame.cfg.label, p.frame.cfg.device.depth_scale_cm);
-  const auto cloud = organised_cloud(p);
-  auto cmp = std::make_shared<pcl::EuclideanClusterComparator<pcl::PointXYZ, pcl::Label>>();
-  cmp->setInputCloud(cloud);
-  cmp->setDistanceThreshold(0.02f, false);
-  pcl::OrganizedConnectedComponentSegmentation<pcl::PointXYZ, pcl::Label> seg(cmp);
-  seg.setInputCloud(cloud);
+  PclOrganised occ(p);
   paired(
-      state, [&] { l.label(p.bits.data(), p.vertices); },
-      [&] {
-        pcl::PointCloud<pcl::Label> labels;
-        std::vector<pcl::PointIndices> indices;
-        seg.segment(labels, indices);
-        benchmark::DoNotOptimize(indices.size());
-      });
+      state, [&] { l.label(p.bits.data(), p.vertices); }, [&] { benchmark::DoNotOptimize(occ.segment()); });
 }
 
 // PCL's Euclidean clustering takes a few hundred milliseconds: each iteration times it once and our frame as
