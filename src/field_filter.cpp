@@ -77,11 +77,10 @@ struct CandidateTest {
   std::uint16_t rmin, rmax;
   float xu_min, xu_max;  // range of x_u over the columns (1)
   CandidateTest(const DepthModel& model, const PixelGeometry& g, float lo, float hi) {
-    const DeviceConstants& dc = model.constants();
-    scale = static_cast<float>(10.0 * dc.depth_scale_cm);  // D (mm) = scale / t
+    scale = model.depth_scale_f();  // D (mm) = scale / t
     lo_t = lo - kSlack - g.h0;
     hi_t = hi + kSlack - g.h0;
-    off = static_cast<float>(dc.depth_offset_raw);
+    off = model.depth_offset_f();
     rmin = model.raw_valid_min();
     rmax = model.raw_valid_max();
     sa = scale * g.ah;
@@ -110,11 +109,11 @@ struct CandidateTest {
     return true;
   }
 
-  // One row's bitset (the mask bytes of the row are cleared: filter_field writes them last); counts the row's
-  // pixels with a valid raw value in valid (per lane; at most kHeight * kWidth / 16 = 19 200). Blocks of 32
-  // pixels none of whose raw values lies in the row's window are cleared without the exact test.
-  void row(const std::uint16_t* __restrict r, const float* __restrict xu, float bh,
-           std::uint8_t* __restrict m, MaskRow& bits, simd::S16& valid) const {
+  // One row's bitset; counts the row's pixels with a valid raw value in valid (per lane; at most kHeight *
+  // kWidth / 16 = 19 200). Blocks of 32 pixels none of whose raw values lies in the row's window are cleared
+  // without the exact test.
+  void row(const std::uint16_t* __restrict r, const float* __restrict xu, float bh, MaskRow& bits,
+           simd::S16& valid) const {
     using simd::U16;
     constexpr int kBlock = 32;
     const float sb = scale * bh;
@@ -124,7 +123,6 @@ struct CandidateTest {
     const U16 vmin = none + rmin, vspan = none + static_cast<std::uint16_t>(rmax - rmin), va = none + qa,
               vwin = none + static_cast<std::uint16_t>(qb - qa);
     bits = {};
-    if (m) std::memset(m, 0, kWidth);
     const V8 vzero = {};
     const V8 voff = vzero + off, vsa = vzero + sa, vsb = vzero + sb, vlo = vzero + lo_t, vhi = vzero + hi_t,
              vrmin = vzero + static_cast<float>(rmin), vrmax = vzero + static_cast<float>(rmax);
@@ -154,8 +152,8 @@ constexpr int kGroup = 8;  // pixels tested together: a group without a candidat
 
 }  // namespace
 
-void mask_bytes_from_bits(const MaskRow* bits, std::uint8_t* mask, bool clear) {
-  if (clear) std::memset(mask, 0, kPixels);
+void mask_bytes_from_bits(const MaskRow* bits, std::uint8_t* mask) {
+  std::memset(mask, 0, kPixels);
   for (int v = 0; v < kHeight; ++v) {
     simd::for_each_busy_group_in_bits(bits[v], [&](int g, std::uint32_t bits8) {
       const std::uint64_t bytes = simd::bytes_from_bits(bits8);
@@ -241,7 +239,7 @@ FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, cons
     for (int v = 0; v < kHeight; ++v) {
       const auto r = static_cast<std::size_t>(v);
       MaskRow& row_bits = bits[r];
-      cand_test.row(raw + v * kWidth, g.xu, g.bh[r], mask ? mask + v * kWidth : nullptr, row_bits, valid);
+      cand_test.row(raw + v * kWidth, g.xu, g.bh[r], row_bits, valid);
       simd::for_each_busy_group_in_bits(row_bits, [&](int gi, std::uint32_t bits8) {
         const int u0 = gi * kGroup, i = v * kWidth + u0;
         V8 c;
@@ -384,7 +382,7 @@ FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, cons
       simd::set_group_bits(row_bits, gi, kept_bits);
     });
   }
-  if (mask) mask_bytes_from_bits(bits, mask, false);
+  if (mask) mask_bytes_from_bits(bits, mask);
   st.in_height = in_height;
   st.wall_masked = wall_masked;
   st.kept = kept;

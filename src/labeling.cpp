@@ -252,12 +252,8 @@ void Labeler::label(const std::uint8_t* mask, const VertexImage& vertices) {
   for (int v = 0; v < kHeight; ++v) {
     MaskRow& row = bits_[static_cast<std::size_t>(v)];
     row = {};
-    simd::for_each_busy_group_in_row(mask + v * kWidth, [&](int g, std::uint64_t word) {
-      // any nonzero byte is a mask pixel: its top bit set after adding 0x7f to its low seven bits
-      constexpr std::uint64_t kLow7 = 0x7f7f7f7f7f7f7f7full;
-      const std::uint64_t nonzero = ((((word & kLow7) + kLow7) | word) >> 7) & 0x0101010101010101ull;
-      row[static_cast<std::size_t>(g / 8)] |= simd::bits_from_bytes(nonzero) << (8 * (g % 8));
-    });
+    for (int u = 0; u < kWidth; ++u)
+      row[static_cast<std::size_t>(u / 64)] |= std::uint64_t{mask[v * kWidth + u] != 0} << (u % 64);
   }
   label(bits_.data(), vertices);
 }

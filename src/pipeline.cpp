@@ -21,11 +21,11 @@ Pipeline::Pipeline(const Config& cfg)
       labeler_(cfg.label, cfg.device.depth_scale_cm),
       classifier_(cfg.classify, cfg.device.depth_scale_cm, cfg.label.max_clusters),
       mask_(kPixels),
-      bits_(kHeight),
-      vertices_() {}
+      bits_(kHeight) {}
 
 const std::uint8_t* Pipeline::mask() const {
-  mask_bytes_from_bits(bits_.data(), mask_.data(), true);
+  if (!mask_current_) mask_bytes_from_bits(bits_.data(), mask_.data());
+  mask_current_ = true;
   return mask_.data();
 }
 
@@ -42,6 +42,7 @@ const FrameResult& Pipeline::process(const std::uint16_t* raw, std::uint32_t dev
   r.timing.floor_us = us_since(t0);
 
   // 3b. Validity: above the floor, below 350 mm, inside the field (paper 4.1) -> mask + point matrix.
+  mask_current_ = false;
   r.filter = filter_field(raw, model_, rays_, r.floor, cfg_.field, pose, nullptr, vertices_, bits_.data());
   const auto t2 = Clock::now();
   r.timing.filter_us = us_since(t1);

@@ -96,9 +96,8 @@ FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, cons
                          const std::optional<Pose2D>& pose, std::uint8_t* mask, VertexImage& vertices,
                          MaskRow* bits);
 
-/// The mask bytes 0 / 1 of kHeight row bitsets (clear: zero every byte first; otherwise only the groups of
-/// eight pixels holding a set bit are written).
-void mask_bytes_from_bits(const MaskRow* bits, std::uint8_t* mask, bool clear);
+/// The mask bytes 0 / 1 of kHeight row bitsets.
+void mask_bytes_from_bits(const MaskRow* bits, std::uint8_t* mask);
 
 /// Robot-frame (x, y) to field frame with the pose.
 inline void robot_to_field(const Pose2D& pose, float rx, float ry, float cos_h, float sin_h, float& fx,

@@ -53,8 +53,8 @@ class Pipeline {
   const Config& config() const { return cfg_; }
   const DepthModel& model() const { return model_; }
   const RobotRays& rays() const { return rays_; }
-  /// The last frame's mask as bytes 0 / 1, made from the row bitsets when asked for (the frame itself only
-  /// needs the bits; this writes 307 200 bytes).
+  /// The last frame's mask as bytes 0 / 1, made from the row bitsets on the first call after a frame (the
+  /// frame itself only needs the bits).
   const std::uint8_t* mask() const;
   const MaskRow* mask_bits() const { return bits_.data(); }
   const VertexImage& vertices() const { return vertices_; }
@@ -69,6 +69,7 @@ class Pipeline {
   Labeler labeler_;
   Classifier classifier_;
   mutable std::vector<std::uint8_t> mask_;  ///< mask(): bytes of bits_
+  mutable bool mask_current_ = false;       ///< mask_ holds the last frame's bits_
   std::vector<MaskRow> bits_;               ///< the mask as row bitsets
   VertexImage vertices_;
   FrameResult result_;

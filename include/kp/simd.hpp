@@ -1,4 +1,5 @@
-// Eight-lane vectors (GCC vector extensions) and the loads and packs the stages share.
+// Eight-lane vectors (GCC vector extensions) and the lane / bit conversions and row-bitset walks the stages
+// share.
 #pragma once
 
 #include <bit>
@@ -39,8 +40,7 @@ inline bool any(const S16& v) {
 /// Lane masks as eight bits: bit k set where lane k is true (movemask on x86, two NEON sums on ARM).
 inline std::uint32_t bits_from_lanes(const I8& lanes) {
 #if defined(__AVX__)
-  typedef float F8 __attribute__((vector_size(32)));
-  return static_cast<std::uint32_t>(__builtin_ia32_movmskps256(reinterpret_cast<F8>(lanes)));
+  return static_cast<std::uint32_t>(__builtin_ia32_movmskps256(reinterpret_cast<V8>(lanes)));
 #elif defined(__aarch64__)
   uint32x4_t lo, hi;
   std::memcpy(&lo, &lanes, sizeof lo);
@@ -72,11 +72,6 @@ inline std::uint64_t bytes_from_bits(std::uint32_t bits) {
 #endif
 }
 
-/// Eight mask bytes 0 / 1 (a little-endian word) as eight bits: byte k to bit k.
-inline std::uint64_t bits_from_bytes(std::uint64_t w) {
-  return (w * 0x0102040810204080ull) >> 56;
-}
-
 /// Calls f(g, bits8) for every group of eight columns (g: 0-79, columns 8 g to 8 g + 7) of a row bitset that
 /// holds a set bit, in order (bits8: the group's bits, bit k = column 8 g + k); an empty row costs kRowWords
 /// tests.
@@ -97,22 +92,6 @@ inline void set_group_bits(MaskRow& row, int g, std::uint64_t bits8) {
   std::uint64_t& w = row[static_cast<std::size_t>(g / 8)];
   const int shift = 8 * (g % 8);
   w = (w & ~(std::uint64_t{0xff} << shift)) | ((bits8 & 0xff) << shift);
-}
-
-/// Calls f(g, word) for every nonzero group of eight mask bytes of one 640-byte row, in order (g: group
-/// index, 0-79; word: its bytes, byte k = column 8 g + k); 64 empty bytes cost one test.
-template <class F>
-inline void for_each_busy_group_in_row(const std::uint8_t* row, F&& f) {
-  static_assert(kWidth % 64 == 0);
-  for (int g0 = 0; g0 < kWidth / 8; g0 += 8) {
-    std::uint64_t words[8];
-    std::memcpy(words, row + 8 * g0, sizeof words);
-    std::uint64_t any = 0;
-    for (const std::uint64_t w : words) any |= w;
-    if (!any) continue;
-    for (int k = 0; k < 8; ++k)
-      if (words[k]) f(g0 + k, words[k]);
-  }
 }
 
 }  // namespace kp::simd
