@@ -68,6 +68,7 @@ FloorFitter::FloorFitter(const FloorConfig& cfg) : cfg_(cfg) {
   xs_.resize(most);
   ys_.resize(most);
   zs_.resize(most);
+  xu_s_.resize(static_cast<std::size_t>(kWidth / step + 1 + kLanes));
 }
 
 FloorPlane FloorFitter::fit(const std::uint16_t* raw, const DepthModel& model, const RobotRays& rays) {
@@ -89,6 +90,7 @@ FloorPlane FloorFitter::fit(const std::uint16_t* raw, const DepthModel& model, c
   const float* xu = model.ray_x_table();
   const int step = cfg_.sample_step_px;
   const int cols = (kWidth + step - 1) / step;
+  for (int j = 0; j < cols; ++j) xu_s_[static_cast<std::size_t>(j)] = xu[j * step];  // the sampled columns
   // (vector + scalar broadcasts the scalar; no function returns a V8, which would change the ABI without AVX)
   const V8 zero = {};
   const V8 vox = zero + o.x, voy = zero + o.y, voz = zero + o.z, vcx = zero + col.x, vcy = zero + col.y,
@@ -100,12 +102,13 @@ FloorPlane FloorFitter::fit(const std::uint16_t* raw, const DepthModel& model, c
     const V8 vrx = zero + row.x, vry = zero + row.y, vrz = zero + row.z;
     const std::uint16_t* r = raw + v * kWidth;
     int j = 0;
-    for (; j + kLanes <= cols; j += kLanes) {  // 8 samples: depths by table lookup, the rest as vectors
-      V8 d, c;
-      for (int k = 0; k < kLanes; ++k) {
-        d[k] = model.depth_mm(r[(j + k) * step]);
-        c[k] = xu[(j + k) * step];
-      }
+    // 8 samples: depths by table lookup (dividing eight at a time, as the filter does, was slower here), the
+    // rest as vectors
+    for (; j + kLanes <= cols; j += kLanes) {
+      V8 d;
+      for (int k = 0; k < kLanes; ++k) d[k] = model.depth_mm(r[(j + k) * step]);
+      V8 c;
+      std::memcpy(&c, xu_s_.data() + j, sizeof c);
       const V8 x = vox + d * (c * vcx + vrx), y = voy + d * (c * vcy + vry), z = voz + d * (c * vcz + vrz);
       const auto keep = (d > zero) & (z <= vband) & (z >= -vband) & (x * x + y * y <= vr2);
       if (!simd::bits_from_lanes(keep)) continue;

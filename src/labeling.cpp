@@ -32,83 +32,114 @@ inline float fold_max(const simd::V8& v) {
 
 }  // namespace
 
-void Cluster::add_run(const VertexImage& v, int i, int n) {
-  using simd::I8;
-  using simd::V8;
-  if (n < 8) {
-    for (int k = 0; k < n; ++k) add(v.at(i + k));
-    return;
-  }
-  const V8 zero = {}, one = zero + 1.0f, big = zero + 1e9f, upper = zero + kUpperHeightMm;
-  V8 sx = zero, sy = zero, lo_h = big, hi_h = -big, lo_x = big, hi_x = -big, lo_y = big, hi_y = -big;
-  V8 best = zero + 1e18f, ulx = big, uhx = -big, uly = big, uhy = -big, ult = big, uht = -big;
-  I8 best_at = {};  // per lane: the first pixel at the best distance
-  const I8 lane = {0, 1, 2, 3, 4, 5, 6, 7};
-  // chunks of eight; a run whose length is no multiple of 8 ends with a chunk that overlaps the one before
-  // (minimum, maximum and nearest do not mind a pixel seen twice; the sums take only its new lanes)
-  for (int k = 0; k < n; k += 8) {
-    const int at0 = k + 8 <= n ? k : n - 8;
-    V8 x, y, h;
-    std::memcpy(&x, v.x_mm() + i + at0, sizeof x);
-    std::memcpy(&y, v.y_mm() + i + at0, sizeof y);
-    std::memcpy(&h, v.h_mm() + i + at0, sizeof h);
-    const I8 at = lane + at0;
-    const V8 fresh = at >= k ? one : zero;
-    sx += x * fresh;
-    sy += y * fresh;
-    lo_h = h < lo_h ? h : lo_h;
-    hi_h = h > hi_h ? h : hi_h;
-    lo_x = x < lo_x ? x : lo_x;
-    hi_x = x > hi_x ? x : hi_x;
-    lo_y = y < lo_y ? y : lo_y;
-    hi_y = y > hi_y ? y : hi_y;
-    const V8 d2 = x * x + y * y;
-    const I8 better = (d2 < best) | ((d2 == best) & (at < best_at));
-    best = better ? d2 : best;
-    best_at = better ? at : best_at;
-    const I8 up = h > upper;
-    if (!simd::bits_from_lanes(up)) continue;  // (pawns never reach kUpperHeightMm)
-    ulx = up & (x < ulx) ? x : ulx;
-    uhx = up & (x > uhx) ? x : uhx;
-    uly = up & (y < uly) ? y : uly;
-    uhy = up & (y > uhy) ? y : uhy;
-    const I8 ahead = up & (x > one);
-    const V8 t = y / (ahead ? x : one);
-    ult = ahead & (t < ult) ? t : ult;
-    uht = ahead & (t > uht) ? t : uht;
-  }
-  double run_x = 0.0, run_y = 0.0;
-  float nearest = 1e18f;
-  int nearest_at = 0;
-  for (int j = 0; j < 8; ++j) {
-    if (best[j] < nearest || (best[j] == nearest && best_at[j] < nearest_at)) {
-      nearest = best[j];
-      nearest_at = best_at[j];
+namespace {
+
+typedef double D4 __attribute__((vector_size(32)));
+
+// One cluster's statistics over its runs of at least eight pixels, eight lanes at a time, kept in registers
+// from its first such run to its last and folded into the Cluster once: minimum, maximum and the nearest
+// vertex exactly as Cluster::add() gives them; the sums in another order (float lanes per run, then double
+// lanes).
+class RunAccumulator {
+ public:
+  using I8 = simd::I8;
+  using V8 = simd::V8;
+
+  explicit RunAccumulator(const VertexImage& v) : v_(v) {}
+
+  // The n >= 8 consecutive vertices from pixel i: chunks of eight; one that would go past the run's end is
+  // moved back to end there (minimum, maximum and nearest do not mind a pixel seen twice, the sums take only
+  // its new lanes).
+  void add_run(int i, int n) {
+    pixels_ += static_cast<std::uint32_t>(n);
+    V8 sx = zero_, sy = zero_;
+    for (int k = 0; k < n; k += 8) {
+      const int s = k + 8 <= n ? i + k : i + n - 8;
+      const I8 at = lane_ + s;
+      chunk(s, at, at >= i + k, sx, sy);
     }
-    run_x += sx[j];
-    run_y += sy[j];
+    sum_x_ += __builtin_convertvector(__builtin_shufflevector(sx, sx, 0, 1, 2, 3), D4) +
+              __builtin_convertvector(__builtin_shufflevector(sx, sx, 4, 5, 6, 7), D4);
+    sum_y_ += __builtin_convertvector(__builtin_shufflevector(sy, sy, 0, 1, 2, 3), D4) +
+              __builtin_convertvector(__builtin_shufflevector(sy, sy, 4, 5, 6, 7), D4);
   }
-  min_h_mm = std::min(min_h_mm, fold_min(lo_h));
-  max_h_mm = std::max(max_h_mm, fold_max(hi_h));
-  min_x_mm = std::min(min_x_mm, fold_min(lo_x));
-  max_x_mm = std::max(max_x_mm, fold_max(hi_x));
-  min_y_mm = std::min(min_y_mm, fold_min(lo_y));
-  max_y_mm = std::max(max_y_mm, fold_max(hi_y));
-  up_min_x_mm = std::min(up_min_x_mm, fold_min(ulx));
-  up_max_x_mm = std::max(up_max_x_mm, fold_max(uhx));
-  up_min_y_mm = std::min(up_min_y_mm, fold_min(uly));
-  up_max_y_mm = std::max(up_max_y_mm, fold_max(uhy));
-  up_min_t = std::min(up_min_t, fold_min(ult));
-  up_max_t = std::max(up_max_t, fold_max(uht));
-  pixels += static_cast<std::uint32_t>(n);
-  sum_x_mm += run_x;
-  sum_y_mm += run_y;
-  if (nearest < nearest_d2) {  // the first vertex at that distance, as add() would have kept it
-    nearest_d2 = nearest;
-    nearest_x_mm = v.x_mm()[i + nearest_at];
-    nearest_y_mm = v.y_mm()[i + nearest_at];
+
+  /// Adds what was accumulated to c; c's nearest vertex (if any) is pixel c_nearest_at.
+  void fold_into(Cluster& c, int c_nearest_at) const;
+
+ private:
+  // fresh: the lanes new to the sums
+  void chunk(int s, const I8& at, const I8& fresh, V8& sx, V8& sy) {
+    V8 x, y, h;
+    std::memcpy(&x, v_.x_mm() + s, sizeof x);
+    std::memcpy(&y, v_.y_mm() + s, sizeof y);
+    std::memcpy(&h, v_.h_mm() + s, sizeof h);
+    sx += fresh ? x : zero_;
+    sy += fresh ? y : zero_;
+    lo_h_ = h < lo_h_ ? h : lo_h_;
+    hi_h_ = h > hi_h_ ? h : hi_h_;
+    lo_x_ = x < lo_x_ ? x : lo_x_;
+    hi_x_ = x > hi_x_ ? x : hi_x_;
+    lo_y_ = y < lo_y_ ? y : lo_y_;
+    hi_y_ = y > hi_y_ ? y : hi_y_;
+    const V8 d2 = x * x + y * y;
+    const I8 better = (d2 < best_) | ((d2 == best_) & (at < best_at_));
+    best_ = better ? d2 : best_;
+    best_at_ = better ? at : best_at_;
+    const I8 up = h > upper_;
+    if (!simd::bits_from_lanes(up)) return;  // (pawns never reach kUpperHeightMm)
+    ulx_ = up & (x < ulx_) ? x : ulx_;
+    uhx_ = up & (x > uhx_) ? x : uhx_;
+    uly_ = up & (y < uly_) ? y : uly_;
+    uhy_ = up & (y > uhy_) ? y : uhy_;
+    const I8 ahead = up & (x > one_);
+    const V8 t = y / (ahead ? x : one_);
+    ult_ = ahead & (t < ult_) ? t : ult_;
+    uht_ = ahead & (t > uht_) ? t : uht_;
+  }
+
+  const VertexImage& v_;
+  const V8 zero_ = {}, one_ = zero_ + 1.0f, big_ = zero_ + 1e9f, upper_ = zero_ + kUpperHeightMm;
+  const I8 lane_ = {0, 1, 2, 3, 4, 5, 6, 7};
+  std::uint32_t pixels_ = 0;
+  D4 sum_x_ = {}, sum_y_ = {};
+  V8 lo_h_ = big_, hi_h_ = -big_, lo_x_ = big_, hi_x_ = -big_, lo_y_ = big_, hi_y_ = -big_;
+  V8 best_ = zero_ + 1e18f, ulx_ = big_, uhx_ = -big_, uly_ = big_, uhy_ = -big_, ult_ = big_, uht_ = -big_;
+  I8 best_at_ = {};  // per lane: the first pixel at the best distance
+};
+
+void RunAccumulator::fold_into(Cluster& c, int c_nearest_at) const {
+  float nearest = c.nearest_d2;
+  int nearest_at = c_nearest_at;
+  for (int j = 0; j < 8; ++j) {
+    if (best_[j] < nearest || (best_[j] == nearest && best_at_[j] < nearest_at)) {
+      nearest = best_[j];
+      nearest_at = best_at_[j];
+    }
+  }
+  c.pixels += pixels_;
+  c.sum_x_mm += (sum_x_[0] + sum_x_[1]) + (sum_x_[2] + sum_x_[3]);
+  c.sum_y_mm += (sum_y_[0] + sum_y_[1]) + (sum_y_[2] + sum_y_[3]);
+  c.min_h_mm = std::min(c.min_h_mm, fold_min(lo_h_));
+  c.max_h_mm = std::max(c.max_h_mm, fold_max(hi_h_));
+  c.min_x_mm = std::min(c.min_x_mm, fold_min(lo_x_));
+  c.max_x_mm = std::max(c.max_x_mm, fold_max(hi_x_));
+  c.min_y_mm = std::min(c.min_y_mm, fold_min(lo_y_));
+  c.max_y_mm = std::max(c.max_y_mm, fold_max(hi_y_));
+  c.up_min_x_mm = std::min(c.up_min_x_mm, fold_min(ulx_));
+  c.up_max_x_mm = std::max(c.up_max_x_mm, fold_max(uhx_));
+  c.up_min_y_mm = std::min(c.up_min_y_mm, fold_min(uly_));
+  c.up_max_y_mm = std::max(c.up_max_y_mm, fold_max(uhy_));
+  c.up_min_t = std::min(c.up_min_t, fold_min(ult_));
+  c.up_max_t = std::max(c.up_max_t, fold_max(uht_));
+  if (nearest_at != c_nearest_at) {  // the first vertex at the least distance, as add() would have kept it
+    c.nearest_d2 = nearest;
+    c.nearest_x_mm = v_.x_mm()[nearest_at];
+    c.nearest_y_mm = v_.y_mm()[nearest_at];
   }
 }
+
+}  // namespace
 
 void Cluster::merge(const Cluster& o) {
   pixels += o.pixels;
@@ -148,6 +179,9 @@ Labeler::Labeler(const LabelConfig& cfg, double depth_scale_cm)
   cparent_.resize(maxc);
   remap_.resize(maxc);
   merged_.reserve(maxc);
+  run_begin_.resize(maxc + 1);
+  fill_.resize(maxc);
+  run_order_.resize(kPixels);
 }
 
 namespace {
@@ -299,15 +333,18 @@ void Labeler::label(const MaskRow* bits, const VertexImage& vertices) {
     }
   }
 
-  // Resolve the label graph: one cluster per root, with its statistics.
+  // Resolve the label graph: one cluster per root; the runs grouped by cluster (a counting sort that keeps
+  // the run order within each), then each cluster's statistics over its runs in one go.
   const std::size_t max_clusters = clusters_.capacity();
   constexpr std::uint32_t kNone = 0xffffffffu;
-  for (std::uint32_t r = 0; r < runs_.size(); ++r) {
+  const auto nr = static_cast<std::uint32_t>(runs_.size());
+  std::uint32_t nc = 0;
+  for (std::uint32_t r = 0; r < nr; ++r) {
     const std::uint32_t root = find(r);
     if (root == r) {
-      if (clusters_.size() < max_clusters) {
-        cluster_of_root_[r] = static_cast<std::uint32_t>(clusters_.size());
-        clusters_.emplace_back();
+      if (nc < max_clusters) {
+        cluster_of_root_[r] = nc;
+        run_begin_[++nc] = 0;
       } else {
         cluster_of_root_[r] = kNone;
         overflow_ = true;
@@ -315,8 +352,41 @@ void Labeler::label(const MaskRow* bits, const VertexImage& vertices) {
     }
     const std::uint32_t c = cluster_of_root_[root];
     runs_[r].label = c;
-    if (c == kNone) continue;
-    clusters_[c].add_run(vertices, runs_[r].row * kWidth + runs_[r].begin, runs_[r].end - runs_[r].begin);
+    if (c != kNone) ++run_begin_[c + 1];
+  }
+  run_begin_[0] = 0;
+  for (std::uint32_t c = 0; c < nc; ++c) {
+    run_begin_[c + 1] += run_begin_[c];
+    fill_[c] = run_begin_[c];
+  }
+  for (std::uint32_t r = 0; r < nr; ++r) {
+    if (runs_[r].label != kNone) run_order_[fill_[runs_[r].label]++] = r;
+  }
+  // runs shorter than eight pixel by pixel (most clusters are one or two flying pixels), the others as
+  // vectors
+  clusters_.resize(nc);
+  for (std::uint32_t c = 0; c < nc; ++c) {
+    Cluster& cl = clusters_[c] = Cluster{};
+    int nearest_at = -1;
+    bool long_runs = false;
+    for (std::uint32_t k = run_begin_[c]; k < run_begin_[c + 1]; ++k) {
+      const Run& run = runs_[run_order_[k]];
+      const int i = run.row * kWidth + run.begin, n = run.end - run.begin;
+      long_runs = long_runs || n >= 8;
+      if (n >= 8) continue;
+      for (int j = i; j < i + n; ++j) {
+        const float before = cl.nearest_d2;
+        cl.add(vertices.at(j));
+        if (cl.nearest_d2 < before) nearest_at = j;
+      }
+    }
+    if (!long_runs) continue;
+    RunAccumulator acc(vertices);
+    for (std::uint32_t k = run_begin_[c]; k < run_begin_[c + 1]; ++k) {
+      const Run& run = runs_[run_order_[k]];
+      if (run.end - run.begin >= 8) acc.add_run(run.row * kWidth + run.begin, run.end - run.begin);
+    }
+    acc.fold_into(cl, nearest_at);
   }
   join_stacked_parts();
 }

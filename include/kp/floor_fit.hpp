@@ -37,6 +37,7 @@ class FloorFitter {
   // samples near the configured floor, structure of arrays, x and y relative to where the optical axis meets
   // the floor (mm); padded to a multiple of kLanes with samples that never pass the band test
   std::vector<float> xs_, ys_, zs_;
+  std::vector<float> xu_s_;  // x_u of the sampled columns (1)
 };
 
 /// Height of a robot-frame point above a plane (mm).

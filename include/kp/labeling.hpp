@@ -63,9 +63,6 @@ struct Cluster {
   float mean_x() const { return pixels ? static_cast<float>(sum_x_mm / pixels) : 0.0f; }
   float mean_y() const { return pixels ? static_cast<float>(sum_y_mm / pixels) : 0.0f; }
   inline void add(const Vertex& p);
-  /// add() for the n consecutive vertices from pixel i (a run), eight at a time from 8 on; min, max and the
-  /// nearest vertex exactly as add() gives them, the sums in a different order (float per lane, then double).
-  void add_run(const VertexImage& v, int i, int n);
   void merge(const Cluster& o);
 };
 
@@ -143,6 +140,9 @@ class Labeler {
   std::vector<std::uint32_t> row_start_;  ///< first run of each row, plus one past the end
   std::vector<std::uint32_t> parent_;     ///< union-find over runs
   std::vector<std::uint32_t> cluster_of_root_;
+  std::vector<std::uint32_t> run_begin_;  ///< cluster c's runs: run_order_[run_begin_[c], run_begin_[c + 1])
+  std::vector<std::uint32_t> fill_;       ///< (counting sort)
+  std::vector<std::uint32_t> run_order_;  ///< run indices grouped by cluster, in run order within each
   std::vector<Cluster> clusters_;
   std::vector<std::uint32_t> cparent_;  ///< union-find over clusters for the stacking joins
   std::vector<std::uint32_t> remap_;
