@@ -164,14 +164,13 @@ void mask_bytes_from_bits(const MaskRow* bits, std::uint8_t* mask) {
 
 namespace {
 
-// Calls f(row bits, g, i, bits8) for every group g of kGroup pixels (first pixel index i, its bits bits8)
-// that holds a set bit, row by row, in order.
+// Replaces the bits bits8 of every group g of kGroup pixels (first pixel index i) that holds a set bit by
+// f(g, i, bits8), row by row, in order.
 template <class F>
-inline void for_each_busy_group(MaskRow* bits, F&& f) {
+inline void rewrite_busy_groups(MaskRow* bits, F&& f) {
   for (int v = 0; v < kHeight; ++v) {
-    MaskRow& row = bits[v];
-    simd::for_each_busy_group_in_bits(
-        row, [&](int g, std::uint32_t bits8) { f(row, g, v * kWidth + g * kGroup, bits8); });
+    simd::rewrite_busy_groups_in_bits(
+        bits[v], [&](int g, std::uint32_t bits8) { return f(g, v * kWidth + g * kGroup, bits8); });
   }
 }
 
@@ -240,7 +239,7 @@ FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, cons
       const auto r = static_cast<std::size_t>(v);
       MaskRow& row_bits = bits[r];
       cand_test.row(raw + v * kWidth, g.xu, g.bh[r], row_bits, valid);
-      simd::for_each_busy_group_in_bits(row_bits, [&](int gi, std::uint32_t bits8) {
+      simd::rewrite_busy_groups_in_bits(row_bits, [&](int gi, std::uint32_t bits8) {
         const int u0 = gi * kGroup, i = v * kWidth + u0;
         V8 c;
         I8 was;
@@ -262,7 +261,6 @@ FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, cons
         std::memcpy(vertices.y_mm() + i, &y, sizeof y);
         std::memcpy(vertices.h_mm() + i, &h, sizeof h);
         std::memcpy(vertices.depth_mm() + i, &d, sizeof d);
-        simd::set_group_bits(row_bits, gi, simd::bits_from_lanes(keep));
         if (walls && (v & 1) == 0) {  // wall-top samples on every 2nd row and column go to the histograms
           // (lanes whose bit is 0x55: the even columns)
           const I8 top = cand & (h >= zero + w_lo) & (h <= zero + w_hi);
@@ -274,6 +272,7 @@ FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, cons
             hist.add(sd);
           }
         }
+        return simd::bits_from_lanes(keep);
       });
     }
     for (int k = 0; k < 16; ++k) st.valid_depth += static_cast<std::uint32_t>(valid[k]);
@@ -304,7 +303,7 @@ FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, cons
              vclear = zero + clear_mm, vcpm = zero + clear_per_mm2, vrange = zero + range,
              vhalf = zero + half_w;
     const I8 any = zero < (any_wall ? zero + 1.0f : zero);
-    for_each_busy_group(bits, [&](MaskRow& row_bits, int gi, int i, std::uint32_t bits8) {
+    rewrite_busy_groups(bits, [&](int, int i, std::uint32_t bits8) {
       V8 x, y, d;
       I8 cand;
       simd::lanes_from_bits(bits8, cand);
@@ -328,12 +327,12 @@ FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, cons
       in_height += static_cast<std::uint32_t>(std::popcount(bits8));
       wall_masked += static_cast<std::uint32_t>(std::popcount(simd::bits_from_lanes(wall)));
       const std::uint32_t kept_bits = simd::bits_from_lanes(keep);
-      simd::set_group_bits(row_bits, gi, kept_bits);
       kept += static_cast<std::uint32_t>(std::popcount(kept_bits));
+      return kept_bits;
     });
   } else {
-    for_each_busy_group(bits, [&](MaskRow& row_bits, int gi, int i0, std::uint32_t bits8) {
-      std::uint64_t kept_bits = 0;
+    rewrite_busy_groups(bits, [&](int, int i0, std::uint32_t bits8) {
+      std::uint32_t kept_bits = 0;
       for (int i = i0; i < i0 + kGroup; ++i) {
         const bool cand = (bits8 >> (i - i0)) & 1u;
         const Vertex q = vertices.at(i);
@@ -377,9 +376,9 @@ FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, cons
         in_height += cand;
         wall_masked += wall;
         kept += keep;
-        kept_bits |= std::uint64_t{keep} << (i - i0);
+        kept_bits |= std::uint32_t{keep} << (i - i0);
       }
-      simd::set_group_bits(row_bits, gi, kept_bits);
+      return kept_bits;
     });
   }
   if (mask) mask_bytes_from_bits(bits, mask);

@@ -87,11 +87,23 @@ inline void for_each_busy_group_in_bits(const MaskRow& row, F&& f) {
   }
 }
 
-/// Sets the eight bits of group g (columns 8 g to 8 g + 7) of a row bitset to the low byte of bits8.
-inline void set_group_bits(MaskRow& row, int g, std::uint64_t bits8) {
-  std::uint64_t& w = row[static_cast<std::size_t>(g / 8)];
-  const int shift = 8 * (g % 8);
-  w = (w & ~(std::uint64_t{0xff} << shift)) | ((bits8 & 0xff) << shift);
+/// Replaces the bits of every group of a row bitset that holds a set bit by f(g, bits8) (its low byte),
+/// group by group in order as for_each_busy_group_in_bits; each word is rebuilt in a register and written
+/// once.
+template <class F>
+inline void rewrite_busy_groups_in_bits(MaskRow& row, F&& f) {
+  for (int w = 0; w < kRowWords; ++w) {
+    std::uint64_t bits = row[static_cast<std::size_t>(w)];
+    if (!bits) continue;
+    std::uint64_t out = 0;
+    while (bits) {
+      const int b = std::countr_zero(bits) / 8;
+      const auto bits8 = static_cast<std::uint32_t>(bits >> (8 * b)) & 0xffu;
+      bits &= ~(std::uint64_t{0xff} << (8 * b));
+      out |= (std::uint64_t{f(w * 8 + b, bits8)} & 0xffu) << (8 * b);
+    }
+    row[static_cast<std::size_t>(w)] = out;
+  }
 }
 
 }  // namespace kp::simd
