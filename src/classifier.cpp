@@ -50,10 +50,11 @@ std::optional<ElementClass> class_by_height(const ClassifyConfig& cfg, float max
 Classifier::Classifier(const ClassifyConfig& cfg, double depth_scale_cm, int max_clusters)
     : cfg_(cfg),
       raw_step_per_mm2_(1.0 / (10.0 * depth_scale_cm)),
-      slice_(kPixels),
-      slice_cluster_(kPixels),
       sorted_(kPixels),
-      offset_(static_cast<std::size_t>(std::max(1, max_clusters)) + 2),
+      run_order_(kPixels),
+      offset_(static_cast<std::size_t>(std::max(1, max_clusters)) + 1),
+      cursor_(static_cast<std::size_t>(std::max(1, max_clusters))),
+      slice_begin_(static_cast<std::size_t>(std::max(1, max_clusters)) + 1),
       thinned_(static_cast<std::size_t>(std::max(3, cfg.max_fit_points))) {
   verdicts_.reserve(static_cast<std::size_t>(std::max(1, max_clusters)));
 }
@@ -64,45 +65,55 @@ std::size_t Classifier::classify(std::span<const Run> runs, std::span<const Clus
   stats = {};
   verdicts_.clear();
   stats.clusters = static_cast<std::uint32_t>(clusters.size());
-  const std::size_t nc = std::min(clusters.size(), offset_.size() - 2);
+  const std::size_t nc = std::min(clusters.size(), offset_.size() - 1);
   const auto min_px = static_cast<std::uint32_t>(std::max(0, cfg_.min_pixels));
 
-  // Gather the socket-slice vertices of the clusters worth fitting, grouped by cluster (counting sort).
-  std::fill(offset_.begin(), offset_.begin() + static_cast<std::ptrdiff_t>(nc + 2), 0u);
+  // Gather the socket-slice vertices of the clusters worth fitting (big and high enough), grouped by
+  // cluster: their runs first sorted by cluster (counting sort, in run order within each), then each
+  // cluster's slice vertices read run by run.
+  const auto fits = [&](std::uint32_t label) {
+    return label < nc && clusters[label].pixels >= min_px &&
+           clusters[label].max_h_mm >= cfg_.min_element_height_mm;
+  };
+  std::fill(offset_.begin(), offset_.begin() + static_cast<std::ptrdiff_t>(nc + 1), 0u);
+  for (const Run& run : runs) {
+    if (fits(run.label)) ++offset_[run.label + 1];
+  }
+  for (std::size_t c = 0; c < nc; ++c) {
+    offset_[c + 1] += offset_[c];
+    cursor_[c] = offset_[c];
+  }
+  for (std::size_t r = 0; r < runs.size(); ++r) {
+    if (fits(runs[r].label)) run_order_[cursor_[runs[r].label]++] = static_cast<std::uint32_t>(r);
+  }
   std::size_t ns = 0;
   const float s_lo = static_cast<float>(cfg_.slice_min_mm), s_hi = static_cast<float>(cfg_.slice_max_mm);
-  for (const Run& run : runs) {
-    if (run.label >= nc || clusters[run.label].pixels < min_px) continue;
-    const int row = run.row * kWidth;
-    const float* px = vertices.x_mm() + row;
-    const float* py = vertices.y_mm() + row;
-    const float* ph = vertices.h_mm() + row;
-    int u = run.begin;
-    for (; u + 8 <= run.end; u += 8) {  // eight heights at a time; most of a cluster is above the slice
-      simd::V8 h;
-      std::memcpy(&h, ph + u, sizeof h);
-      const simd::V8 zero = {};
-      std::uint32_t in = simd::bits_from_lanes((h >= zero + s_lo) & (h <= zero + s_hi));
-      for (; in; in &= in - 1) {
-        const int k = u + std::countr_zero(in);
-        slice_[ns] = {px[k], py[k]};
-        slice_cluster_[ns] = run.label;
-        ++offset_[run.label + 2];
-        ++ns;
+  for (std::size_t c = 0; c < nc; ++c) {
+    slice_begin_[c] = static_cast<std::uint32_t>(ns);
+    for (std::uint32_t k = offset_[c]; k < offset_[c + 1]; ++k) {
+      const Run& run = runs[run_order_[k]];
+      const int row = run.row * kWidth;
+      const float* px = vertices.x_mm() + row;
+      const float* py = vertices.y_mm() + row;
+      const float* ph = vertices.h_mm() + row;
+      int u = run.begin;
+      for (; u + 8 <= run.end; u += 8) {  // eight heights at a time; most of a cluster is above the slice
+        simd::V8 h;
+        std::memcpy(&h, ph + u, sizeof h);
+        const simd::V8 zero = {};
+        for (std::uint32_t in = simd::bits_from_lanes((h >= zero + s_lo) & (h <= zero + s_hi)); in;
+             in &= in - 1) {
+          const int j = u + std::countr_zero(in);
+          sorted_[ns++] = {px[j], py[j]};
+        }
       }
-    }
-    for (; u < run.end; ++u) {
-      if (ph[u] >= s_lo && ph[u] <= s_hi) {
-        slice_[ns] = {px[u], py[u]};
-        slice_cluster_[ns] = run.label;
-        ++offset_[run.label + 2];
-        ++ns;
+      for (; u < run.end; ++u) {
+        if (ph[u] >= s_lo && ph[u] <= s_hi) sorted_[ns++] = {px[u], py[u]};
       }
     }
   }
-  for (std::size_t c = 2; c < nc + 2; ++c) offset_[c] += offset_[c - 1];
-  for (std::size_t i = 0; i < ns; ++i) sorted_[offset_[slice_cluster_[i] + 1]++] = slice_[i];
-  // now cluster c's slice points are sorted_[offset_[c], offset_[c + 1])
+  slice_begin_[nc] = static_cast<std::uint32_t>(ns);
+  // now cluster c's slice points are sorted_[slice_begin_[c], slice_begin_[c + 1])
 
   const float cos_h = pose ? std::cos(pose->heading_rad) : 1.0f;
   const float sin_h = pose ? std::sin(pose->heading_rad) : 0.0f;
@@ -129,7 +140,7 @@ std::size_t Classifier::classify(std::span<const Run> runs, std::span<const Clus
       verdicts_.push_back(cv);
       continue;
     }
-    std::span<const Point2f> pts(sorted_.data() + offset_[c], offset_[c + 1] - offset_[c]);
+    std::span<const Point2f> pts(sorted_.data() + slice_begin_[c], slice_begin_[c + 1] - slice_begin_[c]);
     cv.fit_points = static_cast<std::uint32_t>(pts.size());
     if (pts.size() >
         thinned_.size()) {  // thin evenly: the fits cost grows with the points, the accuracy hardly
