@@ -169,7 +169,7 @@ Labeler::Labeler(const LabelConfig& cfg, double depth_scale_cm)
       tol_mm_(static_cast<float>(cfg.join_tolerance_mm)),
       // one raw step at depth D is D^2 / (10 * scale_cm) mm (derivative of D = 10 scale / (offset - raw))
       tol_raw_per_mm2_(static_cast<float>(cfg.join_tolerance_raw / (10.0 * depth_scale_cm))) {
-  runs_.reserve(kPixels);
+  runs_.resize(kPixels);  // (a row holds at most kWidth runs)
   bits_.resize(kHeight);
   row_start_.resize(kHeight + 1);
   parent_.resize(kPixels);
@@ -231,6 +231,9 @@ std::uint64_t Labeler::links8(const VertexImage& v, int i) const {
 }
 
 void Labeler::encode_row(int v, const MaskRow& on, const VertexImage& p) {
+  std::uint64_t any = 0;
+  for (const std::uint64_t w : on) any |= w;
+  if (!any) return;  // (most rows of a sparse frame)
   const int i0 = v * kWidth;
   // links as a bitset: a mask pixel that joins its left neighbour
   std::uint64_t link[kWords] = {};
@@ -255,9 +258,9 @@ void Labeler::encode_row(int v, const MaskRow& on, const VertexImage& p) {
     for (std::uint64_t starts = on[w] & ~link[w]; starts; starts &= starts - 1) {
       const int begin = w * 64 + std::countr_zero(starts);
       const int end = next_clear(link, begin + 1);
-      const auto idx = static_cast<std::uint32_t>(runs_.size());
-      runs_.push_back({static_cast<std::uint16_t>(v), static_cast<std::uint16_t>(begin),
-                       static_cast<std::uint16_t>(end), idx});
+      const std::uint32_t idx = nruns_++;
+      runs_[idx] = {static_cast<std::uint16_t>(v), static_cast<std::uint16_t>(begin),
+                    static_cast<std::uint16_t>(end), idx};
       parent_[idx] = idx;
     }
   }
@@ -293,17 +296,17 @@ void Labeler::label(const std::uint8_t* mask, const VertexImage& vertices) {
 }
 
 void Labeler::label(const MaskRow* bits, const VertexImage& vertices) {
-  runs_.clear();
+  nruns_ = 0;
   clusters_.clear();
   overflow_ = false;
   stacked_joins_ = 0;
 
   // Run-length encoding; a run also ends where two horizontal neighbours fail the 3D test.
   for (int v = 0; v < kHeight; ++v) {
-    row_start_[static_cast<std::size_t>(v)] = static_cast<std::uint32_t>(runs_.size());
+    row_start_[static_cast<std::size_t>(v)] = nruns_;
     encode_row(v, bits[v], vertices);
   }
-  row_start_[kHeight] = static_cast<std::uint32_t>(runs_.size());
+  row_start_[kHeight] = nruns_;
 
   // Joins with the upper neighbour: overlapping runs of consecutive rows, per overlapping column.
   for (int v = 1; v < kHeight; ++v) {
@@ -337,7 +340,7 @@ void Labeler::label(const MaskRow* bits, const VertexImage& vertices) {
   // the run order within each), then each cluster's statistics over its runs in one go.
   const std::size_t max_clusters = clusters_.capacity();
   constexpr std::uint32_t kNone = 0xffffffffu;
-  const auto nr = static_cast<std::uint32_t>(runs_.size());
+  const std::uint32_t nr = nruns_;
   std::uint32_t nc = 0;
   for (std::uint32_t r = 0; r < nr; ++r) {
     const std::uint32_t root = find(r);
@@ -445,8 +448,8 @@ void Labeler::join_stacked_parts() {
       merged_[remap_[r]].merge(clusters_[i]);
     }
   }
-  for (Run& run : runs_) {
-    if (run.label < n) run.label = remap_[run.label];
+  for (std::uint32_t r = 0; r < nruns_; ++r) {
+    if (runs_[r].label < n) runs_[r].label = remap_[runs_[r].label];
   }
   clusters_.swap(merged_);
 }

@@ -105,7 +105,7 @@ class Labeler {
   /// The same for a mask of bytes (nonzero = mask pixel).
   void label(const std::uint8_t* mask, const VertexImage& vertices);
 
-  std::span<const Run> runs() const { return {runs_.data(), runs_.size()}; }
+  std::span<const Run> runs() const { return {runs_.data(), nruns_}; }
   std::span<const Cluster> clusters() const { return {clusters_.data(), clusters_.size()}; }
   std::uint32_t stacked_joins() const { return stacked_joins_; }
   bool overflow() const { return overflow_; }
@@ -135,7 +135,8 @@ class Labeler {
   LabelConfig cfg_;
   float tol_mm_;
   float tol_raw_per_mm2_;
-  std::vector<Run> runs_;
+  std::vector<Run> runs_;  ///< the frame's runs: the first nruns_
+  std::uint32_t nruns_ = 0;
   std::vector<MaskRow> bits_;             ///< label(mask bytes): the mask as row bitsets
   std::vector<std::uint32_t> row_start_;  ///< first run of each row, plus one past the end
   std::vector<std::uint32_t> parent_;     ///< union-find over runs
