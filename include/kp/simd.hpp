@@ -92,6 +92,9 @@ inline void for_each_busy_group_in_bits(const MaskRow& row, F&& f) {
 /// once.
 template <class F>
 inline void rewrite_busy_groups_in_bits(MaskRow& row, F&& f) {
+  std::uint64_t any = 0;
+  for (const std::uint64_t w : row) any |= w;
+  if (!any) return;  // (most rows of a sparse frame)
   for (int w = 0; w < kRowWords; ++w) {
     std::uint64_t bits = row[static_cast<std::size_t>(w)];
     if (!bits) continue;
