@@ -1,6 +1,6 @@
-// The fast paths (candidate pass, runs, per-run statistics, counting-sort slices) against the straightforward
-// reference on the speed benchmark's frames: same mask, same clusters, same classes, positions within 0.01
-// mm.
+// The fast paths (candidate pass, runs, per-cluster run statistics, per-cluster slices) against the
+// straightforward reference on the speed benchmark's frames: same mask, same clusters, same classes,
+// positions within 0.01 mm.
 #include <gtest/gtest.h>
 
 #include <array>
