@@ -27,9 +27,12 @@ struct Result {
   std::string output;  // stdout and stderr
 };
 
+// The binary runs under timeout(1): a run that hangs (the arm64 build's threads under qemu-user) dies after
+// 240 s instead of outliving the test when CTest kills it at 300 s.
 Result run(const std::string& args, const std::string& env = "") {
   Result r;
-  const std::string cmd = env + " " + std::string(KP_EMULATOR) + " " + KP_BINARY + " " + args + " 2>&1";
+  const std::string cmd =
+      env + " timeout -k 5 240 " + std::string(KP_EMULATOR) + " " + KP_BINARY + " " + args + " 2>&1";
   std::FILE* p = ::popen(cmd.c_str(), "r");
   if (!p) return r;
   char buf[4096];
