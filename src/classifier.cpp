@@ -75,17 +75,7 @@ std::size_t Classifier::classify(std::span<const Run> runs, std::span<const Clus
     return label < nc && clusters[label].pixels >= min_px &&
            clusters[label].max_h_mm >= cfg_.min_element_height_mm;
   };
-  std::fill(offset_.begin(), offset_.begin() + static_cast<std::ptrdiff_t>(nc + 1), 0u);
-  for (const Run& run : runs) {
-    if (fits(run.label)) ++offset_[run.label + 1];
-  }
-  for (std::size_t c = 0; c < nc; ++c) {
-    offset_[c + 1] += offset_[c];
-    cursor_[c] = offset_[c];
-  }
-  for (std::size_t r = 0; r < runs.size(); ++r) {
-    if (fits(runs[r].label)) run_order_[cursor_[runs[r].label]++] = static_cast<std::uint32_t>(r);
-  }
+  group_runs_by_cluster(runs, nc, fits, offset_.data(), cursor_.data(), run_order_.data());
   std::size_t ns = 0;
   const float s_lo = static_cast<float>(cfg_.slice_min_mm), s_hi = static_cast<float>(cfg_.slice_max_mm);
   for (std::size_t c = 0; c < nc; ++c) {

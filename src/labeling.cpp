@@ -231,9 +231,7 @@ std::uint64_t Labeler::links8(const VertexImage& v, int i) const {
 }
 
 void Labeler::encode_row(int v, const MaskRow& on, const VertexImage& p) {
-  std::uint64_t any = 0;
-  for (const std::uint64_t w : on) any |= w;
-  if (!any) return;  // (most rows of a sparse frame)
+  if (simd::row_empty(on)) return;  // (most rows of a sparse frame)
   const int i0 = v * kWidth;
   // links as a bitset: a mask pixel that joins its left neighbour
   std::uint64_t link[kWords] = {};
@@ -336,35 +334,26 @@ void Labeler::label(const MaskRow* bits, const VertexImage& vertices) {
     }
   }
 
-  // Resolve the label graph: one cluster per root; the runs grouped by cluster (a counting sort that keeps
-  // the run order within each), then each cluster's statistics over its runs in one go.
+  // Resolve the label graph: one cluster per root; the runs grouped by cluster, then each cluster's
+  // statistics over its runs in one go.
   const std::size_t max_clusters = clusters_.capacity();
   constexpr std::uint32_t kNone = 0xffffffffu;
-  const std::uint32_t nr = nruns_;
   std::uint32_t nc = 0;
-  for (std::uint32_t r = 0; r < nr; ++r) {
+  for (std::uint32_t r = 0; r < nruns_; ++r) {
     const std::uint32_t root = find(r);
     if (root == r) {
       if (nc < max_clusters) {
-        cluster_of_root_[r] = nc;
-        run_begin_[++nc] = 0;
+        cluster_of_root_[r] = nc++;
       } else {
         cluster_of_root_[r] = kNone;
         overflow_ = true;
       }
     }
-    const std::uint32_t c = cluster_of_root_[root];
-    runs_[r].label = c;
-    if (c != kNone) ++run_begin_[c + 1];
+    runs_[r].label = cluster_of_root_[root];
   }
-  run_begin_[0] = 0;
-  for (std::uint32_t c = 0; c < nc; ++c) {
-    run_begin_[c + 1] += run_begin_[c];
-    fill_[c] = run_begin_[c];
-  }
-  for (std::uint32_t r = 0; r < nr; ++r) {
-    if (runs_[r].label != kNone) run_order_[fill_[runs_[r].label]++] = r;
-  }
+  group_runs_by_cluster(
+      runs(), nc, [](std::uint32_t label) { return label != kNone; }, run_begin_.data(), fill_.data(),
+      run_order_.data());
   // runs shorter than eight pixel by pixel (most clusters are one or two flying pixels), the others as
   // vectors
   clusters_.resize(nc);

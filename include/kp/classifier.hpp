@@ -108,12 +108,11 @@ class Classifier {
  private:
   ClassifyConfig cfg_;
   double raw_step_per_mm2_;
-  std::vector<Point2f> sorted_;           ///< socket-slice vertices grouped by cluster (mm)
-  std::vector<std::uint32_t> run_order_;  ///< runs of the clusters worth fitting, grouped by cluster
-  std::vector<std::uint32_t> offset_;     ///< cluster c's runs: run_order_[offset_[c], offset_[c + 1])
-  std::vector<std::uint32_t> cursor_;     ///< (counting sort)
-  std::vector<std::uint32_t>
-      slice_begin_;  ///< cluster c's slice: sorted_[slice_begin_[c], slice_begin_[c + 1])
+  std::vector<Point2f> sorted_;             ///< socket-slice vertices grouped by cluster (mm)
+  std::vector<std::uint32_t> run_order_;    ///< runs of the clusters worth fitting, grouped by cluster
+  std::vector<std::uint32_t> offset_;       ///< cluster c's runs: run_order_[offset_[c], offset_[c + 1])
+  std::vector<std::uint32_t> cursor_;       ///< (counting sort)
+  std::vector<std::uint32_t> slice_begin_;  ///< cluster c's slice: sorted_[slice_begin_[c], ...[c + 1])
   std::vector<Point2f> thinned_;
   std::vector<ClusterVerdict> verdicts_;
 };

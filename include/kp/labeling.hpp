@@ -95,6 +95,25 @@ inline void Cluster::add(const Vertex& p) {
   }
 }
 
+/// Groups the runs by cluster (a counting sort that keeps the run order within each cluster): cluster c's
+/// runs are order[begin[c], begin[c + 1]), for c < nc; runs whose label take(label) refuses are left out
+/// (take must refuse labels >= nc). begin holds nc + 1 entries, cursor nc, order one per run taken.
+template <class Take>
+void group_runs_by_cluster(std::span<const Run> runs, std::size_t nc, Take&& take, std::uint32_t* begin,
+                           std::uint32_t* cursor, std::uint32_t* order) {
+  std::fill(begin, begin + nc + 1, 0u);
+  for (const Run& run : runs) {
+    if (take(run.label)) ++begin[run.label + 1];
+  }
+  for (std::size_t c = 0; c < nc; ++c) {
+    begin[c + 1] += begin[c];
+    cursor[c] = begin[c];
+  }
+  for (std::size_t r = 0; r < runs.size(); ++r) {
+    if (take(runs[r].label)) order[cursor[runs[r].label]++] = static_cast<std::uint32_t>(r);
+  }
+}
+
 /// Labels one frame; all buffers are sized at construction.
 class Labeler {
  public:

@@ -72,6 +72,13 @@ inline std::uint64_t bytes_from_bits(std::uint32_t bits) {
 #endif
 }
 
+/// Whether a row bitset has no set bit.
+inline bool row_empty(const MaskRow& row) {
+  std::uint64_t any = 0;
+  for (const std::uint64_t w : row) any |= w;
+  return !any;
+}
+
 /// Calls f(g, bits8) for every group of eight columns (g: 0-79, columns 8 g to 8 g + 7) of a row bitset that
 /// holds a set bit, in order (bits8: the group's bits, bit k = column 8 g + k); an empty row costs kRowWords
 /// tests.
@@ -92,9 +99,7 @@ inline void for_each_busy_group_in_bits(const MaskRow& row, F&& f) {
 /// once.
 template <class F>
 inline void rewrite_busy_groups_in_bits(MaskRow& row, F&& f) {
-  std::uint64_t any = 0;
-  for (const std::uint64_t w : row) any |= w;
-  if (!any) return;  // (most rows of a sparse frame)
+  if (row_empty(row)) return;  // (most rows of a sparse frame)
   for (int w = 0; w < kRowWords; ++w) {
     std::uint64_t bits = row[static_cast<std::size_t>(w)];
     if (!bits) continue;
