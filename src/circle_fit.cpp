@@ -9,27 +9,68 @@
 
 namespace kp {
 
+void centroid(std::span<const Point2f> pts, double& mx, double& my) {
+  mx = 0.0;
+  my = 0.0;
+  if (pts.empty()) return;
+  // four points at a time in double lanes (one at a time, the two serial sums cost ~3 cycles a point)
+  typedef double D4 __attribute__((vector_size(32)));
+  D4 sx = {}, sy = {};
+  const std::size_t n = pts.size();
+  std::size_t i = 0;
+  for (; i + 4 <= n; i += 4) {
+    for (int k = 0; k < 4; ++k) {
+      sx[k] += pts[i + static_cast<std::size_t>(k)].x;
+      sy[k] += pts[i + static_cast<std::size_t>(k)].y;
+    }
+  }
+  mx = (sx[0] + sx[1]) + (sx[2] + sx[3]);
+  my = (sy[0] + sy[1]) + (sy[2] + sy[3]);
+  for (; i < n; ++i) {
+    mx += pts[i].x;
+    my += pts[i].y;
+  }
+  mx /= static_cast<double>(n);
+  my /= static_cast<double>(n);
+}
+
 double circle_rms(std::span<const Point2f> pts, double cx, double cy, double r) {
   if (pts.empty()) return 0.0;
-  double ss = 0.0;
-  for (const Point2f& p : pts) {
-    const double dx = p.x - cx, dy = p.y - cy;
+  // four points at a time in double lanes (the square roots dominate; one at a time they and the serial sum
+  // were half the known-radius fit's time), the rest one by one; the lanes are added at the end
+  typedef double D4 __attribute__((vector_size(32)));
+  const D4 zero = {};
+  const D4 vcx = zero + cx, vcy = zero + cy, vr = zero + r;
+  D4 ss4 = zero;
+  const std::size_t n = pts.size();
+  std::size_t i = 0;
+  for (; i + 4 <= n; i += 4) {
+    D4 dx, dy, dist;
+    for (int k = 0; k < 4; ++k) {
+      dx[k] = pts[i + static_cast<std::size_t>(k)].x;
+      dy[k] = pts[i + static_cast<std::size_t>(k)].y;
+    }
+    dx -= vcx;
+    dy -= vcy;
+    const D4 d2 = dx * dx + dy * dy;
+    for (int k = 0; k < 4; ++k) dist[k] = std::sqrt(d2[k]);  // (vectorised by the compiler: sqrtpd)
+    const D4 e = dist - vr;
+    ss4 += e * e;
+  }
+  double ss = (ss4[0] + ss4[1]) + (ss4[2] + ss4[3]);
+  for (; i < n; ++i) {
+    const double dx = pts[i].x - cx, dy = pts[i].y - cy;
     const double e = std::sqrt(dx * dx + dy * dy) - r;
     ss += e * e;
   }
-  return std::sqrt(ss / static_cast<double>(pts.size()));
+  return std::sqrt(ss / static_cast<double>(n));
 }
 
 CircleFit fit_circle_algebraic(std::span<const Point2f> pts) {
   CircleFit f;
   if (pts.size() < 3) return f;
   double mx = 0.0, my = 0.0;
-  for (const Point2f& p : pts) {
-    mx += p.x;
-    my += p.y;
-  }
-  mx /= static_cast<double>(pts.size());
-  my /= static_cast<double>(pts.size());
+  centroid(pts, mx, my);
   Eigen::Matrix3d ata = Eigen::Matrix3d::Zero();
   Eigen::Vector3d atb = Eigen::Vector3d::Zero();
   for (const Point2f& p : pts) {

@@ -152,12 +152,7 @@ std::size_t Classifier::classify(std::span<const Run> runs, std::span<const Clus
     } else {
       // Start the known-radius fit one radius behind the visible arc (its centroid lies ~0.6 r in front).
       double mx = 0.0, my = 0.0;
-      for (const Point2f& p : pts) {
-        mx += p.x;
-        my += p.y;
-      }
-      mx /= static_cast<double>(pts.size());
-      my /= static_cast<double>(pts.size());
+      centroid(pts, mx, my);
       const double dist = std::max(1.0, std::hypot(mx, my));
       const CircleFit known = fit_circle_known_radius(
           pts, cfg_.radius_mm, mx + cfg_.radius_mm * 0.6 * mx / dist, my + cfg_.radius_mm * 0.6 * my / dist);

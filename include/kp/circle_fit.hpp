@@ -31,6 +31,9 @@ CircleFit fit_circle_geometric(std::span<const Point2f> pts, const CircleFit& in
 CircleFit fit_circle_known_radius(std::span<const Point2f> pts, double radius, double cx0, double cy0,
                                   int iterations = 15);
 
+/// The points' mean (mm), summed in double lanes; (0, 0) without points.
+void centroid(std::span<const Point2f> pts, double& mx, double& my);
+
 /// RMS geometric residual of a circle over the points (mm).
 double circle_rms(std::span<const Point2f> pts, double cx, double cy, double r);
 
