@@ -2,6 +2,8 @@
 // -D.
 #include "kp/depth_model.hpp"
 
+#include <algorithm>
+
 namespace kp {
 
 std::string_view class_name(ElementClass c) {
@@ -49,6 +51,8 @@ DepthModel::DepthModel(const DeviceConstants& c) : c_(c), ray_x_(kWidth), ray_y_
     const int col = c_.mirrored ? (kWidth - 1 - u) : u;
     ray_x_[static_cast<std::size_t>(u)] = static_cast<float>((col - c_.cx_px) / c_.focal_px);
   }
+  ray_x_min_ = *std::min_element(ray_x_.begin(), ray_x_.end());
+  ray_x_max_ = *std::max_element(ray_x_.begin(), ray_x_.end());
   for (int v = 0; v < kHeight; ++v) {
     ray_y_[static_cast<std::size_t>(v)] = static_cast<float>(-(v - c_.cy_px) / c_.focal_px);
   }

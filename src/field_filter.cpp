@@ -84,8 +84,8 @@ struct CandidateTest {
     rmin = model.raw_valid_min();
     rmax = model.raw_valid_max();
     sa = scale * g.ah;
-    xu_min = *std::min_element(g.xu, g.xu + kWidth);
-    xu_max = *std::max_element(g.xu, g.xu + kWidth);
+    xu_min = model.ray_x_min();  // (g.xu is the model's table)
+    xu_max = model.ray_x_max();
   }
 
   // The raw values [qa, qb] outside which no pixel of a row passes the test (false: none passes): for some

@@ -51,12 +51,16 @@ class DepthModel {
   /// Camera ray X / D of each column and Y / D of each row (the ray of (u, v) is (x[u], y[v], -1)).
   const float* ray_x_table() const { return ray_x_.data(); }
   const float* ray_y_table() const { return ray_y_.data(); }
+  /// The smallest and the largest X / D over the columns (1).
+  float ray_x_min() const { return ray_x_min_; }
+  float ray_x_max() const { return ray_x_max_; }
 
  private:
   DeviceConstants c_;
   std::array<float, 2048> depth_lut_{};
   std::vector<float> ray_x_;                 ///< X / D per column (the ray only depends on u)
   std::vector<float> ray_y_;                 ///< Y / D per row
+  float ray_x_min_ = 0, ray_x_max_ = 0;      ///< range of ray_x_ (1)
   std::uint16_t raw_min_ = 1, raw_max_ = 0;  ///< valid raw range (empty if min > max)
 };
 
