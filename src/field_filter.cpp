@@ -8,6 +8,7 @@
 #include <bit>
 #include <cmath>
 #include <cstring>
+#include <type_traits>
 
 #include "kp/simd.hpp"
 
@@ -223,7 +224,12 @@ FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, cons
   // 1. Candidates from raw values alone (the wall-top band is included when faces are searched), row by row,
   // and right away (while the row is in the cache) 2. the exact vertices of the candidates and the height
   // test (paper: y > 0 and y <= 35 cm); wall-top samples on every 2nd row and column go to the face
-  // histograms. The row bitsets then hold what pass 2 kept: pass 3 visits only their groups.
+  // histograms. The row bitsets then hold what pass 2 kept: pass 3 visits only their groups. Without a pose
+  // and boxes, pass 2 also applies pass 3's window test while the vertices are in registers (a pass 3 that
+  // re-reads them costs more than the test) and there is no pass 3.
+  const bool boxes = !cfg.static_map.empty() || !cfg.self_mask.empty();
+  const bool window_in_pass2 = !pose && !boxes;
+  std::uint32_t wall_masked = 0, kept = 0, in_height = 0;
   const PixelGeometry g(model, rays, floor);
   const CandidateTest cand_test(model, g, walls ? std::min(h_lo, w_lo) : h_lo,
                                 walls ? std::max(h_hi, w_hi) : h_hi);
@@ -233,47 +239,63 @@ FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, cons
     const V8 zero = {};
     const V8 vox = zero + g.ox, voy = zero + g.oy, vh0 = zero + g.h0, vax = zero + g.ax, vay = zero + g.ay,
              vah = zero + g.ah, vlo = zero + h_lo, vhi = zero + h_hi, vdoff = zero + model.depth_offset_f(),
-             vdscale = zero + model.depth_scale_f(), vone = zero + 1.0f;
+             vdscale = zero + model.depth_scale_f(), vone = zero + 1.0f, vrange = zero + range,
+             vhalf = zero + half_w;
     simd::S16 valid = {};
-    for (int v = 0; v < kHeight; ++v) {
-      const auto r = static_cast<std::size_t>(v);
-      MaskRow& row_bits = bits[r];
-      cand_test.row(raw + v * kWidth, g.xu, g.bh[r], row_bits, valid);
-      simd::rewrite_busy_groups_in_bits(row_bits, [&](int gi, std::uint32_t bits8) {
-        const int u0 = gi * kGroup, i = v * kWidth + u0;
-        V8 c;
-        I8 was;
-        simd::H8 q8;
-        std::memcpy(&c, g.xu + u0, sizeof c);
-        std::memcpy(&q8, raw + i, sizeof q8);
-        simd::lanes_from_bits(bits8, was);
-        // DepthModel::depth_mm by division, eight at a time (the same floats); a candidate's raw value is
-        // valid (pass 1), the others get depth 0 as from the table
-        const V8 t = vdoff - __builtin_convertvector(q8, V8);
-        const V8 d = was ? vdscale / (was ? t : vone) : zero;
-        // PixelGeometry::vertex, eight at a time, in the same order of operations (the same floats)
-        const V8 x = vox + d * (c * vax + g.bx[r]), y = voy + d * (c * vay + g.by[r]),
-                 h = vh0 + d * (c * vah + g.bh[r]);
-        const I8 cand = was & (d > zero);
-        const I8 keep = cand & (h > vlo) & (h <= vhi);
-        // stored also for pixels off the mask (never read there)
-        std::memcpy(vertices.x_mm() + i, &x, sizeof x);
-        std::memcpy(vertices.y_mm() + i, &y, sizeof y);
-        std::memcpy(vertices.h_mm() + i, &h, sizeof h);
-        std::memcpy(vertices.depth_mm() + i, &d, sizeof d);
-        if (walls && (v & 1) == 0) {  // wall-top samples on every 2nd row and column go to the histograms
-          // (lanes whose bit is 0x55: the even columns)
-          const I8 top = cand & (h >= zero + w_lo) & (h <= zero + w_hi);
-          for (std::uint32_t in = simd::bits_from_lanes(top) & 0x55u; in; in &= in - 1) {
-            const int k = std::countr_zero(in);
-            float fx, fy, sd[kBorders];
-            robot_to_field(*pose, x[k], y[k], cos_h, sin_h, fx, fy);
-            border_distances(fx, fy, length, width, sd);
-            hist.add(sd);
+    // (compiled twice: with and without the window test, so the usual frame's loop carries none of it)
+    const auto pass2 = [&](auto window_tag) {
+      for (int v = 0; v < kHeight; ++v) {
+        const auto r = static_cast<std::size_t>(v);
+        MaskRow& row_bits = bits[r];
+        cand_test.row(raw + v * kWidth, g.xu, g.bh[r], row_bits, valid);
+        simd::rewrite_busy_groups_in_bits(row_bits, [&](int gi, std::uint32_t bits8) {
+          const int u0 = gi * kGroup, i = v * kWidth + u0;
+          V8 c;
+          I8 was;
+          simd::H8 q8;
+          std::memcpy(&c, g.xu + u0, sizeof c);
+          std::memcpy(&q8, raw + i, sizeof q8);
+          simd::lanes_from_bits(bits8, was);
+          // DepthModel::depth_mm by division, eight at a time (the same floats); a candidate's raw value is
+          // valid (pass 1), the others get depth 0 as from the table
+          const V8 t = vdoff - __builtin_convertvector(q8, V8);
+          const V8 d = was ? vdscale / (was ? t : vone) : zero;
+          // PixelGeometry::vertex, eight at a time, in the same order of operations (the same floats)
+          const V8 x = vox + d * (c * vax + g.bx[r]), y = voy + d * (c * vay + g.by[r]),
+                   h = vh0 + d * (c * vah + g.bh[r]);
+          const I8 cand = was & (d > zero);
+          const I8 keep = cand & (h > vlo) & (h <= vhi);
+          // stored also for pixels off the mask (never read there)
+          std::memcpy(vertices.x_mm() + i, &x, sizeof x);
+          std::memcpy(vertices.y_mm() + i, &y, sizeof y);
+          std::memcpy(vertices.h_mm() + i, &h, sizeof h);
+          std::memcpy(vertices.depth_mm() + i, &d, sizeof d);
+          if (walls && (v & 1) == 0) {  // wall-top samples on every 2nd row and column go to the histograms
+            // (lanes whose bit is 0x55: the even columns)
+            const I8 top = cand & (h >= zero + w_lo) & (h <= zero + w_hi);
+            for (std::uint32_t in = simd::bits_from_lanes(top) & 0x55u; in; in &= in - 1) {
+              const int k = std::countr_zero(in);
+              float fx, fy, sd[kBorders];
+              robot_to_field(*pose, x[k], y[k], cos_h, sin_h, fx, fy);
+              border_distances(fx, fy, length, width, sd);
+              hist.add(sd);
+            }
           }
-        }
-        return simd::bits_from_lanes(keep);
-      });
+          if constexpr (decltype(window_tag)::value) {  // pass 3's window test (below), the same floats
+            const std::uint32_t in_window =
+                simd::bits_from_lanes(keep & (x > zero) & (x <= vrange) & (y <= vhalf) & (y >= -vhalf));
+            in_height += static_cast<std::uint32_t>(std::popcount(simd::bits_from_lanes(keep)));
+            kept += static_cast<std::uint32_t>(std::popcount(in_window));
+            return in_window;
+          }
+          return simd::bits_from_lanes(keep);
+        });
+      }
+    };
+    if (window_in_pass2) {
+      pass2(std::true_type{});
+    } else {
+      pass2(std::false_type{});
     }
     for (int k = 0; k < 16; ++k) st.valid_depth += static_cast<std::uint32_t>(valid[k]);
   }
@@ -294,9 +316,9 @@ FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, cons
   // Branch-free where it can be: which side of a border a pixel falls is data, not a pattern.
   const float lim_lo[kBorders] = {st.walls[0].found ? -1e9f : fx_lo, st.walls[1].found ? -1e9f : -fx_hi,
                                   st.walls[2].found ? -1e9f : fy_lo, st.walls[3].found ? -1e9f : -fy_hi};
-  const bool boxes = !cfg.static_map.empty() || !cfg.self_mask.empty();
-  std::uint32_t wall_masked = 0, kept = 0, in_height = 0;
-  if (!boxes) {  // eight pixels at a time, the same tests as below in the same order of operations
+  if (window_in_pass2) {
+    // done in pass 2
+  } else if (!boxes) {  // eight pixels at a time, the same tests as below in the same order of operations
     const V8 zero = {};
     const V8 px = zero + (pose ? pose->x_mm : 0.0f), py = zero + (pose ? pose->y_mm : 0.0f),
              vc = zero + cos_h, vs = zero + sin_h, vlen = zero + length, vwid = zero + width,

@@ -356,9 +356,9 @@ void Labeler::label(const MaskRow* bits, const VertexImage& vertices) {
       run_order_.data());
   // runs shorter than eight pixel by pixel (most clusters are one or two flying pixels), the others as
   // vectors
-  clusters_.resize(nc);
+  clusters_.resize(nc);  // (cleared above: every cluster starts fresh)
   for (std::uint32_t c = 0; c < nc; ++c) {
-    Cluster& cl = clusters_[c] = Cluster{};
+    Cluster& cl = clusters_[c];
     int nearest_at = -1;
     bool long_runs = false;
     for (std::uint32_t k = run_begin_[c]; k < run_begin_[c + 1]; ++k) {

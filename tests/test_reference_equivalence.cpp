@@ -6,8 +6,11 @@
 #include <array>
 #include <cmath>
 #include <map>
+#include <random>
+#include <vector>
 
 #include "kp/pipeline.hpp"
+#include "kp/scene_render.hpp"
 #include "reference_pipeline.hpp"
 #include "speed/speed_frames.hpp"
 
@@ -87,6 +90,59 @@ TEST(ReferenceEquivalence, FastPathsMatchTheStraightforwardImplementation) {
       EXPECT_NEAR(dets[k].height_mm, r.detections[k].height_mm, 0.01) << k;
     }
   }
+}
+
+// The field test against the reference where it is hardest: border walls and elements touching them, with
+// pose errors that put the faces anywhere in the search range (up to its ends) or out of it, with and without
+// the wall search; and without a pose (where the filter applies the window test in its vertex pass).
+TEST(ReferenceEquivalence, PixelsNearBordersGetTheFullFieldTest) {
+  Scene s;
+  s.pose = {2300, 1500, 0.6f};  // looking at the x = 3000 and y = 2100 walls
+  add_border_walls(s);
+  add_element(s, ElementClass::kPawn, 2880, 1700);
+  add_element(s, ElementClass::kPawn, 2700, 1980);
+  add_element(s, ElementClass::kKing, 2500, 1800);
+  std::vector<std::uint16_t> raw(kPixels);
+  std::mt19937 rng(5);
+  render_depth(s, raw.data(), rng);
+  int faces = 0;
+  for (const bool walls : {true, false}) {
+    for (const float err : {-170.0f, -149.0f, -100.0f, -40.0f, 0.0f, 35.0f, 90.0f, 146.0f, 152.0f, 180.0f}) {
+      SCOPED_TRACE(testing::Message() << "walls " << walls << " pose error " << err << " mm");
+      Config cfg;
+      cfg.field.walls_enabled = walls;
+      Pose2D reported = s.pose;
+      reported.x_mm -= err;  // the far walls appear err mm inside (or outside) where the pose puts them
+      reported.y_mm -= err;
+      Pipeline p(cfg);
+      const FrameResult& r = p.process(raw.data(), 0, reported);
+      const ReferenceFrame ref = reference_frame(raw.data(), cfg, r.floor, reported);
+      int mask_diff = 0, kept = 0;
+      for (int i = 0; i < kPixels; ++i) {
+        const auto k = static_cast<std::size_t>(i);
+        mask_diff += (p.mask()[k] != 0) != (ref.mask[k] != 0);
+        kept += ref.mask[k] != 0;
+      }
+      EXPECT_EQ(mask_diff, 0);
+      EXPECT_EQ(static_cast<std::uint32_t>(kept), r.filter.kept);
+      EXPECT_GT(kept, 500);
+      for (int b = 0; b < kBorders; ++b) {
+        EXPECT_EQ(r.filter.walls[b].found, ref.walls[b].found) << kBorderNames[b];
+        EXPECT_NEAR(r.filter.walls[b].offset_mm, ref.walls[b].offset_mm, 1e-3) << kBorderNames[b];
+        faces += r.filter.walls[b].found;
+      }
+    }
+  }
+  EXPECT_GT(faces, 10);  // the faces were found for most pose errors
+  Config cfg;            // no pose: the robot-frame window alone
+  Pipeline p(cfg);
+  const FrameResult& r = p.process(raw.data(), 0, std::nullopt);
+  const ReferenceFrame ref = reference_frame(raw.data(), cfg, r.floor, std::nullopt);
+  int mask_diff = 0;
+  for (int i = 0; i < kPixels; ++i)
+    mask_diff += (p.mask()[static_cast<std::size_t>(i)] != 0) != (ref.mask[static_cast<std::size_t>(i)] != 0);
+  EXPECT_EQ(mask_diff, 0);
+  EXPECT_GT(r.filter.kept, 500u);
 }
 
 }  // namespace
