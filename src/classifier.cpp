@@ -12,6 +12,26 @@
 
 namespace kp {
 
+namespace {
+
+// For each 8-bit mask, the indices of its set lanes in order, then zeros: a shuffle by it packs those lanes
+// to the front.
+struct PackLanes {
+  simd::I8 lanes[256];
+  PackLanes() {
+    for (int m = 0; m < 256; ++m) {
+      simd::I8 l = {};
+      int k = 0;
+      for (int lane = 0; lane < 8; ++lane)
+        if ((m >> lane) & 1) l[k++] = lane;
+      lanes[m] = l;
+    }
+  }
+};
+const PackLanes kPackLanes;
+
+}  // namespace
+
 std::string_view verdict_name(Verdict v) {
   switch (v) {
     case Verdict::kElement:
@@ -50,7 +70,7 @@ std::optional<ElementClass> class_by_height(const ClassifyConfig& cfg, float max
 Classifier::Classifier(const ClassifyConfig& cfg, double depth_scale_cm, int max_clusters)
     : cfg_(cfg),
       raw_step_per_mm2_(1.0 / (10.0 * depth_scale_cm)),
-      sorted_(kPixels),
+      sorted_(kPixels + 8),  // (the slice gathering stores eight points at a time)
       run_order_(kPixels),
       offset_(static_cast<std::size_t>(std::max(1, max_clusters)) + 1),
       cursor_(static_cast<std::size_t>(std::max(1, max_clusters))),
@@ -91,11 +111,20 @@ std::size_t Classifier::classify(std::span<const Run> runs, std::span<const Clus
         simd::V8 h;
         std::memcpy(&h, ph + u, sizeof h);
         const simd::V8 zero = {};
-        for (std::uint32_t in = simd::bits_from_lanes((h >= zero + s_lo) & (h <= zero + s_hi)); in;
-             in &= in - 1) {
-          const int j = u + std::countr_zero(in);
-          sorted_[ns++] = {px[j], py[j]};
-        }
+        const std::uint32_t in = simd::bits_from_lanes((h >= zero + s_lo) & (h <= zero + s_hi));
+        if (!in) continue;
+        // the slice lanes' x and y packed to the front, interleaved as points, stored as eight (the ones
+        // past the slice are overwritten next)
+        simd::V8 x, y;
+        std::memcpy(&x, px + u, sizeof x);
+        std::memcpy(&y, py + u, sizeof y);
+        const simd::I8& pick = kPackLanes.lanes[in];
+        const simd::V8 xs = __builtin_shuffle(x, pick), ys = __builtin_shuffle(y, pick);
+        const simd::V8 p0 = __builtin_shufflevector(xs, ys, 0, 8, 1, 9, 2, 10, 3, 11);
+        const simd::V8 p1 = __builtin_shufflevector(xs, ys, 4, 12, 5, 13, 6, 14, 7, 15);
+        std::memcpy(static_cast<void*>(sorted_.data() + ns), &p0, sizeof p0);
+        std::memcpy(static_cast<void*>(sorted_.data() + ns + 4), &p1, sizeof p1);
+        ns += static_cast<std::size_t>(std::popcount(in));
       }
       for (; u < run.end; ++u) {
         if (ph[u] >= s_lo && ph[u] <= s_hi) sorted_[ns++] = {px[u], py[u]};
