@@ -135,11 +135,9 @@ struct CandidateTest {
       valid -= ((q0 - vmin) <= vspan) + ((q1 - vmin) <= vspan);
       if (!open || !simd::any(((q0 - va) <= vwin) | ((q1 - va) <= vwin))) continue;
       for (int j = 0; j < kBlock; j += 8) {  // the exact test, eight pixels at a time
-        simd::H8 q8;
-        V8 x8;
-        std::memcpy(&q8, r + c + j, sizeof q8);
+        V8 q, x8;
+        simd::floats_from_raw(r + c + j, q);
         std::memcpy(&x8, xu + c + j, sizeof x8);
-        const V8 q = __builtin_convertvector(q8, V8);
         const V8 t = voff - q;
         const V8 sk = vsa * x8 + vsb;
         const I8 in = (q >= vrmin) & (q <= vrmax) & (vlo * t < sk) & (sk <= vhi * t);
@@ -250,15 +248,14 @@ FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, cons
         cand_test.row(raw + v * kWidth, g.xu, g.bh[r], row_bits, valid);
         simd::rewrite_busy_groups_in_bits(row_bits, [&](int gi, std::uint32_t bits8) {
           const int u0 = gi * kGroup, i = v * kWidth + u0;
-          V8 c;
+          V8 c, q;
           I8 was;
-          simd::H8 q8;
           std::memcpy(&c, g.xu + u0, sizeof c);
-          std::memcpy(&q8, raw + i, sizeof q8);
+          simd::floats_from_raw(raw + i, q);
           simd::lanes_from_bits(bits8, was);
           // DepthModel::depth_mm by division, eight at a time (the same floats); a candidate's raw value is
           // valid (pass 1), the others get depth 0 as from the table
-          const V8 t = vdoff - __builtin_convertvector(q8, V8);
+          const V8 t = vdoff - q;
           const V8 d = was ? vdscale / (was ? t : vone) : zero;
           // PixelGeometry::vertex, eight at a time, in the same order of operations (the same floats)
           const V8 x = vox + d * (c * vax + g.bx[r]), y = voy + d * (c * vay + g.by[r]),

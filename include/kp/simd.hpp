@@ -6,6 +6,9 @@
 #include <cstdint>
 #include <cstring>
 
+#if defined(__AVX2__)
+#include <immintrin.h>
+#endif
 #if defined(__aarch64__)
 #include <arm_neon.h>
 #endif
@@ -34,6 +37,25 @@ inline bool any(const S16& v) {
   std::uint64_t w[4];
   std::memcpy(w, &v, sizeof w);
   return (w[0] | w[1] | w[2] | w[3]) != 0;
+#endif
+}
+
+/// Eight raw values from p as floats (exact: integers below 2^24). One widening and one conversion per
+/// register; GCC's __builtin_convertvector splits it on x86 and goes lane by lane on ARM.
+inline void floats_from_raw(const std::uint16_t* p, V8& out) {
+#if defined(__AVX2__)
+  const __m256 f =
+      _mm256_cvtepi32_ps(_mm256_cvtepu16_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p))));
+  std::memcpy(&out, &f, sizeof out);
+#elif defined(__aarch64__)
+  const uint16x8_t q = vld1q_u16(p);
+  const float32x4_t lo = vcvtq_f32_u32(vmovl_u16(vget_low_u16(q))), hi = vcvtq_f32_u32(vmovl_high_u16(q));
+  std::memcpy(&out, &lo, sizeof lo);
+  std::memcpy(reinterpret_cast<char*>(&out) + sizeof lo, &hi, sizeof hi);
+#else
+  H8 q;
+  std::memcpy(&q, p, sizeof q);
+  out = __builtin_convertvector(q, V8);
 #endif
 }
 
