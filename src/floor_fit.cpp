@@ -28,6 +28,7 @@ PlaneSums plane_sums(const float* __restrict xs, const float* __restrict ys, con
   const V8 va = {a, a, a, a, a, a, a, a}, vb = {b, b, b, b, b, b, b, b}, vc = {c, c, c, c, c, c, c, c};
   const V8 vband = {band, band, band, band, band, band, band, band};
   const V8 zero = {}, one = zero + 1.0f;
+  const simd::I8 no_sign = simd::I8{} + 0x7fffffff;
   PlaneSums out;
   constexpr std::size_t kBlock = 1024;  // flush the float lanes into double every kBlock samples
   for (std::size_t start = 0; start < count; start += kBlock) {
@@ -39,12 +40,18 @@ PlaneSums plane_sums(const float* __restrict xs, const float* __restrict ys, con
       std::memcpy(&y, ys + i, sizeof y);
       std::memcpy(&z, zs + i, sizeof z);
       const V8 r = z - (va * x + vb * y + vc);
-      const V8 w = (r <= vband) & (r >= -vband) ? one : zero;
-      const V8 wx = w * x, wy = w * y;
+      // |r| <= band as the sign bit cleared (a NaN fails as in the two-sided test); an inlier's x, y, z as
+      // masks, not products with a 0 / 1 weight: the same sums (0 * x is -0 for a negative x, and adding
+      // -0 or +0 to a sum that starts at +0 gives the same sum)
+      const simd::I8 in = reinterpret_cast<V8>(reinterpret_cast<simd::I8>(r) & no_sign) <= vband;
+      const V8 w = reinterpret_cast<V8>(in & reinterpret_cast<simd::I8>(one));
+      const V8 wx = reinterpret_cast<V8>(in & reinterpret_cast<simd::I8>(x));
+      const V8 wy = reinterpret_cast<V8>(in & reinterpret_cast<simd::I8>(y));
+      const V8 wz = reinterpret_cast<V8>(in & reinterpret_cast<simd::I8>(z));
       n += w;
       sx += wx;
       sy += wy;
-      sz += w * z;
+      sz += wz;
       sxx += wx * x;
       sxy += wx * y;
       syy += wy * y;
