@@ -76,7 +76,8 @@ constexpr float kSlack = 1.0f;  // mm
 struct CandidateTest {
   float scale, lo_t, hi_t, off, sa;
   std::uint16_t rmin, rmax;
-  float xu_min, xu_max;  // range of x_u over the columns (1)
+  float xu_min, xu_max;       // range of x_u over the columns (1)
+  double inv_lo_t, inv_hi_t;  // 1 / lo_t, 1 / hi_t (1 / mm)
   CandidateTest(const DepthModel& model, const PixelGeometry& g, float lo, float hi) {
     scale = model.depth_scale_f();  // D (mm) = scale / t
     lo_t = lo - kSlack - g.h0;
@@ -87,6 +88,8 @@ struct CandidateTest {
     sa = scale * g.ah;
     xu_min = model.ray_x_min();  // (g.xu is the model's table)
     xu_max = model.ray_x_max();
+    inv_lo_t = lo_t != 0.0f ? 1.0 / lo_t : 0.0;
+    inv_hi_t = hi_t != 0.0f ? 1.0 / hi_t : 0.0;
   }
 
   // The raw values [qa, qb] outside which no pixel of a row passes the test (false: none passes): for some
@@ -98,10 +101,11 @@ struct CandidateTest {
     const double s1 = double{sa} * xu_min + sb, s2 = double{sa} * xu_max + sb;
     const double s_lo = std::min(s1, s2), s_hi = std::max(s1, s2);
     double t_lo = -1e9, t_hi = 1e9;
-    if (lo_t > 0.0f) t_hi = std::min(t_hi, s_hi / lo_t);
-    if (lo_t < 0.0f) t_lo = std::max(t_lo, s_hi / lo_t);
-    if (hi_t > 0.0f) t_lo = std::max(t_lo, s_lo / hi_t);
-    if (hi_t < 0.0f) t_hi = std::min(t_hi, s_lo / hi_t);
+    // (by reciprocals made once: a double's rounding is far below the slack)
+    if (lo_t > 0.0f) t_hi = std::min(t_hi, s_hi * inv_lo_t);
+    if (lo_t < 0.0f) t_lo = std::max(t_lo, s_hi * inv_lo_t);
+    if (hi_t > 0.0f) t_lo = std::max(t_lo, s_lo * inv_hi_t);
+    if (hi_t < 0.0f) t_hi = std::min(t_hi, s_lo * inv_hi_t);
     const double q_lo = std::max(static_cast<double>(rmin), off - t_hi - kWindowSlack);
     const double q_hi = std::min(static_cast<double>(rmax), off - t_lo + kWindowSlack);
     if (!(q_lo <= q_hi)) return false;
@@ -134,6 +138,7 @@ struct CandidateTest {
       // unsigned wrap-around: q - a <= b - a is a <= q <= b; a true lane is -1
       valid -= ((q0 - vmin) <= vspan) + ((q1 - vmin) <= vspan);
       if (!open || !simd::any(((q0 - va) <= vwin) | ((q1 - va) <= vwin))) continue;
+      std::uint32_t block = 0;
       for (int j = 0; j < kBlock; j += 8) {  // the exact test, eight pixels at a time
         V8 q, x8;
         simd::floats_from_raw(r + c + j, q);
@@ -141,8 +146,9 @@ struct CandidateTest {
         const V8 t = voff - q;
         const V8 sk = vsa * x8 + vsb;
         const I8 in = (q >= vrmin) & (q <= vrmax) & (vlo * t < sk) & (sk <= vhi * t);
-        bits[static_cast<std::size_t>(c / 64)] |= std::uint64_t{simd::bits_from_lanes(in)} << ((c + j) % 64);
+        block |= simd::bits_from_lanes(in) << j;
       }
+      bits[static_cast<std::size_t>(c / 64)] |= std::uint64_t{block} << (c % 64);
     }
   }
 };
