@@ -234,17 +234,24 @@ void Labeler::encode_row(int v, const MaskRow& on, const VertexImage& p) {
   if (simd::row_empty(on)) return;  // (most rows of a sparse frame)
   const int i0 = v * kWidth;
   // links as a bitset: a mask pixel that joins its left neighbour
-  std::uint64_t link[kWords] = {};
-  simd::for_each_busy_group_in_bits(on, [&](int g, std::uint32_t) {
-    const int u0 = g * 8;
-    std::uint64_t l = 0;
-    if (u0 > 0) {
-      l = links8(p, i0 + u0);
-    } else {  // the row's first pixel has no left neighbour (and vertices[-1] does not exist)
-      for (int k = 1; k < 8; ++k) l |= static_cast<std::uint64_t>(close(p.at(i0 + k - 1), p.at(i0 + k))) << k;
+  std::uint64_t link[kWords];
+  for (int w = 0; w < kWords; ++w) {  // each word's links gathered in a register, written once
+    std::uint64_t word = 0;
+    for (std::uint64_t bits = on[static_cast<std::size_t>(w)]; bits;) {
+      const int b = std::countr_zero(bits) / 8;
+      bits &= ~(std::uint64_t{0xff} << (8 * b));
+      const int u0 = w * 64 + b * 8;
+      std::uint64_t l = 0;
+      if (u0 > 0) {
+        l = links8(p, i0 + u0);
+      } else {  // the row's first pixel has no left neighbour (and vertices[-1] does not exist)
+        for (int k = 1; k < 8; ++k)
+          l |= static_cast<std::uint64_t>(close(p.at(i0 + k - 1), p.at(i0 + k))) << k;
+      }
+      word |= l << (8 * b);
     }
-    link[g / 8] |= l << (8 * (g % 8));
-  });
+    link[w] = word;
+  }
   std::uint64_t carry = 0;  // the left neighbour's mask bit across word boundaries
   for (int w = 0; w < kWords; ++w) {
     const std::uint64_t left = (on[w] << 1) | carry;
