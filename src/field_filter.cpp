@@ -244,7 +244,9 @@ FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, cons
     const V8 vox = zero + g.ox, voy = zero + g.oy, vh0 = zero + g.h0, vax = zero + g.ax, vay = zero + g.ay,
              vah = zero + g.ah, vlo = zero + h_lo, vhi = zero + h_hi, vdoff = zero + model.depth_offset_f(),
              vdscale = zero + model.depth_scale_f(), vone = zero + 1.0f, vrange = zero + range,
-             vhalf = zero + half_w;
+             vhalf = zero + half_w, vpx = zero + (pose ? pose->x_mm : 0.0f),
+             vpy = zero + (pose ? pose->y_mm : 0.0f), vcos = zero + cos_h, vsin = zero + sin_h,
+             vlen = zero + length, vwid = zero + width, vsearch = zero + search;
     simd::S16 valid = {};
     // (compiled twice: with and without the window test, so the usual frame's loop carries none of it)
     const auto pass2 = [&](auto window_tag) {
@@ -276,12 +278,18 @@ FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, cons
           if (walls && (v & 1) == 0) {  // wall-top samples on every 2nd row and column go to the histograms
             // (lanes whose bit is 0x55: the even columns)
             const I8 top = cand & (h >= zero + w_lo) & (h <= zero + w_hi);
-            for (std::uint32_t in = simd::bits_from_lanes(top) & 0x55u; in; in &= in - 1) {
-              const int k = std::countr_zero(in);
-              float fx, fy, sd[kBorders];
-              robot_to_field(*pose, x[k], y[k], cos_h, sin_h, fx, fy);
-              border_distances(fx, fy, length, width, sd);
-              hist.add(sd);
+            if (simd::bits_from_lanes(top) & 0x55u) {
+              // robot_to_field and border_distances eight at a time (the same floats); only the samples
+              // within the search distance of a border can land in a histogram
+              const V8 fx = vpx + vcos * x - vsin * y, fy = vpy + vsin * x + vcos * y;
+              const V8 s1 = vlen - fx, s3 = vwid - fy;
+              const I8 near = ((fx >= -vsearch) & (fx <= vsearch)) | ((s1 >= -vsearch) & (s1 <= vsearch)) |
+                              ((fy >= -vsearch) & (fy <= vsearch)) | ((s3 >= -vsearch) & (s3 <= vsearch));
+              for (std::uint32_t in = simd::bits_from_lanes(top & near) & 0x55u; in; in &= in - 1) {
+                const int k = std::countr_zero(in);
+                const float sd[kBorders] = {fx[k], s1[k], fy[k], s3[k]};
+                hist.add(sd);
+              }
             }
           }
           if constexpr (decltype(window_tag)::value) {  // pass 3's window test (below), the same floats
