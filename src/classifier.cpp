@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstring>
 #include <numbers>
+#include <span>
 
 #include "kp/field_filter.hpp"
 #include "kp/simd.hpp"
@@ -29,6 +30,35 @@ struct PackLanes {
   }
 };
 const PackLanes kPackLanes;
+
+// The smallest and largest of float(-by x + bx y) over the points (lo and hi come in as the starting values):
+// four points at a time, each value computed as one by one (the same floats).
+void silhouette_extent(std::span<const Point2f> pts, double bx, double by, float& lo, float& hi) {
+  typedef double D4 __attribute__((vector_size(32)));
+  typedef float F4 __attribute__((vector_size(16)));
+  const D4 zero = {};
+  const D4 vbx = zero + bx, vnby = zero - by;
+  F4 lo4 = F4{} + lo, hi4 = F4{} + hi;
+  std::size_t i = 0;
+  for (; i + 4 <= pts.size(); i += 4) {
+    simd::V8 v;  // x0 y0 x1 y1 x2 y2 x3 y3
+    std::memcpy(&v, pts.data() + i, sizeof v);
+    const D4 x = __builtin_convertvector(__builtin_shufflevector(v, v, 0, 2, 4, 6), D4);
+    const D4 y = __builtin_convertvector(__builtin_shufflevector(v, v, 1, 3, 5, 7), D4);
+    const F4 l = __builtin_convertvector(vnby * x + vbx * y, F4);
+    lo4 = l < lo4 ? l : lo4;
+    hi4 = l > hi4 ? l : hi4;
+  }
+  for (int k = 0; k < 4; ++k) {
+    lo = std::min(lo, lo4[k]);
+    hi = std::max(hi, hi4[k]);
+  }
+  for (; i < pts.size(); ++i) {
+    const auto l = static_cast<float>(-by * pts[i].x + bx * pts[i].y);
+    lo = std::min(lo, l);
+    hi = std::max(hi, l);
+  }
+}
 
 }  // namespace
 
@@ -75,6 +105,7 @@ Classifier::Classifier(const ClassifyConfig& cfg, double depth_scale_cm, int max
       offset_(static_cast<std::size_t>(std::max(1, max_clusters)) + 1),
       cursor_(static_cast<std::size_t>(std::max(1, max_clusters))),
       slice_begin_(static_cast<std::size_t>(std::max(1, max_clusters)) + 1),
+      fitted_(static_cast<std::size_t>(std::max(1, max_clusters))),
       thinned_(static_cast<std::size_t>(std::max(3, cfg.max_fit_points))) {
   verdicts_.reserve(static_cast<std::size_t>(std::max(1, max_clusters)));
 }
@@ -91,10 +122,9 @@ std::size_t Classifier::classify(std::span<const Run> runs, std::span<const Clus
   // Gather the socket-slice vertices of the clusters worth fitting (big and high enough), grouped by
   // cluster: their runs first sorted by cluster (counting sort, in run order within each), then each
   // cluster's slice vertices read run by run.
-  const auto fits = [&](std::uint32_t label) {
-    return label < nc && clusters[label].pixels >= min_px &&
-           clusters[label].max_h_mm >= cfg_.min_element_height_mm;
-  };
+  for (std::size_t c = 0; c < nc; ++c)  // (a byte per cluster: the sort reads it twice per run)
+    fitted_[c] = clusters[c].pixels >= min_px && clusters[c].max_h_mm >= cfg_.min_element_height_mm;
+  const auto fits = [&](std::uint32_t label) { return label < nc && fitted_[label]; };
   group_runs_by_cluster(runs, nc, fits, offset_.data(), cursor_.data(), run_order_.data());
   std::size_t ns = 0;
   const float s_lo = static_cast<float>(cfg_.slice_min_mm), s_hi = static_cast<float>(cfg_.slice_max_mm);
@@ -106,12 +136,14 @@ std::size_t Classifier::classify(std::span<const Run> runs, std::span<const Clus
       const float* px = vertices.x_mm() + row;
       const float* py = vertices.y_mm() + row;
       const float* ph = vertices.h_mm() + row;
-      int u = run.begin;
-      for (; u + 8 <= run.end; u += 8) {  // eight heights at a time; most of a cluster is above the slice
+      // eight heights at a time, the last eight masked to the run (the pixels past it exist: the next row or
+      // plane); most of a cluster is above the slice
+      for (int u = run.begin; u < run.end; u += 8) {
         simd::V8 h;
         std::memcpy(&h, ph + u, sizeof h);
         const simd::V8 zero = {};
-        const std::uint32_t in = simd::bits_from_lanes((h >= zero + s_lo) & (h <= zero + s_hi));
+        std::uint32_t in = simd::bits_from_lanes((h >= zero + s_lo) & (h <= zero + s_hi));
+        if (run.end - u < 8) in &= (1u << (run.end - u)) - 1u;
         if (!in) continue;
         // the slice lanes' x and y packed to the front, interleaved as points, stored as eight (the ones
         // past the slice are overwritten next)
@@ -125,9 +157,6 @@ std::size_t Classifier::classify(std::span<const Run> runs, std::span<const Clus
         std::memcpy(static_cast<void*>(sorted_.data() + ns), &p0, sizeof p0);
         std::memcpy(static_cast<void*>(sorted_.data() + ns + 4), &p1, sizeof p1);
         ns += static_cast<std::size_t>(std::popcount(in));
-      }
-      for (; u < run.end; ++u) {
-        if (ph[u] >= s_lo && ph[u] <= s_hi) sorted_[ns++] = {px[u], py[u]};
       }
     }
   }
@@ -200,11 +229,7 @@ std::size_t Classifier::classify(std::span<const Run> runs, std::span<const Clus
         chosen = known;
         const double bx = mx / dist, by = my / dist;
         float lo = 1e9f, hi = -1e9f;
-        for (const Point2f& p : pts) {
-          const auto l = static_cast<float>(-by * p.x + bx * p.y);
-          lo = std::min(lo, l);
-          hi = std::max(hi, l);
-        }
+        silhouette_extent(pts, bx, by, lo, hi);
         radius = 0.5 * (hi - lo);
       }
       const double range = std::hypot(chosen.cx, chosen.cy);

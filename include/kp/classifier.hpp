@@ -113,6 +113,7 @@ class Classifier {
   std::vector<std::uint32_t> offset_;       ///< cluster c's runs: run_order_[offset_[c], offset_[c + 1])
   std::vector<std::uint32_t> cursor_;       ///< (counting sort)
   std::vector<std::uint32_t> slice_begin_;  ///< cluster c's slice: sorted_[slice_begin_[c], ...[c + 1])
+  std::vector<std::uint8_t> fitted_;        ///< 1: cluster c is big and high enough to be fitted
   std::vector<Point2f> thinned_;
   std::vector<ClusterVerdict> verdicts_;
 };
