@@ -155,6 +155,25 @@ struct CandidateTest {
 
 constexpr int kGroup = 8;  // pixels tested together: a group without a candidate costs one load
 
+// robot_to_field eight points at a time, in the same order of operations (the same floats); len and wid are
+// the field's size, for border_distances.
+struct FieldFrame8 {
+  V8 px, py, c, s, len, wid;
+  FieldFrame8(const std::optional<Pose2D>& pose, float cos_h, float sin_h, float length, float width) {
+    const V8 zero = {};
+    px = zero + (pose ? pose->x_mm : 0.0f);
+    py = zero + (pose ? pose->y_mm : 0.0f);
+    c = zero + cos_h;
+    s = zero + sin_h;
+    len = zero + length;
+    wid = zero + width;
+  }
+  void to_field(const V8& x, const V8& y, V8& fx, V8& fy) const {
+    fx = px + c * x - s * y;
+    fy = py + s * x + c * y;
+  }
+};
+
 }  // namespace
 
 void mask_bytes_from_bits(const MaskRow* bits, std::uint8_t* mask) {
@@ -239,14 +258,13 @@ FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, cons
                                 walls ? std::max(h_hi, w_hi) : h_hi);
   const float search = static_cast<float>(cfg.wall_search_mm);
   WallHistograms hist{search, std::min(kMaxWallBins, static_cast<int>(2.0f * search / kWallBin) + 1)};
+  const FieldFrame8 field8(pose, cos_h, sin_h, length, width);
   {
     const V8 zero = {};
     const V8 vox = zero + g.ox, voy = zero + g.oy, vh0 = zero + g.h0, vax = zero + g.ax, vay = zero + g.ay,
              vah = zero + g.ah, vlo = zero + h_lo, vhi = zero + h_hi, vdoff = zero + model.depth_offset_f(),
              vdscale = zero + model.depth_scale_f(), vone = zero + 1.0f, vrange = zero + range,
-             vhalf = zero + half_w, vpx = zero + (pose ? pose->x_mm : 0.0f),
-             vpy = zero + (pose ? pose->y_mm : 0.0f), vcos = zero + cos_h, vsin = zero + sin_h,
-             vlen = zero + length, vwid = zero + width, vsearch = zero + search;
+             vhalf = zero + half_w, vsearch = zero + search;
     simd::S16 valid = {};
     // (compiled twice: with and without the window test, so the usual frame's loop carries none of it)
     const auto pass2 = [&](auto window_tag) {
@@ -281,8 +299,9 @@ FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, cons
             if (simd::bits_from_lanes(top) & 0x55u) {
               // robot_to_field and border_distances eight at a time (the same floats); only the samples
               // within the search distance of a border can land in a histogram
-              const V8 fx = vpx + vcos * x - vsin * y, fy = vpy + vsin * x + vcos * y;
-              const V8 s1 = vlen - fx, s3 = vwid - fy;
+              V8 fx, fy;
+              field8.to_field(x, y, fx, fy);
+              const V8 s1 = field8.len - fx, s3 = field8.wid - fy;
               const I8 near = ((fx >= -vsearch) & (fx <= vsearch)) | ((s1 >= -vsearch) & (s1 <= vsearch)) |
                               ((fy >= -vsearch) & (fy <= vsearch)) | ((s3 >= -vsearch) & (s3 <= vsearch));
               for (std::uint32_t in = simd::bits_from_lanes(top & near) & 0x55u; in; in &= in - 1) {
@@ -327,14 +346,10 @@ FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, cons
   // Branch-free where it can be: which side of a border a pixel falls is data, not a pattern.
   const float lim_lo[kBorders] = {st.walls[0].found ? -1e9f : fx_lo, st.walls[1].found ? -1e9f : -fx_hi,
                                   st.walls[2].found ? -1e9f : fy_lo, st.walls[3].found ? -1e9f : -fy_hi};
-  if (window_in_pass2) {
-    // done in pass 2
-  } else if (!boxes) {  // eight pixels at a time, the same tests as below in the same order of operations
+  // (without a pose and boxes, pass 2 did it)
+  if (pose && !boxes) {  // eight pixels at a time, the same tests as below in the same order of operations
     const V8 zero = {};
-    const V8 px = zero + (pose ? pose->x_mm : 0.0f), py = zero + (pose ? pose->y_mm : 0.0f),
-             vc = zero + cos_h, vs = zero + sin_h, vlen = zero + length, vwid = zero + width,
-             vclear = zero + clear_mm, vcpm = zero + clear_per_mm2, vrange = zero + range,
-             vhalf = zero + half_w;
+    const V8 vclear = zero + clear_mm, vcpm = zero + clear_per_mm2;
     const I8 any = zero < (any_wall ? zero + 1.0f : zero);
     rewrite_busy_groups(bits, [&](int, int i, std::uint32_t bits8) {
       V8 x, y, d;
@@ -343,27 +358,23 @@ FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, cons
       std::memcpy(&x, vertices.x_mm() + i, sizeof x);
       std::memcpy(&y, vertices.y_mm() + i, sizeof y);
       std::memcpy(&d, vertices.depth_mm() + i, sizeof d);
-      I8 keep, wall = cand & 0;
-      if (pose) {
-        const V8 fx = px + vc * x - vs * y, fy = py + vs * x + vc * y;  // robot_to_field
-        const V8 t = d * d * vcpm;
-        const V8 clear = vclear < t ? t : vclear;  // std::max(clear_mm, t)
-        wall = (fx < (zero + face[0]) + clear) | ((vlen - fx) < (zero + face[1]) + clear) |
-               (fy < (zero + face[2]) + clear) | ((vwid - fy) < (zero + face[3]) + clear);
-        const I8 outside = (fx < zero + lim_lo[0]) | (-fx < zero + lim_lo[1]) | (fy < zero + lim_lo[2]) |
-                           (-fy < zero + lim_lo[3]);
-        wall = wall & any & cand;
-        keep = cand & ~wall & ~outside;
-      } else {
-        keep = cand & (x > zero) & (x <= vrange) & (y <= vhalf) & (y >= -vhalf);
-      }
+      V8 fx, fy;
+      field8.to_field(x, y, fx, fy);
+      const V8 t = d * d * vcpm;
+      const V8 clear = vclear < t ? t : vclear;  // std::max(clear_mm, t)
+      I8 wall = (fx < (zero + face[0]) + clear) | ((field8.len - fx) < (zero + face[1]) + clear) |
+                (fy < (zero + face[2]) + clear) | ((field8.wid - fy) < (zero + face[3]) + clear);
+      const I8 outside = (fx < zero + lim_lo[0]) | (-fx < zero + lim_lo[1]) | (fy < zero + lim_lo[2]) |
+                         (-fy < zero + lim_lo[3]);
+      wall = wall & any & cand;
+      const I8 keep = cand & ~wall & ~outside;
       in_height += static_cast<std::uint32_t>(std::popcount(bits8));
       wall_masked += static_cast<std::uint32_t>(std::popcount(simd::bits_from_lanes(wall)));
       const std::uint32_t kept_bits = simd::bits_from_lanes(keep);
       kept += static_cast<std::uint32_t>(std::popcount(kept_bits));
       return kept_bits;
     });
-  } else {
+  } else if (boxes) {
     rewrite_busy_groups(bits, [&](int, int i0, std::uint32_t bits8) {
       std::uint32_t kept_bits = 0;
       for (int i = i0; i < i0 + kGroup; ++i) {
