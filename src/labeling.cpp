@@ -234,24 +234,14 @@ void Labeler::encode_row(int v, const MaskRow& on, const VertexImage& p) {
   if (simd::row_empty(on)) return;  // (most rows of a sparse frame)
   const int i0 = v * kWidth;
   // links as a bitset: a mask pixel that joins its left neighbour
-  std::uint64_t link[kWords];
-  for (int w = 0; w < kWords; ++w) {  // each word's links gathered in a register, written once
-    std::uint64_t word = 0;
-    for (std::uint64_t bits = on[static_cast<std::size_t>(w)]; bits;) {
-      const int b = std::countr_zero(bits) / 8;
-      bits &= ~(std::uint64_t{0xff} << (8 * b));
-      const int u0 = w * 64 + b * 8;
-      std::uint64_t l = 0;
-      if (u0 > 0) {
-        l = links8(p, i0 + u0);
-      } else {  // the row's first pixel has no left neighbour (and vertices[-1] does not exist)
-        for (int k = 1; k < 8; ++k)
-          l |= static_cast<std::uint64_t>(close(p.at(i0 + k - 1), p.at(i0 + k))) << k;
-      }
-      word |= l << (8 * b);
-    }
-    link[w] = word;
-  }
+  MaskRow link;
+  simd::map_busy_groups_in_bits(on, link, [&](int g, std::uint32_t) -> std::uint32_t {
+    const int u0 = g * 8;
+    if (u0 > 0) return static_cast<std::uint32_t>(links8(p, i0 + u0));
+    std::uint32_t l = 0;  // the row's first pixel has no left neighbour (and vertices[-1] does not exist)
+    for (int k = 1; k < 8; ++k) l |= static_cast<std::uint32_t>(close(p.at(i0 + k - 1), p.at(i0 + k))) << k;
+    return l;
+  });
   std::uint64_t carry = 0;  // the left neighbour's mask bit across word boundaries
   for (int w = 0; w < kWords; ++w) {
     const std::uint64_t left = (on[w] << 1) | carry;
@@ -262,7 +252,7 @@ void Labeler::encode_row(int v, const MaskRow& on, const VertexImage& p) {
   for (int w = 0; w < kWords; ++w) {
     for (std::uint64_t starts = on[w] & ~link[w]; starts; starts &= starts - 1) {
       const int begin = w * 64 + std::countr_zero(starts);
-      const int end = next_clear(link, begin + 1);
+      const int end = next_clear(link.data(), begin + 1);
       const std::uint32_t idx = nruns_++;
       runs_[idx] = {static_cast<std::uint16_t>(v), static_cast<std::uint16_t>(begin),
                     static_cast<std::uint16_t>(end), idx};

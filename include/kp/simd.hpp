@@ -116,24 +116,29 @@ inline void for_each_busy_group_in_bits(const MaskRow& row, F&& f) {
   }
 }
 
-/// Replaces the bits of every group of a row bitset that holds a set bit by f(g, bits8) (its low byte),
-/// group by group in order as for_each_busy_group_in_bits; each word is rebuilt in a register and written
-/// once.
+/// Builds out from in group by group: each group of eight columns of in that holds a set bit becomes f(g,
+/// bits8) (its low byte, as for_each_busy_group_in_bits calls it), the others 0; each word is built in a
+/// register and written once. out may be in.
 template <class F>
-inline void rewrite_busy_groups_in_bits(MaskRow& row, F&& f) {
-  if (row_empty(row)) return;  // (most rows of a sparse frame)
+inline void map_busy_groups_in_bits(const MaskRow& in, MaskRow& out, F&& f) {
   for (int w = 0; w < kRowWords; ++w) {
-    std::uint64_t bits = row[static_cast<std::size_t>(w)];
-    if (!bits) continue;
-    std::uint64_t out = 0;
+    std::uint64_t bits = in[static_cast<std::size_t>(w)], word = 0;
     while (bits) {
       const int b = std::countr_zero(bits) / 8;
       const auto bits8 = static_cast<std::uint32_t>(bits >> (8 * b)) & 0xffu;
       bits &= ~(std::uint64_t{0xff} << (8 * b));
-      out |= (std::uint64_t{f(w * 8 + b, bits8)} & 0xffu) << (8 * b);
+      word |= (std::uint64_t{f(w * 8 + b, bits8)} & 0xffu) << (8 * b);
     }
-    row[static_cast<std::size_t>(w)] = out;
+    out[static_cast<std::size_t>(w)] = word;
   }
+}
+
+/// Replaces the bits of every group of a row bitset that holds a set bit by f(g, bits8) (its low byte),
+/// group by group in order as for_each_busy_group_in_bits.
+template <class F>
+inline void rewrite_busy_groups_in_bits(MaskRow& row, F&& f) {
+  if (row_empty(row)) return;  // (most rows of a sparse frame)
+  map_busy_groups_in_bits(row, row, f);
 }
 
 }  // namespace kp::simd
