@@ -1,7 +1,32 @@
 // JSON Lines writer into a reused buffer (no allocation once the buffer has grown).
 #include "kp/json_output.hpp"
 
+#include <cmath>
 #include <iterator>
+
+namespace kp {
+
+namespace {
+
+// A float field of the JSON: written with the field's format spec, or as null when it is NaN or infinite
+// (JSON has no such numbers).
+struct JsonNumber {
+  double v;
+};
+JsonNumber jn(double v) {
+  return {v};
+}
+
+}  // namespace
+}  // namespace kp
+
+template <>
+struct fmt::formatter<kp::JsonNumber> : fmt::formatter<double> {
+  auto format(const kp::JsonNumber& n, format_context& ctx) const {
+    if (!std::isfinite(n.v)) return fmt::format_to(ctx.out(), "null");
+    return fmt::formatter<double>::format(n.v, ctx);
+  }
+};
 
 namespace kp {
 
@@ -27,24 +52,24 @@ void append_frame_json(fmt::memory_buffer& out, std::uint32_t frame_index, const
   for (std::size_t i = 0; i < r.count; ++i) {
     const Detection& d = r.detections[i];
     fmt::format_to(it, "{}{{\"class\": \"{}\"", i ? ", " : "", class_name(d.cls));
-    if (d.has_field) fmt::format_to(it, ", \"x_mm\": {:.1f}, \"y_mm\": {:.1f}", d.field_x_mm, d.field_y_mm);
+    if (d.has_field) fmt::format_to(it, ", \"x_mm\": {:.1f}, \"y_mm\": {:.1f}", jn(d.field_x_mm), jn(d.field_y_mm));
     fmt::format_to(
         it,
         ", \"robot_x_mm\": {:.1f}, \"robot_y_mm\": {:.1f}, \"height_mm\": {:.1f}, \"radius_mm\": {:.1f}, "
         "\"pixels\": {}, \"range_mm\": {:.1f}, \"bearing_deg\": {:.2f}, \"fit_rms_mm\": {:.2f}, "
         "\"fit_points\": {}",
-        d.robot_x_mm, d.robot_y_mm, d.height_mm, d.radius_mm, d.pixels, d.range_mm, d.bearing_deg,
-        d.fit_rms_mm, d.fit_points);
+        jn(d.robot_x_mm), jn(d.robot_y_mm), jn(d.height_mm), jn(d.radius_mm), d.pixels, jn(d.range_mm),
+        jn(d.bearing_deg), jn(d.fit_rms_mm), d.fit_points);
     if (d.cls == ElementClass::kRobot)
-      fmt::format_to(it, ", \"nearest_x_mm\": {:.1f}, \"nearest_y_mm\": {:.1f}", d.nearest_x_mm,
-                     d.nearest_y_mm);
+      fmt::format_to(it, ", \"nearest_x_mm\": {:.1f}, \"nearest_y_mm\": {:.1f}", jn(d.nearest_x_mm),
+                     jn(d.nearest_y_mm));
     out.push_back('}');
   }
   fmt::format_to(it,
                  "], \"floor\": {{\"fitted\": {}, \"points\": {}, \"rms_mm\": {:.2f}, \"a\": {:.5f}, "
                  "\"b\": {:.5f}, \"c_mm\": {:.1f}",
-                 r.floor.fitted ? "true" : "false", r.floor.points, r.floor.rms_mm, r.floor.a, r.floor.b,
-                 r.floor.c_mm);
+                 r.floor.fitted ? "true" : "false", r.floor.points, jn(r.floor.rms_mm), jn(r.floor.a),
+                 jn(r.floor.b), jn(r.floor.c_mm));
   if (!r.floor.fitted) {
     out.append(std::string_view(", \"fallback\": \""));
     append_escaped(out, r.floor.fallback_reason);
@@ -56,7 +81,7 @@ void append_frame_json(fmt::memory_buffer& out, std::uint32_t frame_index, const
     const WallEstimate& w = r.filter.walls[b];
     if (!w.found) continue;
     fmt::format_to(it, "{}{{\"border\": \"{}\", \"offset_mm\": {:.1f}, \"points\": {}}}", first ? "" : ", ",
-                   kBorderNames[b], w.offset_mm, w.points);
+                   kBorderNames[b], jn(w.offset_mm), w.points);
     first = false;
   }
   fmt::format_to(
@@ -78,9 +103,9 @@ void append_verdicts_json(fmt::memory_buffer& out, std::span<const ClusterVerdic
         "\"height_mm\": {:.1f}, \"min_height_mm\": {:.1f}, \"extent_x_mm\": {:.1f}, \"extent_y_mm\": {:.1f}, "
         "\"pixels\": {}, \"fit_points\": {}, \"radius_mm\": {:.1f}, "
         "\"rms_mm\": {:.2f}, \"max_rms_mm\": {:.2f}}}",
-        i ? ", " : "", verdict_name(v.verdict), v.robot ? "true" : "false", v.x_mm, v.y_mm, v.max_h_mm,
-        v.min_h_mm, v.extent_x_mm, v.extent_y_mm, v.pixels, v.fit_points, v.radius_mm, v.rms_mm,
-        v.max_rms_mm);
+        i ? ", " : "", verdict_name(v.verdict), v.robot ? "true" : "false", jn(v.x_mm), jn(v.y_mm),
+        jn(v.max_h_mm), jn(v.min_h_mm), jn(v.extent_x_mm), jn(v.extent_y_mm), v.pixels, v.fit_points,
+        jn(v.radius_mm), jn(v.rms_mm), jn(v.max_rms_mm));
   }
   out.push_back(']');
 }

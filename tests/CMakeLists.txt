@@ -89,3 +89,11 @@ set_tests_properties(Bench.SmallSetsWithAllEffects PROPERTIES LABELS e2e TIMEOUT
 if(NOT CMAKE_CROSSCOMPILING)
   add_subdirectory(speed)
 endif()
+
+# Replays of the demo dump and the seven real frames give the recorded JSON Lines and candump logs (wall-time
+# fields masked): moves and splits of the code must not change any output.
+add_test(NAME Replay.OutputMatchesTheRecordedDigests
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/replay_digests.py $<TARGET_FILE:kinect-perception>
+    $<TARGET_FILE:kinect-perception> ${PROJECT_SOURCE_DIR}/tests/data/replay-digests.txt
+    ${CMAKE_CURRENT_BINARY_DIR}/replay_digests ${CMAKE_CROSSCOMPILING_EMULATOR})
+set_tests_properties(Replay.OutputMatchesTheRecordedDigests PROPERTIES LABELS e2e TIMEOUT 900)
