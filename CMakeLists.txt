@@ -1,4 +1,4 @@
-# kinect-perception: build of the firmware library, the executable and the tests.
+# kinect-perception: the firmware's components, the robot's executable, the developer tool and the tests.
 cmake_minimum_required(VERSION 3.25)
 project(kinect_perception VERSION 0.1.0 LANGUAGES C CXX)
 
@@ -10,6 +10,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(KP_WERROR "Treat compiler warnings as errors" OFF)
 option(KP_BUILD_TESTS "Build the tests" ON)
+option(KP_ROBOT_ONLY "Build the robot's executable alone (the board package): no simulator, bench or tests" OFF)
 set(KP_MARCH "" CACHE STRING "Target CPU for -march (empty: the compiler's default); the bench preset: x86-64-v3")
 
 # The same float expression gives the same bits wherever it is inlined (no fused multiply-add contraction):
@@ -22,10 +23,11 @@ if(KP_MARCH)
 endif()
 
 find_package(PkgConfig REQUIRED)
+find_package(Threads REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(fmt REQUIRED)
 find_package(tomlplusplus REQUIRED)
-find_package(CLI11 QUIET)
+find_package(CLI11 REQUIRED)
 pkg_check_modules(FREENECT REQUIRED IMPORTED_TARGET libfreenect)
 pkg_check_modules(LIBUSB REQUIRED IMPORTED_TARGET libusb-1.0)
 
@@ -34,49 +36,55 @@ set(KP_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wcast-alig
 if(KP_WERROR)
   list(APPEND KP_WARNINGS -Werror)
 endif()
+if(KP_ROBOT_ONLY)
+  set(KP_BUILD_TESTS OFF)
+endif()
+if(KP_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+endif()
 
-# The perception library: every stage, no I/O of its own except the dump reader and the config loader.
-add_library(kp_core STATIC
-  src/depth_model.cpp
-  src/mount.cpp
-  src/floor_fit.cpp
-  src/field_filter.cpp
-  src/labeling.cpp
-  src/circle_fit.cpp
-  src/classifier.cpp
-  src/calibration.cpp
-  src/calibrate_dump.cpp
-  src/pipeline.cpp
-  src/config.cpp
-  src/dump_reader.cpp
-  src/pose_log.cpp
-  src/json_output.cpp
-  src/scene_render.cpp
-  src/dump_writer.cpp
-  src/scoring.cpp
-  src/scene_sets.cpp
-  src/bench.cpp
-  src/can_encoder.cpp
-  src/can_log.cpp
-  src/can_input.cpp
-  src/freenect_source.cpp
-  src/run_loop.cpp
-  src/can_transport.cpp
-  src/sd_notify.cpp
-)
-target_include_directories(kp_core PUBLIC include)
-target_compile_options(kp_core PRIVATE ${KP_WARNINGS})
-find_package(Threads REQUIRED)
-target_link_libraries(kp_core PUBLIC Eigen3::Eigen fmt::fmt tomlplusplus::tomlplusplus PkgConfig::FREENECT PkgConfig::LIBUSB Threads::Threads ${CMAKE_DL_LIBS})
+# kp_component(NAME SOURCES ... DEPS ...): a component's static library; its headers are in include/ beside
+# the sources and reach only the components that link it, so the link lines are the dependency graph.
+function(kp_component name)
+  cmake_parse_arguments(PARSE_ARGV 1 arg "" "" "SOURCES;DEPS")
+  add_library(${name} STATIC ${arg_SOURCES})
+  target_include_directories(${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+  target_compile_options(${name} PRIVATE ${KP_WARNINGS})
+  target_link_libraries(${name} PUBLIC ${arg_DEPS})
+endfunction()
 
-add_executable(kinect-perception src/main.cpp)
-target_compile_options(kinect-perception PRIVATE ${KP_WARNINGS})
-target_link_libraries(kinect-perception PRIVATE kp_core)
-if(TARGET CLI11::CLI11)
-  target_link_libraries(kinect-perception PRIVATE CLI11::CLI11)
+# kp_component_tests(NAME SOURCES ... DEPS ...): a component's unit tests (CTest label unit).
+function(kp_component_tests name)
+  if(NOT KP_BUILD_TESTS)
+    return()
+  endif()
+  cmake_parse_arguments(PARSE_ARGV 1 arg "" "" "SOURCES;DEPS")
+  add_executable(${name} ${arg_SOURCES})
+  target_compile_options(${name} PRIVATE ${KP_WARNINGS})
+  target_link_libraries(${name} PRIVATE ${arg_DEPS} GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE KP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    KP_REAL_KINECT_DIR="${PROJECT_SOURCE_DIR}/../shared/data/real-kinect")
+  # 600 s: some render scenes, slow under qemu-user in the cross run
+  gtest_discover_tests(${name} PROPERTIES LABELS unit TIMEOUT 600)
+endfunction()
+
+# From the bottom up; each component links only those below it.
+add_subdirectory(include)        # protocol: the CAN contract (C99 header, DBC)
+add_subdirectory(src/perception) # the paper's stages and the pipeline (Eigen only, no I/O)
+add_subdirectory(src/config)     # the TOML configuration
+add_subdirectory(src/record)     # dumps, pose logs, truth files, JSON Lines, candump logs
+add_subdirectory(src/output)     # CAN frames of a processed frame, poses and commands received
+add_subdirectory(src/calibrate)  # the Kinect's constants from a dump of known pawns
+add_subdirectory(src/robot)      # capture, SocketCAN, sd_notify, the fixed-rate loop
+add_subdirectory(src/apps/kinect-perception)
+if(NOT KP_ROBOT_ONLY)
+  add_subdirectory(src/sim)      # scene rendering and scene sets (developer side)
+  add_subdirectory(src/eval)     # scoring and the bench (developer side)
+  add_subdirectory(src/apps/kp-dev)
 endif()
 
 if(KP_BUILD_TESTS)
-  enable_testing()
   add_subdirectory(tests)
 endif()

@@ -1,30 +1,15 @@
-# Tests: unit tests per stage (label unit) and end-to-end replays (label e2e).
-find_package(GTest REQUIRED)
-include(GoogleTest)
+# Tests across components: the reference-equivalence test, end-to-end replays through the executables (label
+# e2e), the protocol header as a motion controller compiles it, the VM test, the systemd unit, the bench.
+# Each component's unit tests live in its own folder (src/*/tests).
 
-add_executable(kp_unit_tests
-  test_can_protocol.cpp
-  test_depth_model.cpp
-  test_mount.cpp
-  test_floor_fit.cpp
-  test_field_filter.cpp
-  test_labeling.cpp
-  test_circle_fit.cpp
-  test_classifier.cpp
-  test_config.cpp
-  test_dump_reader.cpp
-  test_pose_log.cpp
-  test_calibration.cpp
-  test_reference_equivalence.cpp
-  reference_pipeline.cpp
-  speed/speed_frames.cpp
-)
-target_compile_options(kp_unit_tests PRIVATE ${KP_WARNINGS})
-target_link_libraries(kp_unit_tests PRIVATE kp_core GTest::gtest_main)
-target_compile_definitions(kp_unit_tests PRIVATE KP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+# The fast pipeline against a plain per-pixel reference on rendered scenes.
+add_executable(kp_reference_tests test_reference_equivalence.cpp reference_pipeline.cpp speed/speed_frames.cpp)
+target_compile_options(kp_reference_tests PRIVATE ${KP_WARNINGS})
+target_link_libraries(kp_reference_tests PRIVATE kp_sim kp_config GTest::gtest_main)
+target_compile_definitions(kp_reference_tests PRIVATE KP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   KP_REAL_KINECT_DIR="${PROJECT_SOURCE_DIR}/../shared/data/real-kinect")
-# (600 s: the reference-equivalence test renders five scenes, slow under qemu-user in the cross run)
-gtest_discover_tests(kp_unit_tests PROPERTIES LABELS unit TIMEOUT 600)
+# (600 s: it renders five scenes, slow under qemu-user in the cross run)
+gtest_discover_tests(kp_reference_tests PROPERTIES LABELS unit TIMEOUT 600)
 
 add_executable(kp_e2e_tests
   test_e2e_synthetic.cpp
@@ -32,21 +17,22 @@ add_executable(kp_e2e_tests
   test_e2e_cli.cpp
 )
 target_compile_options(kp_e2e_tests PRIVATE ${KP_WARNINGS})
-target_link_libraries(kp_e2e_tests PRIVATE kp_core GTest::gtest_main)
+target_link_libraries(kp_e2e_tests PRIVATE kp_sim kp_eval kp_config GTest::gtest_main)
 list(JOIN CMAKE_CROSSCOMPILING_EMULATOR " " KP_EMULATOR)
 target_compile_definitions(kp_e2e_tests PRIVATE
   KP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   KP_EMULATOR="${KP_EMULATOR}"
   KP_FAKENECT_DIR="/usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/fakenect"
   KP_BINARY="$<TARGET_FILE:kinect-perception>"
+  KP_DEV_BINARY="$<TARGET_FILE:kp-dev>"
   KP_REAL_KINECT_DIR="${PROJECT_SOURCE_DIR}/../shared/data/real-kinect")
-add_dependencies(kp_e2e_tests kinect-perception)
+add_dependencies(kp_e2e_tests kinect-perception kp-dev)
 gtest_discover_tests(kp_e2e_tests PROPERTIES LABELS e2e TIMEOUT 300)
 
 # Its own executable: it replaces the global operator new to count allocations.
 add_executable(kp_alloc_tests test_no_alloc.cpp)
 target_compile_options(kp_alloc_tests PRIVATE ${KP_WARNINGS})
-target_link_libraries(kp_alloc_tests PRIVATE kp_core GTest::gtest_main)
+target_link_libraries(kp_alloc_tests PRIVATE kp_sim kp_config GTest::gtest_main)
 target_compile_definitions(kp_alloc_tests PRIVATE
   KP_REAL_KINECT_DIR="${PROJECT_SOURCE_DIR}/../shared/data/real-kinect")
 gtest_discover_tests(kp_alloc_tests PROPERTIES LABELS unit TIMEOUT 120)
@@ -62,7 +48,7 @@ set_tests_properties(CanHeader.CompilesAsC99AndRoundTrips CanHeader.CompilesWith
 
 # A replay's candump log decoded with the DBC by python3-canmatrix must match the replay's JSON detections.
 add_test(NAME CanLog.DecodedWithTheDbcMatchesTheJson
-  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/can_decode_check.py $<TARGET_FILE:kinect-perception>
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/can_decode_check.py $<TARGET_FILE:kinect-perception> $<TARGET_FILE:kp-dev>
     ${PROJECT_SOURCE_DIR}/include/kinect_perception_can.dbc ${CMAKE_CURRENT_BINARY_DIR}/can_decode_check
     ${CMAKE_CROSSCOMPILING_EMULATOR})
 set_tests_properties(CanLog.DecodedWithTheDbcMatchesTheJson PROPERTIES LABELS e2e)
@@ -70,7 +56,8 @@ set_tests_properties(CanLog.DecodedWithTheDbcMatchesTheJson PROPERTIES LABELS e2
 # Real SocketCAN on Debian's own kernel under qemu (vcan, candump, cansend/canplayer, tc tbf, a bus-off frame).
 if(NOT CMAKE_CROSSCOMPILING AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
   add_test(NAME Vm.SocketCanOnDebiansKernel
-    COMMAND ${PROJECT_SOURCE_DIR}/tests/vm/vm-test.sh $<TARGET_FILE:kinect-perception> ${CMAKE_CURRENT_BINARY_DIR}/vm)
+    COMMAND ${PROJECT_SOURCE_DIR}/tests/vm/vm-test.sh $<TARGET_FILE:kinect-perception> $<TARGET_FILE:kp-dev>
+      ${CMAKE_CURRENT_BINARY_DIR}/vm)
   set_tests_properties(Vm.SocketCanOnDebiansKernel PROPERTIES LABELS vm TIMEOUT 400)
 endif()
 
@@ -82,7 +69,7 @@ set_tests_properties(SystemdUnit.VerifiesClean PROPERTIES LABELS unit)
 
 # The bench on small sets rendered with every sensor effect: minimum recall and precision (issue 3).
 add_test(NAME Bench.SmallSetsWithAllEffects
-  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/bench_check.py $<TARGET_FILE:kinect-perception>
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/bench_check.py $<TARGET_FILE:kp-dev>
     ${CMAKE_CURRENT_BINARY_DIR}/bench_check ${CMAKE_CROSSCOMPILING_EMULATOR})
 set_tests_properties(Bench.SmallSetsWithAllEffects PROPERTIES LABELS e2e TIMEOUT 1200)
 
@@ -94,6 +81,12 @@ endif()
 # fields masked): moves and splits of the code must not change any output.
 add_test(NAME Replay.OutputMatchesTheRecordedDigests
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/replay_digests.py $<TARGET_FILE:kinect-perception>
-    $<TARGET_FILE:kinect-perception> ${PROJECT_SOURCE_DIR}/tests/data/replay-digests.txt
+    $<TARGET_FILE:kp-dev> ${PROJECT_SOURCE_DIR}/tests/data/replay-digests.txt
     ${CMAKE_CURRENT_BINARY_DIR}/replay_digests ${CMAKE_CROSSCOMPILING_EMULATOR})
 set_tests_properties(Replay.OutputMatchesTheRecordedDigests PROPERTIES LABELS e2e TIMEOUT 900)
+
+# The robot's executable links no simulator or bench code.
+add_test(NAME RobotBinary.HoldsNoSimulatorOrBenchCode
+  COMMAND ${PROJECT_SOURCE_DIR}/tests/robot_symbols_check.sh ${CMAKE_NM} $<TARGET_FILE:kinect-perception>
+    $<TARGET_FILE:kp_sim> $<TARGET_FILE:kp_eval>)
+set_tests_properties(RobotBinary.HoldsNoSimulatorOrBenchCode PROPERTIES LABELS unit)

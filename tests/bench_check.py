@@ -4,7 +4,7 @@ benches them, and asserts minimum recall / precision / class accuracy (below the
 above the paper's 84.4 / 87.4 / 83.5 %); benches them again with each constellation's Kinect calibrated from its
 calibration dump and asserts the median position error of the paper-like sets.
 
-usage: bench_check.py BINARY WORKDIR [EMULATOR...]
+usage: bench_check.py DEV_BINARY WORKDIR [EMULATOR...]
 """
 import json
 import os

@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """End-to-end check: a replay's candump -L log, decoded with the DBC by python3-canmatrix, matches its JSON.
 
-usage: can_decode_check.py BINARY DBC WORKDIR [EMULATOR...]
+usage: can_decode_check.py BINARY DEV_BINARY DBC WORKDIR [EMULATOR...]
 """
 import json
 import os
@@ -14,12 +14,12 @@ from can_compare import compare, decode_log  # noqa: E402
 
 
 def main():
-    binary, dbc, work = sys.argv[1], sys.argv[2], sys.argv[3]
-    run = sys.argv[4:] + [binary]
+    binary, dev, dbc, work = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4]
+    run, run_dev = sys.argv[5:] + [binary], sys.argv[5:] + [dev]
     shutil.rmtree(work, ignore_errors=True)
     os.makedirs(work)
     dump, out, log = os.path.join(work, "demo"), os.path.join(work, "out.jsonl"), os.path.join(work, "out.log")
-    subprocess.run(run + ["simulate", "--scene-set", "demo", "--seed", "3", "--frames", "5", "--out", dump],
+    subprocess.run(run_dev + ["simulate", "--scene-set", "demo", "--seed", "3", "--frames", "5", "--out", dump],
                    check=True, stderr=subprocess.DEVNULL)
     subprocess.run(run + ["replay", dump, "--pose", "1500,150,90", "--out", out, "--can-log", log], check=True,
                    stderr=subprocess.DEVNULL)

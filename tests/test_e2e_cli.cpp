@@ -1,4 +1,5 @@
-// End-to-end through the executable: simulate -> replay contract, exit statuses, bad input messages.
+// End-to-end through the executables: kp-dev simulate -> kinect-perception replay contract, exit statuses,
+// bad input messages.
 #include <gtest/gtest.h>
 #include <sys/socket.h>
 #include <sys/un.h>
@@ -29,10 +30,10 @@ struct Result {
 
 // The binary runs under timeout(1): a run that hangs (the arm64 build's threads under qemu-user) dies after
 // 240 s instead of outliving the test when CTest kills it at 300 s.
-Result run(const std::string& args, const std::string& env = "") {
+Result run_binary(const std::string& binary, const std::string& args, const std::string& env) {
   Result r;
   const std::string cmd =
-      env + " timeout -k 5 240 " + std::string(KP_EMULATOR) + " " + KP_BINARY + " " + args + " 2>&1";
+      env + " timeout -k 5 240 " + std::string(KP_EMULATOR) + " " + binary + " " + args + " 2>&1";
   std::FILE* p = ::popen(cmd.c_str(), "r");
   if (!p) return r;
   char buf[4096];
@@ -41,6 +42,16 @@ Result run(const std::string& args, const std::string& env = "") {
   const int st = ::pclose(p);
   r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
   return r;
+}
+
+// The robot's executable.
+Result run(const std::string& args, const std::string& env = "") {
+  return run_binary(KP_BINARY, args, env);
+}
+
+// The developer tool (simulate, bench).
+Result run_dev(const std::string& args) {
+  return run_binary(KP_DEV_BINARY, args, "");
 }
 
 std::size_t count(const std::string& s, const std::string& what) {
@@ -65,7 +76,8 @@ class Cli : public ::testing::Test {
                                         ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::remove_all(dir_);
     fs::create_directories(dir_);
-    const Result r = run("simulate --scene-set demo --seed 1 --frames 4 --out " + (dir_ / "demo").string());
+    const Result r =
+        run_dev("simulate --scene-set demo --seed 1 --frames 4 --out " + (dir_ / "demo").string());
     ASSERT_EQ(r.status, 0) << r.output;
   }
   void TearDown() override { fs::remove_all(dir_); }
@@ -279,7 +291,7 @@ TEST_F(Cli, UnreadableDumpExits1AndACorruptFrameLosesNothingElse) {
 TEST_F(Cli, CalibrateFitsTheSimulatedDevicesConstants) {
   const fs::path set = dir_ / "pawns";
   ASSERT_EQ(
-      run("simulate --scene-set paper-pawns --seed 2 --constellations 1 --frames 2 --out " + set.string())
+      run_dev("simulate --scene-set paper-pawns --seed 2 --constellations 1 --frames 2 --out " + set.string())
           .status,
       0);
   const fs::path cal = dir_ / "device.toml";

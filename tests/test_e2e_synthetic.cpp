@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "kp/config.hpp"
 #include "kp/pipeline.hpp"
 #include "kp/scene_render.hpp"
 #include "kp/scene_sets.hpp"

@@ -8,6 +8,7 @@
 #include <random>
 #include <vector>
 
+#include "kp/config.hpp"
 #include "kp/dump_reader.hpp"
 #include "kp/pipeline.hpp"
 #include "kp/scene_render.hpp"

@@ -9,6 +9,7 @@
 #include <random>
 #include <vector>
 
+#include "kp/config.hpp"
 #include "kp/pipeline.hpp"
 #include "kp/scene_render.hpp"
 #include "reference_pipeline.hpp"

@@ -16,7 +16,7 @@ endif()
 add_executable(kp_speed bench_speed.cpp speed_frames.cpp)
 target_compile_options(kp_speed PRIVATE ${KP_WARNINGS})
 # The harness is built for the baseline CPU like Debian's PCL: Eigen objects passed between the two must agree
-# on alignment (with AVX, Eigen frees PCL's buffers with a different allocator and crashes). kp_core keeps
+# on alignment (with AVX, Eigen frees PCL's buffers with a different allocator and crashes). the components keep
 # KP_MARCH.
 if(KP_MARCH)
   set_source_files_properties(bench_speed.cpp PROPERTIES COMPILE_OPTIONS "-march=x86-64;-mtune=generic")
@@ -26,7 +26,7 @@ target_include_directories(kp_speed SYSTEM PRIVATE ${PCL_INCLUDE_DIRS} ${OpenCV_
 target_compile_definitions(kp_speed PRIVATE ${PCL_DEFINITIONS}
   KP_REAL_KINECT_DIR="${PROJECT_SOURCE_DIR}/../shared/data/real-kinect"
   KP_CONFIG_DIR="${PROJECT_SOURCE_DIR}/tests/data")
-target_link_libraries(kp_speed PRIVATE kp_core benchmark::benchmark ${OpenCV_LIBS} ${PCL_LIBRARIES})
+target_link_libraries(kp_speed PRIVATE kp_sim kp_eval kp_config benchmark::benchmark ${OpenCV_LIBS} ${PCL_LIBRARIES})
 
 # The benchmark program works on every frame (a couple of iterations; no timing is asserted).
 add_test(NAME Speed.BenchmarkRunsOnEveryFrame

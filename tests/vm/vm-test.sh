@@ -2,10 +2,11 @@
 # Boots Debian's own kernel under qemu (software emulation) with vcan, runs the firmware on a dump with SocketCAN
 # output, and checks on the host what candump captured: detections decoded with the DBC, poses sent with cansend
 # moving the field-frame output, a throttled bus (tc tbf) losing frames but no processed frame, a bus-off.
-# usage: tests/vm/vm-test.sh BINARY WORKDIR
+# usage: tests/vm/vm-test.sh BINARY DEV_BINARY WORKDIR (the developer tool renders the dump)
 set -euo pipefail
 bin=$(realpath "$1")
-work=$(realpath -m "$2")
+dev=$(realpath "$2")
+work=$(realpath -m "$3")
 src=$(cd "$(dirname "$0")/../.." && pwd)
 arch=$(dpkg-architecture -qDEB_HOST_MULTIARCH 2>/dev/null || echo x86_64-linux-gnu)
 
@@ -48,8 +49,8 @@ copy_with_libs "$fake"
 for m in net/can/can net/can/can-raw drivers/net/can/dev/can-dev drivers/net/can/vcan net/sched/sch_tbf; do
   cp "$kdir/lib/modules/$kver/kernel/$m.ko" "$root/modules/"
 done
-"$bin" simulate --scene-set demo --seed 2 --frames 10 --out "$work/dump" >/dev/null 2>&1 || true
-[ -f "$work/dump/INDEX.txt" ] || { rm -rf "$work/dump"; "$bin" simulate --scene-set demo --seed 2 --frames 10 --out "$work/dump"; }
+"$dev" simulate --scene-set demo --seed 2 --frames 10 --out "$work/dump" >/dev/null 2>&1 || true
+[ -f "$work/dump/INDEX.txt" ] || { rm -rf "$work/dump"; "$dev" simulate --scene-set demo --seed 2 --frames 10 --out "$work/dump"; }
 cp "$work"/dump/* "$root/dump/"
 
 cat > "$root/init" <<INIT

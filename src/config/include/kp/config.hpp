@@ -5,12 +5,7 @@
 #include <vector>
 
 #include "kp/can_config.hpp"
-#include "kp/classifier.hpp"
-#include "kp/depth_model.hpp"
-#include "kp/field_filter.hpp"
-#include "kp/floor_fit.hpp"
-#include "kp/labeling.hpp"
-#include "kp/mount.hpp"
+#include "kp/pipeline.hpp"
 
 namespace kp {
 
@@ -25,14 +20,8 @@ struct RunConfig {
   double blind_fraction = 0.8;  ///< more pixels without depth than this: the "blind / too close" flag
 };
 
-/// Every parameter of the pipeline.
-struct Config {
-  DeviceConstants device;
-  MountConfig mount;
-  FloorConfig floor;
-  FieldFilterConfig field;
-  LabelConfig label;
-  ClassifyConfig classify;
+/// Every parameter of the firmware: the stages' (PipelineConfig), the CAN output and the loop.
+struct Config : PipelineConfig {
   CanConfig can;
   RunConfig run;
 };

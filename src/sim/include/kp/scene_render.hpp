@@ -7,6 +7,7 @@
 
 #include "kp/depth_model.hpp"
 #include "kp/mount.hpp"
+#include "kp/truth.hpp"
 #include "kp/types.hpp"
 
 namespace kp {
@@ -21,14 +22,6 @@ struct SceneCylinder {
 struct SceneBox {
   float x_mm, y_mm, half_x_mm, half_y_mm, z0_mm, z1_mm, yaw_rad;
   int truth = -1;  ///< index of the TrueObject it belongs to (-1: fixed field parts)
-};
-
-/// What is really on the field, for scoring.
-struct TrueObject {
-  ElementClass cls;
-  float x_mm, y_mm;      ///< field frame centre (mm)
-  float height_mm;       ///< top (mm)
-  float visible = 1.0f;  ///< share of its pixels seen in the scene, against it alone (see compute_visibility)
 };
 
 /// Sensor effects beyond independent noise; each one off by default so a bench can switch them one by one.

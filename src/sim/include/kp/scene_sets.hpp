@@ -5,16 +5,9 @@
 #include <vector>
 
 #include "kp/scene_render.hpp"
+#include "kp/truth.hpp"
 
 namespace kp {
-
-/// The robot's state in one frame of a moving constellation.
-struct FrameState {
-  Pose2D true_pose;       ///< where the robot is
-  Pose2D reported_pose;   ///< what odometry says
-  double pitch_deg;       ///< the sensor's true pitch in this frame (bouncing)
-  double bounce_g = 0.0;  ///< the bounce's own vertical acceleration (g)
-};
 
 /// One simulated constellation: the scene and the pose the firmware is told (odometry-like error).
 struct SimScene {
@@ -22,14 +15,6 @@ struct SimScene {
   Pose2D reported_pose;             ///< what the firmware gets (field frame)
   std::vector<FrameState> frames;   ///< per frame, for a moving robot (empty: standing still)
   double accel_noise_counts = 8.0;  ///< accelerometer noise (counts, 819 per g)
-};
-
-/// A ground-truth file as read back.
-struct Truth {
-  std::string set;
-  Pose2D true_pose, reported_pose;
-  std::vector<TrueObject> objects;
-  std::vector<FrameState> frames;  ///< empty: the poses above hold for every frame
 };
 
 /// Elements placed in front of a robot at (150, 1050) looking along +x, between min and max range, inside the
@@ -70,8 +55,5 @@ SimScene calibration_scene(const SimScene& like, unsigned seed);
 
 /// The ground-truth file of a constellation (TOML).
 std::string truth_toml(const SimScene& s, const std::string& set_name);
-
-/// Reads a ground-truth file.
-bool read_truth(const std::string& path, Truth& out, std::string& error);
 
 }  // namespace kp

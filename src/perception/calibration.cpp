@@ -1,14 +1,27 @@
 // Per-device depth calibration: two straight-line fits (inverse depth, ray tangent) over known elements.
 #include "kp/calibration.hpp"
 
-#include <fmt/format.h>
-
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <cstdarg>
+#include <cstdio>
+#include <string>
 #include <vector>
 
 namespace kp {
+
+namespace {
+// A failure message (the stage has no formatting library: Eigen is its only dependency).
+[[gnu::format(printf, 1, 2)]] std::string message(const char* format, ...) {
+  char buf[256];
+  std::va_list args;
+  va_start(args, format);
+  std::vsnprintf(buf, sizeof buf, format, args);
+  va_end(args);
+  return buf;
+}
+}  // namespace
 
 namespace {
 
@@ -51,7 +64,7 @@ DeviceCalibration calibrate_device(const DeviceConstants& nominal, const MountCo
   out.device = nominal;
   out.samples = static_cast<int>(samples.size());
   if (samples.size() < 3) {
-    out.error = fmt::format("{} matched elements: at least 3 are needed", samples.size());
+    out.error = message("%zu matched elements: at least 3 are needed", samples.size());
     return out;
   }
   const Eigen::Matrix3d rt = mount_rotation(mount).transpose();
@@ -76,13 +89,13 @@ DeviceCalibration calibrate_device(const DeviceConstants& nominal, const MountCo
   }
   out.samples = static_cast<int>(depth_t.size());
   if (depth_t.size() < 3) {
-    out.error = fmt::format("{} elements in front of the sensor: at least 3 are needed", depth_t.size());
+    out.error = message("%zu elements in front of the sensor: at least 3 are needed", depth_t.size());
     return out;
   }
   const auto [dmin, dmax] = std::minmax_element(depth_t.begin(), depth_t.end());
   if (*dmax < 1.8 * *dmin) {
-    out.error = fmt::format(
-        "elements span {:.0f}-{:.0f} mm of depth: the far ones must be at least 1.8 times "
+    out.error = message(
+        "elements span %.0f-%.0f mm of depth: the far ones must be at least 1.8 times "
         "as far as the near ones",
         *dmin, *dmax);
     return out;
@@ -112,9 +125,9 @@ DeviceCalibration calibrate_device(const DeviceConstants& nominal, const MountCo
   }
   if (std::fabs(scale - 1.0) > 0.05 || std::fabs(offset) > 10.0 || std::fabs(ray_line.slope - 1.0) > 0.05 ||
       std::fabs(ray_line.intercept * nominal.focal_px) > 20.0) {
-    out.error = fmt::format(
-        "implausible correction (depth scale x{:.4f}, offset {:+.2f} raw, focal x{:.4f}, principal point "
-        "{:+.1f} px): are the elements where the file says, and the pose right?",
+    out.error = message(
+        "implausible correction (depth scale x%.4f, offset %+.2f raw, focal x%.4f, principal point "
+        "%+.1f px): are the elements where the file says, and the pose right?",
         scale, offset, ray_line.slope, ray_line.intercept * nominal.focal_px);
     return out;
   }

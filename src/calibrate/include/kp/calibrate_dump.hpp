@@ -6,7 +6,7 @@
 
 #include "kp/calibration.hpp"
 #include "kp/config.hpp"
-#include "kp/scene_render.hpp"
+#include "kp/truth.hpp"
 #include "kp/types.hpp"
 
 namespace kp {

@@ -8,7 +8,6 @@
 #include <vector>
 
 #include "kp/classifier.hpp"
-#include "kp/config.hpp"
 #include "kp/depth_model.hpp"
 #include "kp/field_filter.hpp"
 #include "kp/floor_fit.hpp"
@@ -16,6 +15,16 @@
 #include "kp/mount.hpp"
 
 namespace kp {
+
+/// Every parameter of the paper's stages (the firmware's Config adds the CAN and run sections).
+struct PipelineConfig {
+  DeviceConstants device;
+  MountConfig mount;
+  FloorConfig floor;
+  FieldFilterConfig field;
+  LabelConfig label;
+  ClassifyConfig classify;
+};
 
 /// Time spent per stage in one frame (us).
 struct StageTimes {
@@ -44,13 +53,13 @@ struct FrameResult {
 /// Owns every per-frame buffer (sized once here); process() does not allocate.
 class Pipeline {
  public:
-  explicit Pipeline(const Config& cfg);
+  explicit Pipeline(const PipelineConfig& cfg);
 
   /// Runs all stages on one 640x480 raw frame.
   const FrameResult& process(const std::uint16_t* raw, std::uint32_t device_timestamp,
                              const std::optional<Pose2D>& pose);
 
-  const Config& config() const { return cfg_; }
+  const PipelineConfig& config() const { return cfg_; }
   const DepthModel& model() const { return model_; }
   const RobotRays& rays() const { return rays_; }
   /// The last frame's mask as bytes 0 / 1, made from the row bitsets on the first call after a frame (the
@@ -62,7 +71,7 @@ class Pipeline {
   const Classifier& classifier() const { return classifier_; }
 
  private:
-  Config cfg_;
+  PipelineConfig cfg_;
   DepthModel model_;
   RobotRays rays_;
   FloorFitter floor_;

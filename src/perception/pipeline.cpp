@@ -13,7 +13,7 @@ std::uint32_t us_since(Clock::time_point t0) {
 }
 }  // namespace
 
-Pipeline::Pipeline(const Config& cfg)
+Pipeline::Pipeline(const PipelineConfig& cfg)
     : cfg_(cfg),
       model_(cfg.device),
       rays_(model_, cfg.mount),

@@ -52,7 +52,8 @@ void append_frame_json(fmt::memory_buffer& out, std::uint32_t frame_index, const
   for (std::size_t i = 0; i < r.count; ++i) {
     const Detection& d = r.detections[i];
     fmt::format_to(it, "{}{{\"class\": \"{}\"", i ? ", " : "", class_name(d.cls));
-    if (d.has_field) fmt::format_to(it, ", \"x_mm\": {:.1f}, \"y_mm\": {:.1f}", jn(d.field_x_mm), jn(d.field_y_mm));
+    if (d.has_field)
+      fmt::format_to(it, ", \"x_mm\": {:.1f}, \"y_mm\": {:.1f}", jn(d.field_x_mm), jn(d.field_y_mm));
     fmt::format_to(
         it,
         ", \"robot_x_mm\": {:.1f}, \"robot_y_mm\": {:.1f}, \"height_mm\": {:.1f}, \"radius_mm\": {:.1f}, "

@@ -5,7 +5,7 @@
 #include <span>
 #include <vector>
 
-#include "kp/scene_render.hpp"
+#include "kp/truth.hpp"
 #include "kp/types.hpp"
 
 namespace kp {

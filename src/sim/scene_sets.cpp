@@ -290,7 +290,7 @@ std::string truth_toml(const SimScene& s, const std::string& set_name) {
   const MountConfig nominal_mount;
   const DeviceConstants nominal_device;
   std::string t = fmt::format(
-      "# Ground truth of one simulated constellation (kinect-perception simulate).\n"
+      "# Ground truth of one simulated constellation (kp-dev simulate).\n"
       "set = \"{}\"\n\n[true_pose]\nx_mm = {:.1f}\ny_mm = {:.1f}\nheading_deg = {:.3f}\n\n"
       "[reported_pose]\nx_mm = {:.1f}\ny_mm = {:.1f}\nheading_deg = {:.3f}\n\n"
       "[nominal_mount]  # what the firmware is configured with (the defaults)\npitch_deg = {:.3f}\nroll_deg "
@@ -329,59 +329,6 @@ std::string truth_toml(const SimScene& s, const std::string& set_name) {
         st.reported_pose.y_mm, st.reported_pose.heading_rad / kDeg, st.pitch_deg);
   }
   return t;
-}
-
-bool read_truth(const std::string& path, Truth& out, std::string& error) {
-  toml::table t;
-  try {
-    t = toml::parse_file(path);
-  } catch (const toml::parse_error& e) {
-    error = fmt::format("{}:{}: {}", path, e.source().begin.line, e.description());
-    return false;
-  }
-  out = {};
-  out.set = t["set"].value_or(std::string("unnamed"));
-  auto pose = [&](const char* table) {
-    return Pose2D{t[table]["x_mm"].value_or(0.0f), t[table]["y_mm"].value_or(0.0f),
-                  t[table]["heading_deg"].value_or(0.0f) * kDeg};
-  };
-  out.true_pose = pose("true_pose");
-  out.reported_pose = pose("reported_pose");
-  if (const toml::array* arr = t["object"].as_array()) {
-    for (const toml::node& n : *arr) {
-      const toml::table* o = n.as_table();
-      if (!o) continue;
-      const std::string cls = (*o)["class"].value_or(std::string());
-      ElementClass c = ElementClass::kPawn;
-      bool known = false;
-      for (int k = 0; k <= static_cast<int>(ElementClass::kRobot); ++k) {
-        if (class_name(static_cast<ElementClass>(k)) == cls) {
-          c = static_cast<ElementClass>(k);
-          known = true;
-        }
-      }
-      if (!known) {
-        error = fmt::format("{}: unknown class '{}'", path, cls);
-        return false;
-      }
-      out.objects.push_back({c, (*o)["x_mm"].value_or(0.0f), (*o)["y_mm"].value_or(0.0f),
-                             (*o)["height_mm"].value_or(0.0f), (*o)["visible"].value_or(1.0f)});
-    }
-  }
-  if (const toml::array* arr = t["frame"].as_array()) {
-    for (const toml::node& n : *arr) {
-      const toml::table* f = n.as_table();
-      if (!f) continue;
-      FrameState st;
-      st.true_pose = {(*f)["true_x_mm"].value_or(0.0f), (*f)["true_y_mm"].value_or(0.0f),
-                      (*f)["true_heading_deg"].value_or(0.0f) * kDeg};
-      st.reported_pose = {(*f)["reported_x_mm"].value_or(0.0f), (*f)["reported_y_mm"].value_or(0.0f),
-                          (*f)["reported_heading_deg"].value_or(0.0f) * kDeg};
-      st.pitch_deg = (*f)["pitch_deg"].value_or(0.0);
-      out.frames.push_back(st);
-    }
-  }
-  return true;
 }
 
 }  // namespace kp

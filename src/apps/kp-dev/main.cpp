@@ -1,0 +1,207 @@
+// kp-dev, the developer tool: simulate scene sets into fakenect dumps and bench the firmware on them.
+#include <fmt/format.h>
+
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "kp/bench.hpp"
+#include "kp/dump_writer.hpp"
+#include "kp/scene_render.hpp"
+#include "kp/scene_sets.hpp"
+
+namespace {
+
+constexpr int kExitOk = 0;
+constexpr int kExitDump = 1;  // unwritable dump
+constexpr int kExitArgs = 2;  // bad arguments
+
+struct SimulateArgs {
+  std::string scene_set = "demo";
+  unsigned seed = 1;
+  std::string out;
+  int frames = 10;
+  int constellations = 5;
+  std::string effects;  ///< effect levels (scene sets only)
+};
+
+// One constellation's dump (depth and accelerometer files) and its truth.toml in dir; false after a message.
+bool write_constellation(const std::string& dir, kp::SimScene& sim, int max_frames,
+                         const std::string& set_name, std::mt19937& rng, std::vector<std::uint16_t>& raw) {
+  std::string err;
+  kp::DumpWriter w;
+  if (!w.open(dir, err)) {
+    fmt::print(stderr, "kp-dev: {}\n", err);
+    return false;
+  }
+  const int frames =
+      sim.frames.empty() ? max_frames : std::min<int>(max_frames, static_cast<int>(sim.frames.size()));
+  sim.frames.resize(sim.frames.empty() ? 0 : static_cast<std::size_t>(frames));
+  std::normal_distribution<double> accel_noise(0.0, 1.0);  // x sim.accel_noise_counts (819 per g)
+  for (int f = 0; f < frames; ++f) {
+    kp::Scene sc = sim.scene;
+    double bounce_g = 0.0;
+    if (!sim.frames.empty()) {  // a moving, bouncing robot: this frame's pose and pitch
+      sc.pose = sim.frames[static_cast<std::size_t>(f)].true_pose;
+      sc.mount.pitch_deg = sim.frames[static_cast<std::size_t>(f)].pitch_deg;
+      bounce_g = sim.frames[static_cast<std::size_t>(f)].bounce_g;
+    }
+    kp::render_depth(sc, raw.data(), rng);
+    const double host = 1700000000.0 + f / 30.0;
+    const auto ts = 2000000u * static_cast<unsigned>(f + 1);
+    kp::AccelSample acc;  // gravity seen by the pitched sensor, plus the bounce's own acceleration and noise
+    const double p = sc.mount.pitch_deg * 3.14159265 / 180.0;
+    acc.accel_y = static_cast<std::int16_t>(
+        std::lround(-819.0 * (1.0 + bounce_g) * std::cos(p) + sim.accel_noise_counts * accel_noise(rng)));
+    acc.accel_z = static_cast<std::int16_t>(
+        std::lround(819.0 * (1.0 + bounce_g) * std::sin(p) + sim.accel_noise_counts * accel_noise(rng)));
+    if (!w.write_depth(raw.data(), host, ts, err) || !w.write_accel(acc, host + 0.001, ts, err)) {
+      fmt::print(stderr, "kp-dev: {}\n", err);
+      return false;
+    }
+  }
+  std::FILE* t = std::fopen((dir + "/truth.toml").c_str(), "w");
+  const std::string truth = kp::truth_toml(sim, set_name);
+  const bool ok = w.close(err) && t && std::fputs(truth.c_str(), t) >= 0;
+  if ((t && std::fclose(t) != 0) || !ok) {
+    fmt::print(stderr, "kp-dev: cannot write {}\n", dir);
+    return false;
+  }
+  return true;
+}
+
+// A named bench set: OUT/c0, OUT/c1, ... each a dump of the constellation plus its truth.toml, and in
+// OUT/cK/calibration the same sensor on pawns at known spots.
+int simulate_set(const SimulateArgs& a) {
+  std::vector<kp::SimScene> scenes;
+  kp::EffectLevels levels;
+  std::string level_error;
+  if (!a.effects.empty() && !kp::parse_effect_levels(a.effects, levels, level_error)) {
+    fmt::print(stderr, "kp-dev: --effects: {}\n", level_error);
+    return kExitArgs;
+  }
+  if (!kp::make_scene_set(a.scene_set, a.seed, a.constellations, scenes, levels)) {
+    std::string names = "demo";
+    for (const std::string& n : kp::scene_set_names()) names += ", " + n;
+    fmt::print(stderr, "kp-dev: unknown scene set '{}' (available: {})\n", a.scene_set, names);
+    return kExitArgs;
+  }
+  std::error_code ec;
+  std::filesystem::create_directories(a.out, ec);
+  std::mt19937 rng(a.seed);
+  std::vector<std::uint16_t> raw(kp::kPixels);
+  for (std::size_t k = 0; k < scenes.size(); ++k) {
+    kp::SimScene& sim = scenes[k];
+    const std::string dir = fmt::format("{}/c{}", a.out, k);
+    if (!write_constellation(dir, sim, a.frames, a.scene_set, rng, raw)) return kExitDump;
+    // the same sensor seen on pawns at known spots: what a team records to calibrate its Kinect
+    std::mt19937 calib_rng(a.seed * 131u + static_cast<unsigned>(k));
+    kp::SimScene calib = kp::calibration_scene(sim, a.seed * 100u + static_cast<unsigned>(k));
+    if (!write_constellation(dir + "/calibration", calib, std::min(a.frames, 5), "calibration", calib_rng,
+                             raw))
+      return kExitDump;
+  }
+  fmt::print(stderr,
+             "kp-dev: wrote {} constellations x {} frames of scene set '{}' (seed {}) to {}\n",
+             scenes.size(), a.frames, a.scene_set, a.seed, a.out);
+  return kExitOk;
+}
+
+int run_simulate(const SimulateArgs& a) {
+  if (a.scene_set != "demo") return simulate_set(a);
+  kp::DumpWriter w;
+  std::string err;
+  if (!w.open(a.out, err)) {
+    fmt::print(stderr, "kp-dev: {}\n", err);
+    return kExitArgs;
+  }
+  std::mt19937 rng(a.seed);
+  const kp::Scene scene = kp::demo_scene(static_cast<int>(a.seed));
+  std::vector<std::uint16_t> raw(kp::kPixels);
+  for (int k = 0; k < a.frames; ++k) {
+    kp::render_depth(scene, raw.data(), rng);
+    const auto ts = static_cast<std::uint32_t>(2000000u * static_cast<unsigned>(k + 1));
+    const double host = 1700000000.0 + k / 30.0;
+    kp::AccelSample acc;  // level sensor pitched down: gravity along the sensor's -y and z
+    acc.accel_y = static_cast<std::int16_t>(-819.0 * std::cos(scene.mount.pitch_deg * 3.14159265 / 180.0));
+    acc.accel_z = static_cast<std::int16_t>(819.0 * std::sin(scene.mount.pitch_deg * 3.14159265 / 180.0));
+    if (!w.write_depth(raw.data(), host, ts, err) || !w.write_accel(acc, host + 0.001, ts, err)) {
+      fmt::print(stderr, "kp-dev: {}\n", err);
+      return kExitDump;
+    }
+  }
+  if (!w.close(err)) {
+    fmt::print(stderr, "kp-dev: {}\n", err);
+    return kExitDump;
+  }
+  std::string truth =
+      fmt::format("{{\"pose\": {{\"x_mm\": {}, \"y_mm\": {}, \"heading_deg\": {:.3f}}}, \"objects\": [",
+                  scene.pose.x_mm, scene.pose.y_mm, scene.pose.heading_rad * 180.0 / 3.14159265358979);
+  for (std::size_t i = 0; i < scene.truth.size(); ++i) {
+    const kp::TrueObject& o = scene.truth[i];
+    truth += fmt::format("{}{{\"class\": \"{}\", \"x_mm\": {}, \"y_mm\": {}, \"height_mm\": {}}}",
+                         i ? ", " : "", kp::class_name(o.cls), o.x_mm, o.y_mm, o.height_mm);
+  }
+  truth += "]}\n";
+  std::FILE* f = std::fopen((a.out + "/truth.json").c_str(), "w");
+  if (!f || std::fputs(truth.c_str(), f) < 0 || std::fclose(f) != 0) {
+    fmt::print(stderr, "kp-dev: cannot write {}/truth.json\n", a.out);
+    return kExitDump;
+  }
+  fmt::print(stderr, "kp-dev: wrote {} frames of scene set '{}' (seed {}) to {}\n", a.frames,
+             a.scene_set, a.seed, a.out);
+  return kExitOk;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"kp-dev: scene simulator and bench of the kinect-perception firmware"};
+  app.require_subcommand(1);
+
+  SimulateArgs sa;
+  CLI::App* simulate = app.add_subcommand("simulate", "Render a synthetic scene set into a fakenect dump");
+  simulate->add_option(
+      "--scene-set", sa.scene_set,
+      "scene set: demo, paper-pawns, paper-kings, paper-stacks, far, walls, enemy, occlusion, "
+      "moving, clutter");
+  simulate->add_option("--seed", sa.seed, "random seed");
+  simulate->add_option("--frames", sa.frames, "frames to render")->check(CLI::Range(1, 10000));
+  simulate->add_option("--effects", sa.effects,
+                       "effect levels of a bench set, e.g. noise=1,device=0,mount=2,jitter=1,pose=1 "
+                       "(1 = expected, 0 = off; 'off' = all 0)");
+  simulate->add_option("--constellations", sa.constellations, "constellations of a bench set")
+      ->check(CLI::Range(1, 1000));
+  simulate->add_option("--out", sa.out, "output directory")->required();
+
+  kp::BenchOptions bo;
+  CLI::App* bench =
+      app.add_subcommand("bench", "Replay simulated constellations and score them like the paper");
+  bench->add_option("DIR", bo.dirs, "constellation directories (with truth.toml), or their parents")
+      ->required();
+  bench->add_option("--config", bo.config, "TOML configuration file");
+  bench->add_option("--json", bo.json, "also write the results as JSON");
+  bench->add_flag("--calibrate", bo.calibrate,
+                  "first calibrate each constellation's sensor from its calibration/ dump (as a team would)");
+  bench->add_flag("--misses", bo.misses,
+                  "print every miss, confusion and false detection (robot frame of the true pose, mm)");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    app.exit(e);
+    return kExitArgs;
+  }
+  if (*bench) return kp::run_bench(bo);
+  if (*simulate) return run_simulate(sa);
+  return kExitArgs;
+}

@@ -1,0 +1,11 @@
+# record: the files the firmware reads and writes: fakenect dumps, pose logs, truth files, JSON Lines, candump.
+kp_component(kp_record
+  SOURCES
+    dump_reader.cpp
+    dump_writer.cpp
+    pose_log.cpp
+    truth.cpp
+    json_output.cpp
+    can_log.cpp
+  DEPS kp_perception kp_protocol tomlplusplus::tomlplusplus fmt::fmt)
+kp_component_tests(kp_record_tests SOURCES tests/test_dump_reader.cpp tests/test_pose_log.cpp DEPS kp_record)

@@ -1,0 +1,38 @@
+// Ground truth as plain records: the objects on the field and the robot's poses, read from truth.toml.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "kp/types.hpp"
+
+namespace kp {
+
+/// What is really on the field, for scoring.
+struct TrueObject {
+  ElementClass cls;
+  float x_mm, y_mm;      ///< field frame centre (mm)
+  float height_mm;       ///< top (mm)
+  float visible = 1.0f;  ///< share of its pixels in view, against it alone on the field
+};
+
+/// The robot's state in one frame of a moving constellation.
+struct FrameState {
+  Pose2D true_pose;       ///< where the robot is
+  Pose2D reported_pose;   ///< what odometry says
+  double pitch_deg;       ///< the sensor's true pitch in this frame (bouncing)
+  double bounce_g = 0.0;  ///< the bounce's own vertical acceleration (g)
+};
+
+/// A ground-truth file as read back.
+struct Truth {
+  std::string set;
+  Pose2D true_pose, reported_pose;
+  std::vector<TrueObject> objects;
+  std::vector<FrameState> frames;  ///< empty: the poses above hold for every frame
+};
+
+/// Reads a ground-truth file.
+bool read_truth(const std::string& path, Truth& out, std::string& error);
+
+}  // namespace kp

@@ -1,0 +1,9 @@
+# robot: what only runs on the robot: libfreenect capture, SocketCAN, sd_notify, the fixed-rate loop.
+kp_component(kp_robot
+  SOURCES
+    freenect_source.cpp
+    can_transport.cpp
+    sd_notify.cpp
+    run_loop.cpp
+  DEPS kp_output PkgConfig::FREENECT PkgConfig::LIBUSB Threads::Threads ${CMAKE_DL_LIBS})
+kp_component_tests(kp_robot_tests SOURCES tests/test_can_protocol.cpp DEPS kp_robot)

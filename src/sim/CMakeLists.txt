@@ -1,0 +1,2 @@
+# sim: a ray-casting renderer of Kinect v1 frames of a Eurobot field, and the bench's named scene sets.
+kp_component(kp_sim SOURCES scene_render.cpp scene_sets.cpp DEPS kp_perception kp_record)
