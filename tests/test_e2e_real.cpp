@@ -71,7 +71,7 @@ TEST(E2EReal, GoodiesBlock1TheBlockIsOneObjectOnTheTableAndNothingElse) {
   const auto raw = frame("goodies-block1");
   Pipeline p{load("goodies-block1.toml")};
   const FrameResult& r = p.process(raw.data(), 0, std::nullopt);
-  ASSERT_TRUE(r.floor.fitted) << r.floor.fallback_reason;
+  ASSERT_TRUE(r.floor.fitted) << fallback_text(r.floor.fallback);
   EXPECT_LT(r.floor.rms_mm, 3.0f);  // the table top is flat to the sensor's noise
   ASSERT_EQ(r.count, 1u);
   // every mask pixel around (420, 215) belongs to that one detection's cluster

@@ -11,6 +11,26 @@
 
 namespace kp {
 
+std::string_view fallback_text(FloorFallback f) {
+  switch (f) {
+    case FloorFallback::kNone:
+      return "";
+    case FloorFallback::kDisabled:
+      return "floor fit disabled";
+    case FloorFallback::kTooLittleFloor:
+      return "too little floor visible";
+    case FloorFallback::kDegenerate:
+      return "degenerate floor samples";
+    case FloorFallback::kConcentrated:
+      return "floor samples too concentrated";
+    case FloorFallback::kTiltedTooFar:
+      return "fitted floor tilted beyond floor.max_tilt_deg";
+    case FloorFallback::kOffsetTooFar:
+      return "fitted floor beyond floor.max_offset_mm";
+  }
+  return "unknown";
+}
+
 namespace {
 
 constexpr int kLanes = 8;  // independent partial sums: the compiler turns the lane loops into vector adds
@@ -81,7 +101,7 @@ FloorFitter::FloorFitter(const FloorConfig& cfg) : cfg_(cfg) {
 FloorPlane FloorFitter::fit(const std::uint16_t* raw, const DepthModel& model, const RobotRays& rays) {
   FloorPlane fallback;
   if (!cfg_.enabled) {
-    fallback.fallback_reason = "floor fit disabled";
+    fallback.fallback = FloorFallback::kDisabled;
     return fallback;
   }
   const float band0 = static_cast<float>(cfg_.search_band_mm);
@@ -154,7 +174,7 @@ FloorPlane FloorFitter::fit(const std::uint16_t* raw, const DepthModel& model, c
                                     static_cast<float>(b), static_cast<float>(cc), static_cast<float>(band));
     n = static_cast<std::uint32_t>(ps.n);
     if (n < static_cast<std::uint32_t>(cfg_.min_points)) {
-      fallback.fallback_reason = "too little floor visible";
+      fallback.fallback = FloorFallback::kTooLittleFloor;
       fallback.points = n;
       return fallback;
     }
@@ -163,7 +183,7 @@ FloorPlane FloorFitter::fit(const std::uint16_t* raw, const DepthModel& model, c
     const Eigen::Vector3d atb(ps.sxz, ps.syz, ps.sz);
     const Eigen::Vector3d sol = ata.ldlt().solve(atb);
     if (!sol.allFinite()) {
-      fallback.fallback_reason = "degenerate floor samples";
+      fallback.fallback = FloorFallback::kDegenerate;
       return fallback;
     }
     a = sol.x();
@@ -212,19 +232,19 @@ FloorPlane FloorFitter::fit(const std::uint16_t* raw, const DepthModel& model, c
   mean_y = mean_y / n + y0;
   const double rms = std::sqrt(ss / n);
   if (max_x - min_x < cfg_.min_spread_mm || max_y - min_y < cfg_.min_spread_mm) {
-    fallback.fallback_reason = "floor samples too concentrated";
+    fallback.fallback = FloorFallback::kConcentrated;
     fallback.points = n;
     return fallback;
   }
   const double tilt_deg = std::atan(std::sqrt(a * a + b * b)) * 180.0 / std::numbers::pi;
   const double offset = a * mean_x + b * mean_y + c;
   if (tilt_deg > cfg_.max_tilt_deg) {
-    fallback.fallback_reason = "fitted floor tilted beyond floor.max_tilt_deg";
+    fallback.fallback = FloorFallback::kTiltedTooFar;
     fallback.points = n;
     return fallback;
   }
   if (std::fabs(offset) > cfg_.max_offset_mm) {
-    fallback.fallback_reason = "fitted floor beyond floor.max_offset_mm";
+    fallback.fallback = FloorFallback::kOffsetTooFar;
     fallback.points = n;
     return fallback;
   }

@@ -73,7 +73,7 @@ void append_frame_json(fmt::memory_buffer& out, std::uint32_t frame_index, const
                  jn(r.floor.b), jn(r.floor.c_mm));
   if (!r.floor.fitted) {
     out.append(std::string_view(", \"fallback\": \""));
-    append_escaped(out, r.floor.fallback_reason);
+    append_escaped(out, fallback_text(r.floor.fallback));
     out.push_back('"');
   }
   out.append(std::string_view("}, \"walls\": ["));

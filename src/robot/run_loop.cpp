@@ -10,24 +10,21 @@
 #include <algorithm>
 #include <cerrno>
 #include <chrono>
-#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <cstring>
 #include <memory>
 #include <optional>
 #include <thread>
-#include <vector>
 
-#include "kp/can_encoder.hpp"
+#include "kp/can_bus_sink.hpp"
 #include "kp/can_input.hpp"
-#include "kp/can_log.hpp"
 #include "kp/can_transport.hpp"
 #include "kp/config.hpp"
 #include "kp/freenect_source.hpp"
-#include "kp/json_output.hpp"
 #include "kp/pipeline.hpp"
 #include "kp/pose_log.hpp"
+#include "kp/publisher.hpp"
 #include "kp/sd_notify.hpp"
 
 namespace kp {
@@ -68,16 +65,10 @@ void apply_realtime(const RunOptions& o) {
   }
 }
 
-}  // namespace
-
-int run_live(const RunOptions& cli) {
-  Config cfg;
-  std::string err;
-  if (!cli.config.empty() && !load_config_file(cli.config, cfg, err)) {
-    fmt::print(stderr, "kinect-perception: {}\n", err);
-    return 2;
-  }
-  RunOptions o = cli;  // the command line over the config's [run] section
+// The command line over the config's [run] section; false with a message on a conflict or a bad pose.
+bool resolve_options(const RunOptions& cli, const Config& cfg, RunOptions& o, std::optional<Pose2D>& pose,
+                     std::string& error) {
+  o = cli;
   if (o.can.empty()) o.can = cfg.run.can_interface;
   if (o.rate_hz <= 0.0) o.rate_hz = cfg.run.rate_hz;
   if (o.fifo_priority < 0) o.fifo_priority = cfg.run.fifo_priority;
@@ -85,170 +76,213 @@ int run_live(const RunOptions& cli) {
   if (o.cpu < -1) o.cpu = cfg.run.cpu;
   if (o.tx_burst <= 0) o.tx_burst = cfg.run.tx_burst;
   if (!o.can.empty() && !o.can_log.empty()) {
-    fmt::print(stderr, "kinect-perception: --can-log and a CAN interface ({}) exclude each other\n", o.can);
-    return 2;
+    error = fmt::format("--can-log and a CAN interface ({}) exclude each other", o.can);
+    return false;
   }
-  std::optional<Pose2D> pose;
-  if (!o.pose.empty()) {
-    Pose2D p;
-    if (!parse_pose_arg(o.pose, p, err)) {
-      fmt::print(stderr, "kinect-perception: {}\n", err);
-      return 2;
-    }
-    pose = p;
-  }
-  File out = open_out(o.out), can_file = open_out(o.can_log);
-  if ((!o.out.empty() && !out) || (!o.can_log.empty() && !can_file)) {
-    fmt::print(stderr, "kinect-perception: cannot write {}\n", !out && !o.out.empty() ? o.out : o.can_log);
-    return 2;
-  }
-  std::signal(SIGINT, on_signal);
-  std::signal(SIGTERM, on_signal);
+  Pose2D p;
+  if (!o.pose.empty() && !parse_pose_arg(o.pose, p, error)) return false;
+  if (!o.pose.empty()) pose = p;
+  return true;
+}
 
-  Pipeline pipeline(cfg);
-  const CanEncoder encoder(cfg.can);
+// The loop's outputs: JSON Lines, the CAN bus (SocketCAN or a candump log) behind the paced queue, a summary.
+struct LiveOutputs {
+  File out{nullptr, &std::fclose}, can_file{nullptr, &std::fclose};
   std::unique_ptr<CanTransport> transport;
-  if (!o.can.empty()) {
-    auto sc = std::make_unique<SocketCanTransport>();
-    if (!sc->open(o.can, encoder.base(), err)) {
-      fmt::print(stderr, "kinect-perception: {}\n", err);
-      return 2;
-    }
-    transport = std::move(sc);
-  } else if (can_file) {
-    transport = std::make_unique<LogCanTransport>(can_file.get(), "can0");
-  }
   std::optional<TxQueue> tx;
-  if (transport) tx.emplace(*transport, o.tx_burst);
-  CanInput can_in(encoder.base(), PoseInputConfig{});
-  std::vector<kp_can_frame> frames(kMaxCanFramesPerFrame);
-  fmt::memory_buffer line;
-  line.reserve(64 * 1024);
+  std::optional<JsonLinesSink> json;
+  std::optional<CanBusSink> bus;
+  std::optional<SummarySink> summary;
 
-  apply_realtime(o);
-  SdNotifier notify;
-  FreenectSource source;
-  source.start();
-  notify.send("READY=1");
-  const auto period_us = static_cast<std::int64_t>(1e6 / o.rate_hz);
-  const std::int64_t t_start = FreenectSource::now_us();
-  std::int64_t next_status = t_start + period_us, next_pump = t_start;
-  std::uint64_t processed = 0, misses = 0, last_processed = 0;
-  std::int64_t last_rate_t = t_start;
-  std::uint16_t last_latency_100us = 0;
-  std::uint32_t errors_at_last_status = 0;
-  double rate_hz = 0.0;
-  bool floor_fitted = false, pose_used = false, blind = false;
+  bool open(const RunOptions& o, FramePublisher& pub, std::string& error) {
+    out = open_out(o.out);
+    can_file = open_out(o.can_log);
+    if ((!o.out.empty() && !out) || (!o.can_log.empty() && !can_file)) {
+      error = fmt::format("cannot write {}", !out && !o.out.empty() ? o.out : o.can_log);
+      return false;
+    }
+    if (!o.can.empty()) {
+      auto sc = std::make_unique<SocketCanTransport>();
+      if (!sc->open(o.can, pub.base(), error)) return false;
+      transport = std::move(sc);
+    } else if (can_file) {
+      transport = std::make_unique<LogCanTransport>(can_file.get(), "can0");
+    }
+    if (out) pub.add(json.emplace(out.get(), o.out));
+    if (transport)
+      pub.add(bus.emplace(tx.emplace(*transport, o.tx_burst), o.can.empty() ? o.can_log : o.can));
+    if (o.summary) pub.add(summary.emplace(stderr));
+    return true;
+  }
+};
+
+// One run of the loop: its clock, counters and the state the next STATUS reports.
+class LiveLoop {
+ public:
+  LiveLoop(const Config& cfg, const RunOptions& o, std::optional<Pose2D> pose, FramePublisher& pub,
+           LiveOutputs& outs)
+      : cfg_(cfg), o_(o), pose_(pose), pub_(pub), outs_(outs), pipeline_(cfg), can_in_(pub.base(), {}) {}
+
+  void run();
+  void finish();
+
+ private:
+  void receive();
+  bool process(const SourceFrame& f);
+  void status_tick(std::int64_t now);
+
+  const Config& cfg_;
+  const RunOptions& o_;
+  std::optional<Pose2D> pose_;
+  FramePublisher& pub_;
+  LiveOutputs& outs_;
+  Pipeline pipeline_;
+  CanInput can_in_;
+  SdNotifier notify_;
+  FreenectSource source_;
+  std::int64_t period_us_ = 0, t_start_ = 0, next_status_ = 0, next_pump_ = 0, last_rate_t_ = 0;
+  std::uint64_t processed_ = 0, misses_ = 0, last_processed_ = 0;
+  std::uint16_t last_latency_100us_ = 0;
+  std::uint32_t errors_at_last_status_ = 0;
+  double rate_hz_ = 0.0;
+  bool floor_fitted_ = false, pose_used_ = false, blind_ = false;
+};
+
+// Poses and commands from the motion controller, stamped by the kernel on receipt.
+void LiveLoop::receive() {
+  if (!outs_.transport) return;
+  kp_can_frame in;
+  std::int64_t t_in = 0;
+  while (outs_.transport->receive(in, t_in)) can_in_.feed(in, t_in);
+  if (can_in_.take_reset_request()) {
+    misses_ = 0;
+    outs_.transport->stats() = {};
+  }
+  source_.identify_until(can_in_.identify_until_us());
+}
+
+// Processes and publishes one frame; false once max_frames are done.
+bool LiveLoop::process(const SourceFrame& f) {
+  const std::optional<Pose2D> frame_pose = pose_ ? pose_ : can_in_.pose_at(f.arrival_us);
+  pose_used_ = frame_pose.has_value();
+  const FrameResult& r = pipeline_.process(f.raw, f.device_timestamp, frame_pose);
+  const std::int64_t done = FreenectSource::now_us();
+  const std::int64_t latency = done - f.arrival_us;
+  if (latency > period_us_) ++misses_;
+  floor_fitted_ = r.floor.fitted;
+  blind_ = r.filter.valid_depth < static_cast<std::uint32_t>((1.0 - cfg_.run.blind_fraction) * kPixels);
+  last_latency_100us_ = can_u16(static_cast<double>(latency) / 100.0);
+  CanFrameInfo info;
+  info.sequence = static_cast<std::uint8_t>(processed_);
+  info.latency_100us = last_latency_100us_;
+  info.capture_ms = static_cast<std::uint16_t>(((f.arrival_us - t_start_) / 1000) & 0xFFFF);
+  info.enabled = can_in_.enabled();
+  info.blind = blind_;
+  pub_.frame(r, info, static_cast<double>(done) * 1e-6, latency);
+  if (outs_.tx) next_pump_ = FreenectSource::now_us() + o_.tx_tick_us;
+  ++processed_;
+  return o_.max_frames <= 0 || processed_ < static_cast<std::uint64_t>(o_.max_frames);
+}
+
+// The status goes out every cycle, frames or not; the watchdog is fed as long as the loop cycles.
+void LiveLoop::status_tick(std::int64_t now) {
+  if (now - last_rate_t_ >= 1000000) {
+    rate_hz_ =
+        static_cast<double>(processed_ - last_processed_) * 1e6 / static_cast<double>(now - last_rate_t_);
+    last_processed_ = processed_;
+    last_rate_t_ = now;
+  }
+  const SourceStats ss = source_.stats();
+  const CanTransportStats ts = outs_.transport ? outs_.transport->stats() : CanTransportStats{};
+  StatusInputs si;
+  si.enabled = can_in_.enabled();
+  si.pose = pose_used_;
+  si.floor_fitted = floor_fitted_;
+  si.blind = blind_;
+  si.bus_error = ts.error_frames != errors_at_last_status_;
+  errors_at_last_status_ = ts.error_frames;
+  si.sensor = static_cast<std::uint8_t>(source_.state());
+  si.rate_hz = rate_hz_;
+  si.latency_us = last_latency_100us_ * 100.0;
+  si.dropped_frames = ss.dropped + ss.skipped;
+  si.deadline_misses = misses_;
+  si.can_errors = ts.queue_full + ts.dropped + ts.error_frames;
+  si.pitch_deg = ss.accel_valid ? ss.accel_pitch_deg : cfg_.mount.pitch_deg;
+  pub_.status(si, static_cast<double>(now) * 1e-6);
+  if (outs_.tx) next_pump_ = now + o_.tx_tick_us;
+  notify_.watchdog(now);
+  next_status_ += period_us_;
+  if (next_status_ < now) next_status_ = now + period_us_;
+}
+
+void LiveLoop::run() {
+  source_.start();
+  notify_.send("READY=1");
+  period_us_ = static_cast<std::int64_t>(1e6 / o_.rate_hz);
+  t_start_ = last_rate_t_ = next_pump_ = FreenectSource::now_us();
+  next_status_ = t_start_ + period_us_;
+  TxQueue* tx = outs_.tx ? &*outs_.tx : nullptr;
   while (!g_stop) {
     // wake for the next frame, the status tick, or the next pacing tick while frames wait to be sent
-    const std::int64_t deadline = tx && !tx->empty() ? std::min(next_status, next_pump) : next_status;
+    const std::int64_t deadline = tx && !tx->empty() ? std::min(next_status_, next_pump_) : next_status_;
     SourceFrame f;
-    const bool got = source.take(f, deadline);
-    if (transport) {  // poses and commands from the motion controller, stamped by the kernel on receipt
-      kp_can_frame in;
-      std::int64_t t_in = 0;
-      while (transport->receive(in, t_in)) can_in.feed(in, t_in);
-      if (can_in.take_reset_request()) {
-        misses = 0;
-        transport->stats() = {};
-      }
-      source.identify_until(can_in.identify_until_us());
-    }
-    if (got) {
-      const std::optional<Pose2D> frame_pose = pose ? pose : can_in.pose_at(f.arrival_us);
-      pose_used = frame_pose.has_value();
-      const FrameResult& r = pipeline.process(f.raw, f.device_timestamp, frame_pose);
-      const std::int64_t done = FreenectSource::now_us();
-      const std::int64_t latency = done - f.arrival_us;
-      if (latency > period_us) ++misses;
-      floor_fitted = r.floor.fitted;
-      blind = r.filter.valid_depth < static_cast<std::uint32_t>((1.0 - cfg.run.blind_fraction) * kPixels);
-      last_latency_100us = can_u16(static_cast<double>(latency) / 100.0);
-      if (out) {
-        line.clear();
-        append_frame_json(line, static_cast<std::uint32_t>(processed), r);
-        line.push_back('\n');
-        std::fwrite(line.data(), 1, line.size(), out.get());
-      }
-      if (tx) {
-        CanFrameInfo info;
-        info.sequence = static_cast<std::uint8_t>(processed);
-        info.latency_100us = last_latency_100us;
-        info.capture_ms = static_cast<std::uint16_t>(((f.arrival_us - t_start) / 1000) & 0xFFFF);
-        info.enabled = can_in.enabled();
-        info.blind = blind;
-        const std::size_t n = encoder.encode_frame(r, info, frames);
-        tx->flush();  // the previous frame's messages first, as far as the controller takes them
-        tx->set_frame(frames.data(), n);
-        tx->pump();
-        next_pump = FreenectSource::now_us() + o.tx_tick_us;
-      }
-      if (o.summary) {
-        fmt::print(stderr, "frame {}: {} detections, {} us in the pipeline, {} us since arrival\n", processed,
-                   r.count, r.timing.total_us, latency);
-      }
-      ++processed;
-      if (o.max_frames > 0 && processed >= static_cast<std::uint64_t>(o.max_frames)) break;
-    }
+    const bool got = source_.take(f, deadline);
+    receive();
+    if (got && !process(f)) break;
     const std::int64_t now = FreenectSource::now_us();
-    if (now >= next_status) {  // the status goes out every cycle, frames or not
-      if (now - last_rate_t >= 1000000) {
-        rate_hz =
-            static_cast<double>(processed - last_processed) * 1e6 / static_cast<double>(now - last_rate_t);
-        last_processed = processed;
-        last_rate_t = now;
-      }
-      const SourceStats ss = source.stats();
-      const CanTransportStats ts = transport ? transport->stats() : CanTransportStats{};
-      const std::uint32_t errors = ts.queue_full + ts.dropped + ts.error_frames;
-      StatusInputs si;
-      si.enabled = can_in.enabled();
-      si.pose = pose_used;
-      si.floor_fitted = floor_fitted;
-      si.blind = blind;
-      si.bus_error = ts.error_frames != errors_at_last_status;
-      errors_at_last_status = ts.error_frames;
-      si.sensor = static_cast<std::uint8_t>(source.state());
-      si.rate_hz = rate_hz;
-      si.latency_us = last_latency_100us * 100.0;
-      si.dropped_frames = ss.dropped + ss.skipped;
-      si.deadline_misses = misses;
-      si.can_errors = errors;
-      si.pitch_deg = ss.accel_valid ? ss.accel_pitch_deg : cfg.mount.pitch_deg;
-      const kp_can_status st = status_message(si);
-      if (tx) {
-        tx->set_status(encoder.encode_status(st));
-        tx->pump();
-        next_pump = now + o.tx_tick_us;
-      }
-      notify.watchdog(now);  // alive as long as the loop cycles, Kinect or not
-      next_status += period_us;
-      if (next_status < now) next_status = now + period_us;
-    }
-    if (tx && !tx->empty() && now >= next_pump) {
+    if (now >= next_status_) status_tick(now);
+    if (tx && !tx->empty() && now >= next_pump_) {
       tx->pump();
-      next_pump = now + o.tx_tick_us;
+      next_pump_ = now + o_.tx_tick_us;
     }
-    if (source.state() == SensorState::kEnd && !source.pending()) break;  // the dump is over and all taken
+    if (source_.state() == SensorState::kEnd && !source_.pending()) break;  // the dump is over and all taken
   }
-  if (tx) {  // let the last frame's messages out (bounded: at most a few ticks)
-    for (int k = 0; k < 50 && !tx->empty(); ++k) {
-      tx->pump();
-      std::this_thread::sleep_for(std::chrono::microseconds(o.tx_tick_us));
-    }
+}
+
+// Lets the last frame's messages out (bounded: at most a few ticks), stops the capture, prints the totals.
+void LiveLoop::finish() {
+  for (int k = 0; outs_.tx && k < 50 && !outs_.tx->empty(); ++k) {
+    outs_.tx->pump();
+    std::this_thread::sleep_for(std::chrono::microseconds(o_.tx_tick_us));
   }
-  notify.send("STOPPING=1");
-  const bool end = source.state() == SensorState::kEnd;
-  source.stop();
-  const SourceStats ss = source.stats();
-  const CanTransportStats ts = transport ? transport->stats() : CanTransportStats{};
+  notify_.send("STOPPING=1");
+  const bool end = source_.state() == SensorState::kEnd;
+  source_.stop();
+  const SourceStats ss = source_.stats();
+  const CanTransportStats ts = outs_.transport ? outs_.transport->stats() : CanTransportStats{};
   fmt::print(
       stderr,
       "kinect-perception: {}: {} frames processed, {} delivered, {} skipped, {} dropped, {} deadline misses; "
       "CAN: {} sent, {} queue full, {} dropped, {} received, {} malformed, {} error frames, {} bus-off\n",
-      end ? "end of dump" : (g_stop ? "stopped" : "done"), processed, ss.frames, ss.skipped, ss.dropped,
-      misses, ts.sent, ts.queue_full, ts.dropped, ts.received, can_in.stats().malformed, ts.error_frames,
+      end ? "end of dump" : (g_stop ? "stopped" : "done"), processed_, ss.frames, ss.skipped, ss.dropped,
+      misses_, ts.sent, ts.queue_full, ts.dropped, ts.received, can_in_.stats().malformed, ts.error_frames,
       ts.bus_off);
+}
+
+}  // namespace
+
+int run_live(const RunOptions& cli) {
+  Config cfg;
+  RunOptions o;
+  std::optional<Pose2D> pose;
+  std::string err;
+  if ((!cli.config.empty() && !load_config_file(cli.config, cfg, err)) ||
+      !resolve_options(cli, cfg, o, pose, err)) {
+    fmt::print(stderr, "kinect-perception: {}\n", err);
+    return 2;
+  }
+  FramePublisher pub(cfg.can);
+  LiveOutputs outs;
+  if (!outs.open(o, pub, err)) {
+    fmt::print(stderr, "kinect-perception: {}\n", err);
+    return 2;
+  }
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  LiveLoop loop(cfg, o, pose, pub, outs);
+  apply_realtime(o);
+  loop.run();
+  loop.finish();
   return 0;
 }
 

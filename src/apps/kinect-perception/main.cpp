@@ -2,226 +2,22 @@
 #include <fmt/format.h>
 
 #include <CLI/CLI.hpp>
-#include <algorithm>
-#include <cmath>
 #include <cstdio>
-#include <filesystem>
-#include <iterator>
-#include <memory>
-#include <optional>
 #include <string>
-#include <string_view>
-#include <vector>
 
 #include "kp/calibrate_dump.hpp"
 #include "kp/can_encoder.hpp"
-#include "kp/can_input.hpp"
-#include "kp/can_log.hpp"
 #include "kp/config.hpp"
-#include "kp/dump_reader.hpp"
-#include "kp/json_output.hpp"
-#include "kp/pipeline.hpp"
 #include "kp/pose_log.hpp"
 #include "kp/run_loop.hpp"
 #include "kp/truth.hpp"
+#include "replay.hpp"
 
 namespace {
 
-constexpr int kExitOk = 0;
-constexpr int kExitDump = 1;  // unreadable dump
-constexpr int kExitArgs = 2;  // bad arguments or config
-
-struct ReplayArgs {
-  std::string dump_dir;
-  std::string config;
-  std::string pose;
-  std::string pose_log;
-  std::string out;
-  bool debug = false;
-  bool summary = false;
-  std::string can_log;
-  std::string can_in;
-};
-
-// Reads a candump -L log; false with a message naming the line on the first malformed one.
-bool read_can_log(const std::string& path, std::vector<kp::CanLogEntry>& out, std::string& error) {
-  std::FILE* f = std::fopen(path.c_str(), "r");
-  if (!f) {
-    error = fmt::format("cannot open {}", path);
-    return false;
-  }
-  char buf[512];
-  int line = 0;
-  bool ok = true;
-  while (ok && std::fgets(buf, sizeof buf, f)) {
-    ++line;
-    std::string_view l(buf);
-    while (!l.empty() && (l.back() == '\n' || l.back() == '\r')) l.remove_suffix(1);
-    if (l.empty()) continue;
-    kp::CanLogEntry e;
-    std::string why;
-    if (!kp::parse_can_log_line(l, e, why)) {
-      error = fmt::format("{}:{}: {}", path, line, why);
-      ok = false;
-    } else {
-      out.push_back(e);
-    }
-  }
-  std::fclose(f);
-  return ok;
-}
-
-// One human-readable line per frame, for the demo and for watching a replay.
-void print_summary(std::uint32_t frame, const kp::FrameResult& r) {
-  fmt::memory_buffer b;
-  auto it = std::back_inserter(b);
-  fmt::format_to(it, "frame {}: {} detections in {} us:", frame, r.count, r.timing.total_us);
-  for (const kp::Detection& d : r.view()) {
-    fmt::format_to(it, " {}@({:.0f},{:.0f})", kp::class_name(d.cls),
-                   d.has_field ? d.field_x_mm : d.robot_x_mm, d.has_field ? d.field_y_mm : d.robot_y_mm);
-  }
-  b.push_back('\n');
-  std::fwrite(b.data(), 1, b.size(), stderr);
-}
-
-int run_replay(const ReplayArgs& a) {
-  kp::Config cfg;
-  std::string err;
-  if (!a.config.empty() && !kp::load_config_file(a.config, cfg, err)) {
-    fmt::print(stderr, "kinect-perception: {}\n", err);
-    return kExitArgs;
-  }
-  std::optional<kp::Pose2D> fixed_pose;
-  kp::PoseLog log;
-  if (!a.pose.empty()) {
-    kp::Pose2D p;
-    if (!kp::parse_pose_arg(a.pose, p, err)) {
-      fmt::print(stderr, "kinect-perception: {}\n", err);
-      return kExitArgs;
-    }
-    fixed_pose = p;
-  }
-  if (!a.pose_log.empty() && !log.load(a.pose_log, err)) {
-    fmt::print(stderr, "kinect-perception: {}\n", err);
-    return kExitArgs;
-  }
-  std::vector<kp::CanLogEntry> can_in;
-  if (!a.can_in.empty() && !read_can_log(a.can_in, can_in, err)) {
-    fmt::print(stderr, "kinect-perception: --can-in: {}\n", err);
-    return kExitArgs;
-  }
-  kp::CanInput can_input(static_cast<std::uint32_t>(cfg.can.base_id), kp::PoseInputConfig{});
-  std::size_t can_next = 0;
-  kp::DumpReader dump;
-  if (!dump.open(a.dump_dir, err)) {
-    fmt::print(stderr, "kinect-perception: {}\n", err);
-    return kExitDump;
-  }
-  std::FILE* out = stdout;
-  std::unique_ptr<std::FILE, int (*)(std::FILE*)> file(nullptr, &std::fclose);
-  if (!a.out.empty()) {
-    file.reset(std::fopen(a.out.c_str(), "w"));
-    if (!file) {
-      fmt::print(stderr, "kinect-perception: cannot write {}\n", a.out);
-      return kExitArgs;
-    }
-    out = file.get();
-  }
-
-  std::unique_ptr<std::FILE, int (*)(std::FILE*)> can_file(nullptr, &std::fclose);
-  if (!a.can_log.empty()) {
-    can_file.reset(std::fopen(a.can_log.c_str(), "w"));
-    if (!can_file) {
-      fmt::print(stderr, "kinect-perception: cannot write {}\n", a.can_log);
-      return kExitArgs;
-    }
-  }
-  kp::CanLogWriter can_log(can_file.get(), "can0");
-  const kp::CanEncoder encoder(cfg.can);
-  std::vector<kp_can_frame> can_frames(kp::kMaxCanFramesPerFrame);
-  std::int64_t first_t = -1;
-
-  kp::Pipeline pipeline(cfg);
-  std::vector<std::uint16_t> raw(kp::kPixels);
-  fmt::memory_buffer line;
-  line.reserve(64 * 1024);
-  kp::TimestampUnwrapper unwrap;
-  std::uint32_t frame = 0, failed = 0, fallbacks = 0;
-  const char* last_fallback = "";
-  for (const kp::DumpEntry& e : dump.entries()) {
-    if (e.kind != kp::DumpEntry::Kind::kDepth)
-      continue;  // accelerometer and RGB files: validated, not used yet
-    line.clear();
-    const std::int64_t t = unwrap.unwrap(e.device_timestamp);
-    if (!kp::DumpReader::read_depth(e, raw.data(), err)) {
-      fmt::print(stderr, "kinect-perception: {} (frame {} skipped)\n", err, frame);
-      kp::append_error_json(line, frame, e.device_timestamp, err);
-      ++failed;
-    } else {
-      // poses from the motion controller's CAN log: every frame received up to this capture time
-      const auto capture_us = static_cast<std::int64_t>(std::llround(e.host_time_s * 1e6));
-      while (can_next < can_in.size() && can_in[can_next].time_s <= e.host_time_s) {
-        can_input.feed(can_in[can_next].frame,
-                       static_cast<std::int64_t>(std::llround(can_in[can_next].time_s * 1e6)));
-        ++can_next;
-      }
-      std::optional<kp::Pose2D> pose = fixed_pose;
-      if (!a.pose_log.empty()) pose = log.at(t);
-      if (!a.can_in.empty()) pose = can_input.pose_at(capture_us);
-      const kp::FrameResult& r = pipeline.process(raw.data(), e.device_timestamp, pose);
-      if (!r.floor.fitted) {
-        ++fallbacks;
-        if (r.floor.fallback_reason != last_fallback)
-          fmt::print(stderr, "kinect-perception: frame {}: using the configured mount for the floor: {}\n",
-                     frame, r.floor.fallback_reason);
-        last_fallback = r.floor.fallback_reason;
-      } else {
-        last_fallback = "";
-      }
-      kp::append_frame_json(line, frame, r);
-      if (can_file) {  // the frames the robot would send for this frame, timed from the recording
-        if (first_t < 0) first_t = t;
-        const double elapsed_s = static_cast<double>(t - first_t) / 60e6;
-        kp::StatusInputs si;
-        si.pose = pose.has_value();
-        si.floor_fitted = r.floor.fitted;
-        si.rate_hz = frame > 0 && elapsed_s > 0 ? frame / elapsed_s : 0.0;
-        si.latency_us = r.timing.total_us;
-        si.dropped_frames = failed;
-        si.pitch_deg = cfg.mount.pitch_deg;
-        const kp_can_status st = kp::status_message(si);
-        kp::CanFrameInfo info;
-        info.sequence = static_cast<std::uint8_t>(frame);
-        info.latency_100us = st.latency_100us;
-        info.capture_ms = static_cast<std::uint16_t>(std::lround(elapsed_s * 1000.0) & 0xFFFF);
-        const double sent = e.host_time_s + r.timing.total_us * 1e-6;
-        bool ok = can_log.write(encoder.encode_status(st), sent);
-        const std::size_t n = encoder.encode_frame(r, info, can_frames);
-        for (std::size_t k = 0; k < n; ++k)
-          ok = can_log.write(can_frames[k], sent + 1e-6 * static_cast<double>(k + 1)) && ok;
-        if (!ok) {
-          fmt::print(stderr, "kinect-perception: cannot write {}\n", a.can_log);
-          return kExitArgs;
-        }
-      }
-      if (a.summary) print_summary(frame, r);
-      if (a.debug) {  // reopen the object to add every cluster's verdict
-        line.resize(line.size() - 1);
-        kp::append_verdicts_json(line, pipeline.classifier().verdicts());
-        line.push_back('}');
-      }
-    }
-    line.push_back('\n');
-    std::fwrite(line.data(), 1, line.size(), out);
-    ++frame;
-  }
-  std::fflush(out);
-  fmt::print(
-      stderr,
-      "kinect-perception: replayed {} depth frames from {} ({} unreadable, {} on the configured floor)\n",
-      frame, a.dump_dir, failed, fallbacks);
-  return failed ? kExitDump : kExitOk;
-}
+using kp::kExitArgs;
+using kp::kExitDump;
+using kp::kExitOk;
 
 struct CalibrateArgs {
   std::string dump_dir, known, pose, config, out;
@@ -309,7 +105,7 @@ int main(int argc, char** argv) {
   CLI::App app{"kinect-perception: Kinect v1 perception firmware for Eurobot (paper: Greuter et al., 2011)"};
   app.require_subcommand(1);
 
-  ReplayArgs ra;
+  kp::ReplayArgs ra;
   CLI::App* replay =
       app.add_subcommand("replay", "Replay a fakenect dump and write detections as JSON Lines");
   replay->add_option("DUMP_DIR", ra.dump_dir, "fakenect dump directory (INDEX.txt)")->required();
@@ -382,7 +178,7 @@ int main(int argc, char** argv) {
     app.exit(e);
     return kExitArgs;
   }
-  if (*replay) return run_replay(ra);
+  if (*replay) return kp::run_replay(ra);
   if (*run) return kp::run_live(ro);
   if (*calibrate) return run_calibrate(ca);
   if (*config) return run_config(check);

@@ -106,8 +106,7 @@ int simulate_set(const SimulateArgs& a) {
                              raw))
       return kExitDump;
   }
-  fmt::print(stderr,
-             "kp-dev: wrote {} constellations x {} frames of scene set '{}' (seed {}) to {}\n",
+  fmt::print(stderr, "kp-dev: wrote {} constellations x {} frames of scene set '{}' (seed {}) to {}\n",
              scenes.size(), a.frames, a.scene_set, a.seed, a.out);
   return kExitOk;
 }
@@ -153,8 +152,8 @@ int run_simulate(const SimulateArgs& a) {
     fmt::print(stderr, "kp-dev: cannot write {}/truth.json\n", a.out);
     return kExitDump;
   }
-  fmt::print(stderr, "kp-dev: wrote {} frames of scene set '{}' (seed {}) to {}\n", a.frames,
-             a.scene_set, a.seed, a.out);
+  fmt::print(stderr, "kp-dev: wrote {} frames of scene set '{}' (seed {}) to {}\n", a.frames, a.scene_set,
+             a.seed, a.out);
   return kExitOk;
 }
 

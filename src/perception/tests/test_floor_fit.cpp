@@ -50,7 +50,7 @@ TEST(FloorFit, AbsorbsPitchRollAndHeightError) {
   const RobotRays rays(m, MountConfig{});
   FloorFitter fitter{FloorConfig{}};
   const FloorPlane fitted = fitter.fit(r.raw.data(), m, rays);
-  ASSERT_TRUE(fitted.fitted) << fitted.fallback_reason;
+  ASSERT_TRUE(fitted.fitted) << fallback_text(fitted.fallback);
   const double rms_mount = floor_rms(r.raw, m, rays, FloorPlane{});
   const double rms_fit = floor_rms(r.raw, m, rays, fitted);
   EXPECT_GT(rms_mount, 10.0);  // 0.5 degree of pitch: ~17 mm at 2 m
@@ -82,7 +82,7 @@ TEST(FloorFit, FallsBackWhenNoFloorIsVisible) {
   FloorFitter fitter{FloorConfig{}};
   const FloorPlane p = fitter.fit(raw.data(), m, rays);
   EXPECT_FALSE(p.fitted);
-  EXPECT_EQ(std::string(p.fallback_reason), "too little floor visible");
+  EXPECT_EQ(p.fallback, FloorFallback::kTooLittleFloor);
   EXPECT_EQ(p.c_mm, 0.0f);
 }
 
@@ -98,7 +98,7 @@ TEST(FloorFit, RefusesAFloorBeyondTheAllowedCorrection) {
   FloorFitter fitter(fc);
   const FloorPlane p = fitter.fit(r.raw.data(), m, rays);
   EXPECT_FALSE(p.fitted);
-  EXPECT_EQ(std::string(p.fallback_reason), "fitted floor beyond floor.max_offset_mm");
+  EXPECT_EQ(p.fallback, FloorFallback::kOffsetTooFar);
   fc.enabled = false;
   FloorFitter off(fc);
   EXPECT_FALSE(off.fit(r.raw.data(), m, rays).fitted);

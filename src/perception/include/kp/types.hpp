@@ -105,15 +105,29 @@ struct Detection {
   float width_mm = 0.0f;         ///< footprint bounding box extent across the line of sight (mm)
 };
 
+/// Why a frame's heights come from the configured mount instead of a fitted floor.
+enum class FloorFallback : std::uint8_t {
+  kNone = 0,        ///< the floor was fitted
+  kDisabled,        ///< floor.enabled is false
+  kTooLittleFloor,  ///< fewer floor samples than floor.min_points
+  kDegenerate,      ///< the samples do not span a plane
+  kConcentrated,    ///< the samples are too close together to fix the slope
+  kTiltedTooFar,    ///< the fitted plane is tilted beyond floor.max_tilt_deg
+  kOffsetTooFar,    ///< the fitted plane is beyond floor.max_offset_mm
+};
+
+/// The text of a fallback, as the JSON Lines and the log give it.
+std::string_view fallback_text(FloorFallback f);
+
 /// The floor plane used for heights: h = (z - a x - b y - c) / sqrt(1 + a^2 + b^2), robot frame.
 struct FloorPlane {
-  float a = 0.0f;                    ///< dz/dx (unitless)
-  float b = 0.0f;                    ///< dz/dy (unitless)
-  float c_mm = 0.0f;                 ///< z at the robot origin (mm)
-  bool fitted = false;               ///< true: fitted to this frame; false: the configured mount
-  std::uint32_t points = 0;          ///< inliers of the fit
-  float rms_mm = 0.0f;               ///< RMS residual of the inliers (mm)
-  const char* fallback_reason = "";  ///< why the configured mount was used (static string)
+  float a = 0.0f;                                 ///< dz/dx (unitless)
+  float b = 0.0f;                                 ///< dz/dy (unitless)
+  float c_mm = 0.0f;                              ///< z at the robot origin (mm)
+  bool fitted = false;                            ///< true: fitted to this frame; false: the configured mount
+  std::uint32_t points = 0;                       ///< inliers of the fit
+  float rms_mm = 0.0f;                            ///< RMS residual of the inliers (mm)
+  FloorFallback fallback = FloorFallback::kNone;  ///< why the configured mount was used
 };
 
 }  // namespace kp

@@ -1,0 +1,204 @@
+// The replay: inputs (config, poses, dump) read first, every frame published through the FramePublisher.
+#include "replay.hpp"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <optional>
+#include <string_view>
+#include <vector>
+
+#include "kp/can_input.hpp"
+#include "kp/can_log.hpp"
+#include "kp/config.hpp"
+#include "kp/dump_reader.hpp"
+#include "kp/pipeline.hpp"
+#include "kp/pose_log.hpp"
+#include "kp/publisher.hpp"
+
+namespace kp {
+
+namespace {
+
+using File = std::unique_ptr<std::FILE, int (*)(std::FILE*)>;
+
+// Reads a candump -L log; false with a message naming the line on the first malformed one.
+bool read_can_log(const std::string& path, std::vector<CanLogEntry>& out, std::string& error) {
+  const File f(std::fopen(path.c_str(), "r"), &std::fclose);
+  if (!f) {
+    error = fmt::format("cannot open {}", path);
+    return false;
+  }
+  char buf[512];
+  for (int line = 1; std::fgets(buf, sizeof buf, f.get()); ++line) {
+    std::string_view l(buf);
+    while (!l.empty() && (l.back() == '\n' || l.back() == '\r')) l.remove_suffix(1);
+    if (l.empty()) continue;
+    CanLogEntry e;
+    std::string why;
+    if (!parse_can_log_line(l, e, why)) {
+      error = fmt::format("{}:{}: {}", path, line, why);
+      return false;
+    }
+    out.push_back(e);
+  }
+  return true;
+}
+
+// Where a frame's pose comes from: none, a fixed one, a pose log, or the controller's CAN frames.
+class ReplayPoses {
+ public:
+  bool load(const ReplayArgs& a, const Config& cfg, std::string& error) {
+    can_input_.emplace(static_cast<std::uint32_t>(cfg.can.base_id), PoseInputConfig{});
+    Pose2D p;
+    if (!a.pose.empty() && !parse_pose_arg(a.pose, p, error)) return false;
+    if (!a.pose.empty()) fixed_ = p;
+    use_log_ = !a.pose_log.empty();
+    if (use_log_ && !log_.load(a.pose_log, error)) return false;
+    use_can_ = !a.can_in.empty();
+    if (use_can_ && !read_can_log(a.can_in, can_, error)) {
+      error = "--can-in: " + error;
+      return false;
+    }
+    return true;
+  }
+
+  // The pose at a frame: every CAN frame received up to its host time is fed first.
+  std::optional<Pose2D> at(const DumpEntry& e, std::int64_t device_t) {
+    const auto capture_us = static_cast<std::int64_t>(std::llround(e.host_time_s * 1e6));
+    for (; next_ < can_.size() && can_[next_].time_s <= e.host_time_s; ++next_)
+      can_input_->feed(can_[next_].frame, static_cast<std::int64_t>(std::llround(can_[next_].time_s * 1e6)));
+    if (use_can_) return can_input_->pose_at(capture_us);
+    if (use_log_) return log_.at(device_t);
+    return fixed_;
+  }
+
+ private:
+  std::optional<Pose2D> fixed_;
+  PoseLog log_;
+  std::vector<CanLogEntry> can_;
+  std::optional<CanInput> can_input_;
+  std::size_t next_ = 0;
+  bool use_log_ = false, use_can_ = false;
+};
+
+// The output files and their sinks, wired into a publisher.
+struct ReplayOutputs {
+  File out{nullptr, &std::fclose}, can_file{nullptr, &std::fclose};
+  std::optional<JsonLinesSink> json;
+  std::optional<CandumpSink> candump;
+  std::optional<SummarySink> summary;
+
+  bool open(const ReplayArgs& a, FramePublisher& pub, std::string& error) {
+    if (!a.out.empty()) out.reset(std::fopen(a.out.c_str(), "w"));
+    if (!a.can_log.empty()) can_file.reset(std::fopen(a.can_log.c_str(), "w"));
+    if ((!a.out.empty() && !out) || (!a.can_log.empty() && !can_file)) {
+      error = fmt::format("cannot write {}", !a.out.empty() && !out ? a.out : a.can_log);
+      return false;
+    }
+    json.emplace(out ? out.get() : stdout, a.out.empty() ? "standard output" : a.out);
+    pub.add(*json);
+    if (can_file) pub.add(candump.emplace(can_file.get(), a.can_log));
+    if (a.summary) pub.add(summary.emplace(stderr));
+    return true;
+  }
+};
+
+// Counters of a replay, and the STATUS it would have sent.
+struct ReplayCounters {
+  std::uint32_t frames = 0, failed = 0, fallbacks = 0;
+  std::int64_t first_t = -1;  ///< first depth frame's unwrapped device time (60 MHz ticks)
+  FloorFallback last_fallback = FloorFallback::kNone;
+};
+
+// Publishes one processed frame: STATUS, then FRAME and detections, timed from the recording.
+bool publish(FramePublisher& pub, const FrameResult& r, const DumpEntry& e, std::int64_t t, bool pose,
+             ReplayCounters& c, std::optional<std::span<const ClusterVerdict>> verdicts, const Config& cfg) {
+  if (c.first_t < 0) c.first_t = t;
+  const double elapsed_s = static_cast<double>(t - c.first_t) / 60e6;
+  StatusInputs si;
+  si.pose = pose;
+  si.floor_fitted = r.floor.fitted;
+  si.rate_hz = c.frames > 0 && elapsed_s > 0 ? c.frames / elapsed_s : 0.0;
+  si.latency_us = r.timing.total_us;
+  si.dropped_frames = c.failed;
+  si.pitch_deg = cfg.mount.pitch_deg;
+  CanFrameInfo info;
+  info.sequence = static_cast<std::uint8_t>(c.frames);
+  info.latency_100us = can_u16(si.latency_us / 100.0);
+  info.capture_ms = static_cast<std::uint16_t>(std::lround(elapsed_s * 1000.0) & 0xFFFF);
+  const double sent = e.host_time_s + r.timing.total_us * 1e-6;
+  const bool ok = pub.status(si, sent);
+  return pub.frame(r, info, sent, r.timing.total_us, verdicts) && ok;
+}
+
+// Says once per change why the floor fell back to the configured mount.
+void note_fallback(const FrameResult& r, ReplayCounters& c) {
+  const FloorFallback f = r.floor.fitted ? FloorFallback::kNone : r.floor.fallback;
+  if (!r.floor.fitted) {
+    ++c.fallbacks;
+    if (f != c.last_fallback)
+      fmt::print(stderr, "kinect-perception: frame {}: using the configured mount for the floor: {}\n",
+                 c.frames, fallback_text(f));
+  }
+  c.last_fallback = f;
+}
+
+}  // namespace
+
+int run_replay(const ReplayArgs& a) {
+  Config cfg;
+  std::string err;
+  ReplayPoses poses;
+  if ((!a.config.empty() && !load_config_file(a.config, cfg, err)) || !poses.load(a, cfg, err)) {
+    fmt::print(stderr, "kinect-perception: {}\n", err);
+    return kExitArgs;
+  }
+  DumpReader dump;
+  if (!dump.open(a.dump_dir, err)) {
+    fmt::print(stderr, "kinect-perception: {}\n", err);
+    return kExitDump;
+  }
+  FramePublisher pub(cfg.can);
+  ReplayOutputs outputs;
+  if (!outputs.open(a, pub, err)) {
+    fmt::print(stderr, "kinect-perception: {}\n", err);
+    return kExitArgs;
+  }
+  Pipeline pipeline(cfg);
+  std::vector<std::uint16_t> raw(kPixels);
+  TimestampUnwrapper unwrap;
+  ReplayCounters c;
+  for (const DumpEntry& e : dump.entries()) {
+    if (e.kind != DumpEntry::Kind::kDepth) continue;  // accelerometer and RGB files: validated, not used yet
+    const std::int64_t t = unwrap.unwrap(e.device_timestamp);
+    bool ok = true;
+    if (!DumpReader::read_depth(e, raw.data(), err)) {
+      fmt::print(stderr, "kinect-perception: {} (frame {} skipped)\n", err, c.frames);
+      ok = pub.unreadable(e.device_timestamp, err);
+      ++c.failed;
+    } else {
+      const std::optional<Pose2D> pose = poses.at(e, t);
+      const FrameResult& r = pipeline.process(raw.data(), e.device_timestamp, pose);
+      note_fallback(r, c);
+      std::optional<std::span<const ClusterVerdict>> verdicts;
+      if (a.debug) verdicts = pipeline.classifier().verdicts();
+      ok = publish(pub, r, e, t, pose.has_value(), c, verdicts, cfg);
+    }
+    if (!ok) {
+      fmt::print(stderr, "kinect-perception: cannot write {}\n", pub.failed());
+      return kExitArgs;
+    }
+    ++c.frames;
+  }
+  std::fflush(outputs.out ? outputs.out.get() : stdout);
+  fmt::print(
+      stderr,
+      "kinect-perception: replayed {} depth frames from {} ({} unreadable, {} on the configured floor)\n",
+      c.frames, a.dump_dir, c.failed, c.fallbacks);
+  return c.failed ? kExitDump : kExitOk;
+}
+
+}  // namespace kp
