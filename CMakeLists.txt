@@ -27,6 +27,8 @@ find_package(Threads REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(fmt REQUIRED)
 find_package(tomlplusplus REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)
 find_package(CLI11 REQUIRED)
 pkg_check_modules(FREENECT REQUIRED IMPORTED_TARGET libfreenect)
 pkg_check_modules(LIBUSB REQUIRED IMPORTED_TARGET libusb-1.0)
@@ -72,6 +74,7 @@ endfunction()
 
 # From the bottom up; each component links only those below it.
 add_subdirectory(include)        # protocol: the CAN contract (C99 header, DBC)
+add_subdirectory(src/log)        # the logger (spdlog)
 add_subdirectory(src/perception) # the paper's stages and the pipeline (Eigen only, no I/O)
 add_subdirectory(src/config)     # the TOML configuration
 add_subdirectory(src/record)     # dumps, pose logs, truth files, JSON Lines, candump logs

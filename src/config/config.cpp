@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 #include <toml++/toml.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -14,29 +15,27 @@ namespace {
 
 using K = ParamSpec::Kind;
 
-const char* fit_method_name(FitMethod m) {
-  switch (m) {
-    case FitMethod::kAlgebraic:
-      return "algebraic";
-    case FitMethod::kGeometric:
-      return "geometric";
-    case FitMethod::kKnownRadius:
-      return "known_radius";
-  }
-  return "known_radius";
-}
+// The names of the choice keys' values, in the order of their enums.
+constexpr std::string_view kFitMethods[] = {"algebraic", "geometric", "known_radius"};
+constexpr std::string_view kLogLevels[] = {"trace", "debug", "info", "warn", "error", "off"};
 
 constexpr const char* kBoxKeys[6] = {"x_min_mm", "x_max_mm", "y_min_mm", "y_max_mm", "z_min_mm", "z_max_mm"};
 
+// The boxes as an array of tables ([[name]]), written by toml++.
 std::string box_list_toml(const std::vector<Box3>& boxes, const char* name) {
-  std::string s;
+  if (boxes.empty()) return "";
+  toml::array list;
   for (const Box3& b : boxes) {
-    s += fmt::format(
-        "[[{}]]\nx_min_mm = {}\nx_max_mm = {}\ny_min_mm = {}\ny_max_mm = {}\nz_min_mm = {}\nz_max_mm = "
-        "{}\n\n",
-        name, b.x_min, b.x_max, b.y_min, b.y_max, b.z_min, b.z_max);
+    const float v[6] = {b.x_min, b.x_max, b.y_min, b.y_max, b.z_min, b.z_max};
+    toml::table t;
+    for (int k = 0; k < 6; ++k) t.insert(kBoxKeys[k], static_cast<double>(v[k]));
+    list.push_back(std::move(t));
   }
-  return s;
+  std::ostringstream ss;
+  ss << toml::toml_formatter{toml::table{{name, std::move(list)}},
+                             toml::format_flags::relaxed_float_precision}
+     << "\n\n";
+  return ss.str();
 }
 
 bool load_boxes(const toml::node& node, const char* name, std::vector<Box3>& out, std::string& error) {
@@ -92,149 +91,370 @@ bool load_boxes(const toml::node& node, const char* name, std::vector<Box3>& out
   return true;
 }
 
+// The [device] keys.
+void device_specs(Config& c, std::vector<ParamSpec>& out) {
+  out.insert(
+      out.end(),
+      {
+          {"device.depth_scale_cm", K::kDouble, &c.device.depth_scale_cm, 30000, 40000, "cm*raw",
+           "depth D = depth_scale_cm / (depth_offset_raw - raw) cm (paper: 34400)"},
+          {"device.depth_offset_raw", K::kDouble, &c.device.depth_offset_raw, 1000, 1200, "raw",
+           "raw value of infinite depth (paper: 1090)"},
+          {"device.focal_px", K::kDouble, &c.device.focal_px, 400, 700, "px", "focal length (paper: 560)"},
+          {"device.cx_px", K::kDouble, &c.device.cx_px, 250, 390, "px",
+           "principal point column (paper: 320)"},
+          {"device.cy_px", K::kDouble, &c.device.cy_px, 170, 310, "px", "principal point row (paper: 240)"},
+          {"device.mirrored", K::kBool, &c.device.mirrored, 0, 1, "-",
+           "true if the driver delivers mirrored images (libfreenect v1 does not)"},
+          {"device.min_depth_mm", K::kDouble, &c.device.min_depth_mm, 300, 2000, "mm",
+           "nearer depths are invalid"},
+          {"device.max_depth_mm", K::kDouble, &c.device.max_depth_mm, 1000, 10000, "mm",
+           "farther depths are invalid"},
+      });
+}
+
+// The [mount] keys.
+void mount_specs(Config& c, std::vector<ParamSpec>& out) {
+  out.insert(out.end(), {
+                            {"mount.pitch_deg", K::kDouble, &c.mount.pitch_deg, -45, 90, "deg",
+                             "tilt of the optical axis below horizontal (paper: 14.5)"},
+                            {"mount.roll_deg", K::kDouble, &c.mount.roll_deg, -30, 30, "deg",
+                             "roll about the optical axis, left side up"},
+                            {"mount.yaw_deg", K::kDouble, &c.mount.yaw_deg, -180, 180, "deg",
+                             "yaw, counter-clockwise from robot +x"},
+                            {"mount.height_mm", K::kDouble, &c.mount.height_mm, 0, 2000, "mm",
+                             "optical centre above the floor (paper: 255)"},
+                            {"mount.forward_mm", K::kDouble, &c.mount.forward_mm, -1000, 1000, "mm",
+                             "optical centre forward of the robot reference point"},
+                            {"mount.lateral_mm", K::kDouble, &c.mount.lateral_mm, -1000, 1000, "mm",
+                             "optical centre left of the robot reference point"},
+                        });
+}
+
+// The [floor] keys.
+void floor_specs(Config& c, std::vector<ParamSpec>& out) {
+  out.insert(out.end(), {
+                            {"floor.enabled", K::kBool, &c.floor.enabled, 0, 1, "-",
+                             "fit the floor plane in every frame (false: trust the configured mount)"},
+                            {"floor.sample_step_px", K::kInt, &c.floor.sample_step_px, 1, 32, "px",
+                             "sample every n-th row and column"},
+                            {"floor.max_range_mm", K::kDouble, &c.floor.max_range_mm, 500, 10000, "mm",
+                             "ignore farther floor samples"},
+                            {"floor.search_band_mm", K::kDouble, &c.floor.search_band_mm, 5, 300, "mm",
+                             "first pass takes samples this close to the configured floor"},
+                            {"floor.final_band_mm", K::kDouble, &c.floor.final_band_mm, 2, 100, "mm",
+                             "inlier band of the last pass"},
+                            {"floor.iterations", K::kInt, &c.floor.iterations, 1, 20, "count",
+                             "trimmed least-squares passes"},
+                            {"floor.min_points", K::kInt, &c.floor.min_points, 10, 100000, "count",
+                             "fewer inliers: use the configured mount and say so"},
+                            {"floor.max_tilt_deg", K::kDouble, &c.floor.max_tilt_deg, 0, 20, "deg",
+                             "largest accepted tilt of the fitted floor against the configured mount"},
+                            {"floor.max_offset_mm", K::kDouble, &c.floor.max_offset_mm, 0, 500, "mm",
+                             "largest accepted height offset of the fitted floor"},
+                            {"floor.min_spread_mm", K::kDouble, &c.floor.min_spread_mm, 0, 5000, "mm",
+                             "inliers must span this much in x and in y"},
+                        });
+}
+
+// The [field] keys.
+void field_specs(Config& c, std::vector<ParamSpec>& out) {
+  out.insert(
+      out.end(),
+      {
+          {"field.length_mm", K::kDouble, &c.field.field_length_mm, 500, 10000, "mm",
+           "playing area along field x"},
+          {"field.width_mm", K::kDouble, &c.field.field_width_mm, 500, 10000, "mm",
+           "playing area along field y"},
+          {"field.margin_mm", K::kDouble, &c.field.margin_mm, -500, 500, "mm",
+           "drop points this close to the border (absorbs pose error; paper: 0)"},
+          {"field.floor_margin_mm", K::kDouble, &c.field.floor_margin_mm, 0, 100, "mm",
+           "keep points this far above the floor (paper: 0, which lets floor noise in)"},
+          {"field.max_height_mm", K::kDouble, &c.field.max_height_mm, 50, 2000, "mm",
+           "drop higher points (paper: 350; a king on two pawns is 350 high)"},
+          {"field.no_pose_max_range_mm", K::kDouble, &c.field.no_pose_max_range_mm, 100, 10000, "mm",
+           "without a pose keep points up to this far ahead"},
+          {"field.no_pose_half_width_mm", K::kDouble, &c.field.no_pose_half_width_mm, 100, 10000, "mm",
+           "without a pose keep points up to this far to either side"},
+          {"field.static_map_inflate_mm", K::kDouble, &c.field.static_map_inflate_mm, 0, 500, "mm",
+           "grow static-map boxes by this in x and y"},
+          {"field.walls_enabled", K::kBool, &c.field.walls_enabled, 0, 1, "-",
+           "with a pose, find each border wall's face and cut in front of it instead of using the margin"},
+          {"field.wall_height_mm", K::kDouble, &c.field.wall_height_mm, 20, 500, "mm", "border wall height"},
+          {"field.wall_search_mm", K::kDouble, &c.field.wall_search_mm, 10, 600, "mm",
+           "look for a wall face within this of where the pose puts it (pose error)"},
+          {"field.wall_clearance_mm", K::kDouble, &c.field.wall_clearance_mm, 0, 300, "mm",
+           "drop points closer than this to a wall face found"},
+          {"field.wall_clearance_raw", K::kDouble, &c.field.wall_clearance_raw, 0, 10, "raw",
+           "... or this many raw depth steps at the point's depth, if larger"},
+          {"field.wall_min_points", K::kInt, &c.field.wall_min_points, 1, 100000, "count",
+           "samples (every 2nd row and column) needed to accept a wall face"},
+      });
+}
+
+// The [label] keys.
+void label_specs(Config& c, std::vector<ParamSpec>& out) {
+  out.insert(out.end(), {
+                            {"label.join_tolerance_mm", K::kDouble, &c.label.join_tolerance_mm, 1, 200, "mm",
+                             "neighbours join if within this in every axis (paper: 20)"},
+                            {"label.join_tolerance_raw", K::kDouble, &c.label.join_tolerance_raw, 0, 10,
+                             "raw", "... or within this many raw depth steps at their depth, if larger"},
+                            {"label.max_clusters", K::kInt, &c.label.max_clusters, 16, 100000, "count",
+                             "clusters kept per frame"},
+                            {"label.stack_min_pixels", K::kInt, &c.label.stack_min_pixels, 1, 100000, "px",
+                             "smallest part considered for stacked joins"},
+                            {"label.stack_gap_mm", K::kDouble, &c.label.stack_gap_mm, 0, 200, "mm",
+                             "stacked parts: upper part starts within this of the lower part's top"},
+                            {"label.stack_margin_mm", K::kDouble, &c.label.stack_margin_mm, 0, 300, "mm",
+                             "stacked parts: upper centre within the lower footprint grown by this"},
+                        });
+}
+
+// The [classify] keys.
+void classify_specs(Config& c, std::vector<ParamSpec>& out) {
+  out.insert(
+      out.end(),
+      {
+          {"classify.min_pixels", K::kInt, &c.classify.min_pixels, 1, 100000, "px",
+           "smaller clusters are dismissed (paper: 200)"},
+          {"classify.min_element_height_mm", K::kDouble, &c.classify.min_element_height_mm, 0, 200, "mm",
+           "lower clusters are floor noise"},
+          {"classify.pawn_max_mm", K::kDouble, &c.classify.pawn_max_mm, 10, 1000, "mm",
+           "highest point below this: pawn (~50)"},
+          {"classify.two_pawns_min_mm", K::kDouble, &c.classify.two_pawns_min_mm, 10, 1000, "mm",
+           "two pawns (~100) reach at least this; a highest point between pawn_max_mm and this is no element "
+           "(a border wall's top, 70 mm)"},
+          {"classify.two_pawns_max_mm", K::kDouble, &c.classify.two_pawns_max_mm, 10, 1000, "mm",
+           "... two pawns (~100)"},
+          {"classify.king_max_mm", K::kDouble, &c.classify.king_max_mm, 10, 1000, "mm",
+           "... king or queen (~250)"},
+          {"classify.king_on_pawn_max_mm", K::kDouble, &c.classify.king_on_pawn_max_mm, 10, 1000, "mm",
+           "... king on one pawn (~300); above: king on two pawns (~350)"},
+          {"classify.slice_min_mm", K::kDouble, &c.classify.slice_min_mm, 0, 300, "mm",
+           "socket slice for the circle fit, from (paper: 30)"},
+          {"classify.slice_max_mm", K::kDouble, &c.classify.slice_max_mm, 0, 300, "mm", "... to (paper: 35)"},
+          {"classify.radius_mm", K::kDouble, &c.classify.radius_mm, 10, 500, "mm",
+           "socket radius (paper: 100)"},
+          {"classify.radius_tolerance_mm", K::kDouble, &c.classify.radius_tolerance_mm, 0, 200, "mm",
+           "accepted radius error (paper: 20)"},
+          {"classify.max_fit_rms_mm", K::kDouble, &c.classify.max_fit_rms_mm, 0.1, 200, "mm",
+           "residual limit of the circle fit"},
+          {"classify.max_fit_rms_raw", K::kDouble, &c.classify.max_fit_rms_raw, 0, 10, "raw",
+           "... or this many raw depth steps at the element's range, if larger"},
+          {"classify.min_fit_points", K::kInt, &c.classify.min_fit_points, 3, 100000, "count",
+           "fewer socket-slice vertices: not an element"},
+          {"classify.max_fit_points", K::kInt, &c.classify.max_fit_points, 3, 100000, "count",
+           "more socket-slice vertices are thinned evenly to this many"},
+          {"classify.max_element_extent_mm", K::kDouble, &c.classify.max_element_extent_mm, 50, 2000, "mm",
+           "an element's footprint spans at most this in x and y"},
+          {"classify.max_element_extent_raw", K::kDouble, &c.classify.max_element_extent_raw, 0, 20, "raw",
+           "... plus this many raw depth steps at the cluster's range"},
+          {"classify.fit_method", K::kChoice, &c.classify.fit_method, 0, 2, "-",
+           "\"algebraic\" (paper), \"geometric\" or \"known_radius\"", kFitMethods},
+          {"classify.robot_min_height_mm", K::kDouble, &c.classify.robot_min_height_mm, 0, 2000, "mm",
+           "a cluster that is no element and at least this tall is the enemy robot; lower ones are dropped"},
+          {"classify.king_max_upper_width_mm", K::kDouble, &c.classify.king_max_upper_width_mm, 0, 2000, "mm",
+           "a king (by height and socket) wider than this across the line of sight above 150 mm is a robot"},
+          {"classify.robot_min_width_mm", K::kDouble, &c.classify.robot_min_width_mm, 0, 2000, "mm",
+           "a non-element taller than a king's base stack (175 mm) is the robot only if it is at least this "
+           "wide "
+           "above 150 mm (a partly hidden king's figure is narrower)"},
+      });
+}
+
+// The [can] keys.
+void can_specs(Config& c, std::vector<ParamSpec>& out) {
+  out.insert(out.end(),
+             {
+                 {"can.base_id", K::kInt, &c.can.base_id, 0, 0x7F0, "id",
+                  "11-bit id of the first message (COMMAND); the protocol uses base_id .. base_id + 13"},
+                 {"can.max_detections", K::kInt, &c.can.max_detections, 0, 62, "count",
+                  "detections sent per frame, nearest first"},
+             });
+}
+
+// The [run] keys.
+void run_specs(Config& c, std::vector<ParamSpec>& out) {
+  out.insert(out.end(),
+             {
+                 {"run.can_interface", K::kString, &c.run.can_interface, 0, 15, "-",
+                  "SocketCAN interface to send on and take poses from, e.g. \"can0\" (\"\" = no CAN)"},
+                 {"run.rate_hz", K::kDouble, &c.run.rate_hz, 1, 100, "Hz", "loop and status rate"},
+                 {"run.fifo_priority", K::kInt, &c.run.fifo_priority, 0, 99, "-",
+                  "SCHED_FIFO priority of the loop (0 = leave the scheduler alone)"},
+                 {"run.mlock", K::kBool, &c.run.mlock, 0, 1, "-", "lock all memory (mlockall)"},
+                 {"run.cpu", K::kInt, &c.run.cpu, -1, 1023, "-", "pin the loop to this CPU (-1 = any)"},
+                 {"run.tx_burst", K::kInt, &c.run.tx_burst, 1, 64, "count",
+                  "CAN frames handed to the controller per 1 ms tick (an MCP2515 queues 10)"},
+                 {"run.blind_fraction", K::kDouble, &c.run.blind_fraction, 0.1, 1.0, "-",
+                  "share of pixels without depth above which the frame is flagged blind / too close"},
+                 {"run.log_level", K::kChoice, &c.run.log_level, 0, 5, "-",
+                  "messages below this level are not logged (--log-level wins)", kLogLevels},
+             });
+}
+
+bool set_double(const ParamSpec& spec, const toml::node& val, const std::string& key, std::string& error) {
+  if (!(val.is_floating_point() || val.is_integer())) {
+    error = fmt::format("config: {} must be a number ({}, {} to {})", key, spec.unit, spec.min, spec.max);
+    return false;
+  }
+  const double d = val.value<double>().value_or(NAN);
+  if (!(d >= spec.min && d <= spec.max)) {
+    error = fmt::format("config: {} = {} out of range [{}, {}] ({})", key, d, spec.min, spec.max, spec.unit);
+    return false;
+  }
+  *static_cast<double*>(spec.target) = d;
+  return true;
+}
+
+bool set_int(const ParamSpec& spec, const toml::node& val, const std::string& key, std::string& error) {
+  if (!val.is_integer()) {
+    error = fmt::format("config: {} must be an integer ({}, {} to {})", key, spec.unit, spec.min, spec.max);
+    return false;
+  }
+  const auto i = val.value<std::int64_t>().value_or(0);
+  if (!(static_cast<double>(i) >= spec.min && static_cast<double>(i) <= spec.max)) {
+    error = fmt::format("config: {} = {} out of range [{}, {}] ({})", key, i, spec.min, spec.max, spec.unit);
+    return false;
+  }
+  *static_cast<int*>(spec.target) = static_cast<int>(i);
+  return true;
+}
+
+bool set_bool(const ParamSpec& spec, const toml::node& val, const std::string& key, std::string& error) {
+  if (!val.is_boolean()) {
+    error = fmt::format("config: {} must be true or false", key);
+    return false;
+  }
+  *static_cast<bool*>(spec.target) = val.value<bool>().value_or(false);
+  return true;
+}
+
+bool name_char(char ch) {
+  return (ch >= 'a' && ch <= 'z') || (ch >= 'A' && ch <= 'Z') || (ch >= '0' && ch <= '9') || ch == '_' ||
+         ch == '-' || ch == '.';
+}
+
+bool set_string(const ParamSpec& spec, const toml::node& val, const std::string& key, std::string& error) {
+  const auto str = val.value<std::string>();
+  bool ok = str.has_value() && str->size() <= static_cast<std::size_t>(spec.max);
+  for (char ch : str.value_or("")) ok = ok && name_char(ch);
+  if (!ok) {
+    error = fmt::format("config: {} must be a string of at most {} letters, digits, '_', '-', '.'", key,
+                        spec.max);
+    return false;
+  }
+  *static_cast<std::string*>(spec.target) = *str;
+  return true;
+}
+
+bool set_choice(const ParamSpec& spec, const toml::node& val, const std::string& key, std::string& error) {
+  const auto str = val.value<std::string>();
+  for (std::size_t i = 0; str && i < spec.choices.size(); ++i) {
+    if (*str == spec.choices[i]) {
+      *static_cast<std::uint8_t*>(spec.target) = static_cast<std::uint8_t>(i);
+      return true;
+    }
+  }
+  std::string names;
+  for (std::string_view n : spec.choices) names += fmt::format("{}\"{}\"", names.empty() ? "" : ", ", n);
+  error = fmt::format("config: {} must be one of {}", key, names);
+  return false;
+}
+
+bool set_value(const ParamSpec& spec, const toml::node& val, const std::string& key, std::string& error) {
+  switch (spec.kind) {
+    case K::kDouble:
+      return set_double(spec, val, key, error);
+    case K::kInt:
+      return set_int(spec, val, key, error);
+    case K::kBool:
+      return set_bool(spec, val, key, error);
+    case K::kString:
+      return set_string(spec, val, key, error);
+    case K::kChoice:
+      return set_choice(spec, val, key, error);
+  }
+  return false;
+}
+
+// One [section] of scalar keys.
+bool load_section(const std::string& sec, const toml::node& node, const std::vector<ParamSpec>& specs,
+                  std::string& error) {
+  const toml::table* t = node.as_table();
+  if (!t) {
+    error = fmt::format("config: unknown top-level key {} (expected a [section])", sec);
+    return false;
+  }
+  for (const auto& [name, val] : *t) {
+    const std::string key = sec + "." + std::string(name.str());
+    const auto spec =
+        std::find_if(specs.begin(), specs.end(), [&](const ParamSpec& s) { return key == s.key; });
+    if (spec == specs.end()) {
+      error = fmt::format("config: unknown key {}", key);
+      return false;
+    }
+    if (!set_value(*spec, val, key, error)) return false;
+  }
+  return true;
+}
+
+// A value as TOML writes it (toml++: shortest float that reads back the same, strings in double quotes).
+template <typename T>
+std::string toml_text(const T& v) {
+  std::ostringstream ss;
+  ss << toml::toml_formatter{toml::value<T>(v), toml::format_flags::relaxed_float_precision};
+  return ss.str();
+}
+
+std::string value_toml(const ParamSpec& s) {
+  switch (s.kind) {
+    case K::kDouble:
+      return toml_text(*static_cast<const double*>(s.target));
+    case K::kInt:
+      return toml_text(static_cast<std::int64_t>(*static_cast<const int*>(s.target)));
+    case K::kBool:
+      return toml_text(*static_cast<const bool*>(s.target));
+    case K::kString:
+      return toml_text(*static_cast<const std::string*>(s.target));
+    case K::kChoice:
+      return toml_text(std::string(s.choices[*static_cast<const std::uint8_t*>(s.target)]));
+  }
+  return "";
+}
+
+std::string range_text(const ParamSpec& s) {
+  switch (s.kind) {
+    case K::kDouble:
+      return fmt::format("{} .. {} {}", s.min, s.max, s.unit);
+    case K::kInt:
+      return fmt::format("integer {} .. {} {}", s.min, s.max, s.unit);
+    case K::kBool:
+      return "true | false";
+    case K::kString:
+      return fmt::format("string, at most {} characters", s.max);
+    case K::kChoice: {
+      std::string r;
+      for (std::string_view n : s.choices) r += fmt::format("{}\"{}\"", r.empty() ? "" : " | ", n);
+      return r;
+    }
+  }
+  return "";
+}
+
 }  // namespace
 
 std::vector<ParamSpec> param_specs(Config& c) {
-  return {
-      {"device.depth_scale_cm", K::kDouble, &c.device.depth_scale_cm, 30000, 40000, "cm*raw",
-       "depth D = depth_scale_cm / (depth_offset_raw - raw) cm (paper: 34400)"},
-      {"device.depth_offset_raw", K::kDouble, &c.device.depth_offset_raw, 1000, 1200, "raw",
-       "raw value of infinite depth (paper: 1090)"},
-      {"device.focal_px", K::kDouble, &c.device.focal_px, 400, 700, "px", "focal length (paper: 560)"},
-      {"device.cx_px", K::kDouble, &c.device.cx_px, 250, 390, "px", "principal point column (paper: 320)"},
-      {"device.cy_px", K::kDouble, &c.device.cy_px, 170, 310, "px", "principal point row (paper: 240)"},
-      {"device.mirrored", K::kBool, &c.device.mirrored, 0, 1, "-",
-       "true if the driver delivers mirrored images (libfreenect v1 does not)"},
-      {"device.min_depth_mm", K::kDouble, &c.device.min_depth_mm, 300, 2000, "mm",
-       "nearer depths are invalid"},
-      {"device.max_depth_mm", K::kDouble, &c.device.max_depth_mm, 1000, 10000, "mm",
-       "farther depths are invalid"},
-      {"mount.pitch_deg", K::kDouble, &c.mount.pitch_deg, -45, 90, "deg",
-       "tilt of the optical axis below horizontal (paper: 14.5)"},
-      {"mount.roll_deg", K::kDouble, &c.mount.roll_deg, -30, 30, "deg",
-       "roll about the optical axis, left side up"},
-      {"mount.yaw_deg", K::kDouble, &c.mount.yaw_deg, -180, 180, "deg",
-       "yaw, counter-clockwise from robot +x"},
-      {"mount.height_mm", K::kDouble, &c.mount.height_mm, 0, 2000, "mm",
-       "optical centre above the floor (paper: 255)"},
-      {"mount.forward_mm", K::kDouble, &c.mount.forward_mm, -1000, 1000, "mm",
-       "optical centre forward of the robot reference point"},
-      {"mount.lateral_mm", K::kDouble, &c.mount.lateral_mm, -1000, 1000, "mm",
-       "optical centre left of the robot reference point"},
-      {"floor.enabled", K::kBool, &c.floor.enabled, 0, 1, "-",
-       "fit the floor plane in every frame (false: trust the configured mount)"},
-      {"floor.sample_step_px", K::kInt, &c.floor.sample_step_px, 1, 32, "px",
-       "sample every n-th row and column"},
-      {"floor.max_range_mm", K::kDouble, &c.floor.max_range_mm, 500, 10000, "mm",
-       "ignore farther floor samples"},
-      {"floor.search_band_mm", K::kDouble, &c.floor.search_band_mm, 5, 300, "mm",
-       "first pass takes samples this close to the configured floor"},
-      {"floor.final_band_mm", K::kDouble, &c.floor.final_band_mm, 2, 100, "mm",
-       "inlier band of the last pass"},
-      {"floor.iterations", K::kInt, &c.floor.iterations, 1, 20, "count", "trimmed least-squares passes"},
-      {"floor.min_points", K::kInt, &c.floor.min_points, 10, 100000, "count",
-       "fewer inliers: use the configured mount and say so"},
-      {"floor.max_tilt_deg", K::kDouble, &c.floor.max_tilt_deg, 0, 20, "deg",
-       "largest accepted tilt of the fitted floor against the configured mount"},
-      {"floor.max_offset_mm", K::kDouble, &c.floor.max_offset_mm, 0, 500, "mm",
-       "largest accepted height offset of the fitted floor"},
-      {"floor.min_spread_mm", K::kDouble, &c.floor.min_spread_mm, 0, 5000, "mm",
-       "inliers must span this much in x and in y"},
-      {"field.length_mm", K::kDouble, &c.field.field_length_mm, 500, 10000, "mm",
-       "playing area along field x"},
-      {"field.width_mm", K::kDouble, &c.field.field_width_mm, 500, 10000, "mm", "playing area along field y"},
-      {"field.margin_mm", K::kDouble, &c.field.margin_mm, -500, 500, "mm",
-       "drop points this close to the border (absorbs pose error; paper: 0)"},
-      {"field.floor_margin_mm", K::kDouble, &c.field.floor_margin_mm, 0, 100, "mm",
-       "keep points this far above the floor (paper: 0, which lets floor noise in)"},
-      {"field.max_height_mm", K::kDouble, &c.field.max_height_mm, 50, 2000, "mm",
-       "drop higher points (paper: 350; a king on two pawns is 350 high)"},
-      {"field.no_pose_max_range_mm", K::kDouble, &c.field.no_pose_max_range_mm, 100, 10000, "mm",
-       "without a pose keep points up to this far ahead"},
-      {"field.no_pose_half_width_mm", K::kDouble, &c.field.no_pose_half_width_mm, 100, 10000, "mm",
-       "without a pose keep points up to this far to either side"},
-      {"field.static_map_inflate_mm", K::kDouble, &c.field.static_map_inflate_mm, 0, 500, "mm",
-       "grow static-map boxes by this in x and y"},
-      {"field.walls_enabled", K::kBool, &c.field.walls_enabled, 0, 1, "-",
-       "with a pose, find each border wall's face and cut in front of it instead of using the margin"},
-      {"field.wall_height_mm", K::kDouble, &c.field.wall_height_mm, 20, 500, "mm", "border wall height"},
-      {"field.wall_search_mm", K::kDouble, &c.field.wall_search_mm, 10, 600, "mm",
-       "look for a wall face within this of where the pose puts it (pose error)"},
-      {"field.wall_clearance_mm", K::kDouble, &c.field.wall_clearance_mm, 0, 300, "mm",
-       "drop points closer than this to a wall face found"},
-      {"field.wall_clearance_raw", K::kDouble, &c.field.wall_clearance_raw, 0, 10, "raw",
-       "... or this many raw depth steps at the point's depth, if larger"},
-      {"field.wall_min_points", K::kInt, &c.field.wall_min_points, 1, 100000, "count",
-       "samples (every 2nd row and column) needed to accept a wall face"},
-      {"label.join_tolerance_mm", K::kDouble, &c.label.join_tolerance_mm, 1, 200, "mm",
-       "neighbours join if within this in every axis (paper: 20)"},
-      {"label.join_tolerance_raw", K::kDouble, &c.label.join_tolerance_raw, 0, 10, "raw",
-       "... or within this many raw depth steps at their depth, if larger"},
-      {"label.max_clusters", K::kInt, &c.label.max_clusters, 16, 100000, "count", "clusters kept per frame"},
-      {"label.stack_min_pixels", K::kInt, &c.label.stack_min_pixels, 1, 100000, "px",
-       "smallest part considered for stacked joins"},
-      {"label.stack_gap_mm", K::kDouble, &c.label.stack_gap_mm, 0, 200, "mm",
-       "stacked parts: upper part starts within this of the lower part's top"},
-      {"label.stack_margin_mm", K::kDouble, &c.label.stack_margin_mm, 0, 300, "mm",
-       "stacked parts: upper centre within the lower footprint grown by this"},
-      {"classify.min_pixels", K::kInt, &c.classify.min_pixels, 1, 100000, "px",
-       "smaller clusters are dismissed (paper: 200)"},
-      {"classify.min_element_height_mm", K::kDouble, &c.classify.min_element_height_mm, 0, 200, "mm",
-       "lower clusters are floor noise"},
-      {"classify.pawn_max_mm", K::kDouble, &c.classify.pawn_max_mm, 10, 1000, "mm",
-       "highest point below this: pawn (~50)"},
-      {"classify.two_pawns_min_mm", K::kDouble, &c.classify.two_pawns_min_mm, 10, 1000, "mm",
-       "two pawns (~100) reach at least this; a highest point between pawn_max_mm and this is no element "
-       "(a border wall's top, 70 mm)"},
-      {"classify.two_pawns_max_mm", K::kDouble, &c.classify.two_pawns_max_mm, 10, 1000, "mm",
-       "... two pawns (~100)"},
-      {"classify.king_max_mm", K::kDouble, &c.classify.king_max_mm, 10, 1000, "mm",
-       "... king or queen (~250)"},
-      {"classify.king_on_pawn_max_mm", K::kDouble, &c.classify.king_on_pawn_max_mm, 10, 1000, "mm",
-       "... king on one pawn (~300); above: king on two pawns (~350)"},
-      {"classify.slice_min_mm", K::kDouble, &c.classify.slice_min_mm, 0, 300, "mm",
-       "socket slice for the circle fit, from (paper: 30)"},
-      {"classify.slice_max_mm", K::kDouble, &c.classify.slice_max_mm, 0, 300, "mm", "... to (paper: 35)"},
-      {"classify.radius_mm", K::kDouble, &c.classify.radius_mm, 10, 500, "mm", "socket radius (paper: 100)"},
-      {"classify.radius_tolerance_mm", K::kDouble, &c.classify.radius_tolerance_mm, 0, 200, "mm",
-       "accepted radius error (paper: 20)"},
-      {"classify.max_fit_rms_mm", K::kDouble, &c.classify.max_fit_rms_mm, 0.1, 200, "mm",
-       "residual limit of the circle fit"},
-      {"classify.max_fit_rms_raw", K::kDouble, &c.classify.max_fit_rms_raw, 0, 10, "raw",
-       "... or this many raw depth steps at the element's range, if larger"},
-      {"classify.min_fit_points", K::kInt, &c.classify.min_fit_points, 3, 100000, "count",
-       "fewer socket-slice vertices: not an element"},
-      {"classify.max_fit_points", K::kInt, &c.classify.max_fit_points, 3, 100000, "count",
-       "more socket-slice vertices are thinned evenly to this many"},
-      {"classify.max_element_extent_mm", K::kDouble, &c.classify.max_element_extent_mm, 50, 2000, "mm",
-       "an element's footprint spans at most this in x and y"},
-      {"classify.max_element_extent_raw", K::kDouble, &c.classify.max_element_extent_raw, 0, 20, "raw",
-       "... plus this many raw depth steps at the cluster's range"},
-      {"classify.fit_method", K::kFitMethod, &c.classify.fit_method, 0, 2, "-",
-       "\"algebraic\" (paper), \"geometric\" or \"known_radius\""},
-      {"classify.robot_min_height_mm", K::kDouble, &c.classify.robot_min_height_mm, 0, 2000, "mm",
-       "a cluster that is no element and at least this tall is the enemy robot; lower ones are dropped"},
-      {"classify.king_max_upper_width_mm", K::kDouble, &c.classify.king_max_upper_width_mm, 0, 2000, "mm",
-       "a king (by height and socket) wider than this across the line of sight above 150 mm is a robot"},
-      {"classify.robot_min_width_mm", K::kDouble, &c.classify.robot_min_width_mm, 0, 2000, "mm",
-       "a non-element taller than a king's base stack (175 mm) is the robot only if it is at least this wide "
-       "above 150 mm (a partly hidden king's figure is narrower)"},
-      {"can.base_id", K::kInt, &c.can.base_id, 0, 0x7F0, "id",
-       "11-bit id of the first message (COMMAND); the protocol uses base_id .. base_id + 13"},
-      {"can.max_detections", K::kInt, &c.can.max_detections, 0, 62, "count",
-       "detections sent per frame, nearest first"},
-      {"run.can_interface", K::kString, &c.run.can_interface, 0, 15, "-",
-       "SocketCAN interface to send on and take poses from, e.g. \"can0\" (\"\" = no CAN)"},
-      {"run.rate_hz", K::kDouble, &c.run.rate_hz, 1, 100, "Hz", "loop and status rate"},
-      {"run.fifo_priority", K::kInt, &c.run.fifo_priority, 0, 99, "-",
-       "SCHED_FIFO priority of the loop (0 = leave the scheduler alone)"},
-      {"run.mlock", K::kBool, &c.run.mlock, 0, 1, "-", "lock all memory (mlockall)"},
-      {"run.cpu", K::kInt, &c.run.cpu, -1, 1023, "-", "pin the loop to this CPU (-1 = any)"},
-      {"run.tx_burst", K::kInt, &c.run.tx_burst, 1, 64, "count",
-       "CAN frames handed to the controller per 1 ms tick (an MCP2515 queues 10)"},
-      {"run.blind_fraction", K::kDouble, &c.run.blind_fraction, 0.1, 1.0, "-",
-       "share of pixels without depth above which the frame is flagged blind / too close"},
-  };
+  std::vector<ParamSpec> out;
+  device_specs(c, out);
+  mount_specs(c, out);
+  floor_specs(c, out);
+  field_specs(c, out);
+  label_specs(c, out);
+  classify_specs(c, out);
+  can_specs(c, out);
+  run_specs(c, out);
+  return out;
 }
 
 bool validate_config(const Config& c, std::string& error) {
@@ -289,92 +509,7 @@ bool load_config_text(const std::string& text, const std::string& source, Config
         return false;
       continue;
     }
-    const toml::table* t = node.as_table();
-    if (!t) {
-      error = fmt::format("config: unknown top-level key {} (expected a [section])", sec);
-      return false;
-    }
-    for (const auto& [name, val] : *t) {
-      const std::string key = sec + "." + std::string(name.str());
-      ParamSpec* spec = nullptr;
-      for (ParamSpec& s : specs)
-        if (key == s.key) spec = &s;
-      if (!spec) {
-        error = fmt::format("config: unknown key {}", key);
-        return false;
-      }
-      switch (spec->kind) {
-        case K::kDouble: {
-          if (!(val.is_floating_point() || val.is_integer())) {
-            error = fmt::format("config: {} must be a number ({}, {} to {})", key, spec->unit, spec->min,
-                                spec->max);
-            return false;
-          }
-          const double d = val.value<double>().value_or(NAN);
-          if (!(d >= spec->min && d <= spec->max)) {
-            error = fmt::format("config: {} = {} out of range [{}, {}] ({})", key, d, spec->min, spec->max,
-                                spec->unit);
-            return false;
-          }
-          *static_cast<double*>(spec->target) = d;
-          break;
-        }
-        case K::kInt: {
-          if (!val.is_integer()) {
-            error = fmt::format("config: {} must be an integer ({}, {} to {})", key, spec->unit, spec->min,
-                                spec->max);
-            return false;
-          }
-          const auto i = val.value<std::int64_t>().value_or(0);
-          if (!(static_cast<double>(i) >= spec->min && static_cast<double>(i) <= spec->max)) {
-            error = fmt::format("config: {} = {} out of range [{}, {}] ({})", key, i, spec->min, spec->max,
-                                spec->unit);
-            return false;
-          }
-          *static_cast<int*>(spec->target) = static_cast<int>(i);
-          break;
-        }
-        case K::kBool: {
-          if (!val.is_boolean()) {
-            error = fmt::format("config: {} must be true or false", key);
-            return false;
-          }
-          *static_cast<bool*>(spec->target) = val.value<bool>().value_or(false);
-          break;
-        }
-        case K::kString: {
-          const auto str = val.value<std::string>();
-          bool ok = str.has_value() && str->size() <= static_cast<std::size_t>(spec->max);
-          for (char ch : str.value_or(""))
-            ok = ok && ((ch >= 'a' && ch <= 'z') || (ch >= 'A' && ch <= 'Z') || (ch >= '0' && ch <= '9') ||
-                        ch == '_' || ch == '-' || ch == '.');
-          if (!ok) {
-            error = fmt::format("config: {} must be a string of at most {} letters, digits, '_', '-', '.'",
-                                key, spec->max);
-            return false;
-          }
-          *static_cast<std::string*>(spec->target) = *str;
-          break;
-        }
-        case K::kFitMethod: {
-          const auto s = val.value<std::string>();
-          FitMethod m;
-          if (s == "algebraic") {
-            m = FitMethod::kAlgebraic;
-          } else if (s == "geometric") {
-            m = FitMethod::kGeometric;
-          } else if (s == "known_radius") {
-            m = FitMethod::kKnownRadius;
-          } else {
-            error =
-                fmt::format("config: {} must be one of \"algebraic\", \"geometric\", \"known_radius\"", key);
-            return false;
-          }
-          *static_cast<FitMethod*>(spec->target) = m;
-          break;
-        }
-      }
-    }
+    if (!load_section(sec, node, specs, error)) return false;
   }
   if (!validate_config(c, error)) return false;
   cfg = c;
@@ -400,38 +535,14 @@ std::string default_config_toml() {
       "# Generated by `kinect-perception config`; a file may set any subset of these keys.\n";
   std::string section;
   for (const ParamSpec& s : specs) {
-    const std::string key(s.key);
-    const std::string sec = key.substr(0, key.find('.'));
-    const std::string name = key.substr(key.find('.') + 1);
+    const std::string_view key(s.key);
+    const std::string_view sec = key.substr(0, key.find('.'));
     if (sec != section) {
       out += fmt::format("\n[{}]\n", sec);
       section = sec;
     }
-    std::string value, range;
-    switch (s.kind) {
-      case K::kDouble:
-        value = fmt::format("{}", *static_cast<double*>(s.target));
-        if (value.find_first_of(".e") == std::string::npos) value += ".0";
-        range = fmt::format("{} .. {} {}", s.min, s.max, s.unit);
-        break;
-      case K::kInt:
-        value = fmt::format("{}", *static_cast<int*>(s.target));
-        range = fmt::format("integer {} .. {} {}", s.min, s.max, s.unit);
-        break;
-      case K::kBool:
-        value = *static_cast<bool*>(s.target) ? "true" : "false";
-        range = "true | false";
-        break;
-      case K::kString:
-        value = fmt::format("\"{}\"", *static_cast<std::string*>(s.target));
-        range = fmt::format("string, at most {} characters", s.max);
-        break;
-      case K::kFitMethod:
-        value = fmt::format("\"{}\"", fit_method_name(*static_cast<FitMethod*>(s.target)));
-        range = "\"algebraic\" | \"geometric\" | \"known_radius\"";
-        break;
-    }
-    out += fmt::format("# {} [{}]\n{} = {}\n", s.doc, range, name, value);
+    out += fmt::format("# {} [{}]\n{} = {}\n", s.doc, range_text(s), key.substr(key.find('.') + 1),
+                       value_toml(s));
   }
   out +=
       "\n# Self-mask: robot-frame boxes (mm; z = height above the floor) of our own robot in view, e.g.\n"

@@ -4,6 +4,7 @@
 #include "kp/bench.hpp"
 
 #include <fmt/format.h>
+#include <spdlog/spdlog.h>
 
 #include <algorithm>
 #include <array>
@@ -81,12 +82,12 @@ int run_bench(const BenchOptions& o) {
   Config cfg;
   std::string err;
   if (!o.config.empty() && !load_config_file(o.config, cfg, err)) {
-    fmt::print(stderr, "kp-dev: {}\n", err);
+    spdlog::error("{}", err);
     return 2;
   }
   const std::vector<fs::path> dirs = constellation_dirs(o.dirs);
   if (dirs.empty()) {
-    fmt::print(stderr, "kp-dev: bench: no constellation (a directory with truth.toml) in the arguments\n");
+    spdlog::error("bench: no constellation (a directory with truth.toml) in the arguments");
     return 2;
   }
   const CanEncoder encoder(cfg.can);
@@ -96,14 +97,14 @@ int run_bench(const BenchOptions& o) {
   for (const fs::path& dir : dirs) {
     Truth tr;
     if (!read_truth((dir / "truth.toml").string(), tr, err)) {
-      fmt::print(stderr, "kp-dev: {}\n", err);
+      spdlog::error("{}", err);
       return 1;
     }
     const std::string& set = tr.set;
     const std::vector<TrueObject>& truth = tr.objects;
     DumpReader dump;
     if (!dump.open(dir.string(), err)) {
-      fmt::print(stderr, "kp-dev: {}\n", err);
+      spdlog::error("{}", err);
       return 1;
     }
     SetScore& score = sets[set];
@@ -132,7 +133,7 @@ int run_bench(const BenchOptions& o) {
     for (const DumpEntry& e : dump.entries()) {
       if (e.kind != DumpEntry::Kind::kDepth) continue;
       if (!DumpReader::read_depth(e, raw.data(), err)) {
-        fmt::print(stderr, "kp-dev: {}\n", err);
+        spdlog::error("{}", err);
         return 1;
       }
       // this frame's poses (a moving robot has one per frame), and the truth in its true robot frame
@@ -317,7 +318,7 @@ int run_bench(const BenchOptions& o) {
   if (!o.json.empty()) {
     std::unique_ptr<std::FILE, int (*)(std::FILE*)> f(std::fopen(o.json.c_str(), "w"), &std::fclose);
     if (!f || std::fputs(json.c_str(), f.get()) < 0) {
-      fmt::print(stderr, "kp-dev: cannot write {}\n", o.json);
+      spdlog::error("cannot write {}", o.json);
       return 2;
     }
   }

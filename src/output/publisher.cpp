@@ -2,6 +2,7 @@
 #include "kp/publisher.hpp"
 
 #include <fmt/format.h>
+#include <spdlog/spdlog.h>
 
 #include <iterator>
 
@@ -92,8 +93,8 @@ bool SummarySink::frame(const PublishedFrame& f) {
     fmt::format_to(it, " {}@({:.0f},{:.0f})", class_name(d.cls), d.has_field ? d.field_x_mm : d.robot_x_mm,
                    d.has_field ? d.field_y_mm : d.robot_y_mm);
   }
-  line_.push_back('\n');
-  return std::fwrite(line_.data(), 1, line_.size(), out_) == line_.size();
+  spdlog::info("{}", std::string_view(line_.data(), line_.size()));
+  return true;
 }
 
 }  // namespace kp

@@ -6,6 +6,7 @@
 #include <fmt/format.h>
 #include <libfreenect.h>
 #include <libusb.h>
+#include <spdlog/spdlog.h>
 
 #include <chrono>
 #include <cmath>
@@ -155,10 +156,10 @@ void FreenectSource::run() {
       state_.store(SensorState::kNoSensor);
       if (present && !dump && ++failed_opens >= 2) {  // there but refusing: reset it before the next try
         failed_opens = 0;
-        fmt::print(stderr, "kinect-perception: Kinect present but not opening; USB reset: {}\n",
-                   reset_kinect_camera() ? "done" : "failed");
+        spdlog::warn("Kinect present but not opening; USB reset: {}",
+                     reset_kinect_camera() ? "done" : "failed");
       }
-      fmt::print(stderr, "kinect-perception: no Kinect; retrying in {} ms\n", backoff_ms);
+      spdlog::warn("no Kinect; retrying in {} ms", backoff_ms);
       for (int waited = 0; waited < backoff_ms && running_.load(); waited += 20)
         std::this_thread::sleep_for(std::chrono::milliseconds(20));
       backoff_ms = std::min(backoff_ms * 2, 2000);
@@ -189,10 +190,9 @@ void FreenectSource::run() {
           std::lock_guard<std::mutex> lock(mu_);
           const bool zero = s->accelerometer_x == 0 && s->accelerometer_y == 0 && s->accelerometer_z == 0;
           if (zero && !stats_.accel_zero && updated)
-            fmt::print(
-                stderr,
-                "kinect-perception: the accelerometer reads zero (Kinect 1473 or for Windows without its "
-                "audio firmware): the floor fit carries the pitch\n");
+            spdlog::info(
+                "the accelerometer reads zero (Kinect 1473 or for Windows without its "
+                "audio firmware): the floor fit carries the pitch");
           stats_.accel_zero = zero;
           stats_.accel_valid = !stats_.accel_zero;
           if (stats_.accel_valid)
@@ -216,7 +216,7 @@ void FreenectSource::run() {
     }
     if (running_.load()) {
       state_.store(SensorState::kNoSensor);
-      fmt::print(stderr, "kinect-perception: Kinect lost; reopening\n");
+      spdlog::warn("Kinect lost; reopening");
     }
   }
   running_.store(false);

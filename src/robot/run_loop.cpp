@@ -5,6 +5,7 @@
 
 #include <fmt/format.h>
 #include <sched.h>
+#include <spdlog/spdlog.h>
 #include <sys/mman.h>
 
 #include <algorithm>
@@ -48,20 +49,18 @@ void apply_realtime(const RunOptions& o) {
     CPU_ZERO(&set);
     CPU_SET(o.cpu, &set);
     if (sched_setaffinity(0, sizeof set, &set) != 0)
-      fmt::print(stderr, "kinect-perception: CPU affinity {} refused: {}\n", o.cpu, std::strerror(errno));
+      spdlog::warn("CPU affinity {} refused: {}", o.cpu, std::strerror(errno));
   }
   if (o.mlock && mlockall(MCL_CURRENT | MCL_FUTURE) != 0)
-    fmt::print(stderr,
-               "kinect-perception: mlockall refused: {} (raise LimitMEMLOCK= or run with CAP_IPC_LOCK)\n",
-               std::strerror(errno));
+    spdlog::warn("mlockall refused: {} (raise LimitMEMLOCK= or run with CAP_IPC_LOCK)", std::strerror(errno));
   if (o.fifo_priority > 0) {
     sched_param p{};
     p.sched_priority = o.fifo_priority;
     if (sched_setscheduler(0, SCHED_FIFO, &p) != 0)
-      fmt::print(stderr,
-                 "kinect-perception: SCHED_FIFO priority {} refused: {} (needs CAP_SYS_NICE or "
-                 "CPUSchedulingPolicy=fifo in the unit; kernels with RT_GROUP_SCHED need a runtime budget)\n",
-                 o.fifo_priority, std::strerror(errno));
+      spdlog::warn(
+          "SCHED_FIFO priority {} refused: {} (needs CAP_SYS_NICE or "
+          "CPUSchedulingPolicy=fifo in the unit; kernels with RT_GROUP_SCHED need a runtime budget)",
+          o.fifo_priority, std::strerror(errno));
   }
 }
 
@@ -111,7 +110,7 @@ struct LiveOutputs {
     if (out) pub.add(json.emplace(out.get(), o.out));
     if (transport)
       pub.add(bus.emplace(tx.emplace(*transport, o.tx_burst), o.can.empty() ? o.can_log : o.can));
-    if (o.summary) pub.add(summary.emplace(stderr));
+    if (o.summary) pub.add(summary.emplace());
     return true;
   }
 };
@@ -250,10 +249,9 @@ void LiveLoop::finish() {
   source_.stop();
   const SourceStats ss = source_.stats();
   const CanTransportStats ts = outs_.transport ? outs_.transport->stats() : CanTransportStats{};
-  fmt::print(
-      stderr,
-      "kinect-perception: {}: {} frames processed, {} delivered, {} skipped, {} dropped, {} deadline misses; "
-      "CAN: {} sent, {} queue full, {} dropped, {} received, {} malformed, {} error frames, {} bus-off\n",
+  spdlog::info(
+      "{}: {} frames processed, {} delivered, {} skipped, {} dropped, {} deadline misses; "
+      "CAN: {} sent, {} queue full, {} dropped, {} received, {} malformed, {} error frames, {} bus-off",
       end ? "end of dump" : (g_stop ? "stopped" : "done"), processed_, ss.frames, ss.skipped, ss.dropped,
       misses_, ts.sent, ts.queue_full, ts.dropped, ts.received, can_in_.stats().malformed, ts.error_frames,
       ts.bus_off);
@@ -268,13 +266,14 @@ int run_live(const RunOptions& cli) {
   std::string err;
   if ((!cli.config.empty() && !load_config_file(cli.config, cfg, err)) ||
       !resolve_options(cli, cfg, o, pose, err)) {
-    fmt::print(stderr, "kinect-perception: {}\n", err);
+    spdlog::error("{}", err);
     return 2;
   }
+  set_log_level(cli.log_level.value_or(cfg.run.log_level));
   FramePublisher pub(cfg.can);
   LiveOutputs outs;
   if (!outs.open(o, pub, err)) {
-    fmt::print(stderr, "kinect-perception: {}\n", err);
+    spdlog::error("{}", err);
     return 2;
   }
   std::signal(SIGINT, on_signal);
@@ -283,6 +282,7 @@ int run_live(const RunOptions& cli) {
   apply_realtime(o);
   loop.run();
   loop.finish();
+  flush_logging();  // what the queue holds, and how many messages it dropped
   return 0;
 }
 

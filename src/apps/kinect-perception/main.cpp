@@ -1,5 +1,6 @@
 // kinect-perception, the robot's executable: run, replay, calibrate, config and can-dbc.
 #include <fmt/format.h>
+#include <spdlog/spdlog.h>
 
 #include <CLI/CLI.hpp>
 #include <cstdio>
@@ -8,6 +9,7 @@
 #include "kp/calibrate_dump.hpp"
 #include "kp/can_encoder.hpp"
 #include "kp/config.hpp"
+#include "kp/log.hpp"
 #include "kp/pose_log.hpp"
 #include "kp/run_loop.hpp"
 #include "kp/truth.hpp"
@@ -28,40 +30,37 @@ int run_calibrate(const CalibrateArgs& a) {
   kp::Config cfg;
   std::string err;
   if (!a.config.empty() && !kp::load_config_file(a.config, cfg, err)) {
-    fmt::print(stderr, "kinect-perception: {}\n", err);
+    spdlog::error("{}", err);
     return kExitArgs;
   }
   const std::string known = a.known.empty() ? a.dump_dir + "/truth.toml" : a.known;
   kp::Truth truth;
   if (!kp::read_truth(known, truth, err)) {
-    fmt::print(stderr, "kinect-perception: {}\n", err);
+    spdlog::error("{}", err);
     return kExitArgs;
   }
   kp::Pose2D pose = truth.reported_pose;
   if (!a.pose.empty() && !kp::parse_pose_arg(a.pose, pose, err)) {
-    fmt::print(stderr, "kinect-perception: {}\n", err);
+    spdlog::error("{}", err);
     return kExitArgs;
   }
   kp::DumpCalibration cal;
   if (!kp::calibrate_from_dump(a.dump_dir, truth.objects, pose, cfg, cal, err)) {
-    fmt::print(stderr, "kinect-perception: {}\n", err);
+    spdlog::error("{}", err);
     return kExitDump;
   }
-  fmt::print(
-      stderr,
-      "kinect-perception: calibrate: {} frames, {} detections matched to the {} known elements ahead\n",
-      cal.frames, cal.matched, cal.known);
+  spdlog::info("calibrate: {} frames, {} detections matched to the {} known elements ahead", cal.frames,
+               cal.matched, cal.known);
   if (!cal.fit.ok) {
-    fmt::print(stderr, "kinect-perception: calibration failed: {}\n", cal.fit.error);
+    spdlog::error("calibration failed: {}", cal.fit.error);
     return kExitDump;
   }
   const kp::DeviceConstants& d = cal.fit.device;
-  fmt::print(
-      stderr,
-      "kinect-perception: depth error (RMS) {:.1f} -> {:.1f} mm, across the line of sight {:.1f} -> {:.1f} "
+  spdlog::info(
+      "depth error (RMS) {:.1f} -> {:.1f} mm, across the line of sight {:.1f} -> {:.1f} "
       "mm; "
       "offset {:+.2f} raw, scale {:+.2f} %, focal {:+.2f} %, principal point column {:+.1f} px (robot placed "
-      "{:+.1f} mm sideways of the pose)\n",
+      "{:+.1f} mm sideways of the pose)",
       cal.fit.range_rms_before_mm, cal.fit.range_rms_after_mm, cal.fit.lateral_rms_before_mm,
       cal.fit.lateral_rms_after_mm, d.depth_offset_raw - cfg.device.depth_offset_raw,
       100.0 * (d.depth_scale_cm / cfg.device.depth_scale_cm - 1.0),
@@ -78,7 +77,7 @@ int run_calibrate(const CalibrateArgs& a) {
   std::FILE* f = std::fopen(a.out.c_str(), "w");
   const bool ok = f && std::fputs(text.c_str(), f) >= 0;
   if ((f && std::fclose(f) != 0) || !ok) {
-    fmt::print(stderr, "kinect-perception: cannot write {}\n", a.out);
+    spdlog::error("cannot write {}", a.out);
     return kExitArgs;
   }
   return kExitOk;
@@ -92,20 +91,15 @@ int run_config(const std::string& check) {
   kp::Config cfg;
   std::string err;
   if (!kp::load_config_file(check, cfg, err)) {
-    fmt::print(stderr, "kinect-perception: {}\n", err);
+    spdlog::error("{}", err);
     return kExitArgs;
   }
   fmt::print("{}: ok\n", check);
   return kExitOk;
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  CLI::App app{"kinect-perception: Kinect v1 perception firmware for Eurobot (paper: Greuter et al., 2011)"};
-  app.require_subcommand(1);
-
-  kp::ReplayArgs ra;
+// The subcommands' options; each returns its subcommand.
+CLI::App* add_replay(CLI::App& app, kp::ReplayArgs& ra) {
   CLI::App* replay =
       app.add_subcommand("replay", "Replay a fakenect dump and write detections as JSON Lines");
   replay->add_option("DUMP_DIR", ra.dump_dir, "fakenect dump directory (INDEX.txt)")->required();
@@ -125,8 +119,10 @@ int main(int argc, char** argv) {
   replay->add_flag("--summary", ra.summary, "print one line per frame with its detections on standard error");
   replay->add_flag("--debug", ra.debug,
                    "add every cluster of at least classify.min_pixels with why it was kept or dropped");
+  return replay;
+}
 
-  kp::RunOptions ro;
+CLI::App* add_run(CLI::App& app, kp::RunOptions& ro) {
   CLI::App* run =
       app.add_subcommand("run", "Run on the robot: libfreenect (or fakenect with FAKENECT_PATH), 30 Hz loop");
   run->add_option("--config", ro.config, "TOML configuration file");
@@ -148,8 +144,10 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0, 99));
   run->add_flag("--mlock", ro.mlock, "lock all memory (mlockall)");
   run->add_option("--cpu", ro.cpu, "pin the loop to this CPU")->check(CLI::Range(-1, 1023));
+  return run;
+}
 
-  CalibrateArgs ca;
+CLI::App* add_calibrate(CLI::App& app, CalibrateArgs& ca) {
   CLI::App* calibrate = app.add_subcommand(
       "calibrate", "Fit this Kinect's depth constants from a dump of pawns at known spots (prints [device])");
   calibrate->add_option("DUMP_DIR", ca.dump_dir, "fakenect dump of the calibration scene")->required();
@@ -159,25 +157,47 @@ int main(int argc, char** argv) {
   calibrate->add_option("--pose", ca.pose, "robot pose X_MM,Y_MM,HEADING_DEG (default: the file's)");
   calibrate->add_option("--config", ca.config, "TOML configuration file (mount, thresholds)");
   calibrate->add_option("--out", ca.out, "write the [device] section here (default: standard output)");
+  return calibrate;
+}
 
-  CLI::App* dbc =
-      app.add_subcommand("can-dbc", "Print the DBC description of the CAN protocol (default base id)");
-
-  std::string check;
+CLI::App* add_config(CLI::App& app, std::string& check) {
   CLI::App* config =
       app.add_subcommand("config", "Print the documented default configuration, or check a file");
   config->add_option("--check", check, "TOML file to validate");
+  return config;
+}
 
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"kinect-perception: Kinect v1 perception firmware for Eurobot (paper: Greuter et al., 2011)"};
+  app.require_subcommand(1);
+  app.fallthrough();
+  std::string level;
+  app.add_option("--log-level", level,
+                 "trace, debug, info, warn, error or off (default: run.log_level, info)")
+      ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}));
+  kp::ReplayArgs ra;
+  kp::RunOptions ro;
+  CalibrateArgs ca;
+  std::string check;
+  CLI::App* replay = add_replay(app, ra);
+  CLI::App* run = add_run(app, ro);
+  CLI::App* calibrate = add_calibrate(app, ca);
+  CLI::App* config = add_config(app, check);
+  CLI::App* dbc =
+      app.add_subcommand("can-dbc", "Print the DBC description of the CAN protocol (default base id)");
   try {
     app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::CallForAllHelp& e) {
-    return app.exit(e);
   } catch (const CLI::ParseError& e) {
-    app.exit(e);
-    return kExitArgs;
+    return app.exit(e) == 0 ? kExitOk : kExitArgs;
   }
+  // run logs through a queue (its loop never waits on a write); the others write as they go, without threads
+  ra.log_level = ro.log_level = kp::parse_log_level(level);
+  kp::LogOptions log;
+  log.level = ra.log_level.value_or(kp::LogLevel::kInfo);
+  log.mode = *run ? kp::LogMode::kAsync : kp::LogMode::kSync;
+  kp::init_logging(log);
   if (*replay) return kp::run_replay(ra);
   if (*run) return kp::run_live(ro);
   if (*calibrate) return run_calibrate(ca);

@@ -2,6 +2,7 @@
 #include "replay.hpp"
 
 #include <fmt/format.h>
+#include <spdlog/spdlog.h>
 
 #include <cmath>
 #include <cstdio>
@@ -101,7 +102,7 @@ struct ReplayOutputs {
     json.emplace(out ? out.get() : stdout, a.out.empty() ? "standard output" : a.out);
     pub.add(*json);
     if (can_file) pub.add(candump.emplace(can_file.get(), a.can_log));
-    if (a.summary) pub.add(summary.emplace(stderr));
+    if (a.summary) pub.add(summary.emplace());
     return true;
   }
 };
@@ -140,8 +141,7 @@ void note_fallback(const FrameResult& r, ReplayCounters& c) {
   if (!r.floor.fitted) {
     ++c.fallbacks;
     if (f != c.last_fallback)
-      fmt::print(stderr, "kinect-perception: frame {}: using the configured mount for the floor: {}\n",
-                 c.frames, fallback_text(f));
+      spdlog::warn("frame {}: using the configured mount for the floor: {}", c.frames, fallback_text(f));
   }
   c.last_fallback = f;
 }
@@ -153,18 +153,19 @@ int run_replay(const ReplayArgs& a) {
   std::string err;
   ReplayPoses poses;
   if ((!a.config.empty() && !load_config_file(a.config, cfg, err)) || !poses.load(a, cfg, err)) {
-    fmt::print(stderr, "kinect-perception: {}\n", err);
+    spdlog::error("{}", err);
     return kExitArgs;
   }
+  set_log_level(a.log_level.value_or(cfg.run.log_level));
   DumpReader dump;
   if (!dump.open(a.dump_dir, err)) {
-    fmt::print(stderr, "kinect-perception: {}\n", err);
+    spdlog::error("{}", err);
     return kExitDump;
   }
   FramePublisher pub(cfg.can);
   ReplayOutputs outputs;
   if (!outputs.open(a, pub, err)) {
-    fmt::print(stderr, "kinect-perception: {}\n", err);
+    spdlog::error("{}", err);
     return kExitArgs;
   }
   Pipeline pipeline(cfg);
@@ -176,7 +177,7 @@ int run_replay(const ReplayArgs& a) {
     const std::int64_t t = unwrap.unwrap(e.device_timestamp);
     bool ok = true;
     if (!DumpReader::read_depth(e, raw.data(), err)) {
-      fmt::print(stderr, "kinect-perception: {} (frame {} skipped)\n", err, c.frames);
+      spdlog::warn("{} (frame {} skipped)", err, c.frames);
       ok = pub.unreadable(e.device_timestamp, err);
       ++c.failed;
     } else {
@@ -188,16 +189,14 @@ int run_replay(const ReplayArgs& a) {
       ok = publish(pub, r, e, t, pose.has_value(), c, verdicts, cfg);
     }
     if (!ok) {
-      fmt::print(stderr, "kinect-perception: cannot write {}\n", pub.failed());
+      spdlog::error("cannot write {}", pub.failed());
       return kExitArgs;
     }
     ++c.frames;
   }
   std::fflush(outputs.out ? outputs.out.get() : stdout);
-  fmt::print(
-      stderr,
-      "kinect-perception: replayed {} depth frames from {} ({} unreadable, {} on the configured floor)\n",
-      c.frames, a.dump_dir, c.failed, c.fallbacks);
+  spdlog::info("replayed {} depth frames from {} ({} unreadable, {} on the configured floor)", c.frames,
+               a.dump_dir, c.failed, c.fallbacks);
   return c.failed ? kExitDump : kExitOk;
 }
 

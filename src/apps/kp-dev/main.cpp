@@ -1,5 +1,6 @@
 // kp-dev, the developer tool: simulate scene sets into fakenect dumps and bench the firmware on them.
 #include <fmt/format.h>
+#include <spdlog/spdlog.h>
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
@@ -12,6 +13,7 @@
 
 #include "kp/bench.hpp"
 #include "kp/dump_writer.hpp"
+#include "kp/log.hpp"
 #include "kp/scene_render.hpp"
 #include "kp/scene_sets.hpp"
 
@@ -36,7 +38,7 @@ bool write_constellation(const std::string& dir, kp::SimScene& sim, int max_fram
   std::string err;
   kp::DumpWriter w;
   if (!w.open(dir, err)) {
-    fmt::print(stderr, "kp-dev: {}\n", err);
+    spdlog::error("{}", err);
     return false;
   }
   const int frames =
@@ -61,7 +63,7 @@ bool write_constellation(const std::string& dir, kp::SimScene& sim, int max_fram
     acc.accel_z = static_cast<std::int16_t>(
         std::lround(819.0 * (1.0 + bounce_g) * std::sin(p) + sim.accel_noise_counts * accel_noise(rng)));
     if (!w.write_depth(raw.data(), host, ts, err) || !w.write_accel(acc, host + 0.001, ts, err)) {
-      fmt::print(stderr, "kp-dev: {}\n", err);
+      spdlog::error("{}", err);
       return false;
     }
   }
@@ -69,7 +71,7 @@ bool write_constellation(const std::string& dir, kp::SimScene& sim, int max_fram
   const std::string truth = kp::truth_toml(sim, set_name);
   const bool ok = w.close(err) && t && std::fputs(truth.c_str(), t) >= 0;
   if ((t && std::fclose(t) != 0) || !ok) {
-    fmt::print(stderr, "kp-dev: cannot write {}\n", dir);
+    spdlog::error("cannot write {}", dir);
     return false;
   }
   return true;
@@ -82,13 +84,13 @@ int simulate_set(const SimulateArgs& a) {
   kp::EffectLevels levels;
   std::string level_error;
   if (!a.effects.empty() && !kp::parse_effect_levels(a.effects, levels, level_error)) {
-    fmt::print(stderr, "kp-dev: --effects: {}\n", level_error);
+    spdlog::error("--effects: {}", level_error);
     return kExitArgs;
   }
   if (!kp::make_scene_set(a.scene_set, a.seed, a.constellations, scenes, levels)) {
     std::string names = "demo";
     for (const std::string& n : kp::scene_set_names()) names += ", " + n;
-    fmt::print(stderr, "kp-dev: unknown scene set '{}' (available: {})\n", a.scene_set, names);
+    spdlog::error("unknown scene set '{}' (available: {})", a.scene_set, names);
     return kExitArgs;
   }
   std::error_code ec;
@@ -106,8 +108,8 @@ int simulate_set(const SimulateArgs& a) {
                              raw))
       return kExitDump;
   }
-  fmt::print(stderr, "kp-dev: wrote {} constellations x {} frames of scene set '{}' (seed {}) to {}\n",
-             scenes.size(), a.frames, a.scene_set, a.seed, a.out);
+  spdlog::info("wrote {} constellations x {} frames of scene set '{}' (seed {}) to {}", scenes.size(),
+               a.frames, a.scene_set, a.seed, a.out);
   return kExitOk;
 }
 
@@ -116,7 +118,7 @@ int run_simulate(const SimulateArgs& a) {
   kp::DumpWriter w;
   std::string err;
   if (!w.open(a.out, err)) {
-    fmt::print(stderr, "kp-dev: {}\n", err);
+    spdlog::error("{}", err);
     return kExitArgs;
   }
   std::mt19937 rng(a.seed);
@@ -130,12 +132,12 @@ int run_simulate(const SimulateArgs& a) {
     acc.accel_y = static_cast<std::int16_t>(-819.0 * std::cos(scene.mount.pitch_deg * 3.14159265 / 180.0));
     acc.accel_z = static_cast<std::int16_t>(819.0 * std::sin(scene.mount.pitch_deg * 3.14159265 / 180.0));
     if (!w.write_depth(raw.data(), host, ts, err) || !w.write_accel(acc, host + 0.001, ts, err)) {
-      fmt::print(stderr, "kp-dev: {}\n", err);
+      spdlog::error("{}", err);
       return kExitDump;
     }
   }
   if (!w.close(err)) {
-    fmt::print(stderr, "kp-dev: {}\n", err);
+    spdlog::error("{}", err);
     return kExitDump;
   }
   std::string truth =
@@ -149,11 +151,10 @@ int run_simulate(const SimulateArgs& a) {
   truth += "]}\n";
   std::FILE* f = std::fopen((a.out + "/truth.json").c_str(), "w");
   if (!f || std::fputs(truth.c_str(), f) < 0 || std::fclose(f) != 0) {
-    fmt::print(stderr, "kp-dev: cannot write {}/truth.json\n", a.out);
+    spdlog::error("cannot write {}/truth.json", a.out);
     return kExitDump;
   }
-  fmt::print(stderr, "kp-dev: wrote {} frames of scene set '{}' (seed {}) to {}\n", a.frames, a.scene_set,
-             a.seed, a.out);
+  spdlog::info("wrote {} frames of scene set '{}' (seed {}) to {}", a.frames, a.scene_set, a.seed, a.out);
   return kExitOk;
 }
 
@@ -200,6 +201,9 @@ int main(int argc, char** argv) {
     app.exit(e);
     return kExitArgs;
   }
+  kp::LogOptions log;
+  log.program = "kp-dev";
+  kp::init_logging(log);
   if (*bench) return kp::run_bench(bo);
   if (*simulate) return run_simulate(sa);
   return kExitArgs;

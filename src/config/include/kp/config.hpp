@@ -1,10 +1,13 @@
 // The firmware configuration: defaults in code, overridden by one TOML file, every key validated.
 #pragma once
 
+#include <span>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "kp/can_config.hpp"
+#include "kp/log.hpp"
 #include "kp/pipeline.hpp"
 
 namespace kp {
@@ -18,6 +21,7 @@ struct RunConfig {
   int cpu = -1;                 ///< CPU to pin the loop to (-1 = any)
   int tx_burst = 8;             ///< CAN frames per 1 ms pacing tick
   double blind_fraction = 0.8;  ///< more pixels without depth than this: the "blind / too close" flag
+  LogLevel log_level = LogLevel::kInfo;  ///< messages below this level are not logged
 };
 
 /// Every parameter of the firmware: the stages' (PipelineConfig), the CAN output and the loop.
@@ -28,7 +32,7 @@ struct Config : PipelineConfig {
 
 /// One documented scalar parameter of the config file.
 struct ParamSpec {
-  enum class Kind { kDouble, kInt, kBool, kFitMethod, kString };
+  enum class Kind { kDouble, kInt, kBool, kChoice, kString };
   const char* key;  ///< "section.name"
   Kind kind;
   void* target;  ///< field in a Config
@@ -36,6 +40,7 @@ struct ParamSpec {
   double max;
   const char* unit;
   const char* doc;
+  std::span<const std::string_view> choices = {};  ///< kChoice: the names, in the order of the enum's values
 };
 
 /// The table of all scalar parameters, pointing into cfg.

@@ -24,11 +24,11 @@ namespace kp {
 
 /// One processed frame as the sinks get it.
 struct PublishedFrame {
-  std::uint32_t index = 0;                     ///< frames published so far
-  const FrameResult* result = nullptr;         ///< what the pipeline found
-  std::span<const kp_can_frame> can;           ///< ENEMY, FRAME, DET_* in sending order
-  double time_s = 0.0;                         ///< when the messages go out (s, the log's clock)
-  std::int64_t latency_us = 0;                 ///< capture -> messages composed (us)
+  std::uint32_t index = 0;                                  ///< frames published so far
+  const FrameResult* result = nullptr;                      ///< what the pipeline found
+  std::span<const kp_can_frame> can;                        ///< ENEMY, FRAME, DET_* in sending order
+  double time_s = 0.0;                                      ///< when the messages go out (s, the log's clock)
+  std::int64_t latency_us = 0;                              ///< capture -> messages composed (us)
   std::optional<std::span<const ClusterVerdict>> verdicts;  ///< every cluster's verdict (--debug)
 };
 
@@ -108,15 +108,13 @@ class CandumpSink : public FrameSink {
   std::string name_;
 };
 
-/// One human-readable line per frame on a stream: its detections and times.
+/// One human-readable line per frame through the logger (info): its detections and times.
 class SummarySink : public FrameSink {
  public:
-  explicit SummarySink(std::FILE* out) : out_(out) {}
   bool frame(const PublishedFrame& f) override;
-  std::string_view target() const override { return "the summary"; }
+  std::string_view target() const override { return "the log"; }
 
  private:
-  std::FILE* out_;
   fmt::memory_buffer line_;
 };
 

@@ -1,7 +1,10 @@
 // `kinect-perception run`: the fixed-rate loop on the robot (libfreenect source, pipeline, outputs, status).
 #pragma once
 
+#include <optional>
 #include <string>
+
+#include "kp/log.hpp"
 
 namespace kp {
 
@@ -20,6 +23,7 @@ struct RunOptions {
   int fifo_priority = -1;  ///< SCHED_FIFO priority (1-99, 0 = none; -1 = run.fifo_priority)
   bool mlock = false;      ///< lock all memory (or run.mlock)
   int cpu = -2;            ///< pin the loop to this CPU (-1 = any; -2 = run.cpu)
+  std::optional<LogLevel> log_level;  ///< --log-level (none: run.log_level)
 };
 
 /// Runs until SIGINT/SIGTERM, max_frames, or the end of a fakenect dump. Returns the exit status.
