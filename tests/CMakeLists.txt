@@ -17,7 +17,7 @@ add_executable(kp_e2e_tests
   test_e2e_cli.cpp
 )
 target_compile_options(kp_e2e_tests PRIVATE ${KP_WARNINGS})
-target_link_libraries(kp_e2e_tests PRIVATE kp_sim kp_eval kp_config GTest::gtest_main)
+target_link_libraries(kp_e2e_tests PRIVATE kp_sim kp_eval kp_config nlohmann_json::nlohmann_json GTest::gtest_main)
 list(JOIN CMAKE_CROSSCOMPILING_EMULATOR " " KP_EMULATOR)
 target_compile_definitions(kp_e2e_tests PRIVATE
   KP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

@@ -11,6 +11,8 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
+#include <random>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -283,6 +285,48 @@ TEST_F(Cli, UnreadableDumpExits1AndACorruptFrameLosesNothingElse) {
   EXPECT_EQ(count(r.output, "\"error\": \"dump: "), 1u);
   EXPECT_EQ(count(r.output, "\"class\": \"king\""), 3u);  // the other three frames are all there
   EXPECT_NE(r.output.find("above the 11-bit maximum 2047"), std::string::npos);
+}
+
+// Frames no Kinect gives: noise over the whole 11-bit range, values above it, all zero, all "no reading".
+// The replay goes on past the bad frame and every line it writes is JSON.
+void write_garbage_dump(const fs::path& dir) {
+  kp::DumpWriter w;
+  std::string err;
+  ASSERT_TRUE(w.open(dir.string(), err)) << err;
+  std::mt19937 rng(11);
+  std::vector<std::uint16_t> raw(kp::kPixels);
+  const std::uint16_t highest[] = {2047, 65535, 0, 2047};
+  for (int f = 0; f < 4; ++f) {
+    std::uniform_int_distribution<int> v(f == 3 ? 2047 : 0, highest[f]);
+    for (std::uint16_t& x : raw) x = static_cast<std::uint16_t>(v(rng));
+    ASSERT_TRUE(w.write_depth(raw.data(), 1700000000.0 + f / 30.0, 2000000u * (f + 1u), err)) << err;
+  }
+  ASSERT_TRUE(w.close(err)) << err;
+}
+
+// Every line of the replays of the seven real frames and of the garbage dump parses with nlohmann-json.
+TEST_F(Cli, EveryJsonLineOfTheRealAndGarbageReplaysParses) {
+  std::vector<fs::path> dumps;
+  for (const auto& e : fs::directory_iterator(KP_REAL_KINECT_DIR))
+    if (e.is_directory()) dumps.push_back(e.path());
+  ASSERT_EQ(dumps.size(), 7u);
+  write_garbage_dump(dir_ / "garbage");
+  dumps.push_back(dir_ / "garbage");
+  std::size_t lines = 0, errors = 0;
+  for (const fs::path& d : dumps) {
+    const fs::path out = dir_ / "out.jsonl";
+    const Result r = run("replay " + d.string() + " --debug --out " + out.string());
+    EXPECT_TRUE(r.status == 0 || r.status == 1) << r.output;
+    std::istringstream in(slurp(out));
+    for (std::string line; std::getline(in, line); ++lines) {
+      nlohmann::json j;
+      ASSERT_NO_THROW(j = nlohmann::json::parse(line)) << d << ": " << line.substr(0, 300);
+      ASSERT_TRUE(j.contains("frame") && j.contains("detections")) << line.substr(0, 300);
+      errors += j.contains("error") ? 1 : 0;
+    }
+  }
+  EXPECT_EQ(lines, 7u + 4u);
+  EXPECT_EQ(errors, 1u);  // the frame with values above 2047
 }
 
 // A set's calibration dump (the same simulated Kinect, off its nominal constants, on 12 pawns at known

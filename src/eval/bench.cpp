@@ -10,10 +10,10 @@
 #include <array>
 #include <chrono>
 #include <cmath>
-#include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <map>
-#include <memory>
+#include <nlohmann/json.hpp>
 
 #include "kp/calibrate_dump.hpp"
 #include "kp/can_encoder.hpp"
@@ -29,9 +29,12 @@ namespace kp {
 namespace {
 
 namespace fs = std::filesystem;
+using Json = nlohmann::ordered_json;
 constexpr int kClasses = 6;
 constexpr int kMissed = kClasses;  // confusion column for "not detected"
-const double kRangeEdges[] = {600.0, 1500.0, 2500.0, 3500.0};
+constexpr std::array<double, 4> kRangeEdges = {600.0, 1500.0, 2500.0, 3500.0};
+constexpr float kMatchMm = 80.0f;        // an element matches within this (robot frame)
+constexpr float kRobotMatchMm = 300.0f;  // a robot's centre is seen from one side: it matches within its size
 
 struct Constellation {
   std::string name;
@@ -43,14 +46,28 @@ struct Constellation {
 
 struct SetScore {
   std::vector<Constellation> constellations;
-  long truths[kClasses] = {}, found[kClasses] = {};
-  long confusion[kClasses][kClasses + 1] = {};
+  std::array<long, kClasses> truths{}, found{};
+  std::array<std::array<long, kClasses + 1>, kClasses> confusion{};
   long detections = 0, false_positives = 0, matched = 0, class_correct = 0;
   long hidden_missed = 0;  ///< mostly hidden elements not detected (allowed)
-  std::vector<float> errors[3];
+  std::array<std::vector<float>, 3> errors;
   std::vector<float> latency_us;              ///< raw frame in -> CAN frames built, per frame (us)
   int calibration_tried = 0, calibrated = 0;  ///< constellations (with --calibrate)
   std::vector<float> calibration_before_mm, calibration_after_mm;  ///< depth RMS of the calibration fits
+};
+
+// One frame's detections and truth, both in the robot frame of the true pose.
+struct FrameMatch {
+  std::vector<Detection> detections;
+  std::vector<TrueObject> truth;
+  FrameScore score;
+};
+
+// Where a printed miss or false detection happened.
+struct Place {
+  const std::string& dir;
+  std::size_t frame;
+  bool print;
 };
 
 float percentile(std::vector<float> v, double q) {
@@ -76,6 +93,262 @@ std::vector<fs::path> constellation_dirs(const std::vector<std::string>& args) {
   return out;
 }
 
+// The sensor as the team calibrated it (calibration/: pawns at known spots, same device), or nominal.
+Config constellation_config(const fs::path& dir, const Config& cfg, const BenchOptions& o, SetScore& score) {
+  Config con_cfg = cfg;
+  if (!o.calibrate) return con_cfg;
+  ++score.calibration_tried;
+  Truth ct;
+  DumpCalibration cal;
+  std::string err;
+  const fs::path cdir = dir / "calibration";
+  if (fs::exists(cdir / "truth.toml") && read_truth((cdir / "truth.toml").string(), ct, err) &&
+      calibrate_from_dump(cdir.string(), ct.objects, ct.reported_pose, cfg, cal, err) && cal.fit.ok) {
+    con_cfg.device = cal.fit.device;
+    ++score.calibrated;
+    score.calibration_before_mm.push_back(static_cast<float>(cal.fit.range_rms_before_mm));
+    score.calibration_after_mm.push_back(static_cast<float>(cal.fit.range_rms_after_mm));
+  } else if (o.misses) {
+    fmt::print("  {}: not calibrated: {}\n", dir.string(), cal.fit.error.empty() ? err : cal.fit.error);
+  }
+  return con_cfg;
+}
+
+// Matches a frame's detections to the truth in the robot frame of the true pose; robots within their size.
+FrameMatch match_frame(const FrameResult& r, const std::vector<TrueObject>& truth, const Pose2D& true_pose) {
+  FrameMatch m{{r.view().begin(), r.view().end()}, truth, {}};
+  const float c = std::cos(true_pose.heading_rad), sn = std::sin(true_pose.heading_rad);
+  for (TrueObject& t : m.truth) field_to_robot(true_pose, t.x_mm, t.y_mm, c, sn, t.x_mm, t.y_mm);
+  for (Detection& d : m.detections) {
+    d.has_field = true;  // match in the robot frame
+    d.field_x_mm = d.robot_x_mm;
+    d.field_y_mm = d.robot_y_mm;
+  }
+  FrameScore& f = m.score = score_frame(m.detections, m.truth, kMatchMm);
+  for (std::size_t i = 0; i < m.truth.size(); ++i) {
+    if (m.truth[i].cls != ElementClass::kRobot || f.match_of_truth[i] >= 0) continue;
+    for (std::size_t d = 0; d < m.detections.size(); ++d) {
+      const Detection& det = m.detections[d];
+      const bool used = std::find(f.match_of_truth.begin(), f.match_of_truth.end(), static_cast<int>(d)) !=
+                        f.match_of_truth.end();
+      if (det.cls != ElementClass::kRobot || used ||
+          std::hypot(det.robot_x_mm - m.truth[i].x_mm, det.robot_y_mm - m.truth[i].y_mm) >= kRobotMatchMm)
+        continue;
+      f.match_of_truth[i] = static_cast<int>(d);
+      ++f.matched;
+      ++f.class_correct;
+      --f.false_positives;
+      break;
+    }
+  }
+  return m;
+}
+
+// A matched element's position error, in its range bin.
+void add_error(SetScore& score, const TrueObject& t, const Detection& d) {
+  const double range = std::hypot(t.x_mm, t.y_mm);
+  for (std::size_t b = 0; b + 1 < kRangeEdges.size(); ++b)
+    if (range >= kRangeEdges[b] && range < kRangeEdges[b + 1])
+      score.errors[b].push_back(std::hypot(d.robot_x_mm - t.x_mm, d.robot_y_mm - t.y_mm));
+}
+
+// Counts one true object's outcome; returns 1 if it is an element detected with its class.
+int tally_truth(SetScore& score, const FrameMatch& m, std::size_t i, const Place& at) {
+  const TrueObject& t = m.truth[i];
+  const int tc = static_cast<int>(t.cls);
+  const int k = m.score.match_of_truth[i];
+  if (t.visible < 0.5f && k < 0) {  // mostly hidden: one detection of the right class or none
+    ++score.hidden_missed;
+    return 0;
+  }
+  ++score.truths[tc];
+  if (k < 0) {
+    ++score.confusion[tc][kMissed];
+    if (at.print)
+      fmt::print("  {} frame {}: missed {} at ({:.0f}, {:.0f}) mm, {:.0f} % visible\n", at.dir, at.frame,
+                 class_name(t.cls), t.x_mm, t.y_mm, 100.0f * t.visible);
+    return 0;
+  }
+  const Detection& d = m.detections[static_cast<std::size_t>(k)];
+  if (at.print && d.cls != t.cls)
+    fmt::print(
+        "  {} frame {}: {} at ({:.0f}, {:.0f}) mm ({:.0f} % visible) detected as {} at ({:.0f}, {:.0f})\n",
+        at.dir, at.frame, class_name(t.cls), t.x_mm, t.y_mm, 100.0f * t.visible, class_name(d.cls),
+        d.robot_x_mm, d.robot_y_mm);
+  ++score.confusion[tc][static_cast<int>(d.cls)];
+  ++score.matched;
+  const bool element = t.cls != ElementClass::kRobot;
+  if (element) add_error(score, t, d);
+  if (d.cls != t.cls) return 0;
+  ++score.found[tc];
+  ++score.class_correct;
+  return element ? 1 : 0;
+}
+
+// Counts a frame: every truth, the false detections (printed with --misses), the constellation's row.
+void tally_frame(SetScore& score, Constellation& con, const FrameMatch& m, const Place& at) {
+  int detected = 0;
+  for (std::size_t i = 0; i < m.truth.size(); ++i) detected += tally_truth(score, m, i, at);
+  for (std::size_t d = 0; at.print && d < m.detections.size(); ++d) {
+    const auto& mt = m.score.match_of_truth;
+    if (std::find(mt.begin(), mt.end(), static_cast<int>(d)) != mt.end()) continue;
+    fmt::print("  {} frame {}: false {} at ({:.0f}, {:.0f}) mm\n", at.dir, at.frame,
+               class_name(m.detections[d].cls), m.detections[d].robot_x_mm, m.detections[d].robot_y_mm);
+  }
+  score.detections += static_cast<long>(m.detections.size());
+  score.false_positives += m.score.false_positives;
+  con.min = std::min(con.min, detected);
+  con.max = std::max(con.max, detected);
+  con.sum += detected;
+  ++con.frames;
+}
+
+// Replays and scores one constellation's dump; false after a message if it cannot be read.
+bool bench_constellation(const fs::path& dir, const Config& cfg, const BenchOptions& o,
+                         std::map<std::string, SetScore>& sets) {
+  Truth tr;
+  DumpReader dump;
+  std::string err;
+  if (!read_truth((dir / "truth.toml").string(), tr, err) || !dump.open(dir.string(), err)) {
+    spdlog::error("{}", err);
+    return false;
+  }
+  SetScore& score = sets[tr.set];
+  Pipeline pipeline(constellation_config(dir, cfg, o, score));
+  const CanEncoder encoder(cfg.can);
+  std::array<kp_can_frame, kMaxCanFramesPerFrame> can_out{};
+  std::vector<std::uint16_t> raw(kPixels);
+  Constellation con;
+  con.name = dir.filename().string();
+  for (const TrueObject& t : tr.objects) con.elements += t.cls == ElementClass::kRobot ? 0 : 1;
+  std::size_t frame = 0;
+  for (const DumpEntry& e : dump.entries()) {
+    if (e.kind != DumpEntry::Kind::kDepth) continue;
+    if (!DumpReader::read_depth(e, raw.data(), err)) {
+      spdlog::error("{}", err);
+      return false;
+    }
+    // this frame's poses (a moving robot has one per frame)
+    const bool moving = frame < tr.frames.size();
+    const Pose2D reported = moving ? tr.frames[frame].reported_pose : tr.reported_pose;
+    const Pose2D true_pose = moving ? tr.frames[frame].true_pose : tr.true_pose;
+    const auto t0 = std::chrono::steady_clock::now();
+    const FrameResult& r = pipeline.process(raw.data(), e.device_timestamp, reported);
+    encoder.encode_frame(r, CanFrameInfo{}, can_out);
+    score.latency_us.push_back(
+        std::chrono::duration<float, std::micro>(std::chrono::steady_clock::now() - t0).count());
+    tally_frame(score, con, match_frame(r, tr.objects, true_pose), {dir.string(), frame, o.misses});
+    ++frame;
+  }
+  score.constellations.push_back(con);
+  return true;
+}
+
+// Recall, precision and class accuracy of a set (0..1).
+struct Rates {
+  double recall, precision, class_accuracy;
+};
+Rates rates(const SetScore& s) {
+  long truths = 0, found = 0;
+  for (int k = 0; k < kClasses; ++k) truths += s.truths[k], found += s.found[k];
+  return {truths ? static_cast<double>(found) / truths : 0.0,
+          s.detections ? static_cast<double>(s.detections - s.false_positives) / s.detections : 1.0,
+          s.matched ? static_cast<double>(s.class_correct) / s.matched : 1.0};
+}
+
+// The paper's table: detected elements per constellation.
+void print_constellations(const std::string& name, const SetScore& s) {
+  fmt::print("set {}: {} constellations\n  constellation   elements  min  max  average\n", name,
+             s.constellations.size());
+  double avg_sum = 0.0, min_sum = 0.0;
+  int elements = 0;
+  for (const Constellation& c : s.constellations) {
+    const double avg = c.frames ? c.sum / c.frames : 0.0;
+    fmt::print("  {:<15} {:>8} {:>4} {:>4} {:>8.2f}\n", c.name, c.elements, c.min, c.max, avg);
+    avg_sum += avg;
+    min_sum += c.min;
+    elements += c.elements;
+  }
+  const double n = static_cast<double>(s.constellations.size());
+  fmt::print("  average detected {:.2f} of {:.1f} ({:.1f} %), average minimum {:.2f}\n", avg_sum / n,
+             elements / n, elements ? 100.0 * avg_sum / elements : 0.0, min_sum / n);
+}
+
+// Recall per class and the confusion matrix.
+void print_classes(const SetScore& s) {
+  const Rates r = rates(s);
+  fmt::print("  recall {:.1f} %, precision {:.1f} % ({} false of {} detections), class accuracy {:.1f} %\n",
+             100 * r.recall, 100 * r.precision, s.false_positives, s.detections, 100 * r.class_accuracy);
+  for (int k = 0; k < kClasses; ++k)
+    if (s.truths[k])
+      fmt::print("  recall {:<18} {:5.1f} % ({} / {})\n", class_name(static_cast<ElementClass>(k)),
+                 100.0 * s.found[k] / s.truths[k], s.found[k], s.truths[k]);
+  fmt::print("  confusion (rows: truth; columns: pawn two king k+p k+2p robot missed)\n");
+  for (int k = 0; k < kClasses; ++k) {
+    if (!s.truths[k]) continue;
+    std::string row;
+    for (int j = 0; j <= kClasses; ++j) row += fmt::format(" {:>5}", s.confusion[k][j]);
+    fmt::print("  {:<18}{}\n", class_name(static_cast<ElementClass>(k)), row);
+  }
+}
+
+// Position error by range, calibration and latency.
+void print_errors(const SetScore& s) {
+  for (std::size_t b = 0; b < s.errors.size(); ++b)
+    fmt::print("  position error {:.1f}-{:.1f} m: median {:.1f} mm, p90 {:.1f} mm ({} matches)\n",
+               kRangeEdges[b] / 1000, kRangeEdges[b + 1] / 1000, percentile(s.errors[b], 0.5),
+               percentile(s.errors[b], 0.9), s.errors[b].size());
+  if (s.calibration_tried)
+    fmt::print(
+        "  calibrated {} of {} constellations from their calibration dumps (depth RMS on the known "
+        "pawns: median {:.1f} mm before, {:.1f} mm after)\n",
+        s.calibrated, s.calibration_tried, percentile(s.calibration_before_mm, 0.5),
+        percentile(s.calibration_after_mm, 0.5));
+  fmt::print("  latency (raw frame in to CAN frames built, this machine): median {:.0f} us, p99 {:.0f} us\n",
+             percentile(s.latency_us, 0.5), percentile(s.latency_us, 0.99));
+}
+
+// A set's results as JSON (the bench's --json file, read by the bench check and the sweep).
+Json set_json(const std::string& name, const SetScore& s) {
+  Json cons = Json::array();
+  for (const Constellation& c : s.constellations)
+    cons.push_back({{"name", c.name},
+                    {"elements", c.elements},
+                    {"min", c.min},
+                    {"max", c.max},
+                    {"average", c.frames ? c.sum / c.frames : 0.0}});
+  Json by_class = Json::object();
+  for (int k = 0; k < kClasses; ++k)
+    if (s.truths[k])
+      by_class[std::string(class_name(static_cast<ElementClass>(k)))] =
+          static_cast<double>(s.found[k]) / static_cast<double>(s.truths[k]);
+  Json by_range = Json::array();
+  std::vector<float> all;
+  for (std::size_t b = 0; b < s.errors.size(); ++b) {
+    by_range.push_back({{"from_mm", kRangeEdges[b]},
+                        {"to_mm", kRangeEdges[b + 1]},
+                        {"median_mm", percentile(s.errors[b], 0.5)},
+                        {"p90_mm", percentile(s.errors[b], 0.9)},
+                        {"n", s.errors[b].size()}});
+    all.insert(all.end(), s.errors[b].begin(), s.errors[b].end());
+  }
+  const Rates r = rates(s);
+  return {
+      {"set", name},
+      {"constellations", cons},
+      {"recall", r.recall},
+      {"precision", r.precision},
+      {"class_accuracy", r.class_accuracy},
+      {"calibrated", s.calibrated},
+      {"hidden_missed", s.hidden_missed},
+      {"false_positives", s.false_positives},
+      {"detections", s.detections},
+      {"recall_by_class", by_class},
+      {"position_error_by_range", by_range},
+      {"position_error", {{"median_mm", percentile(all, 0.5)}, {"p90_mm", percentile(all, 0.9)}}},
+      {"latency_us", {{"median", percentile(s.latency_us, 0.5)}, {"p99", percentile(s.latency_us, 0.99)}}}};
+}
+
 }  // namespace
 
 int run_bench(const BenchOptions& o) {
@@ -90,237 +363,22 @@ int run_bench(const BenchOptions& o) {
     spdlog::error("bench: no constellation (a directory with truth.toml) in the arguments");
     return 2;
   }
-  const CanEncoder encoder(cfg.can);
-  std::array<kp_can_frame, kMaxCanFramesPerFrame> can_out{};
-  std::vector<std::uint16_t> raw(kPixels);
   std::map<std::string, SetScore> sets;
-  for (const fs::path& dir : dirs) {
-    Truth tr;
-    if (!read_truth((dir / "truth.toml").string(), tr, err)) {
-      spdlog::error("{}", err);
-      return 1;
-    }
-    const std::string& set = tr.set;
-    const std::vector<TrueObject>& truth = tr.objects;
-    DumpReader dump;
-    if (!dump.open(dir.string(), err)) {
-      spdlog::error("{}", err);
-      return 1;
-    }
-    SetScore& score = sets[set];
-    // the sensor as the team calibrated it (calibration/: pawns at known spots, same device), or nominal
-    Config con_cfg = cfg;
-    if (o.calibrate) {
-      ++score.calibration_tried;
-      Truth ct;
-      DumpCalibration cal;
-      const fs::path cdir = dir / "calibration";
-      if (fs::exists(cdir / "truth.toml") && read_truth((cdir / "truth.toml").string(), ct, err) &&
-          calibrate_from_dump(cdir.string(), ct.objects, ct.reported_pose, cfg, cal, err) && cal.fit.ok) {
-        con_cfg.device = cal.fit.device;
-        ++score.calibrated;
-        score.calibration_before_mm.push_back(static_cast<float>(cal.fit.range_rms_before_mm));
-        score.calibration_after_mm.push_back(static_cast<float>(cal.fit.range_rms_after_mm));
-      } else if (o.misses) {
-        fmt::print("  {}: not calibrated: {}\n", dir.string(), cal.fit.error.empty() ? err : cal.fit.error);
-      }
-    }
-    Pipeline pipeline(con_cfg);
-    Constellation con;
-    con.name = dir.filename().string();
-    for (const TrueObject& t : truth) con.elements += t.cls == ElementClass::kRobot ? 0 : 1;
-    std::size_t frame_index = 0;
-    for (const DumpEntry& e : dump.entries()) {
-      if (e.kind != DumpEntry::Kind::kDepth) continue;
-      if (!DumpReader::read_depth(e, raw.data(), err)) {
-        spdlog::error("{}", err);
-        return 1;
-      }
-      // this frame's poses (a moving robot has one per frame), and the truth in its true robot frame
-      const bool moving = frame_index < tr.frames.size();
-      const Pose2D reported = moving ? tr.frames[frame_index].reported_pose : tr.reported_pose;
-      const Pose2D true_pose = moving ? tr.frames[frame_index].true_pose : tr.true_pose;
-      ++frame_index;
-      std::vector<TrueObject> robot_truth = truth;
-      const float c = std::cos(true_pose.heading_rad), sn = std::sin(true_pose.heading_rad);
-      for (TrueObject& t : robot_truth) field_to_robot(true_pose, t.x_mm, t.y_mm, c, sn, t.x_mm, t.y_mm);
-      const auto t0 = std::chrono::steady_clock::now();
-      const FrameResult& r = pipeline.process(raw.data(), e.device_timestamp, reported);
-      encoder.encode_frame(r, CanFrameInfo{}, can_out);
-      score.latency_us.push_back(
-          std::chrono::duration<float, std::micro>(std::chrono::steady_clock::now() - t0).count());
-      std::vector<Detection> in_robot(r.view().begin(), r.view().end());
-      for (Detection& d : in_robot) {
-        d.has_field = true;  // match in the robot frame
-        d.field_x_mm = d.robot_x_mm;
-        d.field_y_mm = d.robot_y_mm;
-      }
-      const float radius = 80.0f;
-      FrameScore f = score_frame(in_robot, robot_truth, radius);
-      // a robot's centre is seen from one side: it matches within its own size
-      for (std::size_t i = 0; i < robot_truth.size(); ++i) {
-        if (robot_truth[i].cls != ElementClass::kRobot || f.match_of_truth[i] >= 0) continue;
-        for (std::size_t d = 0; d < in_robot.size(); ++d) {
-          if (in_robot[d].cls != ElementClass::kRobot) continue;
-          if (std::hypot(in_robot[d].robot_x_mm - robot_truth[i].x_mm,
-                         in_robot[d].robot_y_mm - robot_truth[i].y_mm) < 300.0f) {
-            bool used = false;
-            for (int m : f.match_of_truth) used = used || m == static_cast<int>(d);
-            if (used) continue;
-            f.match_of_truth[i] = static_cast<int>(d);
-            ++f.matched;
-            ++f.class_correct;
-            --f.false_positives;
-            break;
-          }
-        }
-      }
-      int detected = 0;
-      for (std::size_t i = 0; i < robot_truth.size(); ++i) {
-        const int tc = static_cast<int>(robot_truth[i].cls);
-        const int m = f.match_of_truth[i];
-        // mostly hidden (under half of it in view): one detection of the right class or none
-        const bool required = robot_truth[i].visible >= 0.5f;
-        if (!required && m < 0) {
-          ++score.hidden_missed;
-          continue;
-        }
-        ++score.truths[tc];
-        if (m < 0) {
-          ++score.confusion[tc][kMissed];
-          if (o.misses)
-            fmt::print("  {} frame {}: missed {} at ({:.0f}, {:.0f}) mm, {:.0f} % visible\n", dir.string(),
-                       frame_index - 1, class_name(robot_truth[i].cls), robot_truth[i].x_mm,
-                       robot_truth[i].y_mm, 100.0f * robot_truth[i].visible);
-          continue;
-        }
-        const Detection& d = in_robot[static_cast<std::size_t>(m)];
-        if (o.misses && d.cls != robot_truth[i].cls)
-          fmt::print(
-              "  {} frame {}: {} at ({:.0f}, {:.0f}) mm ({:.0f} % visible) detected as {} at ({:.0f}, "
-              "{:.0f})\n",
-              dir.string(), frame_index - 1, class_name(robot_truth[i].cls), robot_truth[i].x_mm,
-              robot_truth[i].y_mm, 100.0f * robot_truth[i].visible, class_name(d.cls), d.robot_x_mm,
-              d.robot_y_mm);
-        ++score.confusion[tc][static_cast<int>(d.cls)];
-        ++score.matched;
-        if (static_cast<int>(d.cls) == tc) {
-          ++score.found[tc];
-          ++score.class_correct;
-          if (robot_truth[i].cls != ElementClass::kRobot) ++detected;
-        }
-        if (robot_truth[i].cls == ElementClass::kRobot) continue;
-        const double range = std::hypot(robot_truth[i].x_mm, robot_truth[i].y_mm);
-        for (int b = 0; b < 3; ++b)
-          if (range >= kRangeEdges[b] && range < kRangeEdges[b + 1])
-            score.errors[b].push_back(
-                std::hypot(d.robot_x_mm - robot_truth[i].x_mm, d.robot_y_mm - robot_truth[i].y_mm));
-      }
-      if (o.misses) {
-        for (std::size_t d = 0; d < in_robot.size(); ++d) {
-          if (std::find(f.match_of_truth.begin(), f.match_of_truth.end(), static_cast<int>(d)) !=
-              f.match_of_truth.end())
-            continue;
-          fmt::print("  {} frame {}: false {} at ({:.0f}, {:.0f}) mm\n", dir.string(), frame_index - 1,
-                     class_name(in_robot[d].cls), in_robot[d].robot_x_mm, in_robot[d].robot_y_mm);
-        }
-      }
-      score.detections += static_cast<long>(in_robot.size());
-      score.false_positives += f.false_positives;
-      con.min = std::min(con.min, detected);
-      con.max = std::max(con.max, detected);
-      con.sum += detected;
-      ++con.frames;
-    }
-    score.constellations.push_back(con);
-  }
-
-  std::string json = "{\"sets\": [";
-  bool first_set = true;
+  for (const fs::path& dir : dirs)
+    if (!bench_constellation(dir, cfg, o, sets)) return 1;
+  Json json = {{"sets", Json::array()}};
   for (const auto& [name, s] : sets) {
-    fmt::print("set {}: {} constellations\n  constellation   elements  min  max  average\n", name,
-               s.constellations.size());
-    double avg_sum = 0.0, min_sum = 0.0;
-    int elements = 0;
-    std::string cons_json;
-    for (const Constellation& c : s.constellations) {
-      const double avg = c.frames ? c.sum / c.frames : 0.0;
-      fmt::print("  {:<15} {:>8} {:>4} {:>4} {:>8.2f}\n", c.name, c.elements, c.min, c.max, avg);
-      avg_sum += avg;
-      min_sum += c.min;
-      elements += c.elements;
-      cons_json += fmt::format(
-          "{}{{\"name\": \"{}\", \"elements\": {}, \"min\": {}, \"max\": {}, \"average\": {:.3f}}}",
-          cons_json.empty() ? "" : ", ", c.name, c.elements, c.min, c.max, avg);
-    }
-    const double n = static_cast<double>(s.constellations.size());
-    long truths = 0, found = 0;
-    for (int k = 0; k < kClasses; ++k) truths += s.truths[k], found += s.found[k];
-    const double recall = truths ? 100.0 * found / truths : 0.0;
-    const double precision = s.detections ? 100.0 * (s.detections - s.false_positives) / s.detections : 100.0;
-    const double class_acc = s.matched ? 100.0 * s.class_correct / s.matched : 100.0;
-    fmt::print("  average detected {:.2f} of {:.1f} ({:.1f} %), average minimum {:.2f}\n", avg_sum / n,
-               elements / n, elements ? 100.0 * avg_sum / elements : 0.0, min_sum / n);
-    fmt::print("  recall {:.1f} %, precision {:.1f} % ({} false of {} detections), class accuracy {:.1f} %\n",
-               recall, precision, s.false_positives, s.detections, class_acc);
-    std::string per_class;
-    for (int k = 0; k < kClasses; ++k) {
-      if (!s.truths[k]) continue;
-      fmt::print("  recall {:<18} {:5.1f} % ({} / {})\n", class_name(static_cast<ElementClass>(k)),
-                 100.0 * s.found[k] / s.truths[k], s.found[k], s.truths[k]);
-      per_class += fmt::format("{}\"{}\": {:.4f}", per_class.empty() ? "" : ", ",
-                               class_name(static_cast<ElementClass>(k)),
-                               static_cast<double>(s.found[k]) / s.truths[k]);
-    }
-    fmt::print("  confusion (rows: truth; columns: pawn two king k+p k+2p robot missed)\n");
-    for (int k = 0; k < kClasses; ++k) {
-      if (!s.truths[k]) continue;
-      std::string row;
-      for (int j = 0; j <= kClasses; ++j) row += fmt::format(" {:>5}", s.confusion[k][j]);
-      fmt::print("  {:<18}{}\n", class_name(static_cast<ElementClass>(k)), row);
-    }
-    std::vector<float> all_errors;
-    for (const auto& e : s.errors) all_errors.insert(all_errors.end(), e.begin(), e.end());
-    std::string err_json;
-    for (int b = 0; b < 3; ++b) {
-      fmt::print("  position error {:.1f}-{:.1f} m: median {:.1f} mm, p90 {:.1f} mm ({} matches)\n",
-                 kRangeEdges[b] / 1000, kRangeEdges[b + 1] / 1000, percentile(s.errors[b], 0.5),
-                 percentile(s.errors[b], 0.9), s.errors[b].size());
-      err_json += fmt::format(
-          "{}{{\"from_mm\": {}, \"to_mm\": {}, \"median_mm\": {:.2f}, \"p90_mm\": {:.2f}, \"n\": {}}}",
-          b ? ", " : "", kRangeEdges[b], kRangeEdges[b + 1], percentile(s.errors[b], 0.5),
-          percentile(s.errors[b], 0.9), s.errors[b].size());
-    }
-    if (s.calibration_tried)
-      fmt::print(
-          "  calibrated {} of {} constellations from their calibration dumps (depth RMS on the known "
-          "pawns: median {:.1f} mm before, {:.1f} mm after)\n",
-          s.calibrated, s.calibration_tried, percentile(s.calibration_before_mm, 0.5),
-          percentile(s.calibration_after_mm, 0.5));
-    fmt::print(
-        "  latency (raw frame in to CAN frames built, this machine): median {:.0f} us, p99 {:.0f} us\n",
-        percentile(s.latency_us, 0.5), percentile(s.latency_us, 0.99));
-    json += fmt::format(
-        "{}{{\"set\": \"{}\", \"constellations\": [{}], \"recall\": {:.4f}, \"precision\": {:.4f}, "
-        "\"class_accuracy\": {:.4f}, \"calibrated\": {}, \"hidden_missed\": {}, \"false_positives\": {}, "
-        "\"detections\": {}, "
-        "\"recall_by_class\": "
-        "{{{}}}, "
-        "\"position_error_by_range\": [{}], \"position_error\": {{\"median_mm\": {:.2f}, \"p90_mm\": "
-        "{:.2f}}}, "
-        "\"latency_us\": {{\"median\": {:.1f}, \"p99\": {:.1f}}}}}",
-        first_set ? "" : ", ", name, cons_json, recall / 100, precision / 100, class_acc / 100, s.calibrated,
-        s.hidden_missed, s.false_positives, s.detections, per_class, err_json, percentile(all_errors, 0.5),
-        percentile(all_errors, 0.9), percentile(s.latency_us, 0.5), percentile(s.latency_us, 0.99));
-    first_set = false;
+    print_constellations(name, s);
+    print_classes(s);
+    print_errors(s);
+    json["sets"].push_back(set_json(name, s));
   }
-  json += "]}\n";
-  if (!o.json.empty()) {
-    std::unique_ptr<std::FILE, int (*)(std::FILE*)> f(std::fopen(o.json.c_str(), "w"), &std::fclose);
-    if (!f || std::fputs(json.c_str(), f.get()) < 0) {
-      spdlog::error("cannot write {}", o.json);
-      return 2;
-    }
+  if (o.json.empty()) return 0;
+  std::ofstream f(o.json);
+  f << json.dump() << '\n';
+  if (!f.flush()) {
+    spdlog::error("cannot write {}", o.json);
+    return 2;
   }
   return 0;
 }

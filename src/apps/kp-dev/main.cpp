@@ -7,6 +7,9 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <numbers>
 #include <random>
 #include <string>
 #include <vector>
@@ -140,17 +143,17 @@ int run_simulate(const SimulateArgs& a) {
     spdlog::error("{}", err);
     return kExitDump;
   }
-  std::string truth =
-      fmt::format("{{\"pose\": {{\"x_mm\": {}, \"y_mm\": {}, \"heading_deg\": {:.3f}}}, \"objects\": [",
-                  scene.pose.x_mm, scene.pose.y_mm, scene.pose.heading_rad * 180.0 / 3.14159265358979);
-  for (std::size_t i = 0; i < scene.truth.size(); ++i) {
-    const kp::TrueObject& o = scene.truth[i];
-    truth += fmt::format("{}{{\"class\": \"{}\", \"x_mm\": {}, \"y_mm\": {}, \"height_mm\": {}}}",
-                         i ? ", " : "", kp::class_name(o.cls), o.x_mm, o.y_mm, o.height_mm);
-  }
-  truth += "]}\n";
-  std::FILE* f = std::fopen((a.out + "/truth.json").c_str(), "w");
-  if (!f || std::fputs(truth.c_str(), f) < 0 || std::fclose(f) != 0) {
+  nlohmann::ordered_json truth = {{"pose",
+                                   {{"x_mm", scene.pose.x_mm},
+                                    {"y_mm", scene.pose.y_mm},
+                                    {"heading_deg", scene.pose.heading_rad * 180.0 / std::numbers::pi}}},
+                                  {"objects", nlohmann::ordered_json::array()}};
+  for (const kp::TrueObject& o : scene.truth)
+    truth["objects"].push_back(
+        {{"class", kp::class_name(o.cls)}, {"x_mm", o.x_mm}, {"y_mm", o.y_mm}, {"height_mm", o.height_mm}});
+  std::ofstream f(a.out + "/truth.json");
+  f << truth.dump() << '\n';
+  if (!f.flush()) {
     spdlog::error("cannot write {}/truth.json", a.out);
     return kExitDump;
   }

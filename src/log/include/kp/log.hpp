@@ -40,7 +40,7 @@ struct LogOptions {
   std::string_view program = "kinect-perception";
   LogLevel level = LogLevel::kInfo;
   LogMode mode = LogMode::kSync;
-  std::size_t queue = 1024;  ///< messages the asynchronous queue holds (kAsync)
+  std::size_t queue = 1024;       ///< messages the asynchronous queue holds (kAsync)
   std::optional<LogStyle> style;  ///< default: stderr_log_style()
 };
 
