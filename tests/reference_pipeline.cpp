@@ -56,11 +56,8 @@ ReferenceFrame reference_frame(const std::uint16_t* raw, const Config& cfg, cons
       if (d > 0.0f) all[static_cast<std::size_t>(i)] = g.vertex(u, v, d);
     }
   }
-  const float cos_h = pose ? std::cos(pose->heading_rad) : 1.0f;
-  const float sin_h = pose ? std::sin(pose->heading_rad) : 0.0f;
-  const auto to_field = [&](const Vertex& q, float& fx, float& fy) {
-    robot_to_field(*pose, q.x_mm, q.y_mm, cos_h, sin_h, fx, fy);
-  };
+  const PoseTransform tf(pose.value_or(Pose2D{}));
+  const auto to_field = [&](const Vertex& q, float& fx, float& fy) { tf.to_field(q.x_mm, q.y_mm, fx, fy); };
   const auto length = static_cast<float>(fc.field_length_mm), width = static_cast<float>(fc.field_width_mm);
   const auto inward = [&](float fx, float fy, int b) {
     return b == 0 ? fx : b == 1 ? length - fx : b == 2 ? fy : width - fy;

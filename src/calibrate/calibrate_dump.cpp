@@ -17,9 +17,9 @@ bool calibrate_from_dump(const std::string& dump_dir, const std::vector<TrueObje
   out = {};
   DumpReader dump;
   if (!dump.open(dump_dir, error)) return false;
-  const float c = std::cos(pose.heading_rad), s = std::sin(pose.heading_rad);
+  const PoseTransform tf(pose);
   std::vector<TrueObject> in_robot = known;
-  for (TrueObject& t : in_robot) field_to_robot(pose, t.x_mm, t.y_mm, c, s, t.x_mm, t.y_mm);
+  for (TrueObject& t : in_robot) tf.to_robot(t.x_mm, t.y_mm, t.x_mm, t.y_mm);
   for (const TrueObject& t : in_robot) out.known += t.x_mm > 0.0f ? 1 : 0;
   // Each pass replays with the constants of the one before: the floor fit, the slice heights and the circle
   // fits move with the constants, so a second and third pass take up what the straight lines leave.

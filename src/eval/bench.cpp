@@ -117,8 +117,8 @@ Config constellation_config(const fs::path& dir, const Config& cfg, const BenchO
 // Matches a frame's detections to the truth in the robot frame of the true pose; robots within their size.
 FrameMatch match_frame(const FrameResult& r, const std::vector<TrueObject>& truth, const Pose2D& true_pose) {
   FrameMatch m{{r.view().begin(), r.view().end()}, truth, {}};
-  const float c = std::cos(true_pose.heading_rad), sn = std::sin(true_pose.heading_rad);
-  for (TrueObject& t : m.truth) field_to_robot(true_pose, t.x_mm, t.y_mm, c, sn, t.x_mm, t.y_mm);
+  const PoseTransform tf(true_pose);
+  for (TrueObject& t : m.truth) tf.to_robot(t.x_mm, t.y_mm, t.x_mm, t.y_mm);
   for (Detection& d : m.detections) {
     d.has_field = true;  // match in the robot frame
     d.field_x_mm = d.robot_x_mm;

@@ -14,7 +14,7 @@ void centroid(std::span<const Point2f> pts, double& mx, double& my) {
   my = 0.0;
   if (pts.empty()) return;
   // four points at a time in double lanes (one at a time, the two serial sums cost ~3 cycles a point)
-  typedef double D4 __attribute__((vector_size(32)));
+  using simd::D4;
   D4 sx = {}, sy = {};
   const std::size_t n = pts.size();
   std::size_t i = 0;
@@ -38,7 +38,7 @@ double circle_rms(std::span<const Point2f> pts, double cx, double cy, double r) 
   if (pts.empty()) return 0.0;
   // four points at a time in double lanes (the square roots dominate; one at a time they and the serial sum
   // were half the known-radius fit's time), the rest one by one; the lanes are added at the end
-  typedef double D4 __attribute__((vector_size(32)));
+  using simd::D4;
   const D4 zero = {};
   const D4 vcx = zero + cx, vcy = zero + cy, vr = zero + r;
   D4 ss4 = zero;
@@ -145,8 +145,7 @@ KnownRadiusSums known_radius_sums(std::span<const Point2f> pts, double cx, doubl
       V8 a, b;
       std::memcpy(&a, pts.data() + i, sizeof a);
       std::memcpy(&b, pts.data() + i + 4, sizeof b);
-      px = __builtin_shufflevector(a, b, 0, 2, 4, 6, 8, 10, 12, 14);
-      py = __builtin_shufflevector(a, b, 1, 3, 5, 7, 9, 11, 13, 15);
+      simd::deinterleave(a, b, px, py);
     } else {
       valid = zero;
       for (std::size_t k = 0; i + k < n; ++k) {

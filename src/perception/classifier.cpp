@@ -34,8 +34,8 @@ const PackLanes kPackLanes;
 // The smallest and largest of float(-by x + bx y) over the points (lo and hi come in as the starting values):
 // four points at a time, each value computed as one by one (the same floats).
 void silhouette_extent(std::span<const Point2f> pts, double bx, double by, float& lo, float& hi) {
-  typedef double D4 __attribute__((vector_size(32)));
-  typedef float F4 __attribute__((vector_size(16)));
+  using simd::D4;
+  using simd::F4;
   const D4 zero = {};
   const D4 vbx = zero + bx, vnby = zero - by;
   F4 lo4 = F4{} + lo, hi4 = F4{} + hi;
@@ -43,9 +43,10 @@ void silhouette_extent(std::span<const Point2f> pts, double bx, double by, float
   for (; i + 4 <= pts.size(); i += 4) {
     simd::V8 v;  // x0 y0 x1 y1 x2 y2 x3 y3
     std::memcpy(&v, pts.data() + i, sizeof v);
-    const D4 x = __builtin_convertvector(__builtin_shufflevector(v, v, 0, 2, 4, 6), D4);
-    const D4 y = __builtin_convertvector(__builtin_shufflevector(v, v, 1, 3, 5, 7), D4);
-    const F4 l = __builtin_convertvector(vnby * x + vbx * y, F4);
+    D4 x, y;
+    simd::points_to_doubles(v, x, y);
+    F4 l;
+    simd::doubles_to_floats(vnby * x + vbx * y, l);
     lo4 = l < lo4 ? l : lo4;
     hi4 = l > hi4 ? l : hi4;
   }
@@ -151,9 +152,10 @@ std::size_t Classifier::classify(std::span<const Run> runs, std::span<const Clus
         std::memcpy(&x, px + u, sizeof x);
         std::memcpy(&y, py + u, sizeof y);
         const simd::I8& pick = kPackLanes.lanes[in];
-        const simd::V8 xs = __builtin_shuffle(x, pick), ys = __builtin_shuffle(y, pick);
-        const simd::V8 p0 = __builtin_shufflevector(xs, ys, 0, 8, 1, 9, 2, 10, 3, 11);
-        const simd::V8 p1 = __builtin_shufflevector(xs, ys, 4, 12, 5, 13, 6, 14, 7, 15);
+        simd::V8 xs, ys, p0, p1;
+        simd::permute(x, pick, xs);
+        simd::permute(y, pick, ys);
+        simd::interleave(xs, ys, p0, p1);
         std::memcpy(static_cast<void*>(sorted_.data() + ns), &p0, sizeof p0);
         std::memcpy(static_cast<void*>(sorted_.data() + ns + 4), &p1, sizeof p1);
         ns += static_cast<std::size_t>(std::popcount(in));
@@ -163,8 +165,7 @@ std::size_t Classifier::classify(std::span<const Run> runs, std::span<const Clus
   slice_begin_[nc] = static_cast<std::uint32_t>(ns);
   // now cluster c's slice points are sorted_[slice_begin_[c], slice_begin_[c + 1])
 
-  const float cos_h = pose ? std::cos(pose->heading_rad) : 1.0f;
-  const float sin_h = pose ? std::sin(pose->heading_rad) : 0.0f;
+  const PoseTransform tf(pose.value_or(Pose2D{}));
   std::size_t n = 0;
   for (std::size_t c = 0; c < nc; ++c) {
     const Cluster& cl = clusters[c];
@@ -282,7 +283,7 @@ std::size_t Classifier::classify(std::span<const Run> runs, std::span<const Clus
     d.width_mm = std::fabs(ext_x * std::sin(bearing)) + std::fabs(ext_y * std::cos(bearing));
     if (pose) {
       d.has_field = true;
-      robot_to_field(*pose, d.robot_x_mm, d.robot_y_mm, cos_h, sin_h, d.field_x_mm, d.field_y_mm);
+      tf.to_field(d.robot_x_mm, d.robot_y_mm, d.field_x_mm, d.field_y_mm);
     }
     if (n < out.size()) {
       out[n++] = d;

@@ -159,12 +159,12 @@ constexpr int kGroup = 8;  // pixels tested together: a group without a candidat
 // the field's size, for border_distances.
 struct FieldFrame8 {
   V8 px, py, c, s, len, wid;
-  FieldFrame8(const std::optional<Pose2D>& pose, float cos_h, float sin_h, float length, float width) {
+  FieldFrame8(const std::optional<Pose2D>& pose, float length, float width) {
     const V8 zero = {};
     px = zero + (pose ? pose->x_mm : 0.0f);
     py = zero + (pose ? pose->y_mm : 0.0f);
-    c = zero + cos_h;
-    s = zero + sin_h;
+    c = zero + (pose ? std::cos(pose->heading_rad) : 1.0f);
+    s = zero + (pose ? std::sin(pose->heading_rad) : 0.0f);
     len = zero + length;
     wid = zero + width;
   }
@@ -222,213 +222,300 @@ PixelGeometry::PixelGeometry(const DepthModel& model, const RobotRays& rays, con
   }
 }
 
-FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, const RobotRays& rays,
-                         const FloorPlane& floor, const FieldFilterConfig& cfg,
-                         const std::optional<Pose2D>& pose, std::uint8_t* mask, VertexImage& vertices,
-                         MaskRow* bits) {
+namespace {
+
+// The per-frame constants of the filter, derived once from the config, the pose and the floor.
+struct FilterSetup {
+  float h_lo, h_hi;                  // height band (mm)
+  float lim[kBorders];               // field margins as lower bounds of fx, -fx, fy, -fy (mm)
+  float range, half_w;               // the no-pose window (mm)
+  float inflate;                     // static-map growth (mm)
+  float w_lo, w_hi;                  // wall-top band (mm)
+  float search;                      // face search distance (mm)
+  bool walls, boxes, window_in_pass2;
+  FilterSetup(const FieldFilterConfig& cfg, const std::optional<Pose2D>& pose) {
+    h_lo = static_cast<float>(cfg.floor_margin_mm);
+    h_hi = static_cast<float>(cfg.max_height_mm);
+    const auto m = static_cast<float>(cfg.margin_mm);
+    const float fx_hi = static_cast<float>(cfg.field_length_mm) - m;
+    const float fy_hi = static_cast<float>(cfg.field_width_mm) - m;
+    lim[0] = m;
+    lim[1] = -fx_hi;
+    lim[2] = m;
+    lim[3] = -fy_hi;
+    range = static_cast<float>(cfg.no_pose_max_range_mm);
+    half_w = static_cast<float>(cfg.no_pose_half_width_mm);
+    inflate = static_cast<float>(cfg.static_map_inflate_mm);
+    w_lo = static_cast<float>(cfg.wall_height_mm) - 15.0f;
+    w_hi = static_cast<float>(cfg.wall_height_mm) + 10.0f;
+    search = static_cast<float>(cfg.wall_search_mm);
+    walls = pose && cfg.walls_enabled;
+    boxes = !cfg.static_map.empty() || !cfg.self_mask.empty();
+    window_in_pass2 = !pose && !boxes;
+  }
+};
+
+// The pixel counters of passes 2 and 3.
+struct FilterCounts {
+  std::uint32_t wall_masked = 0, kept = 0, in_height = 0;
+};
+
+// With a face found, points must stay clear of it (by mm or raw steps) and the face replaces the margin on
+// its side; otherwise the margin applies.
+struct BorderLimits {
+  float face[kBorders];
+  float lim_lo[kBorders];
+  bool any_wall = false;
+  float clear_mm, clear_per_mm2;
+  BorderLimits(const FilterSetup& s, const FilterStats& st, const FieldFilterConfig& cfg, const DepthModel& m) {
+    for (int b = 0; b < kBorders; ++b) {
+      face[b] = st.walls[b].found ? st.walls[b].offset_mm : -1e9f;
+      lim_lo[b] = st.walls[b].found ? -1e9f : s.lim[b];
+      any_wall = any_wall || st.walls[b].found;
+    }
+    clear_mm = static_cast<float>(cfg.wall_clearance_mm);
+    clear_per_mm2 = static_cast<float>(cfg.wall_clearance_raw / (10.0 * m.constants().depth_scale_cm));
+  }
+};
+
+// Pass 2's broadcast constants: the vertex geometry, the height band, the window and the face search.
+struct Pass2Constants {
+  V8 zero{}, ox, oy, h0, ax, ay, ah, lo, hi, doff, dscale, one, range, half, search, w_lo, w_hi;
+  Pass2Constants(const PixelGeometry& g, const DepthModel& model, const FilterSetup& s) {
+    ox = zero + g.ox, oy = zero + g.oy, h0 = zero + g.h0, ax = zero + g.ax, ay = zero + g.ay;
+    ah = zero + g.ah, lo = zero + s.h_lo, hi = zero + s.h_hi, doff = zero + model.depth_offset_f();
+    dscale = zero + model.depth_scale_f(), one = zero + 1.0f, range = zero + s.range;
+    half = zero + s.half_w, search = zero + s.search, w_lo = zero + s.w_lo, w_hi = zero + s.w_hi;
+  }
+};
+
+// Wall-top samples among eight vertices (lanes top, even columns only) within the search distance of a
+// border go to the face histograms: robot_to_field and border_distances eight at a time (the same floats).
+[[gnu::always_inline]] inline void add_wall_samples(const Pass2Constants& k, const FieldFrame8& field8,
+                                                    const I8& top, const V8& x, const V8& y,
+                                                    WallHistograms& hist) {
+  V8 fx, fy;
+  field8.to_field(x, y, fx, fy);
+  const V8 s1 = field8.len - fx, s3 = field8.wid - fy;
+  const V8 vs = k.search;
+  const I8 near = ((fx >= -vs) & (fx <= vs)) | ((s1 >= -vs) & (s1 <= vs)) | ((fy >= -vs) & (fy <= vs)) |
+                  ((s3 >= -vs) & (s3 <= vs));
+  for (std::uint32_t in = simd::bits_from_lanes(top & near) & 0x55u; in; in &= in - 1) {
+    const int j = std::countr_zero(in);
+    const float sd[kBorders] = {fx[j], s1[j], fy[j], s3[j]};
+    hist.add(sd);
+  }
+}
+
+// What pass 2 reads and writes for one frame.
+struct Pass2 {
+  const FilterSetup& s;
+  const PixelGeometry& g;
+  const Pass2Constants& k;
+  const FieldFrame8& field8;
+  const std::uint16_t* raw;
+  VertexImage& vertices;
+  WallHistograms& hist;
+  FilterCounts& n;
+};
+
+// Pass 2 for the candidates bits8 of one group of eight (row v, first column u0): the exact vertices, the
+// height test, wall-top samples on every 2nd row and column, and (kWindow) pass 3's no-pose window test.
+template <bool kWindow>
+[[gnu::always_inline]] inline std::uint32_t vertex_group(const Pass2& p, int v, int u0, std::uint32_t bits8) {
+  const Pass2Constants& k = p.k;
+  const auto r = static_cast<std::size_t>(v);
+  const int i = v * kWidth + u0;
+  V8 c, q;
+  I8 was;
+  std::memcpy(&c, p.g.xu + u0, sizeof c);
+  simd::floats_from_raw(p.raw + i, q);
+  simd::lanes_from_bits(bits8, was);
+  // DepthModel::depth_mm by division, eight at a time (the same floats); a candidate's raw value is valid
+  // (pass 1), the others get depth 0 as from the table
+  const V8 t = k.doff - q;
+  const V8 d = was ? k.dscale / (was ? t : k.one) : k.zero;
+  // PixelGeometry::vertex, eight at a time, in the same order of operations (the same floats)
+  const V8 x = k.ox + d * (c * k.ax + p.g.bx[r]), y = k.oy + d * (c * k.ay + p.g.by[r]),
+           h = k.h0 + d * (c * k.ah + p.g.bh[r]);
+  const I8 cand = was & (d > k.zero);
+  const I8 keep = cand & (h > k.lo) & (h <= k.hi);
+  // stored also for pixels off the mask (never read there)
+  std::memcpy(p.vertices.x_mm() + i, &x, sizeof x);
+  std::memcpy(p.vertices.y_mm() + i, &y, sizeof y);
+  std::memcpy(p.vertices.h_mm() + i, &h, sizeof h);
+  std::memcpy(p.vertices.depth_mm() + i, &d, sizeof d);
+  if (p.s.walls && (v & 1) == 0) {  // (lanes whose bit is 0x55: the even columns)
+    const I8 top = cand & (h >= k.w_lo) & (h <= k.w_hi);
+    if (simd::bits_from_lanes(top) & 0x55u) add_wall_samples(k, p.field8, top, x, y, p.hist);
+  }
+  if constexpr (kWindow) {  // pass 3's window test (below), the same floats
+    const std::uint32_t in_window =
+        simd::bits_from_lanes(keep & (x > k.zero) & (x <= k.range) & (y <= k.half) & (y >= -k.half));
+    p.n.in_height += static_cast<std::uint32_t>(std::popcount(simd::bits_from_lanes(keep)));
+    p.n.kept += static_cast<std::uint32_t>(std::popcount(in_window));
+    return in_window;
+  }
+  return simd::bits_from_lanes(keep);
+}
+
+// Passes 1 and 2, row by row: the candidates from raw values alone (the wall-top band is included when faces
+// are searched), and right away (while the row is in the cache) the exact vertices of the candidates and
+// the height test (paper: y > 0 and y <= 35 cm). Returns the pixels with a valid raw value.
+template <bool kWindow>
+std::uint32_t vertex_pass(const Pass2& p, const CandidateTest& cand_test, MaskRow* bits) {
+  simd::S16 valid = {};
+  for (int v = 0; v < kHeight; ++v) {
+    MaskRow& row_bits = bits[static_cast<std::size_t>(v)];
+    cand_test.row(p.raw + v * kWidth, p.g.xu, p.g.bh[static_cast<std::size_t>(v)], row_bits, valid);
+    simd::rewrite_busy_groups_in_bits(
+        row_bits, [&](int gi, std::uint32_t bits8) { return vertex_group<kWindow>(p, v, gi * kGroup, bits8); });
+  }
+  std::uint32_t n = 0;
+  for (int k = 0; k < 16; ++k) n += static_cast<std::uint32_t>(valid[k]);
+  return n;
+}
+
+// Pass 3 with a pose and no boxes, eight pixels at a time: inside the field, clear of the walls (the same
+// tests as field_test below, in the same order of operations).
+void field_pass(const BorderLimits& b, const FieldFrame8& field8, const VertexImage& vertices, MaskRow* bits,
+                FilterCounts& n) {
+  const V8 zero = {};
+  const V8 vclear = zero + b.clear_mm, vcpm = zero + b.clear_per_mm2;
+  const I8 any = zero < (b.any_wall ? zero + 1.0f : zero);
+  rewrite_busy_groups(bits, [&](int, int i, std::uint32_t bits8) {
+    V8 x, y, d;
+    I8 cand;
+    simd::lanes_from_bits(bits8, cand);
+    std::memcpy(&x, vertices.x_mm() + i, sizeof x);
+    std::memcpy(&y, vertices.y_mm() + i, sizeof y);
+    std::memcpy(&d, vertices.depth_mm() + i, sizeof d);
+    V8 fx, fy;
+    field8.to_field(x, y, fx, fy);
+    const V8 t = d * d * vcpm;
+    const V8 clear = vclear < t ? t : vclear;  // std::max(clear_mm, t)
+    I8 wall = (fx < (zero + b.face[0]) + clear) | ((field8.len - fx) < (zero + b.face[1]) + clear) |
+              (fy < (zero + b.face[2]) + clear) | ((field8.wid - fy) < (zero + b.face[3]) + clear);
+    const I8 outside = (fx < zero + b.lim_lo[0]) | (-fx < zero + b.lim_lo[1]) | (fy < zero + b.lim_lo[2]) |
+                       (-fy < zero + b.lim_lo[3]);
+    wall = wall & any & cand;
+    const I8 keep = cand & ~wall & ~outside;
+    n.in_height += static_cast<std::uint32_t>(std::popcount(bits8));
+    n.wall_masked += static_cast<std::uint32_t>(std::popcount(simd::bits_from_lanes(wall)));
+    const std::uint32_t kept_bits = simd::bits_from_lanes(keep);
+    n.kept += static_cast<std::uint32_t>(std::popcount(kept_bits));
+    return kept_bits;
+  });
+}
+
+// One pixel's field test at field point (fx, fy): inside the field and clear of the walls (sets wall when a
+// face drops it).
+bool field_test(const BorderLimits& b, const FieldFilterConfig& cfg, float fx, float fy, const Vertex& q,
+                bool& wall) {
+  float sb[kBorders];
+  border_distances(fx, fy, static_cast<float>(cfg.field_length_mm), static_cast<float>(cfg.field_width_mm), sb);
+  const float clear = std::max(b.clear_mm, q.depth_mm * q.depth_mm * b.clear_per_mm2);
+  // a border whose face was found replaces the margin on that side (lim_lo is then -inf)
+  const float signed_f[kBorders] = {fx, -fx, fy, -fy};
+  bool outside = false;
+  for (int k = 0; k < kBorders; ++k) {
+    wall |= sb[k] < b.face[k] + clear;
+    outside |= signed_f[k] < b.lim_lo[k];
+  }
+  wall &= b.any_wall;
+  return !wall && !outside;
+}
+
+// Whether a field point at height h lies in a static-map box (grown by inflate in x and y).
+bool in_static_map(const FieldFilterConfig& cfg, float inflate, float fx, float fy, float h) {
+  for (const Box3& bx : cfg.static_map)
+    if (fx >= bx.x_min - inflate && fx <= bx.x_max + inflate && fy >= bx.y_min - inflate &&
+        fy <= bx.y_max + inflate && h >= bx.z_min && h <= bx.z_max)
+      return true;
+  return false;
+}
+
+// What pass 3 with boxes reads for one frame.
+struct BoxPass {
+  const FilterSetup& s;
+  const BorderLimits& b;
+  const FieldFilterConfig& cfg;
+  const std::optional<PoseTransform>& pose;
+  const VertexImage& vertices;
+};
+
+// Pass 3 with boxes, pixel by pixel: the field test (or the no-pose window), then the static map and the
+// self-mask.
+bool box_test(const BoxPass& p, const Vertex& q, bool& wall, FilterStats& st) {
+  if (!p.pose) return (q.x_mm > 0.0f) & (q.x_mm <= p.s.range) & (std::fabs(q.y_mm) <= p.s.half_w);
+  float fx, fy;
+  p.pose->to_field(q.x_mm, q.y_mm, fx, fy);
+  if (!field_test(p.b, p.cfg, fx, fy, q, wall)) return false;
+  if (in_static_map(p.cfg, p.s.inflate, fx, fy, q.h_mm)) {
+    ++st.static_masked;
+    return false;
+  }
+  return true;
+}
+
+void box_pass(const BoxPass& p, MaskRow* bits, FilterCounts& n, FilterStats& st) {
+  rewrite_busy_groups(bits, [&](int, int i0, std::uint32_t bits8) {
+    std::uint32_t kept_bits = 0;
+    for (int i = i0; i < i0 + kGroup; ++i) {
+      if (!((bits8 >> (i - i0)) & 1u)) continue;
+      const Vertex q = p.vertices.at(i);
+      bool wall = false;
+      bool keep = box_test(p, q, wall, st);
+      if (keep && std::any_of(p.cfg.self_mask.begin(), p.cfg.self_mask.end(),
+                              [&](const Box3& bx) { return bx.contains(q.x_mm, q.y_mm, q.h_mm); })) {
+        ++st.self_masked;
+        keep = false;
+      }
+      ++n.in_height;
+      n.wall_masked += wall;
+      n.kept += keep;
+      kept_bits |= std::uint32_t{keep} << (i - i0);
+    }
+    return kept_bits;
+  });
+}
+
+}  // namespace
+
+FilterStats filter_field(const FilterInput& in, const FieldFilterConfig& cfg, const FilterOutput& out) {
   static_assert(kPixels % 8 == 0);
   FilterStats st;
-  const float h_lo = static_cast<float>(cfg.floor_margin_mm);
-  const float h_hi = static_cast<float>(cfg.max_height_mm);
-  const float m = static_cast<float>(cfg.margin_mm);
-  const float fx_lo = m, fx_hi = static_cast<float>(cfg.field_length_mm) - m;
-  const float fy_lo = m, fy_hi = static_cast<float>(cfg.field_width_mm) - m;
-  const float range = static_cast<float>(cfg.no_pose_max_range_mm);
-  const float half_w = static_cast<float>(cfg.no_pose_half_width_mm);
-  const float inflate = static_cast<float>(cfg.static_map_inflate_mm);
-  const float cos_h = pose ? std::cos(pose->heading_rad) : 1.0f;
-  const float sin_h = pose ? std::sin(pose->heading_rad) : 0.0f;
-  const float length = static_cast<float>(cfg.field_length_mm),
-              width = static_cast<float>(cfg.field_width_mm);
-  const bool walls = pose && cfg.walls_enabled;
-  const float w_lo = static_cast<float>(cfg.wall_height_mm) - 15.0f;
-  const float w_hi = static_cast<float>(cfg.wall_height_mm) + 10.0f;
-
-  // 1. Candidates from raw values alone (the wall-top band is included when faces are searched), row by row,
-  // and right away (while the row is in the cache) 2. the exact vertices of the candidates and the height
-  // test (paper: y > 0 and y <= 35 cm); wall-top samples on every 2nd row and column go to the face
-  // histograms. The row bitsets then hold what pass 2 kept: pass 3 visits only their groups. Without a pose
-  // and boxes, pass 2 also applies pass 3's window test while the vertices are in registers (a pass 3 that
+  const FilterSetup s(cfg, in.pose);
+  const PixelGeometry g(in.model, in.rays, in.floor);
+  const CandidateTest cand_test(in.model, g, s.walls ? std::min(s.h_lo, s.w_lo) : s.h_lo,
+                                s.walls ? std::max(s.h_hi, s.w_hi) : s.h_hi);
+  WallHistograms hist{s.search, std::min(kMaxWallBins, static_cast<int>(2.0f * s.search / kWallBin) + 1)};
+  const FieldFrame8 field8(in.pose, static_cast<float>(cfg.field_length_mm),
+                           static_cast<float>(cfg.field_width_mm));
+  FilterCounts n;
+  // 1-2. The row bitsets then hold what pass 2 kept: pass 3 visits only their groups. Without a pose and
+  // boxes, pass 2 also applies pass 3's window test while the vertices are in registers (a pass 3 that
   // re-reads them costs more than the test) and there is no pass 3.
-  const bool boxes = !cfg.static_map.empty() || !cfg.self_mask.empty();
-  const bool window_in_pass2 = !pose && !boxes;
-  std::uint32_t wall_masked = 0, kept = 0, in_height = 0;
-  const PixelGeometry g(model, rays, floor);
-  const CandidateTest cand_test(model, g, walls ? std::min(h_lo, w_lo) : h_lo,
-                                walls ? std::max(h_hi, w_hi) : h_hi);
-  const float search = static_cast<float>(cfg.wall_search_mm);
-  WallHistograms hist{search, std::min(kMaxWallBins, static_cast<int>(2.0f * search / kWallBin) + 1)};
-  const FieldFrame8 field8(pose, cos_h, sin_h, length, width);
-  {
-    const V8 zero = {};
-    const V8 vox = zero + g.ox, voy = zero + g.oy, vh0 = zero + g.h0, vax = zero + g.ax, vay = zero + g.ay,
-             vah = zero + g.ah, vlo = zero + h_lo, vhi = zero + h_hi, vdoff = zero + model.depth_offset_f(),
-             vdscale = zero + model.depth_scale_f(), vone = zero + 1.0f, vrange = zero + range,
-             vhalf = zero + half_w, vsearch = zero + search;
-    simd::S16 valid = {};
-    // (compiled twice: with and without the window test, so the usual frame's loop carries none of it)
-    const auto pass2 = [&](auto window_tag) {
-      for (int v = 0; v < kHeight; ++v) {
-        const auto r = static_cast<std::size_t>(v);
-        MaskRow& row_bits = bits[r];
-        cand_test.row(raw + v * kWidth, g.xu, g.bh[r], row_bits, valid);
-        simd::rewrite_busy_groups_in_bits(row_bits, [&](int gi, std::uint32_t bits8) {
-          const int u0 = gi * kGroup, i = v * kWidth + u0;
-          V8 c, q;
-          I8 was;
-          std::memcpy(&c, g.xu + u0, sizeof c);
-          simd::floats_from_raw(raw + i, q);
-          simd::lanes_from_bits(bits8, was);
-          // DepthModel::depth_mm by division, eight at a time (the same floats); a candidate's raw value is
-          // valid (pass 1), the others get depth 0 as from the table
-          const V8 t = vdoff - q;
-          const V8 d = was ? vdscale / (was ? t : vone) : zero;
-          // PixelGeometry::vertex, eight at a time, in the same order of operations (the same floats)
-          const V8 x = vox + d * (c * vax + g.bx[r]), y = voy + d * (c * vay + g.by[r]),
-                   h = vh0 + d * (c * vah + g.bh[r]);
-          const I8 cand = was & (d > zero);
-          const I8 keep = cand & (h > vlo) & (h <= vhi);
-          // stored also for pixels off the mask (never read there)
-          std::memcpy(vertices.x_mm() + i, &x, sizeof x);
-          std::memcpy(vertices.y_mm() + i, &y, sizeof y);
-          std::memcpy(vertices.h_mm() + i, &h, sizeof h);
-          std::memcpy(vertices.depth_mm() + i, &d, sizeof d);
-          if (walls && (v & 1) == 0) {  // wall-top samples on every 2nd row and column go to the histograms
-            // (lanes whose bit is 0x55: the even columns)
-            const I8 top = cand & (h >= zero + w_lo) & (h <= zero + w_hi);
-            if (simd::bits_from_lanes(top) & 0x55u) {
-              // robot_to_field and border_distances eight at a time (the same floats); only the samples
-              // within the search distance of a border can land in a histogram
-              V8 fx, fy;
-              field8.to_field(x, y, fx, fy);
-              const V8 s1 = field8.len - fx, s3 = field8.wid - fy;
-              const I8 near = ((fx >= -vsearch) & (fx <= vsearch)) | ((s1 >= -vsearch) & (s1 <= vsearch)) |
-                              ((fy >= -vsearch) & (fy <= vsearch)) | ((s3 >= -vsearch) & (s3 <= vsearch));
-              for (std::uint32_t in = simd::bits_from_lanes(top & near) & 0x55u; in; in &= in - 1) {
-                const int k = std::countr_zero(in);
-                const float sd[kBorders] = {fx[k], s1[k], fy[k], s3[k]};
-                hist.add(sd);
-              }
-            }
-          }
-          if constexpr (decltype(window_tag)::value) {  // pass 3's window test (below), the same floats
-            const std::uint32_t in_window =
-                simd::bits_from_lanes(keep & (x > zero) & (x <= vrange) & (y <= vhalf) & (y >= -vhalf));
-            in_height += static_cast<std::uint32_t>(std::popcount(simd::bits_from_lanes(keep)));
-            kept += static_cast<std::uint32_t>(std::popcount(in_window));
-            return in_window;
-          }
-          return simd::bits_from_lanes(keep);
-        });
-      }
-    };
-    if (window_in_pass2) {
-      pass2(std::true_type{});
-    } else {
-      pass2(std::false_type{});
-    }
-    for (int k = 0; k < 16; ++k) st.valid_depth += static_cast<std::uint32_t>(valid[k]);
-  }
-  if (walls) hist.estimate(cfg.wall_min_points, st.walls);
-
-  // with a face found, points must stay clear of it (by mm or raw steps); otherwise the margin applies
-  float face[kBorders];
-  bool any_wall = false;
-  for (int b = 0; b < kBorders; ++b) {
-    face[b] = st.walls[b].found ? st.walls[b].offset_mm : -1e9f;
-    any_wall = any_wall || st.walls[b].found;
-  }
-  const float clear_mm = static_cast<float>(cfg.wall_clearance_mm);
-  const float clear_per_mm2 =
-      static_cast<float>(cfg.wall_clearance_raw / (10.0 * model.constants().depth_scale_cm));
+  const Pass2Constants k(g, in.model, s);
+  const Pass2 p2{s, g, k, field8, in.raw, out.vertices, hist, n};
+  st.valid_depth = s.window_in_pass2 ? vertex_pass<true>(p2, cand_test, out.bits)
+                                     : vertex_pass<false>(p2, cand_test, out.bits);
+  if (s.walls) hist.estimate(cfg.wall_min_points, st.walls);
 
   // 3. Inside the field (or the no-pose window), clear of the walls, outside the static map and self-mask.
   // Branch-free where it can be: which side of a border a pixel falls is data, not a pattern.
-  const float lim_lo[kBorders] = {st.walls[0].found ? -1e9f : fx_lo, st.walls[1].found ? -1e9f : -fx_hi,
-                                  st.walls[2].found ? -1e9f : fy_lo, st.walls[3].found ? -1e9f : -fy_hi};
-  // (without a pose and boxes, pass 2 did it)
-  if (pose && !boxes) {  // eight pixels at a time, the same tests as below in the same order of operations
-    const V8 zero = {};
-    const V8 vclear = zero + clear_mm, vcpm = zero + clear_per_mm2;
-    const I8 any = zero < (any_wall ? zero + 1.0f : zero);
-    rewrite_busy_groups(bits, [&](int, int i, std::uint32_t bits8) {
-      V8 x, y, d;
-      I8 cand;
-      simd::lanes_from_bits(bits8, cand);
-      std::memcpy(&x, vertices.x_mm() + i, sizeof x);
-      std::memcpy(&y, vertices.y_mm() + i, sizeof y);
-      std::memcpy(&d, vertices.depth_mm() + i, sizeof d);
-      V8 fx, fy;
-      field8.to_field(x, y, fx, fy);
-      const V8 t = d * d * vcpm;
-      const V8 clear = vclear < t ? t : vclear;  // std::max(clear_mm, t)
-      I8 wall = (fx < (zero + face[0]) + clear) | ((field8.len - fx) < (zero + face[1]) + clear) |
-                (fy < (zero + face[2]) + clear) | ((field8.wid - fy) < (zero + face[3]) + clear);
-      const I8 outside = (fx < zero + lim_lo[0]) | (-fx < zero + lim_lo[1]) | (fy < zero + lim_lo[2]) |
-                         (-fy < zero + lim_lo[3]);
-      wall = wall & any & cand;
-      const I8 keep = cand & ~wall & ~outside;
-      in_height += static_cast<std::uint32_t>(std::popcount(bits8));
-      wall_masked += static_cast<std::uint32_t>(std::popcount(simd::bits_from_lanes(wall)));
-      const std::uint32_t kept_bits = simd::bits_from_lanes(keep);
-      kept += static_cast<std::uint32_t>(std::popcount(kept_bits));
-      return kept_bits;
-    });
-  } else if (boxes) {
-    rewrite_busy_groups(bits, [&](int, int i0, std::uint32_t bits8) {
-      std::uint32_t kept_bits = 0;
-      for (int i = i0; i < i0 + kGroup; ++i) {
-        const bool cand = (bits8 >> (i - i0)) & 1u;
-        const Vertex q = vertices.at(i);
-        bool keep = cand, wall = false;
-        if (pose) {
-          float fx, fy, sb[kBorders];
-          robot_to_field(*pose, q.x_mm, q.y_mm, cos_h, sin_h, fx, fy);
-          border_distances(fx, fy, length, width, sb);
-          const float clear = std::max(clear_mm, q.depth_mm * q.depth_mm * clear_per_mm2);
-          // a border whose face was found replaces the margin on that side (lim_lo is then -inf)
-          const float signed_f[kBorders] = {fx, -fx, fy, -fy};
-          bool outside = false;
-          for (int k = 0; k < kBorders; ++k) {
-            wall |= sb[k] < face[k] + clear;
-            outside |= signed_f[k] < lim_lo[k];
-          }
-          wall &= any_wall & cand;
-          keep = cand & !wall & !outside;
-          if (keep && boxes) {
-            for (const Box3& bx : cfg.static_map) {
-              if (fx >= bx.x_min - inflate && fx <= bx.x_max + inflate && fy >= bx.y_min - inflate &&
-                  fy <= bx.y_max + inflate && q.h_mm >= bx.z_min && q.h_mm <= bx.z_max) {
-                ++st.static_masked;
-                keep = false;
-                break;
-              }
-            }
-          }
-        } else {
-          keep = cand & (q.x_mm > 0.0f) & (q.x_mm <= range) & (std::fabs(q.y_mm) <= half_w);
-        }
-        if (keep && boxes) {
-          for (const Box3& bx : cfg.self_mask) {
-            if (bx.contains(q.x_mm, q.y_mm, q.h_mm)) {
-              ++st.self_masked;
-              keep = false;
-              break;
-            }
-          }
-        }
-        in_height += cand;
-        wall_masked += wall;
-        kept += keep;
-        kept_bits |= std::uint32_t{keep} << (i - i0);
-      }
-      return kept_bits;
-    });
+  const BorderLimits b(s, st, cfg, in.model);
+  if (in.pose && !s.boxes) {
+    field_pass(b, field8, out.vertices, out.bits, n);
+  } else if (s.boxes) {
+    std::optional<PoseTransform> t;
+    if (in.pose) t.emplace(*in.pose);
+    box_pass({s, b, cfg, t, out.vertices}, out.bits, n, st);
   }
-  if (mask) mask_bytes_from_bits(bits, mask);
-  st.in_height = in_height;
-  st.wall_masked = wall_masked;
-  st.kept = kept;
+  if (out.mask) mask_bytes_from_bits(out.bits, out.mask);
+  st.in_height = n.in_height;
+  st.wall_masked = n.wall_masked;
+  st.kept = n.kept;
   return st;
 }
 

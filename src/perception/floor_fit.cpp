@@ -204,10 +204,10 @@ FloorPlane FloorFitter::fit(const std::uint16_t* raw, const DepthModel& model, c
       std::memcpy(&z, zs_.data() + k, sizeof z);
       const V8 r = z - (va * x + vb * y + vc);
       const auto in = (r <= last_band) & (r >= -last_band);
-      lo_x = in & (x < lo_x) ? x : lo_x;
-      hi_x = in & (x > hi_x) ? x : hi_x;
-      lo_y = in & (y < lo_y) ? y : lo_y;
-      hi_y = in & (y > hi_y) ? y : hi_y;
+      lo_x = (in & (x < lo_x)) ? x : lo_x;
+      hi_x = (in & (x > hi_x)) ? x : hi_x;
+      lo_y = (in & (y < lo_y)) ? y : lo_y;
+      hi_y = (in & (y > hi_y)) ? y : hi_y;
       const V8 w = in ? one : zero;
       sx += w * x;
       sy += w * y;

@@ -17,10 +17,14 @@ namespace {
 template <bool kMax>
 inline float fold(const simd::V8& v) {
   simd::V8 m = v;
-  auto step = [&m](const simd::V8& other) { m = (kMax ? m > other : m < other) ? m : other; };
-  step(__builtin_shufflevector(m, m, 4, 5, 6, 7, 0, 1, 2, 3));
-  step(__builtin_shufflevector(m, m, 2, 3, 0, 1, 6, 7, 4, 5));
-  step(__builtin_shufflevector(m, m, 1, 0, 3, 2, 5, 4, 7, 6));
+  simd::V8 other;
+  auto step = [&m, &other]() { m = (kMax ? m > other : m < other) ? m : other; };
+  simd::swap_halves(m, other);
+  step();
+  simd::swap_pairs(m, other);
+  step();
+  simd::swap_neighbours(m, other);
+  step();
   return m[0];
 }
 inline float fold_min(const simd::V8& v) {
@@ -34,7 +38,7 @@ inline float fold_max(const simd::V8& v) {
 
 namespace {
 
-typedef double D4 __attribute__((vector_size(32)));
+using simd::D4;
 
 // One cluster's statistics over its runs of at least eight pixels, eight lanes at a time, kept in registers
 // from its first such run to its last and folded into the Cluster once: minimum, maximum and the nearest
@@ -58,10 +62,11 @@ class RunAccumulator {
       const I8 at = lane_ + s;
       chunk(s, at, at >= i + k, sx, sy);
     }
-    sum_x_ += __builtin_convertvector(__builtin_shufflevector(sx, sx, 0, 1, 2, 3), D4) +
-              __builtin_convertvector(__builtin_shufflevector(sx, sx, 4, 5, 6, 7), D4);
-    sum_y_ += __builtin_convertvector(__builtin_shufflevector(sy, sy, 0, 1, 2, 3), D4) +
-              __builtin_convertvector(__builtin_shufflevector(sy, sy, 4, 5, 6, 7), D4);
+    D4 lo, hi;
+    simd::halves_to_doubles(sx, lo, hi);
+    sum_x_ += lo + hi;
+    simd::halves_to_doubles(sy, lo, hi);
+    sum_y_ += lo + hi;
   }
 
   /// Adds what was accumulated to c; c's nearest vertex (if any) is pixel c_nearest_at.
@@ -88,14 +93,14 @@ class RunAccumulator {
     best_at_ = better ? at : best_at_;
     const I8 up = h > upper_;
     if (!simd::bits_from_lanes(up)) return;  // (pawns never reach kUpperHeightMm)
-    ulx_ = up & (x < ulx_) ? x : ulx_;
-    uhx_ = up & (x > uhx_) ? x : uhx_;
-    uly_ = up & (y < uly_) ? y : uly_;
-    uhy_ = up & (y > uhy_) ? y : uhy_;
+    ulx_ = (up & (x < ulx_)) ? x : ulx_;
+    uhx_ = (up & (x > uhx_)) ? x : uhx_;
+    uly_ = (up & (y < uly_)) ? y : uly_;
+    uhy_ = (up & (y > uhy_)) ? y : uhy_;
     const I8 ahead = up & (x > one_);
     const V8 t = y / (ahead ? x : one_);
-    ult_ = ahead & (t < ult_) ? t : ult_;
-    uht_ = ahead & (t > uht_) ? t : uht_;
+    ult_ = (ahead & (t < ult_)) ? t : ult_;
+    uht_ = (ahead & (t > uht_)) ? t : uht_;
   }
 
   const VertexImage& v_;

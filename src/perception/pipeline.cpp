@@ -43,7 +43,7 @@ const FrameResult& Pipeline::process(const std::uint16_t* raw, std::uint32_t dev
 
   // 3b. Validity: above the floor, below 350 mm, inside the field (paper 4.1) -> mask + point matrix.
   mask_current_ = false;
-  r.filter = filter_field(raw, model_, rays_, r.floor, cfg_.field, pose, nullptr, vertices_, bits_.data());
+  r.filter = filter_field({raw, model_, rays_, r.floor, pose}, cfg_.field, {bits_.data(), vertices_});
   const auto t2 = Clock::now();
   r.timing.filter_us = us_since(t1);
 

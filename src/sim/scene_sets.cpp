@@ -310,10 +310,10 @@ std::string truth_toml(const SimScene& s, const std::string& set_name) {
       nominal_device.focal_px, nominal_device.cx_px, nominal_device.cy_px, sc.device.depth_scale_cm,
       sc.device.depth_offset_raw, sc.device.focal_px, sc.device.cx_px, sc.device.cy_px,
       sc.effects.corner_distortion_raw);
-  const float c = std::cos(sc.pose.heading_rad), sn = std::sin(sc.pose.heading_rad);
+  const PoseTransform tf(sc.pose);
   for (const TrueObject& o : sc.truth) {
     float rx, ry;
-    field_to_robot(sc.pose, o.x_mm, o.y_mm, c, sn, rx, ry);
+    tf.to_robot(o.x_mm, o.y_mm, rx, ry);
     t += fmt::format(
         "[[object]]\nclass = \"{}\"\nx_mm = {:.1f}\ny_mm = {:.1f}\nrobot_x_mm = {:.1f}\nrobot_y_mm = {:.1f}\n"
         "height_mm = {:.1f}\nvisible = {:.3f}\n\n",

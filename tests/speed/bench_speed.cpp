@@ -115,8 +115,8 @@ void stage_filter(benchmark::State& state, const Prepared& p) {
   std::vector<MaskRow> bits(kHeight);
   FilterStats st;
   timed(state, [&] {
-    st = filter_field(p.frame.raw.data(), pl.model(), pl.rays(), p.floor, p.frame.cfg.field, p.frame.pose,
-                      mask.data(), vertices, bits.data());
+    st = filter_field({p.frame.raw.data(), pl.model(), pl.rays(), p.floor, p.frame.pose}, p.frame.cfg.field,
+                      {bits.data(), vertices, mask.data()});
     benchmark::DoNotOptimize(st);
   });
   state.counters["valid_px"] = st.valid_depth;

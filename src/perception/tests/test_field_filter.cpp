@@ -23,7 +23,7 @@ struct Fixture {
   std::vector<MaskRow> bits = std::vector<MaskRow>(kHeight);
   FilterStats run(const FieldFilterConfig& c, const std::optional<Pose2D>& pose) {
     const FilterStats st =
-        filter_field(raw.data(), model, rays, FloorPlane{}, c, pose, mask.data(), vtx, bits.data());
+        filter_field({raw.data(), model, rays, FloorPlane{}, pose}, c, {bits.data(), vtx, mask.data()});
     // the row bitsets are the mask bytes, bit for byte
     int differ = 0;
     for (int i = 0; i < kPixels; ++i) {
@@ -179,7 +179,7 @@ TEST(FieldFilter, TheRawWindowNeverDropsAPixelThePerPixelTestKeeps) {
     VertexImage vtx;
     std::vector<MaskRow> bits(kHeight);
     const FilterStats st =
-        filter_field(raw.data(), model, rays, c.floor, cfg, std::nullopt, mask.data(), vtx, bits.data());
+        filter_field({raw.data(), model, rays, c.floor, std::nullopt}, cfg, {bits.data(), vtx, mask.data()});
     int differ = 0, kept = 0, valid = 0;
     for (int i = 0; i < kPixels; ++i) {
       const std::uint16_t q = raw[static_cast<std::size_t>(i)];

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <optional>
 #include <span>
@@ -89,29 +90,45 @@ struct PixelGeometry {
   }
 };
 
-/// Builds the mask as kHeight row bitsets in bits (and as bytes 0 / 1 in mask unless it is null) and the
-/// organised point matrix; vertices are meaningful at mask pixels only.
-FilterStats filter_field(const std::uint16_t* raw, const DepthModel& model, const RobotRays& rays,
-                         const FloorPlane& floor, const FieldFilterConfig& cfg,
-                         const std::optional<Pose2D>& pose, std::uint8_t* mask, VertexImage& vertices,
-                         MaskRow* bits);
+/// What the filter reads of one frame.
+struct FilterInput {
+  const std::uint16_t* raw;           ///< 640 x 480 raw disparity
+  const DepthModel& model;            ///< raw -> depth and rays
+  const RobotRays& rays;              ///< the mount: camera rays in the robot frame
+  const FloorPlane& floor;            ///< heights are measured above it
+  const std::optional<Pose2D>& pose;  ///< the robot's pose (none: the no-pose window)
+};
+
+/// Where the filter writes.
+struct FilterOutput {
+  MaskRow* bits;                 ///< kHeight row bitsets: the mask
+  VertexImage& vertices;         ///< the organised point matrix (meaningful at mask pixels only)
+  std::uint8_t* mask = nullptr;  ///< also the mask as bytes 0 / 1 (kPixels), unless null
+};
+
+/// Builds the mask and the organised point matrix (paper section 4.1).
+FilterStats filter_field(const FilterInput& in, const FieldFilterConfig& cfg, const FilterOutput& out);
 
 /// The mask bytes 0 / 1 of kHeight row bitsets.
 void mask_bytes_from_bits(const MaskRow* bits, std::uint8_t* mask);
 
-/// Robot-frame (x, y) to field frame with the pose.
-inline void robot_to_field(const Pose2D& pose, float rx, float ry, float cos_h, float sin_h, float& fx,
-                           float& fy) {
-  fx = pose.x_mm + cos_h * rx - sin_h * ry;
-  fy = pose.y_mm + sin_h * rx + cos_h * ry;
-}
-
-/// Field-frame (x, y) to the robot frame of the pose (the inverse of robot_to_field).
-inline void field_to_robot(const Pose2D& pose, float fx, float fy, float cos_h, float sin_h, float& rx,
-                           float& ry) {
-  const float dx = fx - pose.x_mm, dy = fy - pose.y_mm;
-  rx = cos_h * dx + sin_h * dy;
-  ry = -sin_h * dx + cos_h * dy;
-}
+/// A robot pose with its heading's cosine and sine: points between the robot frame and the field frame.
+struct PoseTransform {
+  Pose2D pose;
+  float cos_h, sin_h;  ///< of pose.heading_rad (float, as every caller computed them)
+  explicit PoseTransform(const Pose2D& p)
+      : pose(p), cos_h(std::cos(p.heading_rad)), sin_h(std::sin(p.heading_rad)) {}
+  /// Robot-frame (x, y) to the field frame (mm).
+  void to_field(float rx, float ry, float& fx, float& fy) const {
+    fx = pose.x_mm + cos_h * rx - sin_h * ry;
+    fy = pose.y_mm + sin_h * rx + cos_h * ry;
+  }
+  /// Field-frame (x, y) to the robot frame (mm; the inverse of to_field).
+  void to_robot(float fx, float fy, float& rx, float& ry) const {
+    const float dx = fx - pose.x_mm, dy = fy - pose.y_mm;
+    rx = cos_h * dx + sin_h * dy;
+    ry = -sin_h * dx + cos_h * dy;
+  }
+};
 
 }  // namespace kp

@@ -21,16 +21,68 @@ namespace kp::simd {
 // scalar code elsewhere; the same IEEE operations in the same order as the scalar code they replace, so the
 // same floats. Vector + scalar broadcasts the scalar. No function here returns a vector by value (without
 // AVX that changes the ABI, and GCC warns); results come back through references.
-typedef float V8 __attribute__((vector_size(32)));
-typedef std::int32_t I8 __attribute__((vector_size(32)));
-typedef std::uint16_t U16 __attribute__((vector_size(32)));  ///< sixteen raw values
-typedef std::uint16_t H8 __attribute__((vector_size(16)));   ///< eight raw values
-typedef std::int16_t S16 __attribute__((vector_size(32)));   ///< sixteen lane masks (0 / -1) or counts
+using V8 = float __attribute__((vector_size(32)));
+using I8 = std::int32_t __attribute__((vector_size(32)));
+using U16 = std::uint16_t __attribute__((vector_size(32)));  ///< sixteen raw values
+using H8 = std::uint16_t __attribute__((vector_size(16)));   ///< eight raw values
+using S16 = std::int16_t __attribute__((vector_size(32)));   ///< sixteen lane masks (0 / -1) or counts
+using D4 = double __attribute__((vector_size(32)));          ///< four doubles (sums kept in double)
+using F4 = float __attribute__((vector_size(16)));           ///< four floats
+
+/// The low (lanes 0-3) and high (lanes 4-7) halves of v in double lanes.
+inline void halves_to_doubles(const V8& v, D4& lo, D4& hi) {
+  lo = __builtin_convertvector(__builtin_shufflevector(v, v, 0, 1, 2, 3), D4);
+  hi = __builtin_convertvector(__builtin_shufflevector(v, v, 4, 5, 6, 7), D4);
+}
+
+/// Four interleaved points (x0 y0 x1 y1 ...) as their x and y in double lanes.
+inline void points_to_doubles(const V8& v, D4& x, D4& y) {
+  x = __builtin_convertvector(__builtin_shufflevector(v, v, 0, 2, 4, 6), D4);
+  y = __builtin_convertvector(__builtin_shufflevector(v, v, 1, 3, 5, 7), D4);
+}
+
+/// Four doubles rounded to floats.
+inline void doubles_to_floats(const D4& v, F4& out) {
+  out = __builtin_convertvector(v, F4);
+}
+
+/// Eight interleaved points in a and b (x0 y0 ... x3 y3, x4 y4 ... x7 y7) as their x and their y.
+inline void deinterleave(const V8& a, const V8& b, V8& x, V8& y) {
+  x = __builtin_shufflevector(a, b, 0, 2, 4, 6, 8, 10, 12, 14);
+  y = __builtin_shufflevector(a, b, 1, 3, 5, 7, 9, 11, 13, 15);
+}
+
+/// The eight x and y as interleaved points: x0 y0 ... x3 y3 in lo, x4 y4 ... x7 y7 in hi.
+inline void interleave(const V8& x, const V8& y, V8& lo, V8& hi) {
+  lo = __builtin_shufflevector(x, y, 0, 8, 1, 9, 2, 10, 3, 11);
+  hi = __builtin_shufflevector(x, y, 4, 12, 5, 13, 6, 14, 7, 15);
+}
+
+/// out[k] = v[pick[k]] (pick: lane indices 0-7).
+inline void permute(const V8& v, const I8& pick, V8& out) {
+#if defined(__clang__)  // (clang, for clang-tidy, has no variable shuffle builtin)
+  for (int k = 0; k < 8; ++k) out[k] = v[pick[k] & 7];
+#else
+  out = __builtin_shuffle(v, pick);
+#endif
+}
+
+/// v with its halves swapped (lanes 4-7, 0-3), its pairs swapped within each half (2 3 0 1 ...), or its
+/// neighbours swapped (1 0 3 2 ...): the three steps of a fold across lanes.
+inline void swap_halves(const V8& v, V8& out) {
+  out = __builtin_shufflevector(v, v, 4, 5, 6, 7, 0, 1, 2, 3);
+}
+inline void swap_pairs(const V8& v, V8& out) {
+  out = __builtin_shufflevector(v, v, 2, 3, 0, 1, 6, 7, 4, 5);
+}
+inline void swap_neighbours(const V8& v, V8& out) {
+  out = __builtin_shufflevector(v, v, 1, 0, 3, 2, 5, 4, 7, 6);
+}
 
 /// Whether any lane is nonzero.
 inline bool any(const S16& v) {
 #if defined(__AVX__)
-  typedef long long Q4 __attribute__((vector_size(32)));
+  using Q4 = long long __attribute__((vector_size(32)));
   const Q4 q = reinterpret_cast<Q4>(v);
   return !__builtin_ia32_ptestz256(q, q);
 #else
