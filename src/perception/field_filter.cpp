@@ -226,12 +226,12 @@ namespace {
 
 // The per-frame constants of the filter, derived once from the config, the pose and the floor.
 struct FilterSetup {
-  float h_lo, h_hi;                  // height band (mm)
-  float lim[kBorders];               // field margins as lower bounds of fx, -fx, fy, -fy (mm)
-  float range, half_w;               // the no-pose window (mm)
-  float inflate;                     // static-map growth (mm)
-  float w_lo, w_hi;                  // wall-top band (mm)
-  float search;                      // face search distance (mm)
+  float h_lo, h_hi;     // height band (mm)
+  float lim[kBorders];  // field margins as lower bounds of fx, -fx, fy, -fy (mm)
+  float range, half_w;  // the no-pose window (mm)
+  float inflate;        // static-map growth (mm)
+  float w_lo, w_hi;     // wall-top band (mm)
+  float search;         // face search distance (mm)
   bool walls, boxes, window_in_pass2;
   FilterSetup(const FieldFilterConfig& cfg, const std::optional<Pose2D>& pose) {
     h_lo = static_cast<float>(cfg.floor_margin_mm);
@@ -267,7 +267,8 @@ struct BorderLimits {
   float lim_lo[kBorders];
   bool any_wall = false;
   float clear_mm, clear_per_mm2;
-  BorderLimits(const FilterSetup& s, const FilterStats& st, const FieldFilterConfig& cfg, const DepthModel& m) {
+  BorderLimits(const FilterSetup& s, const FilterStats& st, const FieldFilterConfig& cfg,
+               const DepthModel& m) {
     for (int b = 0; b < kBorders; ++b) {
       face[b] = st.walls[b].found ? st.walls[b].offset_mm : -1e9f;
       lim_lo[b] = st.walls[b].found ? -1e9f : s.lim[b];
@@ -368,8 +369,9 @@ std::uint32_t vertex_pass(const Pass2& p, const CandidateTest& cand_test, MaskRo
   for (int v = 0; v < kHeight; ++v) {
     MaskRow& row_bits = bits[static_cast<std::size_t>(v)];
     cand_test.row(p.raw + v * kWidth, p.g.xu, p.g.bh[static_cast<std::size_t>(v)], row_bits, valid);
-    simd::rewrite_busy_groups_in_bits(
-        row_bits, [&](int gi, std::uint32_t bits8) { return vertex_group<kWindow>(p, v, gi * kGroup, bits8); });
+    simd::rewrite_busy_groups_in_bits(row_bits, [&](int gi, std::uint32_t bits8) {
+      return vertex_group<kWindow>(p, v, gi * kGroup, bits8);
+    });
   }
   std::uint32_t n = 0;
   for (int k = 0; k < 16; ++k) n += static_cast<std::uint32_t>(valid[k]);
@@ -413,7 +415,8 @@ void field_pass(const BorderLimits& b, const FieldFrame8& field8, const VertexIm
 bool field_test(const BorderLimits& b, const FieldFilterConfig& cfg, float fx, float fy, const Vertex& q,
                 bool& wall) {
   float sb[kBorders];
-  border_distances(fx, fy, static_cast<float>(cfg.field_length_mm), static_cast<float>(cfg.field_width_mm), sb);
+  border_distances(fx, fy, static_cast<float>(cfg.field_length_mm), static_cast<float>(cfg.field_width_mm),
+                   sb);
   const float clear = std::max(b.clear_mm, q.depth_mm * q.depth_mm * b.clear_per_mm2);
   // a border whose face was found replaces the margin on that side (lim_lo is then -inf)
   const float signed_f[kBorders] = {fx, -fx, fy, -fy};

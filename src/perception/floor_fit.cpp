@@ -43,11 +43,28 @@ struct PlaneSums {
 
 using simd::V8;
 
-PlaneSums plane_sums(const float* __restrict xs, const float* __restrict ys, const float* __restrict zs,
-                     std::size_t count, float a, float b, float c, float band) {
-  const V8 va = {a, a, a, a, a, a, a, a}, vb = {b, b, b, b, b, b, b, b}, vc = {c, c, c, c, c, c, c, c};
-  const V8 vband = {band, band, band, band, band, band, band, band};
-  const V8 zero = {}, one = zero + 1.0f;
+// The samples as planes of x, y and z (count a multiple of kLanes).
+struct SampleSpan {
+  const float* __restrict xs;
+  const float* __restrict ys;
+  const float* __restrict zs;
+  std::size_t count;
+};
+
+// z = a x + b y + c in float (the sums' plane) and the band around it (mm).
+struct BandPlane {
+  float a, b, c, band;
+};
+
+// The least-squares sums of the samples within the band of the plane.
+PlaneSums plane_sums(const SampleSpan& smp, const BandPlane& p) {
+  const float* __restrict xs = smp.xs;
+  const float* __restrict ys = smp.ys;
+  const float* __restrict zs = smp.zs;
+  const std::size_t count = smp.count;
+  const V8 zero = {};
+  const V8 va = zero + p.a, vb = zero + p.b, vc = zero + p.c, vband = zero + p.band;
+  const V8 one = zero + 1.0f;
   const simd::I8 no_sign = simd::I8{} + 0x7fffffff;
   PlaneSums out;
   constexpr std::size_t kBlock = 1024;  // flush the float lanes into double every kBlock samples
@@ -98,22 +115,71 @@ FloorFitter::FloorFitter(const FloorConfig& cfg) : cfg_(cfg) {
   xu_s_.resize(static_cast<std::size_t>(kWidth / step + 1 + kLanes));
 }
 
-FloorPlane FloorFitter::fit(const std::uint16_t* raw, const DepthModel& model, const RobotRays& rays) {
-  FloorPlane fallback;
-  if (!cfg_.enabled) {
-    fallback.fallback = FloorFallback::kDisabled;
-    return fallback;
+namespace {
+
+// The inliers of the last band: their spread, mean and residual (lane by lane, like the sums).
+struct InlierSpread {
+  double min_x = 1e30, max_x = -1e30, min_y = 1e30, max_y = -1e30, mean_x = 0.0, mean_y = 0.0, ss = 0.0;
+  std::uint32_t n = 1;
+};
+
+InlierSpread inlier_spread(const SampleSpan& smp, const BandPlane& p) {
+  const V8 zero = {};
+  const V8 one = zero + 1.0f, va = zero + p.a, vb = zero + p.b, vc = zero + p.c, last_band = zero + p.band;
+  V8 lo_x = zero + 1e30f, hi_x = zero - 1e30f, lo_y = lo_x, hi_y = hi_x, sx = zero, sy = zero, srr = zero,
+     cnt = zero;
+  for (std::size_t k = 0; k < smp.count; k += kLanes) {
+    V8 x, y, z;
+    std::memcpy(&x, smp.xs + k, sizeof x);
+    std::memcpy(&y, smp.ys + k, sizeof y);
+    std::memcpy(&z, smp.zs + k, sizeof z);
+    const V8 r = z - (va * x + vb * y + vc);
+    const auto in = (r <= last_band) & (r >= -last_band);
+    lo_x = (in & (x < lo_x)) ? x : lo_x;
+    hi_x = (in & (x > hi_x)) ? x : hi_x;
+    lo_y = (in & (y < lo_y)) ? y : lo_y;
+    hi_y = (in & (y > hi_y)) ? y : hi_y;
+    const V8 w = in ? one : zero;
+    sx += w * x;
+    sy += w * y;
+    srr += w * r * r;
+    cnt += w;
   }
+  InlierSpread s;
+  double inliers = 0.0;
+  for (int k = 0; k < kLanes; ++k) {
+    s.min_x = std::min(s.min_x, double{lo_x[k]});
+    s.max_x = std::max(s.max_x, double{hi_x[k]});
+    s.min_y = std::min(s.min_y, double{lo_y[k]});
+    s.max_y = std::max(s.max_y, double{hi_y[k]});
+    s.mean_x += sx[k];
+    s.mean_y += sy[k];
+    s.ss += srr[k];
+    inliers += cnt[k];
+  }
+  s.n = std::max(static_cast<std::uint32_t>(inliers), 1u);
+  return s;
+}
+
+FloorPlane fallback_plane(FloorFallback why, std::uint32_t points) {
+  FloorPlane p;
+  p.fallback = why;
+  p.points = points;
+  return p;
+}
+
+}  // namespace
+
+// Samples on every step-th row and column near the configured floor, kept eight at a time, in order; one
+// that is invalid or far from the configured floor gets a z no band admits, and eight of which none is near
+// the floor are not kept at all (the rows above the horizon and beyond the range: about half). No branch per
+// sample: the loop vectorises, and whether a pixel sees the floor is data, not a pattern a branch predictor
+// could learn. x and y are centred on (x0, y0). Returns the samples' count, padded to kLanes.
+std::size_t FloorFitter::sample(const std::uint16_t* raw, const DepthModel& model, const RobotRays& rays,
+                                float x0, float y0) {
   const float band0 = static_cast<float>(cfg_.search_band_mm);
-  const float max_r2 = static_cast<float>(cfg_.max_range_mm * cfg_.max_range_mm);
-  // Sample pixels are kept eight at a time, in order; one that is invalid or far from the configured floor
-  // gets a z no band admits, and eight of which none is near the floor are not kept at all (the rows above
-  // the horizon and beyond the range: about half). No branch per sample: the loop vectorises, and whether a
-  // pixel sees the floor is data, not a pattern a branch predictor could learn. x and y are centred on where
-  // the optical axis meets the floor (float sums of squares then stay accurate).
-  const Vec3f o = rays.origin(), col = rays.column_term(), axis = rays.row_term(kHeight / 2);
-  const float reach = axis.z < -1e-3f ? std::min(-o.z / axis.z, static_cast<float>(cfg_.max_range_mm)) : 0.0f;
-  const float x0 = o.x + reach * axis.x, y0 = o.y + reach * axis.y;
+  const auto max_r2 = static_cast<float>(cfg_.max_range_mm * cfg_.max_range_mm);
+  const Vec3f o = rays.origin(), col = rays.column_term();
   const float* xu = model.ray_x_table();
   const int step = cfg_.sample_step_px;
   const int cols = (kWidth + step - 1) / step;
@@ -161,100 +227,70 @@ FloorPlane FloorFitter::fit(const std::uint16_t* raw, const DepthModel& model, c
   }
   const std::size_t padded = (count + kLanes - 1) / kLanes * kLanes;
   for (std::size_t k = count; k < padded; ++k) xs_[k] = 0.0f, ys_[k] = 0.0f, zs_[k] = 1e30f;
+  return padded;
+}
 
-  // in centred coordinates: z = a x' + b y' + cc, with cc = c + a x0 + b y0
-  double a = 0.0, b = 0.0, cc = 0.0;
+// Least squares in shrinking bands (in centred coordinates: z = a x' + b y' + cc); false with the reason in
+// why when too few samples are left or they do not fix a plane.
+bool FloorFitter::solve(std::size_t padded, double& a, double& b, double& cc, double& band, FloorPlane& why) {
   const int iters = cfg_.iterations < 1 ? 1 : cfg_.iterations;
   const double shrink = std::pow(cfg_.final_band_mm / cfg_.search_band_mm, 1.0 / iters);
-  double band = cfg_.search_band_mm;
-  std::uint32_t n = 0;
+  band = cfg_.search_band_mm;
+  const SampleSpan smp{xs_.data(), ys_.data(), zs_.data(), padded};
   for (int it = 0; it < iters; ++it) {
     band *= shrink;  // the first pass already uses a tighter band than the search band
-    const PlaneSums ps = plane_sums(xs_.data(), ys_.data(), zs_.data(), padded, static_cast<float>(a),
-                                    static_cast<float>(b), static_cast<float>(cc), static_cast<float>(band));
-    n = static_cast<std::uint32_t>(ps.n);
+    const PlaneSums ps = plane_sums(smp, {static_cast<float>(a), static_cast<float>(b),
+                                          static_cast<float>(cc), static_cast<float>(band)});
+    const auto n = static_cast<std::uint32_t>(ps.n);
     if (n < static_cast<std::uint32_t>(cfg_.min_points)) {
-      fallback.fallback = FloorFallback::kTooLittleFloor;
-      fallback.points = n;
-      return fallback;
+      why = fallback_plane(FloorFallback::kTooLittleFloor, n);
+      return false;
     }
     Eigen::Matrix3d ata;
     ata << ps.sxx, ps.sxy, ps.sx, ps.sxy, ps.syy, ps.sy, ps.sx, ps.sy, ps.n;
     const Eigen::Vector3d atb(ps.sxz, ps.syz, ps.sz);
     const Eigen::Vector3d sol = ata.ldlt().solve(atb);
     if (!sol.allFinite()) {
-      fallback.fallback = FloorFallback::kDegenerate;
-      return fallback;
+      why = fallback_plane(FloorFallback::kDegenerate, 0);
+      return false;
     }
     a = sol.x();
     b = sol.y();
     cc = sol.z();
   }
-  // the inliers' spread, mean and residual of the last band (lane by lane, like the sums)
-  double min_x = 1e30, max_x = -1e30, min_y = 1e30, max_y = -1e30, mean_x = 0.0, mean_y = 0.0, ss = 0.0;
-  {
-    const V8 one = zero + 1.0f, va = zero + static_cast<float>(a), vb = zero + static_cast<float>(b),
-             vc = zero + static_cast<float>(cc), last_band = zero + static_cast<float>(band);
-    V8 lo_x = zero + 1e30f, hi_x = zero - 1e30f, lo_y = lo_x, hi_y = hi_x, sx = zero, sy = zero, srr = zero,
-       cnt = zero;
-    for (std::size_t k = 0; k < padded; k += kLanes) {
-      V8 x, y, z;
-      std::memcpy(&x, xs_.data() + k, sizeof x);
-      std::memcpy(&y, ys_.data() + k, sizeof y);
-      std::memcpy(&z, zs_.data() + k, sizeof z);
-      const V8 r = z - (va * x + vb * y + vc);
-      const auto in = (r <= last_band) & (r >= -last_band);
-      lo_x = (in & (x < lo_x)) ? x : lo_x;
-      hi_x = (in & (x > hi_x)) ? x : hi_x;
-      lo_y = (in & (y < lo_y)) ? y : lo_y;
-      hi_y = (in & (y > hi_y)) ? y : hi_y;
-      const V8 w = in ? one : zero;
-      sx += w * x;
-      sy += w * y;
-      srr += w * r * r;
-      cnt += w;
-    }
-    double inliers = 0.0;
-    for (int k = 0; k < kLanes; ++k) {
-      min_x = std::min(min_x, double{lo_x[k]});
-      max_x = std::max(max_x, double{hi_x[k]});
-      min_y = std::min(min_y, double{lo_y[k]});
-      max_y = std::max(max_y, double{hi_y[k]});
-      mean_x += sx[k];
-      mean_y += sy[k];
-      ss += srr[k];
-      inliers += cnt[k];
-    }
-    n = std::max(static_cast<std::uint32_t>(inliers), 1u);
-  }
+  return true;
+}
+
+FloorPlane FloorFitter::fit(const std::uint16_t* raw, const DepthModel& model, const RobotRays& rays) {
+  if (!cfg_.enabled) return fallback_plane(FloorFallback::kDisabled, 0);
+  // x and y are centred on where the optical axis meets the floor (float sums of squares then stay accurate)
+  const Vec3f o = rays.origin(), axis = rays.row_term(kHeight / 2);
+  const float reach = axis.z < -1e-3f ? std::min(-o.z / axis.z, static_cast<float>(cfg_.max_range_mm)) : 0.0f;
+  const float x0 = o.x + reach * axis.x, y0 = o.y + reach * axis.y;
+  const std::size_t padded = sample(raw, model, rays, x0, y0);
+  double a = 0.0, b = 0.0, cc = 0.0, band = 0.0;
+  FloorPlane why;
+  if (!solve(padded, a, b, cc, band, why)) return why;
+  InlierSpread s = inlier_spread(
+      {xs_.data(), ys_.data(), zs_.data(), padded},
+      {static_cast<float>(a), static_cast<float>(b), static_cast<float>(cc), static_cast<float>(band)});
+  const std::uint32_t n = s.n;
   const double c = cc - a * x0 - b * y0;
-  mean_x = mean_x / n + x0;
-  mean_y = mean_y / n + y0;
-  const double rms = std::sqrt(ss / n);
-  if (max_x - min_x < cfg_.min_spread_mm || max_y - min_y < cfg_.min_spread_mm) {
-    fallback.fallback = FloorFallback::kConcentrated;
-    fallback.points = n;
-    return fallback;
-  }
+  s.mean_x = s.mean_x / n + x0;
+  s.mean_y = s.mean_y / n + y0;
+  if (s.max_x - s.min_x < cfg_.min_spread_mm || s.max_y - s.min_y < cfg_.min_spread_mm)
+    return fallback_plane(FloorFallback::kConcentrated, n);
   const double tilt_deg = std::atan(std::sqrt(a * a + b * b)) * 180.0 / std::numbers::pi;
-  const double offset = a * mean_x + b * mean_y + c;
-  if (tilt_deg > cfg_.max_tilt_deg) {
-    fallback.fallback = FloorFallback::kTiltedTooFar;
-    fallback.points = n;
-    return fallback;
-  }
-  if (std::fabs(offset) > cfg_.max_offset_mm) {
-    fallback.fallback = FloorFallback::kOffsetTooFar;
-    fallback.points = n;
-    return fallback;
-  }
+  if (tilt_deg > cfg_.max_tilt_deg) return fallback_plane(FloorFallback::kTiltedTooFar, n);
+  if (std::fabs(a * s.mean_x + b * s.mean_y + c) > cfg_.max_offset_mm)
+    return fallback_plane(FloorFallback::kOffsetTooFar, n);
   FloorPlane plane;
   plane.a = static_cast<float>(a);
   plane.b = static_cast<float>(b);
   plane.c_mm = static_cast<float>(c);
   plane.fitted = true;
   plane.points = n;
-  plane.rms_mm = static_cast<float>(rms);
+  plane.rms_mm = static_cast<float>(std::sqrt(s.ss / n));
   return plane;
 }
 

@@ -266,23 +266,36 @@ void Labeler::encode_row(int v, const MaskRow& on, const VertexImage& p) {
   }
 }
 
-std::uint32_t Labeler::find(std::uint32_t i) {
-  while (parent_[i] != i) {
-    parent_[i] = parent_[parent_[i]];  // path halving
-    i = parent_[i];
+namespace {
+
+// Union-find over indices 0..n-1 in parent (parent[i] == i: a root), with path halving; a union keeps the
+// smaller root, so every root is the smallest index of its set. The runs' labelling and the stacking joins
+// use it.
+std::uint32_t set_find(std::uint32_t* parent, std::uint32_t i) {
+  while (parent[i] != i) {
+    parent[i] = parent[parent[i]];  // path halving
+    i = parent[i];
   }
   return i;
 }
 
+// Joins the sets of a and b; true if they were apart.
+bool set_unite(std::uint32_t* parent, std::uint32_t a, std::uint32_t b) {
+  a = set_find(parent, a);
+  b = set_find(parent, b);
+  if (a == b) return false;
+  parent[std::max(a, b)] = std::min(a, b);
+  return true;
+}
+
+}  // namespace
+
+std::uint32_t Labeler::find(std::uint32_t i) {
+  return set_find(parent_.data(), i);
+}
+
 void Labeler::unite(std::uint32_t a, std::uint32_t b) {
-  a = find(a);
-  b = find(b);
-  if (a == b) return;
-  if (a < b) {
-    parent_[b] = a;
-  } else {
-    parent_[a] = b;
-  }
+  set_unite(parent_.data(), a, b);
 }
 
 void Labeler::label(const std::uint8_t* mask, const VertexImage& vertices) {
@@ -295,51 +308,36 @@ void Labeler::label(const std::uint8_t* mask, const VertexImage& vertices) {
   label(bits_.data(), vertices);
 }
 
-void Labeler::label(const MaskRow* bits, const VertexImage& vertices) {
-  nruns_ = 0;
-  clusters_.clear();
-  overflow_ = false;
-  stacked_joins_ = 0;
-
-  // Run-length encoding; a run also ends where two horizontal neighbours fail the 3D test.
-  for (int v = 0; v < kHeight; ++v) {
-    row_start_[static_cast<std::size_t>(v)] = nruns_;
-    encode_row(v, bits[v], vertices);
-  }
-  row_start_[kHeight] = nruns_;
-
-  // Joins with the upper neighbour: overlapping runs of consecutive rows, per overlapping column.
-  for (int v = 1; v < kHeight; ++v) {
-    std::uint32_t a = row_start_[static_cast<std::size_t>(v - 1)];
-    const std::uint32_t a_end = row_start_[static_cast<std::size_t>(v)];
-    std::uint32_t b = a_end;
-    const std::uint32_t b_end = row_start_[static_cast<std::size_t>(v + 1)];
-    const int up = (v - 1) * kWidth, cur = v * kWidth;
-    while (a < a_end && b < b_end) {
-      const Run& ra = runs_[a];
-      const Run& rb = runs_[b];
-      const int lo = std::max(ra.begin, rb.begin);
-      const int hi = std::min(ra.end, rb.end);
-      if (lo < hi && find(a) != find(b)) {
-        for (int u = lo; u < hi; ++u) {
-          if (close(vertices.at(up + u), vertices.at(cur + u))) {
-            unite(a, b);
-            break;
-          }
-        }
-      }
-      if (ra.end < rb.end) {
-        ++a;
-      } else {
-        ++b;
+// Joins with the upper neighbour: overlapping runs of consecutive rows, per overlapping column.
+void Labeler::join_rows(int v, const VertexImage& vertices) {
+  std::uint32_t a = row_start_[static_cast<std::size_t>(v - 1)];
+  const std::uint32_t a_end = row_start_[static_cast<std::size_t>(v)];
+  std::uint32_t b = a_end;
+  const std::uint32_t b_end = row_start_[static_cast<std::size_t>(v + 1)];
+  const int up = (v - 1) * kWidth, cur = v * kWidth;
+  while (a < a_end && b < b_end) {
+    const Run& ra = runs_[a];
+    const Run& rb = runs_[b];
+    const int lo = std::max(ra.begin, rb.begin);
+    const int hi = std::min(ra.end, rb.end);
+    if (lo < hi && find(a) != find(b)) {
+      for (int u = lo; u < hi; ++u) {
+        if (!close(vertices.at(up + u), vertices.at(cur + u))) continue;
+        unite(a, b);
+        break;
       }
     }
+    if (ra.end < rb.end) {
+      ++a;
+    } else {
+      ++b;
+    }
   }
+}
 
-  // Resolve the label graph: one cluster per root; the runs grouped by cluster, then each cluster's
-  // statistics over its runs in one go.
+// Resolves the label graph: one cluster per root (up to the clusters' capacity); returns how many.
+std::uint32_t Labeler::resolve_clusters() {
   const std::size_t max_clusters = clusters_.capacity();
-  constexpr std::uint32_t kNone = 0xffffffffu;
   std::uint32_t nc = 0;
   for (std::uint32_t r = 0; r < nruns_; ++r) {
     const std::uint32_t root = find(r);
@@ -347,44 +345,63 @@ void Labeler::label(const MaskRow* bits, const VertexImage& vertices) {
       if (nc < max_clusters) {
         cluster_of_root_[r] = nc++;
       } else {
-        cluster_of_root_[r] = kNone;
+        cluster_of_root_[r] = kNoCluster;
         overflow_ = true;
       }
     }
     runs_[r].label = cluster_of_root_[root];
   }
+  return nc;
+}
+
+// Cluster c's statistics over its runs: runs shorter than eight pixel by pixel (most clusters are one or
+// two flying pixels), the others as vectors.
+void Labeler::cluster_stats(std::uint32_t c, const VertexImage& vertices) {
+  Cluster& cl = clusters_[c];
+  int nearest_at = -1;
+  bool long_runs = false;
+  for (std::uint32_t k = run_begin_[c]; k < run_begin_[c + 1]; ++k) {
+    const Run& run = runs_[run_order_[k]];
+    const int i = run.row * kWidth + run.begin, n = run.end - run.begin;
+    long_runs = long_runs || n >= 8;
+    if (n >= 8) continue;
+    for (int j = i; j < i + n; ++j) {
+      const float before = cl.nearest_d2;
+      cl.add(vertices.at(j));
+      if (cl.nearest_d2 < before) nearest_at = j;
+    }
+  }
+  if (!long_runs) return;
+  RunAccumulator acc(vertices);
+  for (std::uint32_t k = run_begin_[c]; k < run_begin_[c + 1]; ++k) {
+    const Run& run = runs_[run_order_[k]];
+    if (run.end - run.begin >= 8) acc.add_run(run.row * kWidth + run.begin, run.end - run.begin);
+  }
+  acc.fold_into(cl, nearest_at);
+}
+
+void Labeler::label(const MaskRow* bits, const VertexImage& vertices) {
+  nruns_ = 0;
+  clusters_.clear();
+  overflow_ = false;
+  stacked_joins_ = 0;
+  // Run-length encoding; a run also ends where two horizontal neighbours fail the 3D test.
+  for (int v = 0; v < kHeight; ++v) {
+    row_start_[static_cast<std::size_t>(v)] = nruns_;
+    encode_row(v, bits[v], vertices);
+  }
+  row_start_[kHeight] = nruns_;
+  for (int v = 1; v < kHeight; ++v) join_rows(v, vertices);
+  // the runs grouped by cluster, then each cluster's statistics over its runs in one go
+  const std::uint32_t nc = resolve_clusters();
   group_runs_by_cluster(
-      runs(), nc, [](std::uint32_t label) { return label != kNone; }, run_begin_.data(), fill_.data(),
+      runs(), nc, [](std::uint32_t label) { return label != kNoCluster; }, run_begin_.data(), fill_.data(),
       run_order_.data());
-  // runs shorter than eight pixel by pixel (most clusters are one or two flying pixels), the others as
-  // vectors
-  // every cluster starts fresh: copies of one (the default constructor zeroes with a rep stos, whose
-  // start-up cost per cluster was ~5 % of this stage)
+  // every cluster starts fresh: copies of one (the default constructor zeroes with a rep stos, which costs
+  // more per cluster than a copy)
   static const Cluster kFresh{};
   clusters_.assign(nc, kFresh);
-  for (std::uint32_t c = 0; c < nc; ++c) {
-    Cluster& cl = clusters_[c];
-    int nearest_at = -1;
-    bool long_runs = false;
-    for (std::uint32_t k = run_begin_[c]; k < run_begin_[c + 1]; ++k) {
-      const Run& run = runs_[run_order_[k]];
-      const int i = run.row * kWidth + run.begin, n = run.end - run.begin;
-      long_runs = long_runs || n >= 8;
-      if (n >= 8) continue;
-      for (int j = i; j < i + n; ++j) {
-        const float before = cl.nearest_d2;
-        cl.add(vertices.at(j));
-        if (cl.nearest_d2 < before) nearest_at = j;
-      }
-    }
-    if (!long_runs) continue;
-    RunAccumulator acc(vertices);
-    for (std::uint32_t k = run_begin_[c]; k < run_begin_[c + 1]; ++k) {
-      const Run& run = runs_[run_order_[k]];
-      if (run.end - run.begin >= 8) acc.add_run(run.row * kWidth + run.begin, run.end - run.begin);
-    }
-    acc.fold_into(cl, nearest_at);
-  }
+  for (std::uint32_t c = 0; c < nc; ++c) cluster_stats(c, vertices);
   join_stacked_parts();
 }
 
@@ -403,10 +420,6 @@ int Labeler::cluster_at(int u, int v) const {
 void Labeler::join_stacked_parts() {
   const auto n = static_cast<std::uint32_t>(clusters_.size());
   for (std::uint32_t i = 0; i < n; ++i) cparent_[i] = i;
-  auto cfind = [this](std::uint32_t i) {
-    while (cparent_[i] != i) i = cparent_[i] = cparent_[cparent_[i]];
-    return i;
-  };
   const float gap = static_cast<float>(cfg_.stack_gap_mm);
   const float margin = static_cast<float>(cfg_.stack_margin_mm);
   const auto min_px = static_cast<std::uint32_t>(std::max(0, cfg_.stack_min_pixels));
@@ -423,17 +436,13 @@ void Labeler::join_stacked_parts() {
       if (ux < lower.min_x_mm - margin || ux > lower.max_x_mm + margin || uy < lower.min_y_mm - margin ||
           uy > lower.max_y_mm + margin)
         continue;
-      const std::uint32_t ri = cfind(i), rj = cfind(j);
-      if (ri != rj) {
-        cparent_[std::max(ri, rj)] = std::min(ri, rj);
-        ++stacked_joins_;
-      }
+      if (set_unite(cparent_.data(), i, j)) ++stacked_joins_;
     }
   }
   if (stacked_joins_ == 0) return;
   merged_.clear();
   for (std::uint32_t i = 0; i < n; ++i) {
-    const std::uint32_t r = cfind(i);
+    const std::uint32_t r = set_find(cparent_.data(), i);
     if (r == i) {
       remap_[i] = static_cast<std::uint32_t>(merged_.size());
       merged_.push_back(clusters_[i]);

@@ -106,6 +106,16 @@ class Classifier {
   std::span<const ClusterVerdict> verdicts() const { return {verdicts_.data(), verdicts_.size()}; }
 
  private:
+  void gather_slices(std::span<const Run> runs, std::span<const Cluster> clusters,
+                     const VertexImage& vertices, std::size_t nc);
+  std::size_t gather_run(const Run& run, const VertexImage& vertices, std::size_t ns);
+  std::span<const Point2f> fit_points(std::size_t c);
+  void judge(const Cluster& cl, std::optional<ElementClass> hc, std::span<const Point2f> pts,
+             ClusterVerdict& cv, Detection& d) const;
+  void fit_element(const Cluster& cl, ElementClass hc, std::span<const Point2f> pts, ClusterVerdict& cv,
+                   Detection& d) const;
+  bool as_robot(const Cluster& cl, ClusterVerdict& cv, Detection& d) const;
+
   ClassifyConfig cfg_;
   double raw_step_per_mm2_;
   std::vector<Point2f> sorted_;             ///< socket-slice vertices grouped by cluster (mm)

@@ -33,6 +33,10 @@ class FloorFitter {
   FloorPlane fit(const std::uint16_t* raw, const DepthModel& model, const RobotRays& rays);
 
  private:
+  std::size_t sample(const std::uint16_t* raw, const DepthModel& model, const RobotRays& rays, float x0,
+                     float y0);
+  bool solve(std::size_t padded, double& a, double& b, double& cc, double& band, FloorPlane& why);
+
   FloorConfig cfg_;
   // samples near the configured floor, structure of arrays, x and y relative to where the optical axis meets
   // the floor (mm); padded to a multiple of kLanes with samples that never pass the band test

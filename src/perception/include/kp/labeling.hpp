@@ -150,7 +150,11 @@ class Labeler {
   void encode_row(int v, const MaskRow& on, const VertexImage& p);
   std::uint32_t find(std::uint32_t i);
   void unite(std::uint32_t a, std::uint32_t b);
+  void join_rows(int v, const VertexImage& vertices);
+  std::uint32_t resolve_clusters();
+  void cluster_stats(std::uint32_t c, const VertexImage& vertices);
   void join_stacked_parts();
+  static constexpr std::uint32_t kNoCluster = 0xffffffffu;  ///< a run's label beyond max_clusters
 
   LabelConfig cfg_;
   float tol_mm_;
