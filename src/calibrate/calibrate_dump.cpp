@@ -1,9 +1,10 @@
 // Calibration run: replay a dump of known elements, match detections to them, fit the device constants.
 #include "kp/calibrate_dump.hpp"
 
-#include <fmt/format.h>
+#include <toml++/toml.h>
 
 #include <cmath>
+#include <sstream>
 
 #include "kp/dump_reader.hpp"
 #include "kp/field_filter.hpp"
@@ -11,43 +12,58 @@
 
 namespace kp {
 
-bool calibrate_from_dump(const std::string& dump_dir, const std::vector<TrueObject>& known,
-                         const Pose2D& pose, const Config& cfg, DumpCalibration& out, std::string& error,
-                         float match_mm, int passes) {
+namespace {
+
+// Every element detection of a frame matched to the nearest known element within match_mm (robot frame).
+void match_detections(const FrameResult& r, const std::vector<TrueObject>& in_robot, float match_mm,
+                      std::vector<CalibrationSample>& samples) {
+  for (const Detection& d : r.view()) {
+    if (d.cls == ElementClass::kRobot) continue;
+    int best = -1;
+    float best_d = match_mm;
+    for (std::size_t k = 0; k < in_robot.size(); ++k) {
+      const float dist = std::hypot(d.robot_x_mm - in_robot[k].x_mm, d.robot_y_mm - in_robot[k].y_mm);
+      if (dist < best_d) best_d = dist, best = static_cast<int>(k);
+    }
+    if (best < 0) continue;
+    const TrueObject& t = in_robot[static_cast<std::size_t>(best)];
+    samples.push_back({d.robot_x_mm, d.robot_y_mm, t.x_mm, t.y_mm});
+  }
+}
+
+// One pass: every depth frame replayed with cfg, its detections matched; false if a frame cannot be read.
+bool replay_pass(const DumpReader& dump, const KnownScene& scene, const std::vector<TrueObject>& in_robot,
+                 const Config& cfg, std::vector<CalibrationSample>& samples, int& frames, std::string& error) {
+  Pipeline pipeline(cfg);
+  std::vector<std::uint16_t> raw(kPixels);
+  samples.clear();
+  frames = 0;
+  for (const DumpEntry& e : dump.entries()) {
+    if (e.kind != DumpEntry::Kind::kDepth) continue;
+    if (!DumpReader::read_depth(e, raw.data(), error)) return false;
+    ++frames;
+    match_detections(pipeline.process(raw.data(), e.device_timestamp, scene.pose), in_robot, scene.match_mm,
+                     samples);
+  }
+  return true;
+}
+
+}  // namespace
+
+bool calibrate_from_dump(const KnownScene& scene, const Config& cfg, DumpCalibration& out, std::string& error) {
   out = {};
   DumpReader dump;
-  if (!dump.open(dump_dir, error)) return false;
-  const PoseTransform tf(pose);
-  std::vector<TrueObject> in_robot = known;
+  if (!dump.open(scene.dump_dir, error)) return false;
+  const PoseTransform tf(scene.pose);
+  std::vector<TrueObject> in_robot = scene.known;
   for (TrueObject& t : in_robot) tf.to_robot(t.x_mm, t.y_mm, t.x_mm, t.y_mm);
   for (const TrueObject& t : in_robot) out.known += t.x_mm > 0.0f ? 1 : 0;
   // Each pass replays with the constants of the one before: the floor fit, the slice heights and the circle
   // fits move with the constants, so a second and third pass take up what the straight lines leave.
   Config pass_cfg = cfg;
-  std::vector<std::uint16_t> raw(kPixels);
   std::vector<CalibrationSample> samples;
-  for (int pass = 0; pass < passes; ++pass) {
-    Pipeline pipeline(pass_cfg);
-    samples.clear();
-    out.frames = 0;
-    for (const DumpEntry& e : dump.entries()) {
-      if (e.kind != DumpEntry::Kind::kDepth) continue;
-      if (!DumpReader::read_depth(e, raw.data(), error)) return false;
-      ++out.frames;
-      const FrameResult& r = pipeline.process(raw.data(), e.device_timestamp, pose);
-      for (const Detection& d : r.view()) {
-        if (d.cls == ElementClass::kRobot) continue;
-        int best = -1;
-        float best_d = match_mm;
-        for (std::size_t k = 0; k < in_robot.size(); ++k) {
-          const float dist = std::hypot(d.robot_x_mm - in_robot[k].x_mm, d.robot_y_mm - in_robot[k].y_mm);
-          if (dist < best_d) best_d = dist, best = static_cast<int>(k);
-        }
-        if (best < 0) continue;
-        const TrueObject& t = in_robot[static_cast<std::size_t>(best)];
-        samples.push_back({d.robot_x_mm, d.robot_y_mm, t.x_mm, t.y_mm});
-      }
-    }
+  for (int pass = 0; pass < scene.passes; ++pass) {
+    if (!replay_pass(dump, scene, in_robot, pass_cfg, samples, out.frames, error)) return false;
     out.matched = static_cast<int>(samples.size());
     const DeviceCalibration fit =
         calibrate_device(pass_cfg.device, pass_cfg.mount, samples, cfg.classify.radius_mm,
@@ -67,10 +83,16 @@ bool calibrate_from_dump(const std::string& dump_dir, const std::vector<TrueObje
 }
 
 std::string device_toml(const DeviceConstants& d) {
-  return fmt::format(
-      "[device]\ndepth_scale_cm = {:.2f}\ndepth_offset_raw = {:.3f}\nfocal_px = {:.3f}\ncx_px = {:.3f}\n"
-      "cy_px = {:.3f}\n",
-      d.depth_scale_cm, d.depth_offset_raw, d.focal_px, d.cx_px, d.cy_px);
+  // rounded to what a calibration resolves: 0.01 for the scale, 0.001 for the rest
+  const auto round_to = [](double v, double unit) { return std::round(v / unit) * unit; };
+  const toml::table t{{"device", toml::table{{"depth_scale_cm", round_to(d.depth_scale_cm, 0.01)},
+                                             {"depth_offset_raw", round_to(d.depth_offset_raw, 0.001)},
+                                             {"focal_px", round_to(d.focal_px, 0.001)},
+                                             {"cx_px", round_to(d.cx_px, 0.001)},
+                                             {"cy_px", round_to(d.cy_px, 0.001)}}}};
+  std::ostringstream ss;
+  ss << toml::toml_formatter{t, toml::format_flags::relaxed_float_precision} << '\n';
+  return ss.str();
 }
 
 }  // namespace kp

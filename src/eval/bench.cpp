@@ -103,7 +103,7 @@ Config constellation_config(const fs::path& dir, const Config& cfg, const BenchO
   std::string err;
   const fs::path cdir = dir / "calibration";
   if (fs::exists(cdir / "truth.toml") && read_truth((cdir / "truth.toml").string(), ct, err) &&
-      calibrate_from_dump(cdir.string(), ct.objects, ct.reported_pose, cfg, cal, err) && cal.fit.ok) {
+      calibrate_from_dump({cdir.string(), ct.objects, ct.reported_pose}, cfg, cal, err) && cal.fit.ok) {
     con_cfg.device = cal.fit.device;
     ++score.calibrated;
     score.calibration_before_mm.push_back(static_cast<float>(cal.fit.range_rms_before_mm));

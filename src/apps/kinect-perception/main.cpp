@@ -45,7 +45,7 @@ int run_calibrate(const CalibrateArgs& a) {
     return kExitArgs;
   }
   kp::DumpCalibration cal;
-  if (!kp::calibrate_from_dump(a.dump_dir, truth.objects, pose, cfg, cal, err)) {
+  if (!kp::calibrate_from_dump({a.dump_dir, truth.objects, pose}, cfg, cal, err)) {
     spdlog::error("{}", err);
     return kExitDump;
   }

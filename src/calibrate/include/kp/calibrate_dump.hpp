@@ -19,13 +19,19 @@ struct DumpCalibration {
   int known = 0;          ///< known elements in view of the sensor
 };
 
-/// Replays every depth frame of dump_dir with cfg and the robot standing at pose, matches each element
-/// detection to the nearest known element within match_mm (robot frame) and fits the device constants.
-/// Repeats this passes times, each with the constants of the one before. False (with error) only if the dump
-/// cannot be read; a fit that fails is reported in out.fit.
-bool calibrate_from_dump(const std::string& dump_dir, const std::vector<TrueObject>& known,
-                         const Pose2D& pose, const Config& cfg, DumpCalibration& out, std::string& error,
-                         float match_mm = 150.0f, int passes = 3);
+/// A dump of elements at known spots, as a team records it to calibrate its Kinect.
+struct KnownScene {
+  std::string dump_dir;           ///< fakenect dump
+  std::vector<TrueObject> known;  ///< the elements' field positions
+  Pose2D pose;                    ///< where the robot stood (field frame)
+  float match_mm = 150.0f;        ///< a detection matches the nearest known element within this (mm)
+  int passes = 3;                 ///< replays, each with the constants of the one before
+};
+
+/// Replays every depth frame of the scene's dump with cfg and the robot standing at its pose, matches each
+/// element detection to the nearest known element and fits the device constants, passes times. False (with
+/// error) only if the dump cannot be read; a fit that fails is reported in out.fit.
+bool calibrate_from_dump(const KnownScene& scene, const Config& cfg, DumpCalibration& out, std::string& error);
 
 /// The [device] section of a config file with the fitted constants.
 std::string device_toml(const DeviceConstants& d);
