@@ -5,11 +5,57 @@
 #include <toml++/toml.h>
 
 #include <numbers>
+#include <optional>
 
 namespace kp {
 
 namespace {
+
 constexpr float kDeg = static_cast<float>(std::numbers::pi / 180.0);
+
+// The class of a name ("pawn", ...); none for an unknown name.
+std::optional<ElementClass> class_of(const std::string& name) {
+  for (int k = 0; k <= static_cast<int>(ElementClass::kRobot); ++k)
+    if (class_name(static_cast<ElementClass>(k)) == name) return static_cast<ElementClass>(k);
+  return std::nullopt;
+}
+
+// The [[object]] tables; false with a message on an unknown class.
+bool read_objects(const toml::table& t, const std::string& path, Truth& out, std::string& error) {
+  const toml::array* arr = t["object"].as_array();
+  if (!arr) return true;
+  for (const toml::node& n : *arr) {
+    const toml::table* o = n.as_table();
+    if (!o) continue;
+    const std::string cls = (*o)["class"].value_or(std::string());
+    const std::optional<ElementClass> c = class_of(cls);
+    if (!c) {
+      error = fmt::format("{}: unknown class '{}'", path, cls);
+      return false;
+    }
+    out.objects.push_back({*c, (*o)["x_mm"].value_or(0.0f), (*o)["y_mm"].value_or(0.0f),
+                           (*o)["height_mm"].value_or(0.0f), (*o)["visible"].value_or(1.0f)});
+  }
+  return true;
+}
+
+// The [[frame]] tables of a moving robot.
+void read_frames(const toml::table& t, Truth& out) {
+  const toml::array* arr = t["frame"].as_array();
+  if (!arr) return;
+  for (const toml::node& n : *arr) {
+    const toml::table* f = n.as_table();
+    if (!f) continue;
+    FrameState st;
+    st.true_pose = {(*f)["true_x_mm"].value_or(0.0f), (*f)["true_y_mm"].value_or(0.0f),
+                    (*f)["true_heading_deg"].value_or(0.0f) * kDeg};
+    st.reported_pose = {(*f)["reported_x_mm"].value_or(0.0f), (*f)["reported_y_mm"].value_or(0.0f),
+                        (*f)["reported_heading_deg"].value_or(0.0f) * kDeg};
+    st.pitch_deg = (*f)["pitch_deg"].value_or(0.0);
+    out.frames.push_back(st);
+  }
+}
+
 }  // namespace
 
 bool read_truth(const std::string& path, Truth& out, std::string& error) {
@@ -28,40 +74,8 @@ bool read_truth(const std::string& path, Truth& out, std::string& error) {
   };
   out.true_pose = pose("true_pose");
   out.reported_pose = pose("reported_pose");
-  if (const toml::array* arr = t["object"].as_array()) {
-    for (const toml::node& n : *arr) {
-      const toml::table* o = n.as_table();
-      if (!o) continue;
-      const std::string cls = (*o)["class"].value_or(std::string());
-      ElementClass c = ElementClass::kPawn;
-      bool known = false;
-      for (int k = 0; k <= static_cast<int>(ElementClass::kRobot); ++k) {
-        if (class_name(static_cast<ElementClass>(k)) == cls) {
-          c = static_cast<ElementClass>(k);
-          known = true;
-        }
-      }
-      if (!known) {
-        error = fmt::format("{}: unknown class '{}'", path, cls);
-        return false;
-      }
-      out.objects.push_back({c, (*o)["x_mm"].value_or(0.0f), (*o)["y_mm"].value_or(0.0f),
-                             (*o)["height_mm"].value_or(0.0f), (*o)["visible"].value_or(1.0f)});
-    }
-  }
-  if (const toml::array* arr = t["frame"].as_array()) {
-    for (const toml::node& n : *arr) {
-      const toml::table* f = n.as_table();
-      if (!f) continue;
-      FrameState st;
-      st.true_pose = {(*f)["true_x_mm"].value_or(0.0f), (*f)["true_y_mm"].value_or(0.0f),
-                      (*f)["true_heading_deg"].value_or(0.0f) * kDeg};
-      st.reported_pose = {(*f)["reported_x_mm"].value_or(0.0f), (*f)["reported_y_mm"].value_or(0.0f),
-                          (*f)["reported_heading_deg"].value_or(0.0f) * kDeg};
-      st.pitch_deg = (*f)["pitch_deg"].value_or(0.0);
-      out.frames.push_back(st);
-    }
-  }
+  if (!read_objects(t, path, out, error)) return false;
+  read_frames(t, out);
   return true;
 }
 

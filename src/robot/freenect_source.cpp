@@ -123,46 +123,107 @@ void FreenectSource::on_depth(void* /*buffer*/, std::uint32_t timestamp) {
   cv_.notify_one();
 }
 
+// Opens the first Kinect and starts its depth stream (11-bit, 640 x 480); false if there is none or it
+// refuses (ctx and dev are then what was opened, for close_after_failure).
+bool FreenectSource::open(void*& ctx_out, void*& dev_out) {
+  freenect_context* ctx = nullptr;
+  freenect_device* dev = nullptr;
+  bool opened = false;
+  if (freenect_init(&ctx, nullptr) >= 0) {
+    freenect_set_log_level(ctx, FREENECT_LOG_ERROR);
+    freenect_select_subdevices(ctx,
+                               static_cast<freenect_device_flags>(FREENECT_DEVICE_MOTOR | FREENECT_DEVICE_CAMERA));
+    if (freenect_num_devices(ctx) > 0 && freenect_open_device(ctx, &dev, 0) >= 0) {
+      dev_ = dev;
+      freenect_set_user(dev, this);
+      freenect_set_depth_callback(dev, [](freenect_device* d, void* buf, std::uint32_t ts) {
+        static_cast<FreenectSource*>(freenect_get_user(d))->on_depth(buf, ts);
+      });
+      const freenect_frame_mode mode = freenect_find_depth_mode(FREENECT_RESOLUTION_MEDIUM, FREENECT_DEPTH_11BIT);
+      opened = mode.is_valid && freenect_set_depth_mode(dev, mode) >= 0 &&
+               freenect_set_depth_buffer(dev, buffers_[writing_].data()) >= 0 && freenect_start_depth(dev) >= 0;
+    }
+  }
+  ctx_out = ctx;
+  dev_out = dev;
+  return opened;
+}
+
+// After a failed open: closes what was opened and waits the back-off (doubling to 2 s); a Kinect that is
+// there but refuses twice gets a USB reset first.
+void FreenectSource::close_after_failure(void* ctx_p, void* dev_p, bool dump, int& backoff_ms, int& failed_opens) {
+  auto* ctx = static_cast<freenect_context*>(ctx_p);
+  const bool present = ctx && freenect_num_devices(ctx) > 0;
+  if (dev_p) freenect_close_device(static_cast<freenect_device*>(dev_p));
+  if (ctx) freenect_shutdown(ctx);
+  dev_ = nullptr;
+  state_.store(SensorState::kNoSensor);
+  if (present && !dump && ++failed_opens >= 2) {  // there but refusing: reset it before the next try
+    failed_opens = 0;
+    spdlog::warn("Kinect present but not opening; USB reset: {}", reset_kinect_camera() ? "done" : "failed");
+  }
+  spdlog::warn("no Kinect; retrying in {} ms", backoff_ms);
+  for (int waited = 0; waited < backoff_ms && running_.load(); waited += 20)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  backoff_ms = std::min(backoff_ms * 2, 2000);
+}
+
+// The accelerometer's pitch (a blocking control transfer: polled slowly), and the LED for IDENTIFY.
+void FreenectSource::poll_accel(void* dev_p, bool dump, std::int64_t t, bool& blinking) {
+  auto* dev = static_cast<freenect_device*>(dev_p);
+  const UpdateTiltFn fn = update_tilt_fn();
+  const bool updated = fn && fn(dev) >= 0;
+  freenect_raw_tilt_state* s = freenect_get_tilt_state(dev);
+  if (s && (updated || dump)) {  // fakenect has no update: its state follows the dump's a-*.dump files
+    double ax = 0, ay = 0, az = 0;
+    freenect_get_mks_accel(s, &ax, &ay, &az);
+    std::lock_guard<std::mutex> lock(mu_);
+    const bool zero = s->accelerometer_x == 0 && s->accelerometer_y == 0 && s->accelerometer_z == 0;
+    if (zero && !stats_.accel_zero && updated)
+      spdlog::info(
+          "the accelerometer reads zero (Kinect 1473 or for Windows without its audio firmware): the floor "
+          "fit carries the pitch");
+    stats_.accel_zero = zero;
+    stats_.accel_valid = !stats_.accel_zero;
+    if (stats_.accel_valid)
+      stats_.accel_pitch_deg = static_cast<float>(std::atan2(az, -ay) * 180.0 / std::numbers::pi);
+  }
+  const bool want_blink = identify_until_us_.load() > t;
+  if (want_blink != blinking) {
+    freenect_set_led(dev, want_blink ? LED_BLINK_GREEN : LED_GREEN);
+    blinking = want_blink;
+  }
+}
+
+// Processes libfreenect's events until the stream ends (end of a dump, or the device is gone) or stop().
+void FreenectSource::stream(void* ctx, void* dev) {
+  const bool dump = replaying_dump();
+  freenect_set_led(static_cast<freenect_device*>(dev), LED_GREEN);
+  std::int64_t next_accel = 0;
+  bool blinking = false;
+  while (running_.load()) {
+    timeval tv{0, 50000};
+    if (freenect_process_events_timeout(static_cast<freenect_context*>(ctx), &tv) < 0) break;
+    const std::int64_t t = now_us();
+    if (t < next_accel) continue;
+    next_accel = t + 500000;
+    poll_accel(dev, dump, t, blinking);
+  }
+  freenect_stop_depth(static_cast<freenect_device*>(dev));
+  freenect_close_device(static_cast<freenect_device*>(dev));
+  freenect_shutdown(static_cast<freenect_context*>(ctx));
+  dev_ = nullptr;
+}
+
 void FreenectSource::run() {
   const bool dump = replaying_dump();
   int backoff_ms = 100;
   int failed_opens = 0;
   while (running_.load()) {
-    freenect_context* ctx = nullptr;
-    freenect_device* dev = nullptr;
-    bool opened = false;
-    if (freenect_init(&ctx, nullptr) >= 0) {
-      freenect_set_log_level(ctx, FREENECT_LOG_ERROR);
-      freenect_select_subdevices(
-          ctx, static_cast<freenect_device_flags>(FREENECT_DEVICE_MOTOR | FREENECT_DEVICE_CAMERA));
-      if (freenect_num_devices(ctx) > 0 && freenect_open_device(ctx, &dev, 0) >= 0) {
-        dev_ = dev;
-        freenect_set_user(dev, this);
-        freenect_set_depth_callback(dev, [](freenect_device* d, void* buf, std::uint32_t ts) {
-          static_cast<FreenectSource*>(freenect_get_user(d))->on_depth(buf, ts);
-        });
-        const freenect_frame_mode mode =
-            freenect_find_depth_mode(FREENECT_RESOLUTION_MEDIUM, FREENECT_DEPTH_11BIT);
-        opened = mode.is_valid && freenect_set_depth_mode(dev, mode) >= 0 &&
-                 freenect_set_depth_buffer(dev, buffers_[writing_].data()) >= 0 &&
-                 freenect_start_depth(dev) >= 0;
-      }
-    }
-    if (!opened) {
-      const bool present = ctx && freenect_num_devices(ctx) > 0;
-      if (dev) freenect_close_device(dev);
-      if (ctx) freenect_shutdown(ctx);
-      dev_ = nullptr;
-      state_.store(SensorState::kNoSensor);
-      if (present && !dump && ++failed_opens >= 2) {  // there but refusing: reset it before the next try
-        failed_opens = 0;
-        spdlog::warn("Kinect present but not opening; USB reset: {}",
-                     reset_kinect_camera() ? "done" : "failed");
-      }
-      spdlog::warn("no Kinect; retrying in {} ms", backoff_ms);
-      for (int waited = 0; waited < backoff_ms && running_.load(); waited += 20)
-        std::this_thread::sleep_for(std::chrono::milliseconds(20));
-      backoff_ms = std::min(backoff_ms * 2, 2000);
+    void* ctx = nullptr;
+    void* dev = nullptr;
+    if (!open(ctx, dev)) {
+      close_after_failure(ctx, dev, dump, backoff_ms, failed_opens);
       continue;
     }
     if (state_.load() == SensorState::kNoSensor && stats_.frames > 0) {
@@ -172,43 +233,7 @@ void FreenectSource::run() {
     state_.store(SensorState::kOk);
     backoff_ms = 100;
     failed_opens = 0;
-    freenect_set_led(dev, LED_GREEN);
-    std::int64_t next_accel = 0;
-    bool blinking = false;
-    while (running_.load()) {
-      timeval tv{0, 50000};
-      if (freenect_process_events_timeout(ctx, &tv) < 0) break;  // end of a dump, or the device is gone
-      const std::int64_t t = now_us();
-      if (t >= next_accel) {  // the accelerometer is a blocking control transfer: poll it slowly
-        next_accel = t + 500000;
-        const UpdateTiltFn fn = update_tilt_fn();
-        const bool updated = fn && fn(dev) >= 0;
-        freenect_raw_tilt_state* s = freenect_get_tilt_state(dev);
-        if (s && (updated || dump)) {  // fakenect has no update: its state follows the dump's a-*.dump files
-          double ax = 0, ay = 0, az = 0;
-          freenect_get_mks_accel(s, &ax, &ay, &az);
-          std::lock_guard<std::mutex> lock(mu_);
-          const bool zero = s->accelerometer_x == 0 && s->accelerometer_y == 0 && s->accelerometer_z == 0;
-          if (zero && !stats_.accel_zero && updated)
-            spdlog::info(
-                "the accelerometer reads zero (Kinect 1473 or for Windows without its "
-                "audio firmware): the floor fit carries the pitch");
-          stats_.accel_zero = zero;
-          stats_.accel_valid = !stats_.accel_zero;
-          if (stats_.accel_valid)
-            stats_.accel_pitch_deg = static_cast<float>(std::atan2(az, -ay) * 180.0 / std::numbers::pi);
-        }
-        const bool want_blink = identify_until_us_.load() > t;
-        if (want_blink != blinking) {
-          freenect_set_led(dev, want_blink ? LED_BLINK_GREEN : LED_GREEN);
-          blinking = want_blink;
-        }
-      }
-    }
-    freenect_stop_depth(dev);
-    freenect_close_device(dev);
-    freenect_shutdown(ctx);
-    dev_ = nullptr;
+    stream(ctx, dev);
     if (dump) {
       state_.store(SensorState::kEnd);
       cv_.notify_all();

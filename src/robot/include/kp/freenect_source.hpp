@@ -73,6 +73,10 @@ class FreenectSource {
 
  private:
   void run();
+  bool open(void*& ctx, void*& dev);
+  void close_after_failure(void* ctx, void* dev, bool dump, int& backoff_ms, int& failed_opens);
+  void stream(void* ctx, void* dev);
+  void poll_accel(void* dev, bool dump, std::int64_t t, bool& blinking);
   void on_depth(void* buffer, std::uint32_t timestamp);
 
   std::vector<std::uint16_t> buffers_[3];
