@@ -297,7 +297,7 @@ TEST(E2ESynthetic, EnemyRobotIsOneDetectionNextToElements) {
   add_border_walls(s);
   add_element(s, ElementClass::kPawn, 1000, 900);
   add_element(s, ElementClass::kKing, 1500, 1300);
-  add_robot(s, 2000, 800, 0.4f, 300, 350, 330);
+  add_robot(s, {2000, 800, 0.4f, 300, 350, 330});
   Pipeline p{Config{}};
   std::vector<std::uint16_t> raw(kPixels);
   std::mt19937 rng(2);
@@ -355,7 +355,7 @@ TEST(E2ESynthetic, EveryRobotShapeIsOneRobotDetection) {
         s.noise_sigma_raw = kKinectV1SigmaRaw;
         add_border_walls(s);
         const float sx = shape == RobotShape::kCylinder ? std::max(size, 300.0f) : size;
-        add_robot(s, 150.0f + range, 1200.0f, 0.3f * static_cast<float>(k), sx, size, 300.0f, shape);
+        add_robot(s, {150.0f + range, 1200.0f, 0.3f * static_cast<float>(k), sx, size, 300.0f, shape});
         add_element(s, ElementClass::kPawn, 150.0f + 0.6f * range, 850.0f);
         render_depth(s, raw.data(), rng);
         const FrameResult& r = p.process(raw.data(), 0, s.pose);

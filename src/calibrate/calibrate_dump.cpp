@@ -33,7 +33,8 @@ void match_detections(const FrameResult& r, const std::vector<TrueObject>& in_ro
 
 // One pass: every depth frame replayed with cfg, its detections matched; false if a frame cannot be read.
 bool replay_pass(const DumpReader& dump, const KnownScene& scene, const std::vector<TrueObject>& in_robot,
-                 const Config& cfg, std::vector<CalibrationSample>& samples, int& frames, std::string& error) {
+                 const Config& cfg, std::vector<CalibrationSample>& samples, int& frames,
+                 std::string& error) {
   Pipeline pipeline(cfg);
   std::vector<std::uint16_t> raw(kPixels);
   samples.clear();
@@ -50,7 +51,8 @@ bool replay_pass(const DumpReader& dump, const KnownScene& scene, const std::vec
 
 }  // namespace
 
-bool calibrate_from_dump(const KnownScene& scene, const Config& cfg, DumpCalibration& out, std::string& error) {
+bool calibrate_from_dump(const KnownScene& scene, const Config& cfg, DumpCalibration& out,
+                         std::string& error) {
   out = {};
   DumpReader dump;
   if (!dump.open(scene.dump_dir, error)) return false;

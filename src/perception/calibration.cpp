@@ -118,8 +118,9 @@ void residuals(const CameraSamples& cs, const DeviceConstants& nominal, DeviceCa
     const double dm = 1.0 / cs.inv_m[i], dt = cs.depth_t[i];
     const double raw = nominal.depth_offset_raw - s10 / dm;
     const double dc = 10.0 * out.device.depth_scale_cm / (out.device.depth_offset_raw - raw);
-    const double tc = (cs.tan_m[i] * nominal.focal_px + nominal.cx_px - out.device.cx_px) / out.device.focal_px -
-                      out.placement_error_mm * cs.inv_t[i];
+    const double tc =
+        (cs.tan_m[i] * nominal.focal_px + nominal.cx_px - out.device.cx_px) / out.device.focal_px -
+        out.placement_error_mm * cs.inv_t[i];
     range_before.push_back(dm - dt);
     range_after.push_back(dc - dt);
     lat_before.push_back((cs.tan_m[i] - cs.tan_t[i]) * dt);

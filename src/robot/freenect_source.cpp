@@ -131,17 +131,19 @@ bool FreenectSource::open(void*& ctx_out, void*& dev_out) {
   bool opened = false;
   if (freenect_init(&ctx, nullptr) >= 0) {
     freenect_set_log_level(ctx, FREENECT_LOG_ERROR);
-    freenect_select_subdevices(ctx,
-                               static_cast<freenect_device_flags>(FREENECT_DEVICE_MOTOR | FREENECT_DEVICE_CAMERA));
+    freenect_select_subdevices(
+        ctx, static_cast<freenect_device_flags>(FREENECT_DEVICE_MOTOR | FREENECT_DEVICE_CAMERA));
     if (freenect_num_devices(ctx) > 0 && freenect_open_device(ctx, &dev, 0) >= 0) {
       dev_ = dev;
       freenect_set_user(dev, this);
       freenect_set_depth_callback(dev, [](freenect_device* d, void* buf, std::uint32_t ts) {
         static_cast<FreenectSource*>(freenect_get_user(d))->on_depth(buf, ts);
       });
-      const freenect_frame_mode mode = freenect_find_depth_mode(FREENECT_RESOLUTION_MEDIUM, FREENECT_DEPTH_11BIT);
+      const freenect_frame_mode mode =
+          freenect_find_depth_mode(FREENECT_RESOLUTION_MEDIUM, FREENECT_DEPTH_11BIT);
       opened = mode.is_valid && freenect_set_depth_mode(dev, mode) >= 0 &&
-               freenect_set_depth_buffer(dev, buffers_[writing_].data()) >= 0 && freenect_start_depth(dev) >= 0;
+               freenect_set_depth_buffer(dev, buffers_[writing_].data()) >= 0 &&
+               freenect_start_depth(dev) >= 0;
     }
   }
   ctx_out = ctx;
@@ -151,7 +153,8 @@ bool FreenectSource::open(void*& ctx_out, void*& dev_out) {
 
 // After a failed open: closes what was opened and waits the back-off (doubling to 2 s); a Kinect that is
 // there but refuses twice gets a USB reset first.
-void FreenectSource::close_after_failure(void* ctx_p, void* dev_p, bool dump, int& backoff_ms, int& failed_opens) {
+void FreenectSource::close_after_failure(void* ctx_p, void* dev_p, bool dump, int& backoff_ms,
+                                         int& failed_opens) {
   auto* ctx = static_cast<freenect_context*>(ctx_p);
   const bool present = ctx && freenect_num_devices(ctx) > 0;
   if (dev_p) freenect_close_device(static_cast<freenect_device*>(dev_p));

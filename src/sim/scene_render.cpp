@@ -87,9 +87,11 @@ void add_element(Scene& s, ElementClass c, float x, float y, Figure figure, floa
   s.truth.push_back({c, x, y, b + figure_top_mm(figure) - 50.0f});
 }
 
-void add_robot(Scene& s, float x, float y, float yaw, float sx, float sy, float h, RobotShape shape) {
+void add_robot(Scene& s, const RobotBody& body) {
+  const float x = body.x_mm, y = body.y_mm, yaw = body.yaw_rad, sx = body.size_x_mm, sy = body.size_y_mm,
+              h = body.height_mm;
   const int id = static_cast<int>(s.truth.size());
-  switch (shape) {
+  switch (body.shape) {
     case RobotShape::kBox:
       s.boxes.push_back({x, y, sx / 2, sy / 2, 0.0f, h, yaw, id});
       break;
@@ -214,10 +216,12 @@ void add_smooth_noise(std::vector<double>& field, int scale, double sigma, std::
 
 }  // namespace
 
-void render_depth(const Scene& s, std::uint16_t* out, std::mt19937& rng, std::vector<int>* ids) {
+namespace {
+
+// The true optical depth of every pixel by ray casting (inf: nothing hit; -1: in the projector's IR shadow)
+// and, with ids, the truth index of what each pixel sees.
+void trace_depth(const Scene& s, const RobotRays& rays, std::vector<float>& depth, std::vector<int>* ids) {
   const SensorEffects& fx = s.effects;
-  const DepthModel model(s.device);
-  const RobotRays rays(model, s.mount);
   const float ch = std::cos(s.pose.heading_rad), sh = std::sin(s.pose.heading_rad);
   auto to_field = [&](const Vec3f& p) {
     return Vec3f{s.pose.x_mm + ch * p.x - sh * p.y, s.pose.y_mm + sh * p.x + ch * p.y, p.z};
@@ -227,9 +231,7 @@ void render_depth(const Scene& s, std::uint16_t* out, std::mt19937& rng, std::ve
   const Eigen::Vector3d proj_robot = mount_rotation(s.mount) * proj_cam + mount_translation(s.mount);
   const Vec3f projector = to_field({static_cast<float>(proj_robot.x()), static_cast<float>(proj_robot.y()),
                                     static_cast<float>(proj_robot.z())});
-
-  // geometry: the true optical depth of every pixel (inf = nothing hit), IR shadows
-  std::vector<float> depth(kPixels, kInf);
+  depth.assign(kPixels, kInf);
   if (ids) ids->assign(kPixels, -1);
   for (int i = 0; i < kPixels; ++i) {
     const Vec3f r = rays.ray(i);
@@ -249,61 +251,77 @@ void render_depth(const Scene& s, std::uint16_t* out, std::mt19937& rng, std::ve
       id = -1;  // in the projector's shadow the sensor sees nothing
     }
     if (ids) (*ids)[static_cast<std::size_t>(i)] = id;
-    depth[static_cast<std::size_t>(i)] = t;  // -1: in the projector's shadow
+    depth[static_cast<std::size_t>(i)] = t;
   }
+}
 
-  // ragged edges: the farther side of a depth edge drops out or takes the nearer depth
+// Ragged edges: the farther side of a depth edge drops out or takes the nearer depth.
+void ragged_edges(const SensorEffects& fx, std::vector<float>& depth, std::mt19937& rng) {
   std::uniform_real_distribution<double> uni(0.0, 1.0);
-  if (fx.edge_drop > 0.0 || fx.edge_fatten > 0.0) {
-    const std::vector<float> d0 = depth;
-    for (int v = 1; v < kHeight - 1; ++v) {
-      for (int u = 1; u < kWidth - 1; ++u) {
-        const std::size_t i = static_cast<std::size_t>(v * kWidth + u);
-        const float t = d0[i];
-        if (!(t > 0.0f && t < kInf)) continue;
-        float nearest = t;
-        for (const int k : {-1, 1, -kWidth, kWidth}) {
-          const float n = d0[static_cast<std::size_t>(static_cast<int>(i) + k)];
-          if (n > 0.0f && n < nearest) nearest = n;
-        }
-        if (nearest < t * (1.0 - fx.edge_jump)) {
-          const double x = uni(rng);
-          if (x < fx.edge_drop) {
-            depth[i] = -1.0f;
-          } else if (x < fx.edge_drop + fx.edge_fatten) {
-            depth[i] = nearest;
-          }
-        }
+  const std::vector<float> d0 = depth;
+  for (int v = 1; v < kHeight - 1; ++v) {
+    for (int u = 1; u < kWidth - 1; ++u) {
+      const auto i = static_cast<std::size_t>(v * kWidth + u);
+      const float t = d0[i];
+      if (!(t > 0.0f && t < kInf)) continue;
+      float nearest = t;
+      for (const int k : {-1, 1, -kWidth, kWidth}) {
+        const float n = d0[static_cast<std::size_t>(static_cast<int>(i) + k)];
+        if (n > 0.0f && n < nearest) nearest = n;
+      }
+      if (nearest >= t * (1.0 - fx.edge_jump)) continue;
+      const double x = uni(rng);
+      if (x < fx.edge_drop) {
+        depth[i] = -1.0f;
+      } else if (x < fx.edge_drop + fx.edge_fatten) {
+        depth[i] = nearest;
       }
     }
   }
+}
 
+// The raw disparity of one pixel at optical depth t (> 0, finite) with noise, the smooth noise field's value
+// and the corner distortion; kRawNoReading when it falls outside what the sensor reports.
+std::uint16_t raw_of(const Scene& s, int i, float t, double smooth, std::normal_distribution<double>& white,
+                     std::mt19937& rng) {
+  const SensorEffects& fx = s.effects;
+  const int u = i % kWidth, v = i / kWidth;
+  double fr = s.device.depth_offset_raw - 10.0 * s.device.depth_scale_cm / t;
+  const double sigma = s.noise_sigma_raw + fx.noise_sigma_per_m * t * 1e-3;
+  if (sigma > 0.0) fr += sigma * white(rng);
+  fr += smooth;
+  if (fx.corner_distortion_raw != 0.0) {
+    const double du = u - 320.0, dv = v - 240.0;
+    fr += fx.corner_distortion_raw * (du * du + dv * dv) / (320.0 * 320.0 + 240.0 * 240.0);
+  }
+  const double rr = std::round(fr);
+  if (t >= 480.0f && rr >= 0.0 && rr < s.device.depth_offset_raw && rr < 2047.0)
+    return static_cast<std::uint16_t>(rr);
+  return kRawNoReading;
+}
+
+}  // namespace
+
+void render_depth(const Scene& s, std::uint16_t* out, std::mt19937& rng, std::vector<int>* ids) {
+  const SensorEffects& fx = s.effects;
+  const DepthModel model(s.device);
+  const RobotRays rays(model, s.mount);
+  std::vector<float> depth;
+  trace_depth(s, rays, depth, ids);
+  if (fx.edge_drop > 0.0 || fx.edge_fatten > 0.0) ragged_edges(fx, depth, rng);
   std::vector<double> smooth(kPixels, 0.0);
   if (fx.correlated_scale_px > 0 && fx.correlated_sigma_raw > 0.0) {
     for (int scale : {fx.correlated_scale_px, 4 * fx.correlated_scale_px, 16 * fx.correlated_scale_px})
       add_smooth_noise(smooth, scale, fx.correlated_sigma_raw, rng);
   }
+  std::uniform_real_distribution<double> uni(0.0, 1.0);
   std::normal_distribution<double> white(0.0, 1.0);
-  const double scale10 = 10.0 * s.device.depth_scale_cm;
-  const double r_corner2 = 320.0 * 320.0 + 240.0 * 240.0;
   for (int i = 0; i < kPixels; ++i) {
-    const int u = i % kWidth, v = i / kWidth;
     const float t = depth[static_cast<std::size_t>(i)];
-    std::uint16_t raw = kRawNoReading;
-    if (t > 0.0f && t < kInf && u < kWidth - s.dead_columns && !(fx.dropout > 0.0 && uni(rng) < fx.dropout)) {
-      double fr = s.device.depth_offset_raw - scale10 / t;
-      const double sigma = s.noise_sigma_raw + fx.noise_sigma_per_m * t * 1e-3;
-      if (sigma > 0.0) fr += sigma * white(rng);
-      fr += smooth[static_cast<std::size_t>(i)];
-      if (fx.corner_distortion_raw != 0.0) {
-        const double du = u - 320.0, dv = v - 240.0;
-        fr += fx.corner_distortion_raw * (du * du + dv * dv) / r_corner2;
-      }
-      const double rr = std::round(fr);
-      if (t >= 480.0f && rr >= 0.0 && rr < s.device.depth_offset_raw && rr < 2047.0)
-        raw = static_cast<std::uint16_t>(rr);
-    }
-    out[i] = raw;
+    const bool seen = t > 0.0f && t < kInf && i % kWidth < kWidth - s.dead_columns;
+    out[i] = seen && !(fx.dropout > 0.0 && uni(rng) < fx.dropout)
+                 ? raw_of(s, i, t, smooth[static_cast<std::size_t>(i)], white, rng)
+                 : kRawNoReading;
   }
 }
 
@@ -360,7 +378,7 @@ Scene demo_scene(int variant) {
   add_element(s, ElementClass::kTwoPawns, 1050.0f + shift, 1450.0f);
   add_element(s, ElementClass::kKing, 1300.0f, 1750.0f);
   add_element(s, ElementClass::kKingOnPawn, 1750.0f - shift, 1900.0f);
-  add_robot(s, 2150.0f, 1750.0f, 0.3f, 320.0f, 280.0f, 340.0f);
+  add_robot(s, {2150.0f, 1750.0f, 0.3f, 320.0f, 280.0f, 340.0f});
   return s;
 }
 

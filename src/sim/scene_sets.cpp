@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <numbers>
+#include <optional>
 #include <random>
 
 #include "kp/field_filter.hpp"
@@ -24,10 +25,17 @@ std::vector<ElementClass> repeat(ElementClass c, int n) {
   return std::vector<ElementClass>(static_cast<std::size_t>(n), c);
 }
 
-// An enemy robot of the k-th shape (cycling) and a random size (220-350 mm across, body 250-350 mm high) at x
-// and a y in [y0, y1] where it stands clear of every element already placed (none if 50 tries find no room).
-void add_random_robot(Scene& sc, float x, float y0, float y1, float yaw, int k, std::mt19937& rng) {
-  std::uniform_real_distribution<float> size(220.0f, 350.0f), high(250.0f, 350.0f), ys(y0, y1);
+// Where a random robot may stand: at x, a y in [y0, y1], turned by yaw (mm, rad).
+struct RobotSpot {
+  float x, y0, y1, yaw;
+};
+
+// An enemy robot of the k-th shape (cycling) and a random size (220-350 mm across, body 250-350 mm high) at
+// the spot's x and a y where it stands clear of every element already placed (none if 50 tries find no
+// room).
+void add_random_robot(Scene& sc, const RobotSpot& at, int k, std::mt19937& rng) {
+  const float x = at.x;
+  std::uniform_real_distribution<float> size(220.0f, 350.0f), high(250.0f, 350.0f), ys(at.y0, at.y1);
   const auto shape = static_cast<RobotShape>(k % kRobotShapeCount);
   float sx = size(rng);
   const float sy = size(rng), h = high(rng);
@@ -39,7 +47,7 @@ void add_random_robot(Scene& sc, float x, float y0, float y1, float yaw, int k, 
     bool clear = true;
     for (const TrueObject& t : sc.truth) clear = clear && std::hypot(t.x_mm - x, t.y_mm - y) > reach + 130.0f;
     if (!clear) continue;
-    add_robot(sc, x, y, yaw, sx, sy, h, shape);
+    add_robot(sc, {x, y, at.yaw, sx, sy, h, shape});
     return;
   }
 }
@@ -129,131 +137,170 @@ bool parse_effect_levels(const std::string& text, EffectLevels& out, std::string
   return true;
 }
 
+namespace {
+
+// The random streams a set draws from, in the order its constellations draw: one generator and the normal
+// distributions of the mount and pose errors (they carry state from one draw to the next).
+struct SetRandom {
+  std::mt19937 rng;
+  std::normal_distribution<float> mount_err{0.0f, 0.25f}, height_err{0.0f, 3.0f}, pos_err{0.0f, 15.0f},
+      heading_err{0.0f, 0.5f * kDeg};
+};
+
+// Elements 100-250 mm from the far and side walls, all in view.
+Scene walls_scene(int k, std::mt19937& rng) {
+  Scene sc;
+  sc.pose = {200.0f, 1050.0f, 0.0f};
+  sc.noise_sigma_raw = 0.9;
+  add_border_walls(sc);
+  std::uniform_real_distribution<float> gap(100.0f, 250.0f), along(700.0f, 1400.0f), x(2300.0f, 2600.0f);
+  add_element(sc, ElementClass::kPawn, 3000.0f - gap(rng), along(rng));
+  add_element(sc, ElementClass::kKing, x(rng), 2100.0f - gap(rng), static_cast<Figure>(k % kFigureCount),
+              0.3f * static_cast<float>(k));
+  add_element(sc, ElementClass::kPawn, x(rng), gap(rng));
+  add_element(sc, ElementClass::kTwoPawns, 2750.0f, 1650.0f);
+  return sc;
+}
+
+// People, bags and boxes just outside the border walls, in view.
+Scene clutter_scene(unsigned s, std::mt19937& rng) {
+  auto c = repeat(ElementClass::kPawn, 6);
+  c.push_back(ElementClass::kKing);
+  Scene sc = place_elements(c, s, 600.0f, 2600.0f, false, true);
+  std::uniform_real_distribution<float> along(1400.0f, 2900.0f), gap(60.0f, 500.0f), size(80.0f, 250.0f),
+      high(60.0f, 450.0f), yaw(0.0f, 3.14159f), far_y(300.0f, 1800.0f);
+  for (int j = 0; j < 6; ++j) {
+    // beyond the side walls (y < 0, y > 2100) or the far wall (x > 3000), clear of the wall by 60-500 mm
+    const bool person = j < 3;
+    const float hx = size(rng), hy = size(rng);
+    const float reach = person ? 230.0f : std::hypot(hx, hy);  // centre to the farthest point (mm)
+    const int side = j % 3;
+    const float clear = 22.0f + gap(rng) + reach;
+    const float x = side == 2 ? 3000.0f + clear : along(rng);
+    const float y = side == 0 ? -clear : side == 1 ? 2100.0f + clear : far_y(rng);
+    if (person) {  // two legs and a body
+      sc.cylinders.push_back({x, y - 110.0f, 60.0f, 0.0f, 850.0f});
+      sc.cylinders.push_back({x, y + 110.0f, 60.0f, 0.0f, 850.0f});
+      sc.boxes.push_back({x, y, 120.0f, 200.0f, 850.0f, 1500.0f, 0.0f});
+    } else {  // a bag, a box, a chair
+      sc.boxes.push_back({x, y, hx, hy, 0.0f, high(rng), yaw(rng)});
+    }
+  }
+  return sc;
+}
+
+// The k-th constellation of a named set (seed s for the placement); none for an unknown name.
+std::optional<Scene> set_scene(const std::string& name, unsigned s, int k, std::mt19937& rng) {
+  using C = ElementClass;
+  if (name == "paper-pawns") return place_elements(repeat(C::kPawn, 10), s, 600.0f, 3000.0f, false, true);
+  if (name == "paper-kings") {
+    auto c = repeat(C::kPawn, 8);
+    c.insert(c.end(), {C::kKing, C::kKing});
+    return place_elements(c, s, 600.0f, 3000.0f, false, true);
+  }
+  if (name == "paper-stacks")
+    return place_elements({C::kKing, C::kKing, C::kKingOnPawn, C::kKingOnTwoPawns}, s, 600.0f, 3000.0f, false,
+                          true);
+  if (name == "far") return place_elements(repeat(C::kPawn, 8), s, 2500.0f, 3500.0f, false, true);
+  if (name == "walls") return walls_scene(k, rng);
+  if (name == "enemy") {
+    auto c = repeat(C::kPawn, 5);
+    c.push_back(C::kKing);
+    Scene sc = place_elements(c, s, 600.0f, 2200.0f, false, true);
+    std::uniform_real_distribution<float> yaw(0.0f, 3.14159f);
+    add_random_robot(sc, {2500.0f, 500.0f, 1600.0f, yaw(rng)}, k, rng);
+    return sc;
+  }
+  if (name == "occlusion") {  // kings and stacks in front of pawns: some partly or wholly hidden
+    Scene sc = place_elements(
+        {C::kKing, C::kKingOnPawn, C::kPawn, C::kPawn, C::kPawn, C::kTwoPawns, C::kPawn, C::kPawn}, s, 700.0f,
+        2600.0f, true, true);
+    add_random_robot(sc, {1700.0f, 600.0f, 1500.0f, 0.5f}, k + 1, rng);
+    return sc;
+  }
+  if (name == "clutter") return clutter_scene(s, rng);
+  if (name == "moving") {
+    auto c = repeat(C::kPawn, 6);
+    c.push_back(C::kKing);
+    return place_elements(c, s, 900.0f, 2800.0f, false, true);
+  }
+  return std::nullopt;
+}
+
+// The measured sensor model with its noise and edge effects scaled by the noise level.
+void apply_noise(Scene& sc, const EffectLevels& L) {
+  if (L.noise > 0.0) {
+    sc.effects = kinect_v1_effects();
+    sc.effects.noise_sigma_per_m *= L.noise;
+    sc.effects.correlated_sigma_raw *= L.noise;
+    sc.effects.dropout = std::min(1.0, sc.effects.dropout * L.noise);
+    sc.effects.edge_drop = std::min(0.5, sc.effects.edge_drop * L.noise);
+    sc.effects.edge_fatten = std::min(0.5, sc.effects.edge_fatten * L.noise);
+  } else {
+    sc.effects = SensorEffects{};
+  }
+  sc.noise_sigma_raw = kKinectV1SigmaRaw * L.noise;
+}
+
+// Per-device calibration error (the true constants are not the nominal ones the firmware is given), and the
+// real mount's difference from the configured one.
+void apply_device_and_mount(Scene& sc, const EffectLevels& L, SetRandom& r) {
+  std::uniform_real_distribution<double> unit(-1.0, 1.0), corner(0.0, 3.0);
+  const double d_offset = 1.5 * unit(r.rng), d_scale = 0.01 * unit(r.rng), d_focal = 0.005 * unit(r.rng),
+               d_cx = 4.0 * unit(r.rng), d_cy = 4.0 * unit(r.rng), d_corner = corner(r.rng);
+  sc.device.depth_offset_raw += L.device * d_offset;
+  sc.device.depth_scale_cm *= 1.0 + L.device * d_scale;
+  sc.device.focal_px *= 1.0 + L.device * d_focal;
+  sc.device.cx_px += L.device * d_cx;
+  sc.device.cy_px += L.device * d_cy;
+  sc.effects.corner_distortion_raw = L.device * d_corner;
+  sc.mount.pitch_deg += L.mount * r.mount_err(r.rng);
+  sc.mount.roll_deg += L.mount * r.mount_err(r.rng);
+  sc.mount.height_mm += L.mount * r.height_err(r.rng);
+}
+
+// Driving at 0.3 m/s with a 3 Hz pitch bounce; odometry drifts.
+void add_moving_frames(SimScene& sim, const EffectLevels& L, std::mt19937& rng) {
+  const Scene& sc = sim.scene;
+  const double pitch0 = sc.mount.pitch_deg;
+  std::normal_distribution<float> jitter(0.0f, 0.1f), drift(0.0f, 1.0f);
+  Pose2D odo = sim.reported_pose;
+  for (int f = 0; f < 90; ++f) {
+    FrameState st;
+    st.true_pose = sc.pose;
+    st.true_pose.x_mm += 10.0f * static_cast<float>(f);
+    // 1 % odometry scale error
+    odo.x_mm =
+        sim.reported_pose.x_mm + 10.0f * static_cast<float>(f) * (1.0f + 0.01f * static_cast<float>(L.pose));
+    odo.y_mm += static_cast<float>(L.pose) * drift(rng);
+    st.reported_pose = odo;
+    const double phase = 2.0 * std::numbers::pi * 3.0 * f / 30.0;
+    st.pitch_deg = pitch0 + L.jitter * (0.6 * std::sin(phase) + jitter(rng));
+    st.bounce_g = L.jitter * 0.05 * std::sin(phase);
+    sim.frames.push_back(st);
+  }
+}
+
+}  // namespace
+
 bool make_scene_set(const std::string& name, unsigned seed, int constellations, std::vector<SimScene>& out,
                     const EffectLevels& levels) {
   out.clear();
-  std::mt19937 rng(seed * 7919u + 17u);
-  std::normal_distribution<float> mount_err(0.0f, 0.25f), height_err(0.0f, 3.0f), pos_err(0.0f, 15.0f),
-      heading_err(0.0f, 0.5f * kDeg);
+  SetRandom r{std::mt19937(seed * 7919u + 17u)};
+  const EffectLevels& L = levels;
   for (int k = 0; k < constellations; ++k) {
-    const unsigned s = seed * 1000u + static_cast<unsigned>(k);
-    Scene sc;
-    if (name == "paper-pawns") {
-      sc = place_elements(repeat(ElementClass::kPawn, 10), s, 600.0f, 3000.0f, false, true);
-    } else if (name == "paper-kings") {
-      auto c = repeat(ElementClass::kPawn, 8);
-      c.push_back(ElementClass::kKing);
-      c.push_back(ElementClass::kKing);
-      sc = place_elements(c, s, 600.0f, 3000.0f, false, true);
-    } else if (name == "paper-stacks") {
-      sc = place_elements({ElementClass::kKing, ElementClass::kKing, ElementClass::kKingOnPawn,
-                           ElementClass::kKingOnTwoPawns},
-                          s, 600.0f, 3000.0f, false, true);
-    } else if (name == "far") {
-      sc = place_elements(repeat(ElementClass::kPawn, 8), s, 2500.0f, 3500.0f, false, true);
-    } else if (name == "walls") {  // elements 100-250 mm from the far and side walls, all in view
-      sc.pose = {200.0f, 1050.0f, 0.0f};
-      sc.noise_sigma_raw = 0.9;
-      add_border_walls(sc);
-      std::uniform_real_distribution<float> gap(100.0f, 250.0f), along(700.0f, 1400.0f), x(2300.0f, 2600.0f);
-      add_element(sc, ElementClass::kPawn, 3000.0f - gap(rng), along(rng));
-      add_element(sc, ElementClass::kKing, x(rng), 2100.0f - gap(rng), static_cast<Figure>(k % kFigureCount),
-                  0.3f * static_cast<float>(k));
-      add_element(sc, ElementClass::kPawn, x(rng), gap(rng));
-      add_element(sc, ElementClass::kTwoPawns, 2750.0f, 1650.0f);
-    } else if (name == "enemy") {
-      auto c = repeat(ElementClass::kPawn, 5);
-      c.push_back(ElementClass::kKing);
-      sc = place_elements(c, s, 600.0f, 2200.0f, false, true);
-      std::uniform_real_distribution<float> yaw(0.0f, 3.14159f);
-      add_random_robot(sc, 2500.0f, 500.0f, 1600.0f, yaw(rng), k, rng);
-    } else if (name == "occlusion") {  // kings and stacks in front of pawns: some partly or wholly hidden
-      sc = place_elements(
-          {ElementClass::kKing, ElementClass::kKingOnPawn, ElementClass::kPawn, ElementClass::kPawn,
-           ElementClass::kPawn, ElementClass::kTwoPawns, ElementClass::kPawn, ElementClass::kPawn},
-          s, 700.0f, 2600.0f, true, true);
-      add_random_robot(sc, 1700.0f, 600.0f, 1500.0f, 0.5f, k + 1, rng);
-    } else if (name == "clutter") {  // people, bags and boxes just outside the border walls, in view
-      auto c = repeat(ElementClass::kPawn, 6);
-      c.push_back(ElementClass::kKing);
-      sc = place_elements(c, s, 600.0f, 2600.0f, false, true);
-      std::uniform_real_distribution<float> along(1400.0f, 2900.0f), gap(60.0f, 500.0f), size(80.0f, 250.0f),
-          high(60.0f, 450.0f), yaw(0.0f, 3.14159f), far_y(300.0f, 1800.0f);
-      for (int j = 0; j < 6; ++j) {
-        // beyond the side walls (y < 0, y > 2100) or the far wall (x > 3000), clear of the wall by 60-500 mm
-        const bool person = j < 3;
-        const float hx = size(rng), hy = size(rng);
-        const float reach = person ? 230.0f : std::hypot(hx, hy);  // centre to the farthest point (mm)
-        const int side = j % 3;
-        const float clear = 22.0f + gap(rng) + reach;
-        const float x = side == 2 ? 3000.0f + clear : along(rng);
-        const float y = side == 0 ? -clear : side == 1 ? 2100.0f + clear : far_y(rng);
-        if (person) {  // two legs and a body
-          sc.cylinders.push_back({x, y - 110.0f, 60.0f, 0.0f, 850.0f});
-          sc.cylinders.push_back({x, y + 110.0f, 60.0f, 0.0f, 850.0f});
-          sc.boxes.push_back({x, y, 120.0f, 200.0f, 850.0f, 1500.0f, 0.0f});
-        } else {  // a bag, a box, a chair
-          sc.boxes.push_back({x, y, hx, hy, 0.0f, high(rng), yaw(rng)});
-        }
-      }
-    } else if (name == "moving") {
-      auto c = repeat(ElementClass::kPawn, 6);
-      c.push_back(ElementClass::kKing);
-      sc = place_elements(c, s, 900.0f, 2800.0f, false, true);
-    } else {
-      return false;
-    }
-    const EffectLevels& L = levels;
-    if (L.noise > 0.0) {  // the measured sensor model, its noise and edge effects scaled
-      sc.effects = kinect_v1_effects();
-      sc.effects.noise_sigma_per_m *= L.noise;
-      sc.effects.correlated_sigma_raw *= L.noise;
-      sc.effects.dropout = std::min(1.0, sc.effects.dropout * L.noise);
-      sc.effects.edge_drop = std::min(0.5, sc.effects.edge_drop * L.noise);
-      sc.effects.edge_fatten = std::min(0.5, sc.effects.edge_fatten * L.noise);
-    } else {
-      sc.effects = SensorEffects{};
-    }
-    sc.noise_sigma_raw = kKinectV1SigmaRaw * L.noise;
-    // per-device calibration error: the true constants are not the nominal ones the firmware is given
-    std::uniform_real_distribution<double> unit(-1.0, 1.0), corner(0.0, 3.0);
-    const double d_offset = 1.5 * unit(rng), d_scale = 0.01 * unit(rng), d_focal = 0.005 * unit(rng),
-                 d_cx = 4.0 * unit(rng), d_cy = 4.0 * unit(rng), d_corner = corner(rng);
-    sc.device.depth_offset_raw += L.device * d_offset;
-    sc.device.depth_scale_cm *= 1.0 + L.device * d_scale;
-    sc.device.focal_px *= 1.0 + L.device * d_focal;
-    sc.device.cx_px += L.device * d_cx;
-    sc.device.cy_px += L.device * d_cy;
-    sc.effects.corner_distortion_raw = L.device * d_corner;
-    // the real mount differs from the configured one
-    sc.mount.pitch_deg += L.mount * mount_err(rng);
-    sc.mount.roll_deg += L.mount * mount_err(rng);
-    sc.mount.height_mm += L.mount * height_err(rng);
+    std::optional<Scene> scene = set_scene(name, seed * 1000u + static_cast<unsigned>(k), k, r.rng);
+    if (!scene) return false;
+    Scene& sc = *scene;
+    apply_noise(sc, L);
+    apply_device_and_mount(sc, L, r);
     compute_visibility(sc);  // as this sensor sees it: true mount, true constants, IR shadows
     SimScene sim{sc, sc.pose, {}};
-    sim.reported_pose.x_mm += static_cast<float>(L.pose) * pos_err(rng);  // odometry-like pose error
-    sim.reported_pose.y_mm += static_cast<float>(L.pose) * pos_err(rng);
-    sim.reported_pose.heading_rad += static_cast<float>(L.pose) * heading_err(rng);
+    sim.reported_pose.x_mm += static_cast<float>(L.pose) * r.pos_err(r.rng);  // odometry-like pose error
+    sim.reported_pose.y_mm += static_cast<float>(L.pose) * r.pos_err(r.rng);
+    sim.reported_pose.heading_rad += static_cast<float>(L.pose) * r.heading_err(r.rng);
     sim.accel_noise_counts = 8.0 * L.jitter;
-    if (name == "moving") {  // driving at 0.3 m/s with a 3 Hz pitch bounce; odometry drifts
-      const double pitch0 = sc.mount.pitch_deg;
-      std::normal_distribution<float> jitter(0.0f, 0.1f), drift(0.0f, 1.0f);
-      Pose2D odo = sim.reported_pose;
-      for (int f = 0; f < 90; ++f) {
-        FrameState st;
-        st.true_pose = sc.pose;
-        st.true_pose.x_mm += 10.0f * static_cast<float>(f);
-        // 1 % odometry scale error
-        odo.x_mm = sim.reported_pose.x_mm +
-                   10.0f * static_cast<float>(f) * (1.0f + 0.01f * static_cast<float>(L.pose));
-        odo.y_mm += static_cast<float>(L.pose) * drift(rng);
-        st.reported_pose = odo;
-        const double phase = 2.0 * std::numbers::pi * 3.0 * f / 30.0;
-        st.pitch_deg = pitch0 + L.jitter * (0.6 * std::sin(phase) + jitter(rng));
-        st.bounce_g = L.jitter * 0.05 * std::sin(phase);
-        sim.frames.push_back(st);
-      }
-    }
+    if (name == "moving") add_moving_frames(sim, L, r.rng);
     out.push_back(sim);
   }
   return true;

@@ -61,7 +61,7 @@ TEST(FloorFit, AbsorbsPitchRollAndHeightError) {
 TEST(FloorFit, IgnoresObjectsStandingOnTheFloor) {
   Scene s = floor_scene(14.5, 0.0, 255.0);
   for (int k = 0; k < 6; ++k) add_element(s, ElementClass::kPawn, 1200.0f + 120.0f * k, 900.0f + 150.0f * k);
-  add_robot(s, 1500, 1500, 0.2f, 350, 350, 340);
+  add_robot(s, {1500, 1500, 0.2f, 350, 350, 340});
   Rendered r;
   std::mt19937 rng(4);
   render_depth(s, r.raw.data(), rng);

@@ -31,7 +31,8 @@ struct KnownScene {
 /// Replays every depth frame of the scene's dump with cfg and the robot standing at its pose, matches each
 /// element detection to the nearest known element and fits the device constants, passes times. False (with
 /// error) only if the dump cannot be read; a fit that fails is reported in out.fit.
-bool calibrate_from_dump(const KnownScene& scene, const Config& cfg, DumpCalibration& out, std::string& error);
+bool calibrate_from_dump(const KnownScene& scene, const Config& cfg, DumpCalibration& out,
+                         std::string& error);
 
 /// The [device] section of a config file with the fitted constants.
 std::string device_toml(const DeviceConstants& d);

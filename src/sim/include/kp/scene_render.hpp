@@ -82,9 +82,17 @@ enum class RobotShape {
   kSkirted,   ///< a size_x by size_y base to 120 mm and a narrower upper body with an arm sticking out
 };
 inline constexpr int kRobotShapeCount = 4;
-/// Adds an enemy robot with a beacon mast on top (centre, yaw, sizes, body height in mm / rad).
-void add_robot(Scene& s, float x_mm, float y_mm, float yaw_rad, float size_x_mm, float size_y_mm,
-               float height_mm, RobotShape shape = RobotShape::kBox);
+/// An enemy robot's body: where it stands, how it is turned, its size and shape.
+struct RobotBody {
+  float x_mm, y_mm;            ///< centre, field frame (mm)
+  float yaw_rad;               ///< counter-clockwise from field +x (rad)
+  float size_x_mm, size_y_mm;  ///< footprint (mm; a cylinder's diameter is size_x)
+  float height_mm;             ///< body height, the mast not included (mm)
+  RobotShape shape = RobotShape::kBox;
+};
+
+/// Adds an enemy robot with a beacon mast on top.
+void add_robot(Scene& s, const RobotBody& r);
 /// Adds the 70 mm high, 22 mm thick border walls around a 3000 x 2100 field.
 void add_border_walls(Scene& s, float length_mm = 3000.0f, float width_mm = 2100.0f);
 
