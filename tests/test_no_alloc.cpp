@@ -25,9 +25,10 @@ std::atomic<long> g_mallocs{0};
 #else
 #define KP_COUNT_MALLOC 1
 extern "C" {
-void* __libc_malloc(std::size_t n);
-void* __libc_calloc(std::size_t n, std::size_t size);
-void* __libc_realloc(void* p, std::size_t n);
+// glibc's own allocator entry points, which the counting malloc below forwards to
+void* __libc_malloc(std::size_t n);                    // NOLINT(bugprone-reserved-identifier): glibc's name
+void* __libc_calloc(std::size_t n, std::size_t size);  // NOLINT(bugprone-reserved-identifier): glibc's name
+void* __libc_realloc(void* p, std::size_t n);          // NOLINT(bugprone-reserved-identifier): glibc's name
 void* malloc(std::size_t n) {
   g_mallocs.fetch_add(1, std::memory_order_relaxed);
   return __libc_malloc(n);

@@ -31,12 +31,19 @@ void match_detections(const FrameResult& r, const std::vector<TrueObject>& in_ro
   }
 }
 
+// What one pass saw: the matched samples and the depth frames replayed.
+struct PassResult {
+  std::vector<CalibrationSample> samples;
+  int frames = 0;
+};
+
 // One pass: every depth frame replayed with cfg, its detections matched; false if a frame cannot be read.
 bool replay_pass(const DumpReader& dump, const KnownScene& scene, const std::vector<TrueObject>& in_robot,
-                 const Config& cfg, std::vector<CalibrationSample>& samples, int& frames,
-                 std::string& error) {
+                 const Config& cfg, PassResult& pass, std::string& error) {
   Pipeline pipeline(cfg);
   std::vector<std::uint16_t> raw(kPixels);
+  std::vector<CalibrationSample>& samples = pass.samples;
+  int& frames = pass.frames;
   samples.clear();
   frames = 0;
   for (const DumpEntry& e : dump.entries()) {
@@ -63,12 +70,13 @@ bool calibrate_from_dump(const KnownScene& scene, const Config& cfg, DumpCalibra
   // Each pass replays with the constants of the one before: the floor fit, the slice heights and the circle
   // fits move with the constants, so a second and third pass take up what the straight lines leave.
   Config pass_cfg = cfg;
-  std::vector<CalibrationSample> samples;
+  PassResult seen;
   for (int pass = 0; pass < scene.passes; ++pass) {
-    if (!replay_pass(dump, scene, in_robot, pass_cfg, samples, out.frames, error)) return false;
-    out.matched = static_cast<int>(samples.size());
+    if (!replay_pass(dump, scene, in_robot, pass_cfg, seen, error)) return false;
+    out.frames = seen.frames;
+    out.matched = static_cast<int>(seen.samples.size());
     const DeviceCalibration fit =
-        calibrate_device(pass_cfg.device, pass_cfg.mount, samples, cfg.classify.radius_mm,
+        calibrate_device(pass_cfg.device, pass_cfg.mount, seen.samples, cfg.classify.radius_mm,
                          0.5 * (cfg.classify.slice_min_mm + cfg.classify.slice_max_mm));
     if (!fit.ok) {
       if (pass == 0) out.fit = fit;

@@ -269,7 +269,7 @@ void print_constellations(const std::string& name, const SetScore& s) {
     min_sum += c.min;
     elements += c.elements;
   }
-  const double n = static_cast<double>(s.constellations.size());
+  const auto n = static_cast<double>(s.constellations.size());
   fmt::print("  average detected {:.2f} of {:.1f} ({:.1f} %), average minimum {:.2f}\n", avg_sum / n,
              elements / n, elements ? 100.0 * avg_sum / elements : 0.0, min_sum / n);
 }

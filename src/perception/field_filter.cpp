@@ -364,7 +364,8 @@ template <bool kWindow>
 // are searched), and right away (while the row is in the cache) the exact vertices of the candidates and
 // the height test (paper: y > 0 and y <= 35 cm). Returns the pixels with a valid raw value.
 template <bool kWindow>
-std::uint32_t vertex_pass(const Pass2& p, const CandidateTest& cand_test, MaskRow* bits) {
+[[gnu::always_inline]] inline std::uint32_t vertex_pass(const Pass2& p, const CandidateTest& cand_test,
+                                                        MaskRow* bits) {
   simd::S16 valid = {};
   for (int v = 0; v < kHeight; ++v) {
     MaskRow& row_bits = bits[static_cast<std::size_t>(v)];

@@ -177,7 +177,7 @@ FloorPlane fallback_plane(FloorFallback why, std::uint32_t points) {
 // could learn. x and y are centred on (x0, y0). Returns the samples' count, padded to kLanes.
 std::size_t FloorFitter::sample(const std::uint16_t* raw, const DepthModel& model, const RobotRays& rays,
                                 float x0, float y0) {
-  const float band0 = static_cast<float>(cfg_.search_band_mm);
+  const auto band0 = static_cast<float>(cfg_.search_band_mm);
   const auto max_r2 = static_cast<float>(cfg_.max_range_mm * cfg_.max_range_mm);
   const Vec3f o = rays.origin(), col = rays.column_term();
   const float* xu = model.ray_x_table();

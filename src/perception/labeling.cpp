@@ -420,8 +420,8 @@ int Labeler::cluster_at(int u, int v) const {
 void Labeler::join_stacked_parts() {
   const auto n = static_cast<std::uint32_t>(clusters_.size());
   for (std::uint32_t i = 0; i < n; ++i) cparent_[i] = i;
-  const float gap = static_cast<float>(cfg_.stack_gap_mm);
-  const float margin = static_cast<float>(cfg_.stack_margin_mm);
+  const auto gap = static_cast<float>(cfg_.stack_gap_mm);
+  const auto margin = static_cast<float>(cfg_.stack_margin_mm);
   const auto min_px = static_cast<std::uint32_t>(std::max(0, cfg_.stack_min_pixels));
   for (std::uint32_t i = 0; i < n; ++i) {
     const Cluster& ci = clusters_[i];

@@ -3,6 +3,7 @@
 
 #include <fmt/format.h>
 
+#include <cmath>
 #include <cstdlib>
 
 namespace kp {
@@ -12,7 +13,7 @@ bool CanLogWriter::write(const kp_can_frame& f, double time_s) {
   for (int i = 0; i < f.dlc && i < 8; ++i) std::snprintf(data + 2 * i, 3, "%02X", f.data[i]);
   data[2 * (f.dlc > 8 ? 8 : f.dlc)] = '\0';
   const auto secs = static_cast<long long>(time_s);
-  const auto usecs = static_cast<long long>((time_s - static_cast<double>(secs)) * 1e6 + 0.5);
+  const long long usecs = std::llround((time_s - static_cast<double>(secs)) * 1e6);
   return std::fprintf(out_, "(%lld.%06lld) %s %03X#%s\n", secs + usecs / 1000000, usecs % 1000000,
                       iface_.c_str(), static_cast<unsigned>(f.id & 0x7FFu), data) > 0;
 }
@@ -83,7 +84,7 @@ bool parse_can_log_line(std::string_view line, CanLogEntry& out, std::string& er
   }
   out.frame.id = id;
   out.frame.dlc = static_cast<std::uint8_t>(data.size() / 2);
-  for (int i = 0; i < 8; ++i) out.frame.data[i] = 0;
+  for (std::uint8_t& byte : out.frame.data) byte = 0;
   for (std::size_t i = 0; i < data.size(); i += 2) {
     const int a = hex(data[i]), b = hex(data[i + 1]);
     if (a < 0 || b < 0) {

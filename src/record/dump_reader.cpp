@@ -136,7 +136,9 @@ bool DumpReader::open(const std::string& dir, std::string& error) {
       return false;
     }
     e.line = line;
-    e.path = dir + "/" + name;
+    e.path = dir;
+    e.path += '/';
+    e.path += name;
     struct stat fst {};
     if (::stat(e.path.c_str(), &fst) != 0 || !S_ISREG(fst.st_mode)) {
       error = fmt::format("dump: {}:{}: listed file {} is missing", index, line, e.path);

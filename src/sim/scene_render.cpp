@@ -87,6 +87,25 @@ void add_element(Scene& s, ElementClass c, float x, float y, Figure figure, floa
   s.truth.push_back({c, x, y, b + figure_top_mm(figure) - 50.0f});
 }
 
+namespace {
+
+// Two crossing boxes and a cylinder in each corner: a box with its corners rounded to 50 mm.
+void add_rounded_body(Scene& s, const RobotBody& body, int id) {
+  const float x = body.x_mm, y = body.y_mm, yaw = body.yaw_rad, sx = body.size_x_mm, sy = body.size_y_mm,
+              h = body.height_mm;
+  const float r = 50.0f, c = std::cos(yaw), sn = std::sin(yaw);
+  s.boxes.push_back({x, y, sx / 2, sy / 2 - r, 0.0f, h, yaw, id});
+  s.boxes.push_back({x, y, sx / 2 - r, sy / 2, 0.0f, h, yaw, id});
+  for (const float ax : {-1.0f, 1.0f}) {
+    for (const float ay : {-1.0f, 1.0f}) {
+      const float lx = ax * (sx / 2 - r), ly = ay * (sy / 2 - r);
+      s.cylinders.push_back({x + c * lx - sn * ly, y + sn * lx + c * ly, r, 0.0f, h, id});
+    }
+  }
+}
+
+}  // namespace
+
 void add_robot(Scene& s, const RobotBody& body) {
   const float x = body.x_mm, y = body.y_mm, yaw = body.yaw_rad, sx = body.size_x_mm, sy = body.size_y_mm,
               h = body.height_mm;
@@ -98,18 +117,9 @@ void add_robot(Scene& s, const RobotBody& body) {
     case RobotShape::kCylinder:
       s.cylinders.push_back({x, y, sx / 2, 0.0f, h, id});
       break;
-    case RobotShape::kRounded: {  // two crossing boxes and a cylinder in each corner
-      const float r = 50.0f, c = std::cos(yaw), sn = std::sin(yaw);
-      s.boxes.push_back({x, y, sx / 2, sy / 2 - r, 0.0f, h, yaw, id});
-      s.boxes.push_back({x, y, sx / 2 - r, sy / 2, 0.0f, h, yaw, id});
-      for (const float ax : {-1.0f, 1.0f}) {
-        for (const float ay : {-1.0f, 1.0f}) {
-          const float lx = ax * (sx / 2 - r), ly = ay * (sy / 2 - r);
-          s.cylinders.push_back({x + c * lx - sn * ly, y + sn * lx + c * ly, r, 0.0f, h, id});
-        }
-      }
+    case RobotShape::kRounded:
+      add_rounded_body(s, body, id);
       break;
-    }
     case RobotShape::kSkirted: {  // a wide base, a narrower body set back, an arm reaching forward
       const float c = std::cos(yaw), sn = std::sin(yaw);
       s.boxes.push_back({x, y, sx / 2, sy / 2, 0.0f, 120.0f, yaw, id});

@@ -53,6 +53,31 @@ void add_random_robot(Scene& sc, const RobotSpot& at, int k, std::mt19937& rng) 
 }
 }  // namespace
 
+namespace {
+
+// An element placed so far, seen from the robot: range, bearing, half its angular width, height.
+struct Placed {
+  float r, b, half, h;
+};
+
+// Whether an element at (x, y), range r and bearing b keeps 300 mm from every one placed and, unless hiding
+// is allowed, is not behind one that is high or too close in front of it on the same line of sight.
+bool room_for(const Scene& s, const std::vector<Placed>& placed, const Placed& at, float x, float y,
+              bool allow_hidden) {
+  for (const Placed& p : placed) {
+    const float dx = x - (s.pose.x_mm + p.r * std::cos(p.b)), dy = y - (s.pose.y_mm + p.r * std::sin(p.b));
+    if (std::hypot(dx, dy) < 300.0f) return false;
+    if (allow_hidden || std::fabs(at.b - p.b) >= at.half + p.half) continue;
+    // same line of sight: the nearer one must be low and far enough
+    const Placed& nearer = p.r < at.r ? p : at;
+    const float ratio = std::max(at.r, p.r) / std::min(at.r, p.r);
+    if (nearer.h > 100.0f || ratio < 1.6f) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
 Scene place_elements(const std::vector<ElementClass>& classes, unsigned seed, float min_range,
                      float max_range, bool allow_hidden, bool vary_figures) {
   Scene s;
@@ -61,9 +86,6 @@ Scene place_elements(const std::vector<ElementClass>& classes, unsigned seed, fl
   add_border_walls(s);
   std::mt19937 rng(seed);
   std::uniform_real_distribution<float> range(min_range, max_range), bearing(-24.0f * kDeg, 24.0f * kDeg);
-  struct Placed {
-    float r, b, half, h;
-  };
   std::vector<Placed> placed;
   std::mt19937 figure_rng(seed ^ 0x9e3779b9u);  // its own stream: the placement stays the same
   std::uniform_int_distribution<int> figure(0, kFigureCount - 1);
@@ -75,19 +97,7 @@ Scene place_elements(const std::vector<ElementClass>& classes, unsigned seed, fl
       if (x < 250 || x > 2850 || y < 250 || y > 1850) continue;
       const float half = std::atan(130.0f / r);
       const float h = c == ElementClass::kPawn ? 50.0f : (c == ElementClass::kTwoPawns ? 100.0f : 300.0f);
-      bool ok = true;
-      for (const Placed& p : placed) {
-        const float dx = x - (s.pose.x_mm + p.r * std::cos(p.b)),
-                    dy = y - (s.pose.y_mm + p.r * std::sin(p.b));
-        if (std::hypot(dx, dy) < 300.0f) ok = false;
-        // same line of sight: the nearer one must be low and far enough (unless hiding is the point)
-        if (!allow_hidden && std::fabs(b - p.b) < half + p.half) {
-          const Placed& nearer = p.r < r ? p : Placed{r, b, half, h};
-          const float ratio = std::max(r, p.r) / std::min(r, p.r);
-          if (nearer.h > 100.0f || ratio < 1.6f) ok = false;
-        }
-      }
-      if (!ok) continue;
+      if (!room_for(s, placed, {r, b, half, h}, x, y, allow_hidden)) continue;
       const Figure f = vary_figures ? static_cast<Figure>(figure(figure_rng)) : Figure::kColumn;
       add_element(s, c, x, y, f, vary_figures ? figure_yaw(figure_rng) : 0.0f);
       placed.push_back({r, b, half, h});

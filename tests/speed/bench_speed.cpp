@@ -373,7 +373,8 @@ void register_all(int frames) {
   for (const Prepared& p : prepared()) {
     const std::string& n = p.frame.name;
     const auto add = [&](const std::string& what, auto fn, int iterations) {
-      benchmark::RegisterBenchmark((what + "/" + n).c_str(), [&p, fn](benchmark::State& s) { fn(s, p); })
+      const std::string full = what + '/' + n;
+      benchmark::RegisterBenchmark(full.c_str(), [&p, fn](benchmark::State& s) { fn(s, p); })
           ->UseManualTime()
           ->Unit(benchmark::kMicrosecond)
           ->Iterations(iterations);

@@ -4,6 +4,7 @@
 
 #include <CLI/CLI.hpp>
 #include <cstdio>
+#include <exception>
 #include <string>
 
 #include "kp/calibrate_dump.hpp"
@@ -169,7 +170,9 @@ CLI::App* add_config(CLI::App& app, std::string& check) {
 
 }  // namespace
 
-int main(int argc, char** argv) {
+namespace {
+
+int run_main(int argc, char** argv) {
   CLI::App app{"kinect-perception: Kinect v1 perception firmware for Eurobot (paper: Greuter et al., 2011)"};
   app.require_subcommand(1);
   app.fallthrough();
@@ -207,4 +210,19 @@ int main(int argc, char** argv) {
     return kExitOk;
   }
   return kExitArgs;
+}
+
+}  // namespace
+
+// Anything thrown past the subcommands (out of memory, a library's exception) ends the process with a message
+// and status 3 instead of std::terminate.
+int main(int argc, char** argv) {
+  try {
+    return run_main(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s: unexpected error: %s\n", "kinect-perception", e.what());
+  } catch (...) {
+    std::fprintf(stderr, "%s: unexpected error\n", "kinect-perception");
+  }
+  return 3;
 }

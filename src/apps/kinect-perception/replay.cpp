@@ -114,13 +114,22 @@ struct ReplayCounters {
   FloorFallback last_fallback = FloorFallback::kNone;
 };
 
+// One replayed frame: its dump entry, unwrapped device time (60 MHz ticks), whether a pose was used, and
+// every cluster's verdict with --debug.
+struct ReplayFrame {
+  const DumpEntry& e;
+  std::int64_t t;
+  bool pose;
+  std::optional<std::span<const ClusterVerdict>> verdicts;
+};
+
 // Publishes one processed frame: STATUS, then FRAME and detections, timed from the recording.
-bool publish(FramePublisher& pub, const FrameResult& r, const DumpEntry& e, std::int64_t t, bool pose,
-             ReplayCounters& c, std::optional<std::span<const ClusterVerdict>> verdicts, const Config& cfg) {
-  if (c.first_t < 0) c.first_t = t;
-  const double elapsed_s = static_cast<double>(t - c.first_t) / 60e6;
+bool publish(FramePublisher& pub, const FrameResult& r, const ReplayFrame& f, ReplayCounters& c,
+             const Config& cfg) {
+  if (c.first_t < 0) c.first_t = f.t;
+  const double elapsed_s = static_cast<double>(f.t - c.first_t) / 60e6;
   StatusInputs si;
-  si.pose = pose;
+  si.pose = f.pose;
   si.floor_fitted = r.floor.fitted;
   si.rate_hz = c.frames > 0 && elapsed_s > 0 ? c.frames / elapsed_s : 0.0;
   si.latency_us = r.timing.total_us;
@@ -130,9 +139,9 @@ bool publish(FramePublisher& pub, const FrameResult& r, const DumpEntry& e, std:
   info.sequence = static_cast<std::uint8_t>(c.frames);
   info.latency_100us = can_u16(si.latency_us / 100.0);
   info.capture_ms = static_cast<std::uint16_t>(std::lround(elapsed_s * 1000.0) & 0xFFFF);
-  const double sent = e.host_time_s + r.timing.total_us * 1e-6;
+  const double sent = f.e.host_time_s + r.timing.total_us * 1e-6;
   const bool ok = pub.status(si, sent);
-  return pub.frame(r, info, sent, r.timing.total_us, verdicts) && ok;
+  return pub.frame(r, info, sent, r.timing.total_us, f.verdicts) && ok;
 }
 
 // Says once per change why the floor fell back to the configured mount.
@@ -186,7 +195,7 @@ int run_replay(const ReplayArgs& a) {
       note_fallback(r, c);
       std::optional<std::span<const ClusterVerdict>> verdicts;
       if (a.debug) verdicts = pipeline.classifier().verdicts();
-      ok = publish(pub, r, e, t, pose.has_value(), c, verdicts, cfg);
+      ok = publish(pub, r, {e, t, pose.has_value(), verdicts}, c, cfg);
     }
     if (!ok) {
       spdlog::error("cannot write {}", pub.failed());

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <exception>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -163,7 +164,9 @@ int run_simulate(const SimulateArgs& a) {
 
 }  // namespace
 
-int main(int argc, char** argv) {
+namespace {
+
+int run_main(int argc, char** argv) {
   CLI::App app{"kp-dev: scene simulator and bench of the kinect-perception firmware"};
   app.require_subcommand(1);
 
@@ -210,4 +213,19 @@ int main(int argc, char** argv) {
   if (*bench) return kp::run_bench(bo);
   if (*simulate) return run_simulate(sa);
   return kExitArgs;
+}
+
+}  // namespace
+
+// Anything thrown past the subcommands (out of memory, a library's exception) ends the process with a message
+// and status 3 instead of std::terminate.
+int main(int argc, char** argv) {
+  try {
+    return run_main(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s: unexpected error: %s\n", "kp-dev", e.what());
+  } catch (...) {
+    std::fprintf(stderr, "%s: unexpected error\n", "kp-dev");
+  }
+  return 3;
 }

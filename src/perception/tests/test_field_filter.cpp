@@ -159,7 +159,7 @@ TEST(FieldFilter, TheRawWindowNeverDropsAPixelThePerPixelTestKeeps) {
     FieldFilterConfig cfg;
     cfg.no_pose_max_range_mm = 1e6;
     cfg.no_pose_half_width_mm = 1e6;
-    const float lo = static_cast<float>(cfg.floor_margin_mm), hi = static_cast<float>(cfg.max_height_mm);
+    const auto lo = static_cast<float>(cfg.floor_margin_mm), hi = static_cast<float>(cfg.max_height_mm);
     std::vector<std::uint16_t> raw(kPixels, kRawNoReading);
     std::uniform_real_distribution<float> near(-3.0f, 3.0f), any(0.0f, 1.0f);
     std::normal_distribution<float> floor_noise(0.0f, 4.0f);

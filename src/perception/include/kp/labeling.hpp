@@ -139,8 +139,8 @@ class Labeler {
     if (tol < tol_mm_) tol = tol_mm_;
     const float dx = a.x_mm - b.x_mm, dy = a.y_mm - b.y_mm, dh = a.h_mm - b.h_mm;
     // no short circuit: three compares and two ands, no branch; a NaN fails like the chained form
-    // NOLINTNEXTLINE(clang-diagnostic-bitwise-instead-of-logical): the bitwise and is the point (no branch)
-    return (std::fabs(dx) <= tol) & (std::fabs(dy) <= tol) & (std::fabs(dh) <= tol);
+    const int ok = int{std::fabs(dx) <= tol} & int{std::fabs(dy) <= tol} & int{std::fabs(dh) <= tol};
+    return ok != 0;
   }
 
  private:
