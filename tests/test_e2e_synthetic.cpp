@@ -43,37 +43,50 @@ struct Totals {
   }
 };
 
-Totals run_set(const std::vector<ElementClass>& classes, const Config& cfg, const MountConfig& true_mount,
-               int scenes, int frames, float min_range = 700.0f, float max_range = 2800.0f,
-               double sigma = 0.9) {
+// A set of scenes to render and score: the elements, the sensor's true mount, how many scenes and frames,
+// the elements' range (mm) and the disparity noise (raw).
+struct SetRun {
+  const std::vector<ElementClass>& classes;
+  MountConfig true_mount;
+  int scenes, frames;
+  float min_range = 700.0f, max_range = 2800.0f;
+  double sigma = 0.9;
+};
+
+// One cluster's verdict on a line, for a failing test's output.
+void print_verdict(const ClusterVerdict& v) {
+  std::printf("  %s px %u h %.0f-%.0f ext %.0fx%.0f fitpts %u r %.1f rms %.1f/%.1f at (%.0f, %.0f)\n",
+              std::string(verdict_name(v.verdict)).c_str(), v.pixels, v.min_h_mm, v.max_h_mm, v.extent_x_mm,
+              v.extent_y_mm, v.fit_points, v.radius_mm, v.rms_mm, v.max_rms_mm, v.x_mm, v.y_mm);
+}
+
+// With KP_DEBUG_MISSES set: every missed element and the verdicts of the clusters near it.
+void print_misses(const Scene& s, const FrameScore& fs, const Pipeline& p) {
+  for (std::size_t i = 0; i < s.truth.size(); ++i) {
+    if (fs.match_of_truth[i] >= 0) continue;
+    const float rx = s.truth[i].x_mm - s.pose.x_mm, ry = s.truth[i].y_mm - s.pose.y_mm;  // heading 0
+    std::printf("miss at robot (%.0f, %.0f):\n", rx, ry);
+    for (const ClusterVerdict& v : p.classifier().verdicts())
+      if (std::hypot(v.x_mm - rx, v.y_mm - ry) < 700) print_verdict(v);
+  }
+}
+
+Totals run_set(const SetRun& run, const Config& cfg) {
   Totals t;
   Pipeline p(cfg);
   std::vector<std::uint16_t> raw(kPixels);
-  for (int k = 0; k < scenes; ++k) {
-    Scene s = paper_like_scene(classes, 100u + static_cast<unsigned>(k), min_range, max_range);
-    s.mount = true_mount;
-    s.noise_sigma_raw = sigma;
+  for (int k = 0; k < run.scenes; ++k) {
+    Scene s = paper_like_scene(run.classes, 100u + static_cast<unsigned>(k), run.min_range, run.max_range);
+    s.mount = run.true_mount;
+    s.noise_sigma_raw = run.sigma;
     if (std::getenv("KP_REALISTIC")) s.effects = kinect_v1_effects();
     std::mt19937 rng(7u + static_cast<unsigned>(k));
-    for (int f = 0; f < frames; ++f) {
+    for (int f = 0; f < run.frames; ++f) {
       render_depth(s, raw.data(), rng);
       const FrameResult& r = p.process(raw.data(), 0, s.pose);
       const FrameScore fs = score_frame(r.view(), s.truth);
       t.add(fs);
-      if (std::getenv("KP_DEBUG_MISSES")) {
-        for (std::size_t i = 0; i < s.truth.size(); ++i) {
-          if (fs.match_of_truth[i] >= 0) continue;
-          const float rx = s.truth[i].x_mm - s.pose.x_mm, ry = s.truth[i].y_mm - s.pose.y_mm;  // heading 0
-          std::printf("miss at robot (%.0f, %.0f):\n", rx, ry);
-          for (const ClusterVerdict& v : p.classifier().verdicts())
-            if (std::hypot(v.x_mm - rx, v.y_mm - ry) < 700)
-              std::printf(
-                  "  %s px %u h %.0f-%.0f ext %.0fx%.0f fitpts %u r %.1f rms %.1f/%.1f at (%.0f, %.0f)\n",
-                  std::string(verdict_name(v.verdict)).c_str(), v.pixels, v.min_h_mm, v.max_h_mm,
-                  v.extent_x_mm, v.extent_y_mm, v.fit_points, v.radius_mm, v.rms_mm, v.max_rms_mm, v.x_mm,
-                  v.y_mm);
-        }
-      }
+      if (std::getenv("KP_DEBUG_MISSES")) print_misses(s, fs, p);
     }
   }
   return t;
@@ -97,7 +110,7 @@ const std::vector<ElementClass> kKingsAndStacks = {ElementClass::kKing, ElementC
 
 TEST(E2ESynthetic, PaperTestsAllFoundWithExactMount) {
   for (const auto* set : {&kTenPawns, &kEightPawnsTwoKings, &kKingsAndStacks}) {
-    Totals t = run_set(*set, Config{}, MountConfig{}, 3, 2);
+    Totals t = run_set({*set, MountConfig{}, 3, 2}, Config{});
     EXPECT_EQ(t.matched, t.truths);
     EXPECT_EQ(t.class_correct, t.truths);
     EXPECT_EQ(t.false_positives, 0u);
@@ -107,7 +120,7 @@ TEST(E2ESynthetic, PaperTestsAllFoundWithExactMount) {
 
 TEST(E2ESynthetic, PaperTestsAllFoundWithTheMountOffByTenthsOfADegree) {
   for (const auto* set : {&kTenPawns, &kEightPawnsTwoKings, &kKingsAndStacks}) {
-    Totals t = run_set(*set, Config{}, mount_off(), 3, 2);
+    Totals t = run_set({*set, mount_off(), 3, 2}, Config{});
     EXPECT_EQ(t.matched, t.truths);
     EXPECT_EQ(t.class_correct, t.truths);
     EXPECT_EQ(t.false_positives, 0u);
@@ -121,8 +134,8 @@ TEST(E2ESynthetic, WithoutTheFloorFitHalfADegreeLosesElements) {
   m.pitch_deg = 15.0;  // 0.5 degree more than configured: the floor rises 17 mm at 2 m, 24 mm at 2.8 m
   Config fixed;
   fixed.floor.enabled = false;
-  const Totals without = run_set(kTenPawns, fixed, m, 3, 1);
-  const Totals with = run_set(kTenPawns, Config{}, m, 3, 1);
+  const Totals without = run_set({kTenPawns, m, 3, 1}, fixed);
+  const Totals with = run_set({kTenPawns, m, 3, 1}, Config{});
   EXPECT_EQ(with.class_correct, with.truths);
   EXPECT_LT(without.class_correct, with.class_correct * 8 / 10);
 }
@@ -198,7 +211,26 @@ TEST(E2ESynthetic, ElementsTouchingAWallStaySeparateFromIt) {
   }
 }
 
-// The paper's method against ours, by range, with the mount off: prints the table README quotes and checks
+// One cell of the table below: no false detection; ours finds (nearly) all with a small error; far away
+// the algebraic fit fails, and with more noise the fixed 2 cm joins split pawns ours keeps.
+void check_cell(const std::string& name, double sigma, bool far, Totals& t, double& far_ours) {
+  const double recall = 100.0 * t.class_correct / t.truths;
+  EXPECT_EQ(t.false_positives, 0u) << name;
+  if (name == "ours") {
+    EXPECT_GE(recall, sigma < 1.0 ? 100.0 : 95.0) << "sigma " << sigma << (far ? " far" : "");
+    EXPECT_LT(t.median_error(), 5.0f);
+  }
+  if (!far) return;
+  if (name == "ours") far_ours = recall;
+  if (name == "paper" || name == "ours, algebraic") {
+    EXPECT_LT(recall, 90.0) << name << " sigma " << sigma;
+  }
+  if (sigma > 1.0 && name == "ours, fixed 2 cm") {
+    EXPECT_LT(recall, far_ours);
+  }
+}
+
+// The paper's method against ours, by range, with the mount off: prints the table the docs quote and checks
 // it.
 TEST(E2ESynthetic, PaperMethodVersusOursByRange) {
   Config paper;  // the paper's choices: fixed 2 cm joins, algebraic fit, 30-35 mm slice
@@ -220,22 +252,10 @@ TEST(E2ESynthetic, PaperMethodVersusOursByRange) {
           std::pair{"ours, algebraic", algebraic}}) {
       std::printf("sigma %.1f raw  %-18s", sigma, name);
       for (int k = 0; k < 3; ++k) {
-        Totals t = run_set(kTenPawns, cfg, mount_off(), 3, 2, ranges[k].first, ranges[k].second, sigma);
-        const double recall = 100.0 * t.class_correct / t.truths;
-        std::printf("  %4.0f-%4.0f mm: %5.1f %% (%4.1f mm)", ranges[k].first, ranges[k].second, recall,
-                    t.median_error());
-        EXPECT_EQ(t.false_positives, 0u) << name;
-        if (std::string(name) == "ours") {
-          EXPECT_GE(recall, sigma < 1.0 ? 100.0 : 95.0) << "sigma " << sigma << " range " << k;
-          EXPECT_LT(t.median_error(), 5.0f);
-        }
-        if (k == 2 && std::string(name) == "ours") far_ours = recall;
-        if (k == 2 && (std::string(name) == "paper" || std::string(name) == "ours, algebraic")) {
-          EXPECT_LT(recall, 90.0) << name << " sigma " << sigma;  // the algebraic fit is what fails far away
-        }
-        if (k == 2 && sigma > 1.0 && std::string(name) == "ours, fixed 2 cm") {
-          EXPECT_LT(recall, far_ours);  // with more noise the fixed 2 cm joins split far pawns
-        }
+        Totals t = run_set({kTenPawns, mount_off(), 3, 2, ranges[k].first, ranges[k].second, sigma}, cfg);
+        std::printf("  %4.0f-%4.0f mm: %5.1f %% (%4.1f mm)", ranges[k].first, ranges[k].second,
+                    100.0 * t.class_correct / t.truths, t.median_error());
+        check_cell(name, sigma, k == 2, t, far_ours);
       }
       std::printf("\n");
     }
@@ -339,6 +359,21 @@ TEST(E2ESynthetic, EveryKingFigureIsItsClassAtEveryRange) {
   EXPECT_EQ(checked, kFigureCount * 9);
 }
 
+// A robot of the k-th shape and the given size (mm) at the given range, and a pawn nearer, with the
+// measured sensor model.
+Scene robot_and_pawn(int k, float size, float range) {
+  const auto shape = static_cast<RobotShape>(k);
+  Scene s;
+  s.pose = {150.0f, 1050.0f, 0.0f};
+  s.effects = kinect_v1_effects();
+  s.noise_sigma_raw = kKinectV1SigmaRaw;
+  add_border_walls(s);
+  const float sx = shape == RobotShape::kCylinder ? std::max(size, 300.0f) : size;
+  add_robot(s, {150.0f + range, 1200.0f, 0.3f * static_cast<float>(k), sx, size, 300.0f, shape});
+  add_element(s, ElementClass::kPawn, 150.0f + 0.6f * range, 850.0f);
+  return s;
+}
+
 // Every enemy robot shape, the smallest and largest sizes, near and far, next to a pawn: one robot detection
 // within 300 mm of its centre (it is seen from one side), the pawn still found.
 TEST(E2ESynthetic, EveryRobotShapeIsOneRobotDetection) {
@@ -346,17 +381,9 @@ TEST(E2ESynthetic, EveryRobotShapeIsOneRobotDetection) {
   std::vector<std::uint16_t> raw(kPixels);
   std::mt19937 rng(12);
   for (int k = 0; k < kRobotShapeCount; ++k) {
-    const auto shape = static_cast<RobotShape>(k);
     for (const float size : {220.0f, 350.0f}) {
       for (const float range : {1200.0f, 2600.0f}) {
-        Scene s;
-        s.pose = {150.0f, 1050.0f, 0.0f};
-        s.effects = kinect_v1_effects();
-        s.noise_sigma_raw = kKinectV1SigmaRaw;
-        add_border_walls(s);
-        const float sx = shape == RobotShape::kCylinder ? std::max(size, 300.0f) : size;
-        add_robot(s, {150.0f + range, 1200.0f, 0.3f * static_cast<float>(k), sx, size, 300.0f, shape});
-        add_element(s, ElementClass::kPawn, 150.0f + 0.6f * range, 850.0f);
+        const Scene s = robot_and_pawn(k, size, range);
         render_depth(s, raw.data(), rng);
         const FrameResult& r = p.process(raw.data(), 0, s.pose);
         const FrameScore fs = score_frame(r.view(), s.truth, 300.0f);
@@ -364,13 +391,8 @@ TEST(E2ESynthetic, EveryRobotShapeIsOneRobotDetection) {
             "shape " + std::to_string(k) + " size " + std::to_string(size) + " at " + std::to_string(range);
         EXPECT_EQ(r.count, 2u) << what;
         EXPECT_EQ(fs.class_correct, 2u) << what;
-        if (fs.class_correct != 2u) {
-          for (const ClusterVerdict& v : p.classifier().verdicts())
-            std::printf(
-                "  %s px %u h %.0f-%.0f ext %.0fx%.0f fitpts %u r %.1f rms %.1f/%.1f at (%.0f, %.0f)\n",
-                std::string(verdict_name(v.verdict)).c_str(), v.pixels, v.min_h_mm, v.max_h_mm, v.extent_x_mm,
-                v.extent_y_mm, v.fit_points, v.radius_mm, v.rms_mm, v.max_rms_mm, v.x_mm, v.y_mm);
-        }
+        if (fs.class_correct != 2u)
+          for (const ClusterVerdict& v : p.classifier().verdicts()) print_verdict(v);
       }
     }
   }

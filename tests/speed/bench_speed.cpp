@@ -401,19 +401,22 @@ void register_all(int frames) {
   }
 }
 
+// One whole frame (pipeline and CAN frames) with callgrind's collection switched on around it.
+void counted_frame(const Prepared& p, const CanEncoder& enc,
+                   std::array<kp_can_frame, kMaxCanFramesPerFrame>& out) {
+  CALLGRIND_TOGGLE_COLLECT;
+  const FrameResult& r = p.pipeline->process(p.frame.raw.data(), 0, p.frame.pose);
+  enc.encode_frame(r, CanFrameInfo{}, out);
+  CALLGRIND_TOGGLE_COLLECT;
+}
+
 int callgrind(int count) {
   int done = 0;
   for (const Prepared& p : prepared()) {
-    Pipeline& pl = *p.pipeline;
     const CanEncoder enc(p.frame.cfg.can);
     std::array<kp_can_frame, kMaxCanFramesPerFrame> out{};
-    for (int k = 0; k < 3; ++k) pl.process(p.frame.raw.data(), 0, p.frame.pose);  // warm-up, not counted
-    for (int k = 0; k < count; ++k) {
-      CALLGRIND_TOGGLE_COLLECT;
-      const FrameResult& r = pl.process(p.frame.raw.data(), 0, p.frame.pose);
-      enc.encode_frame(r, CanFrameInfo{}, out);
-      CALLGRIND_TOGGLE_COLLECT;
-    }
+    for (int k = 0; k < 3; ++k) p.pipeline->process(p.frame.raw.data(), 0, p.frame.pose);  // warm-up
+    for (int k = 0; k < count; ++k) counted_frame(p, enc, out);
     CALLGRIND_DUMP_STATS_AT(p.frame.name.c_str());
     ++done;
   }

@@ -12,10 +12,17 @@
 namespace kp {
 namespace {
 
-std::vector<Point2f> arc(double cx, double cy, double r, double from_deg, double to_deg, int n, double sigma,
-                         std::mt19937& rng) {
+// A circle (mm) and the arc of it to sample (degrees).
+struct Arc {
+  double cx, cy, r, from_deg, to_deg;
+};
+
+// n points on the arc, their radius off by Gaussian noise of sd sigma (mm; 0: exact).
+std::vector<Point2f> arc(const Arc& c, int n, double sigma, std::mt19937& rng) {
+  const auto [cx, cy, r, from_deg, to_deg] = c;
   std::normal_distribution<double> noise(0.0, sigma > 0 ? sigma : 1.0);
   std::vector<Point2f> pts;
+  pts.reserve(static_cast<std::size_t>(n));
   for (int k = 0; k < n; ++k) {
     const double a = (from_deg + (to_deg - from_deg) * k / (n - 1)) * std::numbers::pi / 180.0;
     const double rr = r + (sigma > 0 ? noise(rng) : 0.0);
@@ -26,7 +33,7 @@ std::vector<Point2f> arc(double cx, double cy, double r, double from_deg, double
 
 TEST(CircleFit, ExactPointsGiveTheExactCircle) {
   std::mt19937 rng(1);
-  const auto pts = arc(1000, 200, 100, 0, 360, 60, 0, rng);
+  const auto pts = arc({1000, 200, 100, 0, 360}, 60, 0, rng);
   const CircleFit a = fit_circle_algebraic(pts);
   ASSERT_TRUE(a.ok);
   EXPECT_NEAR(a.cx, 1000, 1e-2);
@@ -44,7 +51,7 @@ TEST(CircleFit, ExactPointsGiveTheExactCircle) {
 TEST(CircleFit, ExactFrontArcIsStillExact) {
   std::mt19937 rng(1);
   // the sensor at the origin sees the side of a pawn at (1500, 0) facing it: angles 120..240 degrees
-  const auto pts = arc(1500, 0, 100, 120, 240, 40, 0, rng);
+  const auto pts = arc({1500, 0, 100, 120, 240}, 40, 0, rng);
   const CircleFit a = fit_circle_algebraic(pts);
   ASSERT_TRUE(a.ok);
   EXPECT_NEAR(a.cx, 1500, 0.05);
@@ -57,7 +64,7 @@ TEST(CircleFit, NoisyFrontArcAlgebraicUnderestimatesGeometricDoesNot) {
   double alg_r = 0, geo_r = 0, alg_c = 0, known_c = 0;
   const int trials = 200;
   for (int t = 0; t < trials; ++t) {
-    const auto pts = arc(2000, 0, 100, 130, 230, 80, 6.0, rng);  // 100 degrees of arc, 6 mm noise (~2 m)
+    const auto pts = arc({2000, 0, 100, 130, 230}, 80, 6.0, rng);  // 100 degrees of arc, 6 mm noise (~2 m)
     const CircleFit a = fit_circle_algebraic(pts);
     const CircleFit g = fit_circle_geometric(pts, a);
     const CircleFit k = fit_circle_known_radius(pts, 100, a.cx, a.cy);
@@ -82,6 +89,7 @@ TEST(CircleFit, DegenerateInputsAreRejected) {
   std::vector<Point2f> two{{0, 0}, {1, 1}};
   EXPECT_FALSE(fit_circle_algebraic(two).ok);
   std::vector<Point2f> line;
+  line.reserve(20);
   for (int k = 0; k < 20; ++k) line.push_back({static_cast<float>(k), 0.0f});
   EXPECT_FALSE(fit_circle_algebraic(line).ok);
   EXPECT_FALSE(fit_circle_geometric(two, CircleFit{}).ok);

@@ -35,8 +35,13 @@ struct Image {
     mask[i] = 1;
     vtx.set(static_cast<int>(i), {x, y, h, x});
   }
+  // A cylinder (mm) drawn from pixel (u0, v0) over cols columns.
+  struct Cylinder {
+    float cx, cy, r, top, bottom = 0.0f;
+  };
   // The visible front half of a cylinder at (cx, cy) seen from the origin: columns = angle, rows = height.
-  void cylinder(int u0, int v0, float cx, float cy, float r, float top, int cols, float bottom = 0.0f) {
+  void cylinder(int u0, int v0, const Cylinder& c, int cols) {
+    const auto [cx, cy, r, top, bottom] = c;
     const int rows = static_cast<int>((top - bottom) / 2.0f);
     for (int k = 0; k < cols; ++k) {
       // the half facing the origin: from 90 to 270 degrees around the direction away from the sensor
@@ -60,7 +65,7 @@ std::vector<Detection> run(const Image& im, const ClassifyConfig& cc, ClassifySt
 
 TEST(Classifier, PawnSocketFitGivesTheCentreBehindTheVisibleArc) {
   Image im;
-  im.cylinder(100, 100, 1200, 300, 100, 50, 60);
+  im.cylinder(100, 100, {1200, 300, 100, 50}, 60);
   ClassifyStats st;
   const auto d = run(im, ClassifyConfig{}, st, Pose2D{500, 400, static_cast<float>(std::numbers::pi / 2)});
   ASSERT_EQ(d.size(), 1u);
@@ -77,9 +82,9 @@ TEST(Classifier, PawnSocketFitGivesTheCentreBehindTheVisibleArc) {
 
 TEST(Classifier, KingOnTwoPawnsAndTheSmallClusterRule) {
   Image im;
-  im.cylinder(118, 50, 1500, 0, 40, 348, 24, 150);  // the figure: 24 x 99 px
-  im.cylinder(100, 149, 1500, 0, 100, 150, 60);     // two pawns and the king's base: 60 x 75 px
-  for (int u = 0; u < 10; ++u)                      // a 10 x 15 = 150 px blob: below the paper's 200
+  im.cylinder(118, 50, {1500, 0, 40, 348, 150}, 24);  // the figure: 24 x 99 px
+  im.cylinder(100, 149, {1500, 0, 100, 150}, 60);     // two pawns and the king's base: 60 x 75 px
+  for (int u = 0; u < 10; ++u)                        // a 10 x 15 = 150 px blob: below the paper's 200
     for (int v = 0; v < 15; ++v) im.set(300 + u, 50 + v, 1500, 600 - 3.0f * u, 60 - 3.0f * v);
   ClassifyStats st;
   const auto d = run(im, ClassifyConfig{}, st);
@@ -93,7 +98,7 @@ TEST(Classifier, KingOnTwoPawnsAndTheSmallClusterRule) {
 // circle).
 TEST(Classifier, AFullWidthTallCylinderIsTheRobotNotAKing) {
   Image im;
-  im.cylinder(100, 50, 1500, 0, 100, 348, 60);  // 60 x 174 px
+  im.cylinder(100, 50, {1500, 0, 100, 348}, 60);  // 60 x 174 px
   ClassifyStats st;
   const auto d = run(im, ClassifyConfig{}, st);
   ASSERT_EQ(d.size(), 1u);
@@ -125,7 +130,7 @@ TEST(Classifier, ABoxIsTheEnemyRobotAndALowWallStripIsDropped) {
 // A king whose base is hidden fails the socket fit; its narrow figure must not become the enemy robot.
 TEST(Classifier, ATallNarrowClusterIsNotTheRobot) {
   Image im;
-  im.cylinder(100, 50, 1500, 0, 45, 300,
+  im.cylinder(100, 50, {1500, 0, 45, 300},
               40);  // a 90 mm wide figure, 300 mm high, no socket slice at 20-45 mm
   for (int v = 0; v < kHeight; ++v)
     for (int u = 0; u < kWidth; ++u)
@@ -139,7 +144,7 @@ TEST(Classifier, ATallNarrowClusterIsNotTheRobot) {
 
 TEST(Classifier, PaperModeUsesTheAlgebraicRadius) {
   Image im;
-  im.cylinder(100, 100, 1200, 300, 100, 50, 60);
+  im.cylinder(100, 100, {1200, 300, 100, 50}, 60);
   ClassifyConfig cc;
   cc.fit_method = FitMethod::kAlgebraic;
   cc.slice_min_mm = 30;
