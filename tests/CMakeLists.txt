@@ -67,7 +67,7 @@ add_test(NAME SystemdUnit.VerifiesClean
     $<TARGET_FILE:kinect-perception>)
 set_tests_properties(SystemdUnit.VerifiesClean PROPERTIES LABELS unit)
 
-# The bench on small sets rendered with every sensor effect: minimum recall and precision (issue 3).
+# The bench on small sets rendered with every sensor effect: minimum recall and precision.
 add_test(NAME Bench.SmallSetsWithAllEffects
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/bench_check.py $<TARGET_FILE:kp-dev>
     ${CMAKE_CURRENT_BINARY_DIR}/bench_check ${CMAKE_CROSSCOMPILING_EMULATOR})

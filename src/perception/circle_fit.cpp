@@ -13,7 +13,7 @@ void centroid(std::span<const Point2f> pts, double& mx, double& my) {
   mx = 0.0;
   my = 0.0;
   if (pts.empty()) return;
-  // four points at a time in double lanes (one at a time, the two serial sums cost ~3 cycles a point)
+  // four points at a time in double lanes (two serial sums would wait on each add)
   using simd::D4;
   D4 sx = {}, sy = {};
   const std::size_t n = pts.size();
@@ -36,8 +36,8 @@ void centroid(std::span<const Point2f> pts, double& mx, double& my) {
 
 double circle_rms(std::span<const Point2f> pts, double cx, double cy, double r) {
   if (pts.empty()) return 0.0;
-  // four points at a time in double lanes (the square roots dominate; one at a time they and the serial sum
-  // were half the known-radius fit's time), the rest one by one; the lanes are added at the end
+  // four points at a time in double lanes (the square roots dominate: four of them go at once), the rest one
+  // by one; the lanes are added at the end
   using simd::D4;
   const D4 zero = {};
   const D4 vcx = zero + cx, vcy = zero + cy, vr = zero + r;

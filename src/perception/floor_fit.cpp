@@ -195,7 +195,7 @@ std::size_t FloorFitter::sample(const std::uint16_t* raw, const DepthModel& mode
     const V8 vrx = zero + row.x, vry = zero + row.y, vrz = zero + row.z;
     const std::uint16_t* r = raw + v * kWidth;
     int j = 0;
-    // 8 samples: depths by table lookup (dividing eight at a time, as the filter does, was slower here), the
+    // 8 samples: depths by table lookup (dividing eight at a time, as the filter does, is slower here), the
     // rest as vectors
     for (; j + kLanes <= cols; j += kLanes) {
       V8 d;

@@ -1,4 +1,4 @@
-# Speed benchmark (issue 5): Google Benchmark over fixed frames, with PCL and OpenCV as peers on the same mask.
+# Speed benchmark: Google Benchmark over fixed frames, with PCL and OpenCV as peers on the same mask.
 find_package(benchmark QUIET)
 find_package(OpenCV QUIET COMPONENTS core imgproc)
 find_package(PCL 1.10 QUIET COMPONENTS common search kdtree segmentation)

@@ -1,4 +1,4 @@
-// Speed benchmark (issue 5): every stage and the whole frame against PCL and OpenCV on the same frames and
+// Speed benchmark: every stage and the whole frame against PCL and OpenCV on the same frames and
 // mask.
 //
 // Each benchmark runs a fixed number of frames and reports the median and 99th percentile of the per-frame

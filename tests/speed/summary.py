@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Summarises kp_speed's Google Benchmark JSON (and callgrind dumps) into the issue 5 report."""
+"""Summarises kp_speed's Google Benchmark JSON (and callgrind dumps) into one report (docs/performance.md)."""
 import argparse
 import glob
 import json

@@ -8,7 +8,7 @@ namespace kp {
 /// CAN output parameters.
 struct CanConfig {
   int base_id = static_cast<int>(KP_CAN_DEFAULT_BASE_ID);  ///< 11-bit id of offset 0 (COMMAND)
-  int max_detections = 20;  ///< detections sent per frame, nearest first (bus load: see README)
+  int max_detections = 20;  ///< detections sent per frame, nearest first (bus load: docs/can-protocol.md)
 };
 
 }  // namespace kp
