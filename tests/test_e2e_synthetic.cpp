@@ -20,8 +20,6 @@
 namespace kp {
 namespace {
 
-constexpr float kDeg = static_cast<float>(std::numbers::pi / 180.0);
-
 Scene paper_like_scene(const std::vector<ElementClass>& classes, unsigned seed, float min_range = 700.0f,
                        float max_range = 2800.0f) {
   return place_elements(classes, seed, min_range, max_range);

@@ -373,7 +373,9 @@ void register_all(int frames) {
   for (const Prepared& p : prepared()) {
     const std::string& n = p.frame.name;
     const auto add = [&](const std::string& what, auto fn, int iterations) {
-      const std::string full = what + '/' + n;
+      std::string full = what;
+      full += '/';
+      full += n;
       benchmark::RegisterBenchmark(full.c_str(), [&p, fn](benchmark::State& s) { fn(s, p); })
           ->UseManualTime()
           ->Unit(benchmark::kMicrosecond)
