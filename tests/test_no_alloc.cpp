@@ -19,8 +19,8 @@ std::atomic<long> g_mallocs{0};
 }  // namespace
 
 // C allocations too (libraries may call malloc directly): glibc's own entry points do the work. Under
-// AddressSanitizer, which owns malloc, only operator new is counted.
-#if defined(__SANITIZE_ADDRESS__)
+// AddressSanitizer or ThreadSanitizer, which own malloc, only operator new is counted.
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
 #define KP_COUNT_MALLOC 0
 #else
 #define KP_COUNT_MALLOC 1

@@ -94,7 +94,7 @@ void init_logging(const LogOptions& options) {
   } else {
     logger = std::make_shared<spdlog::logger>(name, std::move(sink));
   }
-  g_async = o.mode == LogMode::kAsync;
+  g_async = o.mode == LogMode::kAsync;  // (init_logging(kSync) from flush_logging clears it)
   logger->set_level(to_spdlog(o.level));
   logger->flush_on(spdlog::level::trace);
   spdlog::set_default_logger(std::move(logger));
@@ -116,10 +116,13 @@ void flush_logging() {
     return;
   }
   const std::uint64_t dropped = log_messages_dropped();
-  spdlog::shutdown();  // the logger thread writes out what is queued, then ends
+  const std::shared_ptr<spdlog::logger> queued = spdlog::default_logger();
   LogOptions sync = g_options;
   sync.mode = LogMode::kSync;
-  init_logging(sync);
+  init_logging(sync);  // the default logger from here on
+  // the registry holds the last reference to the pool: its destructor lets the logger thread write out what
+  // is queued and joins it, before the queued logger is destroyed here (after the join, no thread uses it)
+  spdlog::details::registry::instance().set_tp(nullptr);
   if (dropped) spdlog::warn("the log queue was full: {} messages dropped", dropped);
 }
 
