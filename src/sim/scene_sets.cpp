@@ -10,6 +10,7 @@
 #include <numbers>
 #include <optional>
 #include <random>
+#include <sstream>
 
 #include "kp/field_filter.hpp"
 
@@ -342,50 +343,89 @@ SimScene calibration_scene(const SimScene& like, unsigned seed) {
   return sim;
 }
 
-std::string truth_toml(const SimScene& s, const std::string& set_name) {
-  const Scene& sc = s.scene;
-  const MountConfig nominal_mount;
-  const DeviceConstants nominal_device;
-  std::string t = fmt::format(
-      "# Ground truth of one simulated constellation (kp-dev simulate).\n"
-      "set = \"{}\"\n\n[true_pose]\nx_mm = {:.1f}\ny_mm = {:.1f}\nheading_deg = {:.3f}\n\n"
-      "[reported_pose]\nx_mm = {:.1f}\ny_mm = {:.1f}\nheading_deg = {:.3f}\n\n"
-      "[nominal_mount]  # what the firmware is configured with (the defaults)\npitch_deg = {:.3f}\nroll_deg "
-      "= "
-      "{:.3f}\nheight_mm = {:.1f}\n\n"
-      "[true_mount]\npitch_deg = {:.3f}\nroll_deg = {:.3f}\nheight_mm = {:.1f}\n\n"
-      "[nominal_device]  # the paper's constants, the firmware's defaults\ndepth_scale_cm = {:.2f}\n"
-      "depth_offset_raw = {:.3f}\nfocal_px = {:.3f}\ncx_px = {:.3f}\ncy_px = {:.3f}\n\n"
-      "[device]  # the true constants of this simulated Kinect\ndepth_scale_cm = {:.2f}\ndepth_offset_raw = "
-      "{:.3f}\nfocal_px = {:.3f}\ncx_px = "
-      "{:.3f}\ncy_px = "
-      "{:.3f}\ncorner_distortion_raw = {:.3f}\n\n",
-      set_name, sc.pose.x_mm, sc.pose.y_mm, sc.pose.heading_rad / kDeg, s.reported_pose.x_mm,
-      s.reported_pose.y_mm, s.reported_pose.heading_rad / kDeg, nominal_mount.pitch_deg,
-      nominal_mount.roll_deg, nominal_mount.height_mm, sc.mount.pitch_deg, sc.mount.roll_deg,
-      sc.mount.height_mm, nominal_device.depth_scale_cm, nominal_device.depth_offset_raw,
-      nominal_device.focal_px, nominal_device.cx_px, nominal_device.cy_px, sc.device.depth_scale_cm,
-      sc.device.depth_offset_raw, sc.device.focal_px, sc.device.cx_px, sc.device.cy_px,
-      sc.effects.corner_distortion_raw);
+namespace {
+
+// v with the given decimals: exactly the number its text at that precision reads back as (the file stays
+// short and reads back as it always did).
+double decimals(double v, int digits) {
+  return std::strtod(fmt::format("{:.{}f}", v, digits).c_str(), nullptr);
+}
+
+toml::table pose_table(const Pose2D& p) {
+  return toml::table{{"x_mm", decimals(p.x_mm, 1)},
+                     {"y_mm", decimals(p.y_mm, 1)},
+                     {"heading_deg", decimals(p.heading_rad / kDeg, 3)}};
+}
+
+toml::table mount_table(const MountConfig& m) {
+  return toml::table{{"pitch_deg", decimals(m.pitch_deg, 3)},
+                     {"roll_deg", decimals(m.roll_deg, 3)},
+                     {"height_mm", decimals(m.height_mm, 1)}};
+}
+
+toml::table device_table(const DeviceConstants& d) {
+  return toml::table{{"depth_scale_cm", decimals(d.depth_scale_cm, 2)},
+                     {"depth_offset_raw", decimals(d.depth_offset_raw, 3)},
+                     {"focal_px", decimals(d.focal_px, 3)},
+                     {"cx_px", decimals(d.cx_px, 3)},
+                     {"cy_px", decimals(d.cy_px, 3)}};
+}
+
+// The [[object]] tables: each true object in the field frame and in the robot frame of the true pose.
+toml::array object_tables(const Scene& sc) {
+  toml::array objects;
   const PoseTransform tf(sc.pose);
   for (const TrueObject& o : sc.truth) {
     float rx, ry;
     tf.to_robot(o.x_mm, o.y_mm, rx, ry);
-    t += fmt::format(
-        "[[object]]\nclass = \"{}\"\nx_mm = {:.1f}\ny_mm = {:.1f}\nrobot_x_mm = {:.1f}\nrobot_y_mm = {:.1f}\n"
-        "height_mm = {:.1f}\nvisible = {:.3f}\n\n",
-        class_name(o.cls), o.x_mm, o.y_mm, rx, ry, o.height_mm, o.visible);
+    objects.push_back(toml::table{{"class", std::string(class_name(o.cls))},
+                                  {"x_mm", decimals(o.x_mm, 1)},
+                                  {"y_mm", decimals(o.y_mm, 1)},
+                                  {"robot_x_mm", decimals(rx, 1)},
+                                  {"robot_y_mm", decimals(ry, 1)},
+                                  {"height_mm", decimals(o.height_mm, 1)},
+                                  {"visible", decimals(o.visible, 3)}});
   }
-  for (std::size_t f = 0; f < s.frames.size(); ++f) {
-    const FrameState& st = s.frames[f];
-    t += fmt::format(
-        "[[frame]]\nindex = {}\ntrue_x_mm = {:.1f}\ntrue_y_mm = {:.1f}\ntrue_heading_deg = {:.3f}\n"
-        "reported_x_mm = {:.1f}\nreported_y_mm = {:.1f}\nreported_heading_deg = {:.3f}\npitch_deg = "
-        "{:.3f}\n\n",
-        f, st.true_pose.x_mm, st.true_pose.y_mm, st.true_pose.heading_rad / kDeg, st.reported_pose.x_mm,
-        st.reported_pose.y_mm, st.reported_pose.heading_rad / kDeg, st.pitch_deg);
+  return objects;
+}
+
+// The [[frame]] tables of a moving robot.
+toml::array frame_tables(const std::vector<FrameState>& frames) {
+  toml::array out;
+  for (std::size_t f = 0; f < frames.size(); ++f) {
+    const FrameState& st = frames[f];
+    out.push_back(toml::table{{"index", static_cast<std::int64_t>(f)},
+                              {"true_x_mm", decimals(st.true_pose.x_mm, 1)},
+                              {"true_y_mm", decimals(st.true_pose.y_mm, 1)},
+                              {"true_heading_deg", decimals(st.true_pose.heading_rad / kDeg, 3)},
+                              {"reported_x_mm", decimals(st.reported_pose.x_mm, 1)},
+                              {"reported_y_mm", decimals(st.reported_pose.y_mm, 1)},
+                              {"reported_heading_deg", decimals(st.reported_pose.heading_rad / kDeg, 3)},
+                              {"pitch_deg", decimals(st.pitch_deg, 3)}});
   }
-  return t;
+  return out;
+}
+
+}  // namespace
+
+std::string truth_toml(const SimScene& s, const std::string& set_name) {
+  const Scene& sc = s.scene;
+  toml::table device = device_table(sc.device);
+  device.insert("corner_distortion_raw", decimals(sc.effects.corner_distortion_raw, 3));
+  toml::table t{{"set", set_name},
+                {"true_pose", pose_table(sc.pose)},
+                {"reported_pose", pose_table(s.reported_pose)},
+                {"nominal_mount", mount_table(MountConfig{})},
+                {"true_mount", mount_table(sc.mount)},
+                {"nominal_device", device_table(DeviceConstants{})},
+                {"device", std::move(device)},
+                {"object", object_tables(sc)}};
+  if (!s.frames.empty()) t.insert("frame", frame_tables(s.frames));
+  std::ostringstream out;
+  out << "# Ground truth of one simulated constellation (kp-dev simulate): the true and reported poses, the\n"
+         "# configured (nominal) and the true mount and device constants, and every object on the field.\n"
+      << toml::toml_formatter{t, toml::format_flags::relaxed_float_precision} << '\n';
+  return out.str();
 }
 
 }  // namespace kp
