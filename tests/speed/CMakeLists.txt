@@ -33,3 +33,10 @@ add_test(NAME Speed.BenchmarkRunsOnEveryFrame
   COMMAND kp_speed --frames 2 --benchmark_filter=-pcl_euclidean --benchmark_format=json
     --benchmark_out=${CMAKE_CURRENT_BINARY_DIR}/speed-smoke.json)
 set_tests_properties(Speed.BenchmarkRunsOnEveryFrame PROPERTIES LABELS unit TIMEOUT 300)
+
+# The per-frame JSON writer against nlohmann-json on the same object (docs/output.md quotes it).
+add_executable(kp_json_speed bench_json.cpp)
+target_compile_options(kp_json_speed PRIVATE ${KP_WARNINGS})
+target_link_libraries(kp_json_speed PRIVATE kp_record nlohmann_json::nlohmann_json benchmark::benchmark)
+add_test(NAME Speed.JsonWriterBenchmarkRuns COMMAND kp_json_speed --benchmark_min_time=0.01)
+set_tests_properties(Speed.JsonWriterBenchmarkRuns PROPERTIES LABELS unit TIMEOUT 120)
