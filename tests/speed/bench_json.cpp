@@ -53,19 +53,22 @@ std::string nlohmann_line(std::uint32_t index, const FrameResult& r) {
     o["bearing_deg"] = num(d.bearing_deg);
     o["fit_rms_mm"] = num(d.fit_rms_mm);
     o["fit_points"] = d.fit_points;
-    if (d.cls == ElementClass::kRobot) o["nearest_x_mm"] = num(d.nearest_x_mm), o["nearest_y_mm"] = num(d.nearest_y_mm);
+    if (d.cls == ElementClass::kRobot)
+      o["nearest_x_mm"] = num(d.nearest_x_mm), o["nearest_y_mm"] = num(d.nearest_y_mm);
     dets.push_back(std::move(o));
   }
   j["detections"] = std::move(dets);
   j["floor"] = {{"fitted", r.floor.fitted}, {"points", r.floor.points}, {"rms_mm", num(r.floor.rms_mm)},
-                {"a", num(r.floor.a)},     {"b", num(r.floor.b)},           {"c_mm", num(r.floor.c_mm)}};
+                {"a", num(r.floor.a)},      {"b", num(r.floor.b)},      {"c_mm", num(r.floor.c_mm)}};
   j["walls"] = nlohmann::ordered_json::array();
   j["mask_pixels"] = r.filter.kept;
   j["clusters"] = r.classify.clusters;
   j["dismissed_small"] = r.classify.too_small;
   j["rejected"] = r.classify.rejected;
-  j["timing_us"] = {{"floor", r.timing.floor_us},       {"filter", r.timing.filter_us},
-                    {"label", r.timing.label_us},       {"classify", r.timing.classify_us},
+  j["timing_us"] = {{"floor", r.timing.floor_us},
+                    {"filter", r.timing.filter_us},
+                    {"label", r.timing.label_us},
+                    {"classify", r.timing.classify_us},
                     {"total", r.timing.total_us}};
   return j.dump();
 }
