@@ -17,7 +17,6 @@ using K = ParamSpec::Kind;
 
 // The names of the choice keys' values, in the order of their enums.
 constexpr std::string_view kFitMethods[] = {"algebraic", "geometric", "known_radius"};
-constexpr std::string_view kLogLevels[] = {"trace", "debug", "info", "warn", "error", "off"};
 
 constexpr const char* kBoxKeys[6] = {"x_min_mm", "x_max_mm", "y_min_mm", "y_max_mm", "z_min_mm", "z_max_mm"};
 
@@ -289,7 +288,7 @@ void run_specs(Config& c, std::vector<ParamSpec>& out) {
                  {"run.blind_fraction", K::kDouble, &c.run.blind_fraction, 0.1, 1.0, "-",
                   "share of pixels without depth above which the frame is flagged blind / too close"},
                  {"run.log_level", K::kChoice, &c.run.log_level, 0, 5, "-",
-                  "messages below this level are not logged (--log-level wins)", kLogLevels},
+                  "messages below this level are not logged (--log-level wins)", log_level_names()},
              });
 }
 

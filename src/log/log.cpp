@@ -7,7 +7,9 @@
 #include <unistd.h>
 
 #include <array>
+#include <cstdio>
 #include <cstdlib>
+#include <exception>
 #include <memory>
 #include <string>
 
@@ -53,6 +55,10 @@ LogOptions g_options;
 std::string g_program;
 
 }  // namespace
+
+std::span<const std::string_view> log_level_names() {
+  return kNames;
+}
 
 std::string_view log_level_name(LogLevel l) {
   const auto i = static_cast<std::size_t>(l);
@@ -108,6 +114,18 @@ std::uint64_t log_messages_dropped() {
   if (!g_async) return 0;
   const auto pool = spdlog::thread_pool();
   return pool ? pool->overrun_counter() : 0;
+}
+
+int run_guarded(std::string_view program, int (*body)(int, char**), int argc, char** argv) noexcept {
+  const int n = static_cast<int>(program.size());
+  try {
+    return body(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%.*s: unexpected error: %s\n", n, program.data(), e.what());
+  } catch (...) {
+    std::fprintf(stderr, "%.*s: unexpected error\n", n, program.data());
+  }
+  return 3;
 }
 
 void flush_logging() {

@@ -4,7 +4,6 @@
 
 #include <CLI/CLI.hpp>
 #include <cstdio>
-#include <exception>
 #include <string>
 
 #include "kp/calibrate_dump.hpp"
@@ -179,7 +178,8 @@ int run_main(int argc, char** argv) {
   std::string level;
   app.add_option("--log-level", level,
                  "trace, debug, info, warn, error or off (default: run.log_level, info)")
-      ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}));
+      ->check(CLI::IsMember(
+          std::vector<std::string>(kp::log_level_names().begin(), kp::log_level_names().end())));
   kp::ReplayArgs ra;
   kp::RunOptions ro;
   CalibrateArgs ca;
@@ -214,15 +214,6 @@ int run_main(int argc, char** argv) {
 
 }  // namespace
 
-// Anything thrown past the subcommands (out of memory, a library's exception) ends the process with a message
-// and status 3 instead of std::terminate.
 int main(int argc, char** argv) {
-  try {
-    return run_main(argc, argv);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "%s: unexpected error: %s\n", "kinect-perception", e.what());
-  } catch (...) {
-    std::fprintf(stderr, "%s: unexpected error\n", "kinect-perception");
-  }
-  return 3;
+  return kp::run_guarded("kinect-perception", run_main, argc, argv);
 }

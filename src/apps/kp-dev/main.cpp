@@ -6,7 +6,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <exception>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -217,15 +216,6 @@ int run_main(int argc, char** argv) {
 
 }  // namespace
 
-// Anything thrown past the subcommands (out of memory, a library's exception) ends the process with a message
-// and status 3 instead of std::terminate.
 int main(int argc, char** argv) {
-  try {
-    return run_main(argc, argv);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "%s: unexpected error: %s\n", "kp-dev", e.what());
-  } catch (...) {
-    std::fprintf(stderr, "%s: unexpected error\n", "kp-dev");
-  }
-  return 3;
+  return kp::run_guarded("kp-dev", run_main, argc, argv);
 }

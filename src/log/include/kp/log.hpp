@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <optional>
+#include <span>
 #include <string_view>
 
 namespace kp {
@@ -12,7 +13,9 @@ namespace kp {
 /// Log levels, most verbose first.
 enum class LogLevel : std::uint8_t { kTrace, kDebug, kInfo, kWarn, kError, kOff };
 
-/// "trace", "debug", "info", "warn", "error", "off".
+/// "trace", "debug", "info", "warn", "error", "off": the names of the levels in the enum's order.
+std::span<const std::string_view> log_level_names();
+/// The name of a level.
 std::string_view log_level_name(LogLevel l);
 /// The level of a name (as log_level_name gives it); none for anything else.
 std::optional<LogLevel> parse_log_level(std::string_view name);
@@ -50,6 +53,10 @@ void init_logging(const LogOptions& o);
 void set_log_level(LogLevel l);
 /// Messages the asynchronous queue dropped since init_logging (0 in kSync mode).
 std::uint64_t log_messages_dropped();
+/// Runs a program's body; anything it throws past its subcommands (out of memory, a library's exception) ends
+/// with "program: unexpected error: ..." on standard error and status 3 instead of std::terminate.
+int run_guarded(std::string_view program, int (*body)(int, char**), int argc, char** argv) noexcept;
+
 /// Writes out what is queued and stops the logger thread (kAsync); harmless otherwise.
 void flush_logging();
 

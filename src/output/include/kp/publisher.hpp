@@ -65,7 +65,6 @@ class FramePublisher {
   bool unreadable(std::uint32_t device_timestamp, std::string_view error);
 
   std::uint32_t base() const { return encoder_.base(); }
-  std::uint32_t frames() const { return index_; }
   /// The target of the first sink that failed ("" if none did).
   std::string_view failed() const { return failed_; }
 
