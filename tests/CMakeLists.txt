@@ -73,9 +73,7 @@ add_test(NAME Bench.SmallSetsWithAllEffects
     ${CMAKE_CURRENT_BINARY_DIR}/bench_check ${CMAKE_CROSSCOMPILING_EMULATOR})
 set_tests_properties(Bench.SmallSetsWithAllEffects PROPERTIES LABELS e2e TIMEOUT 1200)
 
-if(NOT CMAKE_CROSSCOMPILING)
-  add_subdirectory(speed)
-endif()
+add_subdirectory(speed)
 
 # Replays of the demo dump and the seven real frames give the recorded JSON Lines and candump logs (wall-time
 # fields masked): moves and splits of the code must not change any output.

@@ -19,10 +19,12 @@ void centroid(std::span<const Point2f> pts, double& mx, double& my) {
   const std::size_t n = pts.size();
   std::size_t i = 0;
   for (; i + 4 <= n; i += 4) {
-    for (int k = 0; k < 4; ++k) {
-      sx[k] += pts[i + static_cast<std::size_t>(k)].x;
-      sy[k] += pts[i + static_cast<std::size_t>(k)].y;
-    }
+    simd::V8 v;  // x0 y0 x1 y1 x2 y2 x3 y3
+    std::memcpy(&v, pts.data() + i, sizeof v);
+    D4 x, y;
+    simd::points_to_doubles(v, x, y);
+    sx += x;
+    sy += y;
   }
   mx = (sx[0] + sx[1]) + (sx[2] + sx[3]);
   my = (sy[0] + sy[1]) + (sy[2] + sy[3]);
@@ -45,16 +47,13 @@ double circle_rms(std::span<const Point2f> pts, double cx, double cy, double r) 
   const std::size_t n = pts.size();
   std::size_t i = 0;
   for (; i + 4 <= n; i += 4) {
-    D4 dx, dy, dist;
-    for (int k = 0; k < 4; ++k) {
-      dx[k] = pts[i + static_cast<std::size_t>(k)].x;
-      dy[k] = pts[i + static_cast<std::size_t>(k)].y;
-    }
+    simd::V8 v;  // x0 y0 x1 y1 x2 y2 x3 y3
+    std::memcpy(&v, pts.data() + i, sizeof v);
+    D4 dx, dy;
+    simd::points_to_doubles(v, dx, dy);
     dx -= vcx;
     dy -= vcy;
-    const D4 d2 = dx * dx + dy * dy;
-    for (int k = 0; k < 4; ++k) dist[k] = std::sqrt(d2[k]);  // (vectorised by the compiler: sqrtpd)
-    const D4 e = dist - vr;
+    const D4 e = simd::sqrt(dx * dx + dy * dy) - vr;
     ss4 += e * e;
   }
   double ss = (ss4[0] + ss4[1]) + (ss4[2] + ss4[3]);
@@ -136,30 +135,24 @@ KnownRadiusSums known_radius_sums(std::span<const Point2f> pts, double cx, doubl
   const V8 zero = {};
   const V8 vcx = zero + static_cast<float>(cx), vcy = zero + static_cast<float>(cy),
            vr = zero + static_cast<float>(radius), tiny = zero + 1e-9f, one = zero + 1.0f;
+  const V8 lane = {0.0f, 1.0f, 2.0f, 3.0f, 4.0f, 5.0f, 6.0f, 7.0f};
   V8 sxx = zero, sxy = zero, syy = zero, sex = zero, sey = zero;
   const std::size_t n = pts.size();
   static_assert(sizeof(Point2f) == 8);
   for (std::size_t i = 0; i < n; i += 8) {
-    V8 px = zero, py = zero, valid = zero + 1.0f;
-    if (i + 8 <= n) {  // eight points: two loads and a de-interleave
-      V8 a, b;
-      std::memcpy(&a, pts.data() + i, sizeof a);
-      std::memcpy(&b, pts.data() + i + 4, sizeof b);
-      simd::deinterleave(a, b, px, py);
-    } else {
-      valid = zero;
-      for (std::size_t k = 0; i + k < n; ++k) {
-        px[k] = pts[i + k].x;
-        py[k] = pts[i + k].y;
-        valid[k] = 1.0f;
-      }
-    }
+    // eight points: two loads and a de-interleave; the last ones from a copy padded with zeros
+    Point2f tail[8] = {};
+    const Point2f* at = pts.data() + i;
+    if (i + 8 > n) at = static_cast<const Point2f*>(std::memcpy(tail, at, (n - i) * sizeof(Point2f)));
+    V8 a, b, px, py;
+    std::memcpy(&a, at, sizeof a);
+    std::memcpy(&b, at + 4, sizeof b);
+    simd::deinterleave(a, b, px, py);
+    const V8 valid = simd::select(lane < static_cast<float>(n - i), one, zero);
     const V8 dx = px - vcx, dy = py - vcy;
-    V8 dist;
-    const V8 d2 = dx * dx + dy * dy;
-    for (int k = 0; k < 8; ++k) dist[k] = std::sqrt(d2[k]);  // (vectorised by the compiler: sqrtps)
-    const V8 w = dist < tiny ? zero : valid;                 // a point at the centre has no direction
-    const V8 inv = w / (dist < tiny ? one : dist);
+    const V8 dist = simd::sqrt(dx * dx + dy * dy);
+    const V8 w = simd::select(dist < tiny, zero, valid);  // a point at the centre has no direction
+    const V8 inv = w / simd::select(dist < tiny, one, dist);
     const V8 ux = dx * inv, uy = dy * inv, e = (dist - vr) * w;
     sxx += ux * ux;
     sxy += ux * uy;

@@ -21,11 +21,11 @@ struct PackLanes {
   simd::I8 lanes[256];
   PackLanes() {
     for (int m = 0; m < 256; ++m) {
-      simd::I8 l = {};
+      std::int32_t l[8] = {};
       int k = 0;
       for (int lane = 0; lane < 8; ++lane)
         if ((m >> lane) & 1) l[k++] = lane;
-      lanes[m] = l;
+      std::memcpy(&lanes[m], l, sizeof l);
     }
   }
 };
@@ -140,7 +140,7 @@ std::size_t Classifier::gather_run(const Run& run, const VertexImage& vertices, 
     simd::interleave(xs, ys, p0, p1);
     std::memcpy(static_cast<void*>(sorted_.data() + ns), &p0, sizeof p0);
     std::memcpy(static_cast<void*>(sorted_.data() + ns + 4), &p1, sizeof p1);
-    ns += static_cast<std::size_t>(std::popcount(in));
+    ns += static_cast<std::size_t>(simd::count_bits8(in));
   }
   return ns;
 }

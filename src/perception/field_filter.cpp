@@ -335,7 +335,7 @@ template <bool kWindow>
   // DepthModel::depth_mm by division, eight at a time (the same floats); a candidate's raw value is valid
   // (pass 1), the others get depth 0 as from the table
   const V8 t = k.doff - q;
-  const V8 d = was ? k.dscale / (was ? t : k.one) : k.zero;
+  const V8 d = simd::select(was, k.dscale / simd::select(was, t, k.one), k.zero);
   // PixelGeometry::vertex, eight at a time, in the same order of operations (the same floats)
   const V8 x = k.ox + d * (c * k.ax + p.g.bx[r]), y = k.oy + d * (c * k.ay + p.g.by[r]),
            h = k.h0 + d * (c * k.ah + p.g.bh[r]);
@@ -353,8 +353,8 @@ template <bool kWindow>
   if constexpr (kWindow) {  // pass 3's window test (below), the same floats
     const std::uint32_t in_window =
         simd::bits_from_lanes(keep & (x > k.zero) & (x <= k.range) & (y <= k.half) & (y >= -k.half));
-    p.n.in_height += static_cast<std::uint32_t>(std::popcount(simd::bits_from_lanes(keep)));
-    p.n.kept += static_cast<std::uint32_t>(std::popcount(in_window));
+    p.n.in_height += static_cast<std::uint32_t>(simd::count_bits8(simd::bits_from_lanes(keep)));
+    p.n.kept += static_cast<std::uint32_t>(simd::count_bits8(in_window));
     return in_window;
   }
   return simd::bits_from_lanes(keep);
@@ -396,17 +396,17 @@ void field_pass(const BorderLimits& b, const FieldFrame8& field8, const VertexIm
     V8 fx, fy;
     field8.to_field(x, y, fx, fy);
     const V8 t = d * d * vcpm;
-    const V8 clear = vclear < t ? t : vclear;  // std::max(clear_mm, t)
+    const V8 clear = simd::select(vclear < t, t, vclear);  // std::max(clear_mm, t)
     I8 wall = (fx < (zero + b.face[0]) + clear) | ((field8.len - fx) < (zero + b.face[1]) + clear) |
               (fy < (zero + b.face[2]) + clear) | ((field8.wid - fy) < (zero + b.face[3]) + clear);
     const I8 outside = (fx < zero + b.lim_lo[0]) | (-fx < zero + b.lim_lo[1]) | (fy < zero + b.lim_lo[2]) |
                        (-fy < zero + b.lim_lo[3]);
     wall = wall & any & cand;
     const I8 keep = cand & ~wall & ~outside;
-    n.in_height += static_cast<std::uint32_t>(std::popcount(bits8));
-    n.wall_masked += static_cast<std::uint32_t>(std::popcount(simd::bits_from_lanes(wall)));
+    n.in_height += static_cast<std::uint32_t>(simd::count_bits8(bits8));
+    n.wall_masked += static_cast<std::uint32_t>(simd::count_bits8(simd::bits_from_lanes(wall)));
     const std::uint32_t kept_bits = simd::bits_from_lanes(keep);
-    n.kept += static_cast<std::uint32_t>(std::popcount(kept_bits));
+    n.kept += static_cast<std::uint32_t>(simd::count_bits8(kept_bits));
     return kept_bits;
   });
 }

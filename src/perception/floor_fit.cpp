@@ -65,14 +65,13 @@ PlaneSums plane_sums(const SampleSpan& smp, const BandPlane& p) {
   const V8 zero = {};
   const V8 va = zero + p.a, vb = zero + p.b, vc = zero + p.c, vband = zero + p.band;
   const V8 one = zero + 1.0f;
-  const simd::I8 no_sign = simd::I8{} + 0x7fffffff;
   PlaneSums out;
   constexpr std::size_t kBlock = 1024;  // flush the float lanes into double every kBlock samples
   for (std::size_t start = 0; start < count; start += kBlock) {
     const std::size_t end = std::min(count, start + kBlock);
     V8 n = zero, sx = zero, sy = zero, sz = zero, sxx = zero, sxy = zero, syy = zero, sxz = zero, syz = zero;
     for (std::size_t i = start; i < end; i += kLanes) {
-      V8 x, y, z;  // (loaded by memcpy: a function returning V8 would change the ABI without AVX)
+      V8 x, y, z;
       std::memcpy(&x, xs + i, sizeof x);
       std::memcpy(&y, ys + i, sizeof y);
       std::memcpy(&z, zs + i, sizeof z);
@@ -80,11 +79,9 @@ PlaneSums plane_sums(const SampleSpan& smp, const BandPlane& p) {
       // |r| <= band as the sign bit cleared (a NaN fails as in the two-sided test); an inlier's x, y, z as
       // masks, not products with a 0 / 1 weight: the same sums (0 * x is -0 for a negative x, and adding
       // -0 or +0 to a sum that starts at +0 gives the same sum)
-      const simd::I8 in = reinterpret_cast<V8>(reinterpret_cast<simd::I8>(r) & no_sign) <= vband;
-      const V8 w = reinterpret_cast<V8>(in & reinterpret_cast<simd::I8>(one));
-      const V8 wx = reinterpret_cast<V8>(in & reinterpret_cast<simd::I8>(x));
-      const V8 wy = reinterpret_cast<V8>(in & reinterpret_cast<simd::I8>(y));
-      const V8 wz = reinterpret_cast<V8>(in & reinterpret_cast<simd::I8>(z));
+      const simd::I8 in = simd::abs(r) <= vband;
+      const V8 w = simd::zero_unless(in, one), wx = simd::zero_unless(in, x), wy = simd::zero_unless(in, y),
+               wz = simd::zero_unless(in, z);
       n += w;
       sx += wx;
       sy += wy;
@@ -135,11 +132,11 @@ InlierSpread inlier_spread(const SampleSpan& smp, const BandPlane& p) {
     std::memcpy(&z, smp.zs + k, sizeof z);
     const V8 r = z - (va * x + vb * y + vc);
     const auto in = (r <= last_band) & (r >= -last_band);
-    lo_x = (in & (x < lo_x)) ? x : lo_x;
-    hi_x = (in & (x > hi_x)) ? x : hi_x;
-    lo_y = (in & (y < lo_y)) ? y : lo_y;
-    hi_y = (in & (y > hi_y)) ? y : hi_y;
-    const V8 w = in ? one : zero;
+    lo_x = simd::select(in & (x < lo_x), x, lo_x);
+    hi_x = simd::select(in & (x > hi_x), x, hi_x);
+    lo_y = simd::select(in & (y < lo_y), y, lo_y);
+    hi_y = simd::select(in & (y > hi_y), y, hi_y);
+    const V8 w = simd::select(in, one, zero);
     sx += w * x;
     sy += w * y;
     srr += w * r * r;
@@ -198,14 +195,16 @@ std::size_t FloorFitter::sample(const std::uint16_t* raw, const DepthModel& mode
     // 8 samples: depths by table lookup (dividing eight at a time, as the filter does, is slower here), the
     // rest as vectors
     for (; j + kLanes <= cols; j += kLanes) {
+      float depth[kLanes];
+      for (int k = 0; k < kLanes; ++k) depth[k] = model.depth_mm(r[(j + k) * step]);
       V8 d;
-      for (int k = 0; k < kLanes; ++k) d[k] = model.depth_mm(r[(j + k) * step]);
+      std::memcpy(&d, depth, sizeof d);
       V8 c;
       std::memcpy(&c, xu_s_.data() + j, sizeof c);
       const V8 x = vox + d * (c * vcx + vrx), y = voy + d * (c * vcy + vry), z = voz + d * (c * vcz + vrz);
       const auto keep = (d > zero) & (z <= vband) & (z >= -vband) & (x * x + y * y <= vr2);
       if (!simd::bits_from_lanes(keep)) continue;
-      const V8 xc = x - vx0, yc = y - vy0, zk = keep ? z : vfar;
+      const V8 xc = x - vx0, yc = y - vy0, zk = simd::select(keep, z, vfar);
       std::memcpy(xs_.data() + count, &xc, sizeof xc);
       std::memcpy(ys_.data() + count, &yc, sizeof yc);
       std::memcpy(zs_.data() + count, &zk, sizeof zk);

@@ -18,7 +18,7 @@ template <bool kMax>
 inline float fold(const simd::V8& v) {
   simd::V8 m = v;
   simd::V8 other;
-  auto step = [&m, &other]() { m = (kMax ? m > other : m < other) ? m : other; };
+  auto step = [&m, &other]() { m = simd::select(kMax ? m > other : m < other, m, other); };
   simd::swap_halves(m, other);
   step();
   simd::swap_pairs(m, other);
@@ -79,28 +79,28 @@ class RunAccumulator {
     std::memcpy(&x, v_.x_mm() + s, sizeof x);
     std::memcpy(&y, v_.y_mm() + s, sizeof y);
     std::memcpy(&h, v_.h_mm() + s, sizeof h);
-    sx += fresh ? x : zero_;
-    sy += fresh ? y : zero_;
-    lo_h_ = h < lo_h_ ? h : lo_h_;
-    hi_h_ = h > hi_h_ ? h : hi_h_;
-    lo_x_ = x < lo_x_ ? x : lo_x_;
-    hi_x_ = x > hi_x_ ? x : hi_x_;
-    lo_y_ = y < lo_y_ ? y : lo_y_;
-    hi_y_ = y > hi_y_ ? y : hi_y_;
+    sx += simd::select(fresh, x, zero_);
+    sy += simd::select(fresh, y, zero_);
+    lo_h_ = simd::select(h < lo_h_, h, lo_h_);
+    hi_h_ = simd::select(h > hi_h_, h, hi_h_);
+    lo_x_ = simd::select(x < lo_x_, x, lo_x_);
+    hi_x_ = simd::select(x > hi_x_, x, hi_x_);
+    lo_y_ = simd::select(y < lo_y_, y, lo_y_);
+    hi_y_ = simd::select(y > hi_y_, y, hi_y_);
     const V8 d2 = x * x + y * y;
     const I8 better = (d2 < best_) | ((d2 == best_) & (at < best_at_));
-    best_ = better ? d2 : best_;
-    best_at_ = better ? at : best_at_;
+    best_ = simd::select(better, d2, best_);
+    best_at_ = simd::select(better, at, best_at_);
     const I8 up = h > upper_;
     if (!simd::bits_from_lanes(up)) return;  // (pawns never reach kUpperHeightMm)
-    ulx_ = (up & (x < ulx_)) ? x : ulx_;
-    uhx_ = (up & (x > uhx_)) ? x : uhx_;
-    uly_ = (up & (y < uly_)) ? y : uly_;
-    uhy_ = (up & (y > uhy_)) ? y : uhy_;
+    ulx_ = simd::select(up & (x < ulx_), x, ulx_);
+    uhx_ = simd::select(up & (x > uhx_), x, uhx_);
+    uly_ = simd::select(up & (y < uly_), y, uly_);
+    uhy_ = simd::select(up & (y > uhy_), y, uhy_);
     const I8 ahead = up & (x > one_);
-    const V8 t = y / (ahead ? x : one_);
-    ult_ = (ahead & (t < ult_)) ? t : ult_;
-    uht_ = (ahead & (t > uht_)) ? t : uht_;
+    const V8 t = y / simd::select(ahead, x, one_);
+    ult_ = simd::select(ahead & (t < ult_), t, ult_);
+    uht_ = simd::select(ahead & (t > uht_), t, uht_);
   }
 
   const VertexImage& v_;
@@ -221,16 +221,12 @@ std::uint64_t Labeler::links8(const VertexImage& v, int i) const {
   std::memcpy(&bd, v.depth_mm() + i, sizeof bd);
   const V8 zero = {};
   // close(), eight at a time in the same order of operations
-  const V8 d = ad > bd ? ad : bd;
+  const V8 d = simd::select(ad > bd, ad, bd);
   const V8 t = d * d * tol_raw_per_mm2_;
-  const V8 tol = t < zero + tol_mm_ ? zero + tol_mm_ : t;
+  const V8 tol = simd::select(t < zero + tol_mm_, zero + tol_mm_, t);
   const V8 dx = ax - bx, dy = ay - by, dh = ah - bh;
   // |d| as the sign bit cleared (std::fabs): a NaN stays NaN and fails, as in close()
-  const simd::I8 sign_off = {0x7fffffff, 0x7fffffff, 0x7fffffff, 0x7fffffff,
-                             0x7fffffff, 0x7fffffff, 0x7fffffff, 0x7fffffff};
-  const V8 abs_x = reinterpret_cast<V8>(reinterpret_cast<simd::I8>(dx) & sign_off);
-  const V8 abs_y = reinterpret_cast<V8>(reinterpret_cast<simd::I8>(dy) & sign_off);
-  const V8 abs_h = reinterpret_cast<V8>(reinterpret_cast<simd::I8>(dh) & sign_off);
+  const V8 abs_x = simd::abs(dx), abs_y = simd::abs(dy), abs_h = simd::abs(dh);
   const simd::I8 ok = (abs_x <= tol) & (abs_y <= tol) & (abs_h <= tol);
   return simd::bits_from_lanes(ok);
 }

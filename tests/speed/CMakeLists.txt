@@ -1,4 +1,16 @@
-# Speed benchmark: Google Benchmark over fixed frames, with PCL and OpenCV as peers on the same mask.
+# Speed benchmark: Google Benchmark over fixed frames, with PCL and OpenCV as peers on the same mask; and the
+# instruction-counting harness, built everywhere (arm64 included), that scripts/bench-speed runs under
+# callgrind and qemu-aarch64.
+add_executable(kp_icount icount.cpp speed_frames.cpp)
+target_compile_options(kp_icount PRIVATE ${KP_WARNINGS})
+target_compile_definitions(kp_icount PRIVATE
+  KP_REAL_KINECT_DIR="${PROJECT_SOURCE_DIR}/../shared/data/real-kinect"
+  KP_CONFIG_DIR="${PROJECT_SOURCE_DIR}/tests/data")
+target_link_libraries(kp_icount PRIVATE kp_sim kp_config kp_output)
+if(CMAKE_CROSSCOMPILING)
+  return()  # the peers (PCL, OpenCV) and Google Benchmark are x86 -dev packages here
+endif()
+
 find_package(benchmark QUIET)
 find_package(OpenCV QUIET COMPONENTS core imgproc)
 find_package(PCL 1.10 QUIET COMPONENTS common search kdtree segmentation)

@@ -1,13 +1,16 @@
-// Eight-lane vectors (GCC vector extensions) and the lane / bit conversions and row-bitset walks the stages
-// share.
+// Eight-lane vectors and the lane / bit conversions and row-bitset walks the stages share. No builtin or
+// intrinsic of any ISA is used outside this header.
 #pragma once
 
 #include <bit>
 #include <cstdint>
 #include <cstring>
+#include <type_traits>
 
 #if defined(__AVX2__)
 #include <immintrin.h>
+#elif defined(__SSE2__)
+#include <emmintrin.h>
 #endif
 #if defined(__aarch64__)
 #include <arm_neon.h>
@@ -17,114 +20,306 @@
 
 namespace kp::simd {
 
-// 8 floats / 8 lane masks: one AVX register on x86-64-v3, two NEON registers on the robot's ARM board, plain
-// scalar code elsewhere; the same IEEE operations in the same order as the scalar code they replace, so the
-// same floats. Vector + scalar broadcasts the scalar. No function here returns a vector by value (without
-// AVX that changes the ABI, and GCC warns); results come back through references.
+// 8 floats / 8 lane masks, and the other 32-byte lane sets: one AVX register on x86-64-v3; elsewhere (the
+// robot's NEON, the x86-64 baseline's SSE2) a pair of 128-bit registers, because GCC 12 turns a compare or
+// a select of 32-byte vectors into one scalar instruction per lane there. Both forms are written alike:
+// operators, select() for "mask ? a : b", v[k] to read a lane. Every lane sees the same IEEE operations in
+// the same order in both, so the same floats. Vector + scalar broadcasts the scalar.
+using F4 = float __attribute__((vector_size(16)));          ///< four floats
+using I4 = std::int32_t __attribute__((vector_size(16)));   ///< four lane masks
+using H8 = std::uint16_t __attribute__((vector_size(16)));  ///< eight raw values
+using M8 = std::int16_t __attribute__((vector_size(16)));   ///< eight 16-bit lane masks
+using D2 = double __attribute__((vector_size(16)));         ///< two doubles
+using Q2 = std::int64_t __attribute__((vector_size(16)));   ///< two 64-bit lane masks
+
+#if defined(__AVX2__)
 using V8 = float __attribute__((vector_size(32)));
 using I8 = std::int32_t __attribute__((vector_size(32)));
 using U16 = std::uint16_t __attribute__((vector_size(32)));  ///< sixteen raw values
-using H8 = std::uint16_t __attribute__((vector_size(16)));   ///< eight raw values
 using S16 = std::int16_t __attribute__((vector_size(32)));   ///< sixteen lane masks (0 / -1) or counts
 using D4 = double __attribute__((vector_size(32)));          ///< four doubles (sums kept in double)
-using F4 = float __attribute__((vector_size(16)));           ///< four floats
+
+/// mask ? a : b, lane by lane.
+template <class M, class V>
+inline V select(const M& mask, const V& a, const V& b) {
+  return mask ? a : b;
+}
+#else
+/// Two 128-bit vectors H as one of twice the lanes: lo holds lanes 0 to kHalf - 1.
+template <class H>
+struct Pair {
+  using Lane = std::remove_cvref_t<decltype(H{}[0])>;
+  using Mask = Pair<decltype(H{} < H{})>;
+  static constexpr int kHalf = sizeof(H) / sizeof(Lane);
+  H lo, hi;
+
+  Pair() = default;  // (uninitialised; "= {}" gives zeros)
+  Pair(const H& l, const H& h) : lo(l), hi(h) {}
+  template <class... T>
+  requires(sizeof...(T) == 2 * kHalf)
+      Pair(T... lanes) {  // NOLINT(google-explicit-constructor): {a, b, ...} as for a vector
+    const Lane v[] = {static_cast<Lane>(lanes)...};
+    std::memcpy(this, v, sizeof v);
+  }
+  Lane operator[](int k) const { return k < kHalf ? lo[k] : hi[k - kHalf]; }
+
+#define KP_PAIR_BINARY(op)                                \
+  friend Pair operator op(const Pair& a, const Pair& b) { \
+    return {a.lo op b.lo, a.hi op b.hi};                  \
+  }                                                       \
+  friend Pair operator op(const Pair& a, Lane s) {        \
+    return {a.lo op s, a.hi op s};                        \
+  }                                                       \
+  friend Pair operator op(Lane s, const Pair& a) {        \
+    return {s op a.lo, s op a.hi};                        \
+  }                                                       \
+  Pair& operator op##=(const Pair& b) {                   \
+    return *this = *this op b;                            \
+  }
+#define KP_PAIR_COMPARE(op)                               \
+  friend Mask operator op(const Pair& a, const Pair& b) { \
+    return {a.lo op b.lo, a.hi op b.hi};                  \
+  }                                                       \
+  friend Mask operator op(const Pair& a, Lane s) {        \
+    return {a.lo op s, a.hi op s};                        \
+  }
+  KP_PAIR_BINARY(+)
+  KP_PAIR_BINARY(-)
+  KP_PAIR_BINARY(*)
+  KP_PAIR_BINARY(/)
+  KP_PAIR_BINARY(&)
+  KP_PAIR_BINARY(|)
+  KP_PAIR_COMPARE(<)
+  KP_PAIR_COMPARE(<=)
+  KP_PAIR_COMPARE(>)
+  KP_PAIR_COMPARE(>=)
+  KP_PAIR_COMPARE(==)
+  KP_PAIR_COMPARE(!=)
+#undef KP_PAIR_BINARY
+#undef KP_PAIR_COMPARE
+  friend Pair operator-(const Pair& a) {
+    return {-a.lo, -a.hi};
+  }
+  friend Pair operator~(const Pair& a) {
+    return {~a.lo, ~a.hi};
+  }
+};
+
+using V8 = Pair<F4>;
+using I8 = Pair<I4>;
+using U16 = Pair<H8>;  ///< sixteen raw values
+using S16 = Pair<M8>;  ///< sixteen lane masks (0 / -1) or counts
+using D4 = Pair<D2>;   ///< four doubles (sums kept in double)
+
+/// mask ? a : b, lane by lane.
+template <class M, class H>
+inline Pair<H> select(const Pair<M>& mask, const Pair<H>& a, const Pair<H>& b) {
+  return {mask.lo ? a.lo : b.lo, mask.hi ? a.hi : b.hi};
+}
+#endif
+
+/// Which kernels this build's vector code uses: "avx2", "neon" or "sse2".
+constexpr const char* kernel_name() {
+#if defined(__AVX2__)
+  return "avx2";
+#elif defined(__aarch64__)
+  return "neon";
+#else
+  return "sse2";
+#endif
+}
+
+/// v's lanes where mask is set, +0 elsewhere (as mask ? v : 0, by one AND).
+inline V8 zero_unless(const I8& mask, const V8& v) {
+#if defined(__AVX2__)
+  return reinterpret_cast<V8>(mask & reinterpret_cast<I8>(v));
+#else
+  return {reinterpret_cast<F4>(mask.lo & reinterpret_cast<I4>(v.lo)),
+          reinterpret_cast<F4>(mask.hi & reinterpret_cast<I4>(v.hi))};
+#endif
+}
+
+/// |v| lane by lane (the sign bit cleared).
+inline V8 abs(const V8& v) {
+#if defined(__AVX2__)
+  return reinterpret_cast<V8>(reinterpret_cast<I8>(v) & 0x7fffffff);
+#else
+  return {reinterpret_cast<F4>(reinterpret_cast<I4>(v.lo) & 0x7fffffff),
+          reinterpret_cast<F4>(reinterpret_cast<I4>(v.hi) & 0x7fffffff)};
+#endif
+}
+
+/// The square roots of the lanes (correctly rounded, as std::sqrt).
+inline V8 sqrt(const V8& v) {
+#if defined(__AVX2__)
+  return _mm256_sqrt_ps(v);
+#elif defined(__aarch64__)
+  return {vsqrtq_f32(v.lo), vsqrtq_f32(v.hi)};
+#else
+  return {_mm_sqrt_ps(v.lo), _mm_sqrt_ps(v.hi)};
+#endif
+}
+inline D4 sqrt(const D4& v) {
+#if defined(__AVX2__)
+  return _mm256_sqrt_pd(v);
+#elif defined(__aarch64__)
+  return {vsqrtq_f64(v.lo), vsqrtq_f64(v.hi)};
+#else
+  return {_mm_sqrt_pd(v.lo), _mm_sqrt_pd(v.hi)};
+#endif
+}
+
+/// Four floats as doubles (exact).
+inline D4 to_doubles(const F4& v) {
+#if defined(__AVX2__)
+  return _mm256_cvtps_pd(v);
+#elif defined(__aarch64__)
+  return {vcvt_f64_f32(vget_low_f32(v)), vcvt_high_f64_f32(v)};
+#else
+  return {_mm_cvtps_pd(v), _mm_cvtps_pd(_mm_movehl_ps(v, v))};
+#endif
+}
 
 /// The low (lanes 0-3) and high (lanes 4-7) halves of v in double lanes.
 inline void halves_to_doubles(const V8& v, D4& lo, D4& hi) {
-  lo = __builtin_convertvector(__builtin_shufflevector(v, v, 0, 1, 2, 3), D4);
-  hi = __builtin_convertvector(__builtin_shufflevector(v, v, 4, 5, 6, 7), D4);
-}
-
-/// Four interleaved points (x0 y0 x1 y1 ...) as their x and y in double lanes.
-inline void points_to_doubles(const V8& v, D4& x, D4& y) {
-  x = __builtin_convertvector(__builtin_shufflevector(v, v, 0, 2, 4, 6), D4);
-  y = __builtin_convertvector(__builtin_shufflevector(v, v, 1, 3, 5, 7), D4);
-}
-
-/// Four doubles rounded to floats.
-inline void doubles_to_floats(const D4& v, F4& out) {
-  out = __builtin_convertvector(v, F4);
+#if defined(__AVX2__)
+  lo = to_doubles(__builtin_shufflevector(v, v, 0, 1, 2, 3));
+  hi = to_doubles(__builtin_shufflevector(v, v, 4, 5, 6, 7));
+#else
+  lo = to_doubles(v.lo);
+  hi = to_doubles(v.hi);
+#endif
 }
 
 /// Eight interleaved points in a and b (x0 y0 ... x3 y3, x4 y4 ... x7 y7) as their x and their y.
 inline void deinterleave(const V8& a, const V8& b, V8& x, V8& y) {
+#if defined(__AVX2__)
   x = __builtin_shufflevector(a, b, 0, 2, 4, 6, 8, 10, 12, 14);
   y = __builtin_shufflevector(a, b, 1, 3, 5, 7, 9, 11, 13, 15);
+#else
+  x = {__builtin_shufflevector(a.lo, a.hi, 0, 2, 4, 6), __builtin_shufflevector(b.lo, b.hi, 0, 2, 4, 6)};
+  y = {__builtin_shufflevector(a.lo, a.hi, 1, 3, 5, 7), __builtin_shufflevector(b.lo, b.hi, 1, 3, 5, 7)};
+#endif
+}
+
+/// Four interleaved points (x0 y0 x1 y1 ...) as their x and y in double lanes.
+inline void points_to_doubles(const V8& v, D4& x, D4& y) {
+#if defined(__AVX2__)
+  x = to_doubles(__builtin_shufflevector(v, v, 0, 2, 4, 6));
+  y = to_doubles(__builtin_shufflevector(v, v, 1, 3, 5, 7));
+#else
+  x = to_doubles(__builtin_shufflevector(v.lo, v.hi, 0, 2, 4, 6));
+  y = to_doubles(__builtin_shufflevector(v.lo, v.hi, 1, 3, 5, 7));
+#endif
+}
+
+/// Four doubles rounded to floats.
+inline void doubles_to_floats(const D4& v, F4& out) {
+#if defined(__AVX2__)
+  out = _mm256_cvtpd_ps(v);
+#elif defined(__aarch64__)
+  out = vcvt_high_f32_f64(vcvt_f32_f64(v.lo), v.hi);
+#else
+  out = _mm_movelh_ps(_mm_cvtpd_ps(v.lo), _mm_cvtpd_ps(v.hi));
+#endif
 }
 
 /// The eight x and y as interleaved points: x0 y0 ... x3 y3 in lo, x4 y4 ... x7 y7 in hi.
 inline void interleave(const V8& x, const V8& y, V8& lo, V8& hi) {
+#if defined(__AVX2__)
   lo = __builtin_shufflevector(x, y, 0, 8, 1, 9, 2, 10, 3, 11);
   hi = __builtin_shufflevector(x, y, 4, 12, 5, 13, 6, 14, 7, 15);
+#else
+  lo = {__builtin_shufflevector(x.lo, y.lo, 0, 4, 1, 5), __builtin_shufflevector(x.lo, y.lo, 2, 6, 3, 7)};
+  hi = {__builtin_shufflevector(x.hi, y.hi, 0, 4, 1, 5), __builtin_shufflevector(x.hi, y.hi, 2, 6, 3, 7)};
+#endif
 }
 
 /// out[k] = v[pick[k]] (pick: lane indices 0-7).
 inline void permute(const V8& v, const I8& pick, V8& out) {
 #if defined(__clang__)  // (clang, for clang-tidy, has no variable shuffle builtin)
-  for (int k = 0; k < 8; ++k) out[k] = v[pick[k] & 7];
-#else
+  float lanes[8];
+  for (int k = 0; k < 8; ++k) lanes[k] = v[pick[k] & 7];
+  std::memcpy(&out, lanes, sizeof lanes);
+#elif defined(__AVX2__)
   out = __builtin_shuffle(v, pick);
+#elif defined(__aarch64__)
+  // a byte table lookup: lane p is bytes 4 p to 4 p + 3 of the pair
+  const uint8x16x2_t table = {{vreinterpretq_u8_f32(v.lo), vreinterpretq_u8_f32(v.hi)}};
+  const uint32x4_t spread = vdupq_n_u32(0x04040404u), within = vdupq_n_u32(0x03020100u);
+  const uint32x4_t lo = vmlaq_u32(within, vreinterpretq_u32_s32(pick.lo), spread);
+  const uint32x4_t hi = vmlaq_u32(within, vreinterpretq_u32_s32(pick.hi), spread);
+  out = {vreinterpretq_f32_u8(vqtbl2q_u8(table, vreinterpretq_u8_u32(lo))),
+         vreinterpretq_f32_u8(vqtbl2q_u8(table, vreinterpretq_u8_u32(hi)))};
+#else
+  float lanes[8], picked[8];  // (SSE2 has no variable shuffle)
+  std::memcpy(lanes, &v, sizeof lanes);
+  for (int k = 0; k < 8; ++k) picked[k] = lanes[pick[k] & 7];
+  std::memcpy(&out, picked, sizeof picked);
 #endif
 }
 
 /// v with its halves swapped (lanes 4-7, 0-3), its pairs swapped within each half (2 3 0 1 ...), or its
 /// neighbours swapped (1 0 3 2 ...): the three steps of a fold across lanes.
 inline void swap_halves(const V8& v, V8& out) {
+#if defined(__AVX2__)
   out = __builtin_shufflevector(v, v, 4, 5, 6, 7, 0, 1, 2, 3);
+#else
+  out = {v.hi, v.lo};
+#endif
 }
 inline void swap_pairs(const V8& v, V8& out) {
+#if defined(__AVX2__)
   out = __builtin_shufflevector(v, v, 2, 3, 0, 1, 6, 7, 4, 5);
+#else
+  out = {__builtin_shufflevector(v.lo, v.lo, 2, 3, 0, 1), __builtin_shufflevector(v.hi, v.hi, 2, 3, 0, 1)};
+#endif
 }
 inline void swap_neighbours(const V8& v, V8& out) {
+#if defined(__AVX2__)
   out = __builtin_shufflevector(v, v, 1, 0, 3, 2, 5, 4, 7, 6);
+#else
+  out = {__builtin_shufflevector(v.lo, v.lo, 1, 0, 3, 2), __builtin_shufflevector(v.hi, v.hi, 1, 0, 3, 2)};
+#endif
 }
 
 /// Whether any lane is nonzero.
 inline bool any(const S16& v) {
-#if defined(__AVX__)
+#if defined(__AVX2__)
   using Q4 = long long __attribute__((vector_size(32)));
   const Q4 q = reinterpret_cast<Q4>(v);
   return !__builtin_ia32_ptestz256(q, q);
+#elif defined(__aarch64__)
+  return vmaxvq_u16(vreinterpretq_u16_s16(v.lo | v.hi)) != 0;
 #else
-  std::uint64_t w[4];
-  std::memcpy(w, &v, sizeof w);
-  return (w[0] | w[1] | w[2] | w[3]) != 0;
+  return _mm_movemask_epi8(reinterpret_cast<__m128i>(v.lo | v.hi)) != 0;
 #endif
 }
 
-/// Eight raw values from p as floats (exact: integers below 2^24). One widening and one conversion per
-/// register; GCC's __builtin_convertvector splits it on x86 and goes lane by lane on ARM.
+/// Eight raw values from p as floats (exact: integers below 2^24).
 inline void floats_from_raw(const std::uint16_t* p, V8& out) {
 #if defined(__AVX2__)
-  const __m256 f =
-      _mm256_cvtepi32_ps(_mm256_cvtepu16_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p))));
-  std::memcpy(&out, &f, sizeof out);
+  out = _mm256_cvtepi32_ps(_mm256_cvtepu16_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p))));
 #elif defined(__aarch64__)
   const uint16x8_t q = vld1q_u16(p);
-  const float32x4_t lo = vcvtq_f32_u32(vmovl_u16(vget_low_u16(q))), hi = vcvtq_f32_u32(vmovl_high_u16(q));
-  std::memcpy(&out, &lo, sizeof lo);
-  std::memcpy(reinterpret_cast<char*>(&out) + sizeof lo, &hi, sizeof hi);
+  out = {vcvtq_f32_u32(vmovl_u16(vget_low_u16(q))), vcvtq_f32_u32(vmovl_high_u16(q))};
 #else
-  H8 q;
-  std::memcpy(&q, p, sizeof q);
-  out = __builtin_convertvector(q, V8);
+  const __m128i q = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p)), zero = _mm_setzero_si128();
+  out = {_mm_cvtepi32_ps(_mm_unpacklo_epi16(q, zero)), _mm_cvtepi32_ps(_mm_unpackhi_epi16(q, zero))};
 #endif
 }
 
 /// Lane masks as eight bits: bit k set where lane k is true (movemask on x86, two NEON sums on ARM).
 inline std::uint32_t bits_from_lanes(const I8& lanes) {
-#if defined(__AVX__)
-  return static_cast<std::uint32_t>(__builtin_ia32_movmskps256(reinterpret_cast<V8>(lanes)));
+#if defined(__AVX2__)
+  return static_cast<std::uint32_t>(_mm256_movemask_ps(reinterpret_cast<__m256>(lanes)));
 #elif defined(__aarch64__)
-  uint32x4_t lo, hi;
-  std::memcpy(&lo, &lanes, sizeof lo);
-  std::memcpy(&hi, reinterpret_cast<const char*>(&lanes) + sizeof lo, sizeof hi);
   const uint32x4_t w = {1, 2, 4, 8};
-  return vaddvq_u32(vandq_u32(lo, w)) | (vaddvq_u32(vandq_u32(hi, w)) << 4);
+  return vaddvq_u32(vandq_u32(vreinterpretq_u32_s32(lanes.lo), w)) |
+         (vaddvq_u32(vandq_u32(vreinterpretq_u32_s32(lanes.hi), w)) << 4);
 #else
-  std::uint32_t bits = 0;
-  for (int k = 0; k < 8; ++k) bits |= static_cast<std::uint32_t>(lanes[k] & 1) << k;
-  return bits;
+  return static_cast<std::uint32_t>(_mm_movemask_ps(reinterpret_cast<__m128>(lanes.lo)) |
+                                    (_mm_movemask_ps(reinterpret_cast<__m128>(lanes.hi)) << 4));
 #endif
 }
 
@@ -134,10 +329,22 @@ inline void lanes_from_bits(std::uint32_t bits, I8& out) {
   out = ((weight & static_cast<std::int32_t>(bits)) != 0);
 }
 
+/// The number of set bits of an eight-bit value (popcount where the CPU has one; a nibble table on the
+/// x86-64 baseline, which has none and would call a library routine).
+inline int count_bits8(std::uint32_t bits) {
+#if defined(__POPCNT__) || defined(__aarch64__)
+  return std::popcount(bits & 0xffu);
+#else
+  constexpr std::uint64_t kNibbles = 0x4332322132212110ull;  // the counts of 15 .. 0, four bits each
+  const auto nibble = [](std::uint32_t n) { return static_cast<int>((kNibbles >> (4 * n)) & 15u); };
+  return nibble(bits & 15u) + nibble((bits >> 4) & 15u);
+#endif
+}
+
 /// Eight bits as eight mask bytes 0 / 1 in a little-endian word (bit k to byte k).
 inline std::uint64_t bytes_from_bits(std::uint32_t bits) {
-#if defined(__BMI2__)
-  return __builtin_ia32_pdep_di(bits, 0x0101010101010101ull);
+#if defined(__AVX2__) && defined(__BMI2__)
+  return _pdep_u64(bits, 0x0101010101010101ull);
 #else
   // byte k keeps bit k of bits repeated in every byte; a nonzero byte becomes 1
   const std::uint64_t x = (std::uint64_t{bits & 0xffu} * 0x0101010101010101ull) & 0x8040201008040201ull;
