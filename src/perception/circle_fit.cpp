@@ -20,7 +20,7 @@ void centroid(std::span<const Point2f> pts, double& mx, double& my) {
   std::size_t i = 0;
   for (; i + 4 <= n; i += 4) {
     simd::V8 v;  // x0 y0 x1 y1 x2 y2 x3 y3
-    std::memcpy(&v, pts.data() + i, sizeof v);
+    simd::load(pts.data() + i, v);
     D4 x, y;
     simd::points_to_doubles(v, x, y);
     sx += x;
@@ -48,7 +48,7 @@ double circle_rms(std::span<const Point2f> pts, double cx, double cy, double r) 
   std::size_t i = 0;
   for (; i + 4 <= n; i += 4) {
     simd::V8 v;  // x0 y0 x1 y1 x2 y2 x3 y3
-    std::memcpy(&v, pts.data() + i, sizeof v);
+    simd::load(pts.data() + i, v);
     D4 dx, dy;
     simd::points_to_doubles(v, dx, dy);
     dx -= vcx;
@@ -145,8 +145,8 @@ KnownRadiusSums known_radius_sums(std::span<const Point2f> pts, double cx, doubl
     const Point2f* at = pts.data() + i;
     if (i + 8 > n) at = static_cast<const Point2f*>(std::memcpy(tail, at, (n - i) * sizeof(Point2f)));
     V8 a, b, px, py;
-    std::memcpy(&a, at, sizeof a);
-    std::memcpy(&b, at + 4, sizeof b);
+    simd::load(at, a);
+    simd::load(at + 4, b);
     simd::deinterleave(a, b, px, py);
     const V8 valid = simd::select(lane < static_cast<float>(n - i), one, zero);
     const V8 dx = px - vcx, dy = py - vcy;

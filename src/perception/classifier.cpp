@@ -42,7 +42,7 @@ void silhouette_extent(std::span<const Point2f> pts, double bx, double by, float
   std::size_t i = 0;
   for (; i + 4 <= pts.size(); i += 4) {
     simd::V8 v;  // x0 y0 x1 y1 x2 y2 x3 y3
-    std::memcpy(&v, pts.data() + i, sizeof v);
+    simd::load(pts.data() + i, v);
     D4 x, y;
     simd::points_to_doubles(v, x, y);
     F4 l;
@@ -124,22 +124,22 @@ std::size_t Classifier::gather_run(const Run& run, const VertexImage& vertices, 
   const simd::V8 s_hi = zero + static_cast<float>(cfg_.slice_max_mm);
   for (int u = run.begin; u < run.end; u += 8) {
     simd::V8 h;
-    std::memcpy(&h, ph + u, sizeof h);
+    simd::load(ph + u, h);
     std::uint32_t in = simd::bits_from_lanes((h >= s_lo) & (h <= s_hi));
     if (run.end - u < 8) in &= (1u << (run.end - u)) - 1u;
     if (!in) continue;
     // the slice lanes' x and y packed to the front, interleaved as points, stored as eight (the ones past
     // the slice are overwritten next)
     simd::V8 x, y;
-    std::memcpy(&x, px + u, sizeof x);
-    std::memcpy(&y, py + u, sizeof y);
+    simd::load(px + u, x);
+    simd::load(py + u, y);
     const simd::I8& pick = kPackLanes.lanes[in];
     simd::V8 xs, ys, p0, p1;
     simd::permute(x, pick, xs);
     simd::permute(y, pick, ys);
     simd::interleave(xs, ys, p0, p1);
-    std::memcpy(static_cast<void*>(sorted_.data() + ns), &p0, sizeof p0);
-    std::memcpy(static_cast<void*>(sorted_.data() + ns + 4), &p1, sizeof p1);
+    simd::store(sorted_.data() + ns, p0);
+    simd::store(sorted_.data() + ns + 4, p1);
     ns += static_cast<std::size_t>(simd::count_bits8(in));
   }
   return ns;

@@ -133,8 +133,8 @@ struct CandidateTest {
              vrmin = vzero + static_cast<float>(rmin), vrmax = vzero + static_cast<float>(rmax);
     for (int c = 0; c < kWidth; c += kBlock) {
       U16 q0, q1;
-      std::memcpy(&q0, r + c, sizeof q0);
-      std::memcpy(&q1, r + c + 16, sizeof q1);
+      simd::load(r + c, q0);
+      simd::load(r + c + 16, q1);
       // unsigned wrap-around: q - a <= b - a is a <= q <= b; a true lane is -1
       valid -= ((q0 - vmin) <= vspan) + ((q1 - vmin) <= vspan);
       if (!open || !simd::any(((q0 - va) <= vwin) | ((q1 - va) <= vwin))) continue;
@@ -142,7 +142,7 @@ struct CandidateTest {
       for (int j = 0; j < kBlock; j += 8) {  // the exact test, eight pixels at a time
         V8 q, x8;
         simd::floats_from_raw(r + c + j, q);
-        std::memcpy(&x8, xu + c + j, sizeof x8);
+        simd::load(xu + c + j, x8);
         const V8 t = voff - q;
         const V8 sk = vsa * x8 + vsb;
         const I8 in = (q >= vrmin) & (q <= vrmax) & (vlo * t < sk) & (sk <= vhi * t);
@@ -329,7 +329,7 @@ template <bool kWindow>
   const int i = v * kWidth + u0;
   V8 c, q;
   I8 was;
-  std::memcpy(&c, p.g.xu + u0, sizeof c);
+  simd::load(p.g.xu + u0, c);
   simd::floats_from_raw(p.raw + i, q);
   simd::lanes_from_bits(bits8, was);
   // DepthModel::depth_mm by division, eight at a time (the same floats); a candidate's raw value is valid
@@ -342,10 +342,10 @@ template <bool kWindow>
   const I8 cand = was & (d > k.zero);
   const I8 keep = cand & (h > k.lo) & (h <= k.hi);
   // stored also for pixels off the mask (never read there)
-  std::memcpy(p.vertices.x_mm() + i, &x, sizeof x);
-  std::memcpy(p.vertices.y_mm() + i, &y, sizeof y);
-  std::memcpy(p.vertices.h_mm() + i, &h, sizeof h);
-  std::memcpy(p.vertices.depth_mm() + i, &d, sizeof d);
+  simd::store(p.vertices.x_mm() + i, x);
+  simd::store(p.vertices.y_mm() + i, y);
+  simd::store(p.vertices.h_mm() + i, h);
+  simd::store(p.vertices.depth_mm() + i, d);
   if (p.s.walls && (v & 1) == 0) {  // (lanes whose bit is 0x55: the even columns)
     const I8 top = cand & (h >= k.w_lo) & (h <= k.w_hi);
     if (simd::bits_from_lanes(top) & 0x55u) add_wall_samples(k, p.field8, top, x, y, p.hist);
@@ -390,9 +390,9 @@ void field_pass(const BorderLimits& b, const FieldFrame8& field8, const VertexIm
     V8 x, y, d;
     I8 cand;
     simd::lanes_from_bits(bits8, cand);
-    std::memcpy(&x, vertices.x_mm() + i, sizeof x);
-    std::memcpy(&y, vertices.y_mm() + i, sizeof y);
-    std::memcpy(&d, vertices.depth_mm() + i, sizeof d);
+    simd::load(vertices.x_mm() + i, x);
+    simd::load(vertices.y_mm() + i, y);
+    simd::load(vertices.depth_mm() + i, d);
     V8 fx, fy;
     field8.to_field(x, y, fx, fy);
     const V8 t = d * d * vcpm;

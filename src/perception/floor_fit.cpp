@@ -72,9 +72,9 @@ PlaneSums plane_sums(const SampleSpan& smp, const BandPlane& p) {
     V8 n = zero, sx = zero, sy = zero, sz = zero, sxx = zero, sxy = zero, syy = zero, sxz = zero, syz = zero;
     for (std::size_t i = start; i < end; i += kLanes) {
       V8 x, y, z;
-      std::memcpy(&x, xs + i, sizeof x);
-      std::memcpy(&y, ys + i, sizeof y);
-      std::memcpy(&z, zs + i, sizeof z);
+      simd::load(xs + i, x);
+      simd::load(ys + i, y);
+      simd::load(zs + i, z);
       const V8 r = z - (va * x + vb * y + vc);
       // |r| <= band as the sign bit cleared (a NaN fails as in the two-sided test); an inlier's x, y, z as
       // masks, not products with a 0 / 1 weight: the same sums (0 * x is -0 for a negative x, and adding
@@ -127,9 +127,9 @@ InlierSpread inlier_spread(const SampleSpan& smp, const BandPlane& p) {
      cnt = zero;
   for (std::size_t k = 0; k < smp.count; k += kLanes) {
     V8 x, y, z;
-    std::memcpy(&x, smp.xs + k, sizeof x);
-    std::memcpy(&y, smp.ys + k, sizeof y);
-    std::memcpy(&z, smp.zs + k, sizeof z);
+    simd::load(smp.xs + k, x);
+    simd::load(smp.ys + k, y);
+    simd::load(smp.zs + k, z);
     const V8 r = z - (va * x + vb * y + vc);
     const auto in = (r <= last_band) & (r >= -last_band);
     lo_x = simd::select(in & (x < lo_x), x, lo_x);
@@ -198,16 +198,16 @@ std::size_t FloorFitter::sample(const std::uint16_t* raw, const DepthModel& mode
       float depth[kLanes];
       for (int k = 0; k < kLanes; ++k) depth[k] = model.depth_mm(r[(j + k) * step]);
       V8 d;
-      std::memcpy(&d, depth, sizeof d);
+      simd::load(depth, d);
       V8 c;
-      std::memcpy(&c, xu_s_.data() + j, sizeof c);
+      simd::load(xu_s_.data() + j, c);
       const V8 x = vox + d * (c * vcx + vrx), y = voy + d * (c * vcy + vry), z = voz + d * (c * vcz + vrz);
       const auto keep = (d > zero) & (z <= vband) & (z >= -vband) & (x * x + y * y <= vr2);
       if (!simd::bits_from_lanes(keep)) continue;
       const V8 xc = x - vx0, yc = y - vy0, zk = simd::select(keep, z, vfar);
-      std::memcpy(xs_.data() + count, &xc, sizeof xc);
-      std::memcpy(ys_.data() + count, &yc, sizeof yc);
-      std::memcpy(zs_.data() + count, &zk, sizeof zk);
+      simd::store(xs_.data() + count, xc);
+      simd::store(ys_.data() + count, yc);
+      simd::store(zs_.data() + count, zk);
       count += kLanes;
     }
     for (; j < cols; ++j) {  // (a sample step that does not divide 640 leaves a few)

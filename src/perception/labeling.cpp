@@ -53,32 +53,36 @@ class RunAccumulator {
 
   // The n >= 8 consecutive vertices from pixel i: chunks of eight; one that would go past the run's end is
   // moved back to end there (minimum, maximum and nearest do not mind a pixel seen twice, the sums take only
-  // its new lanes).
+  // its new lanes). The extent above kUpperHeightMm (pawns never reach it) is a second walk over the run,
+  // made only when a lane was up: fewer live registers in the first (one NEON register holds four lanes).
   void add_run(int i, int n) {
     pixels_ += static_cast<std::uint32_t>(n);
     V8 sx = zero_, sy = zero_;
+    I8 up = {};
     for (int k = 0; k < n; k += 8) {
       const int s = k + 8 <= n ? i + k : i + n - 8;
       const I8 at = lane_ + s;
-      chunk(s, at, at >= i + k, sx, sy);
+      chunk(s, at, at >= i + k, sx, sy, up);
     }
     D4 lo, hi;
     simd::halves_to_doubles(sx, lo, hi);
     sum_x_ += lo + hi;
     simd::halves_to_doubles(sy, lo, hi);
     sum_y_ += lo + hi;
+    if (!simd::any(up)) return;
+    for (int k = 0; k < n; k += 8) upper_chunk(k + 8 <= n ? i + k : i + n - 8);
   }
 
   /// Adds what was accumulated to c; c's nearest vertex (if any) is pixel c_nearest_at.
   void fold_into(Cluster& c, int c_nearest_at) const;
 
  private:
-  // fresh: the lanes new to the sums
-  void chunk(int s, const I8& at, const I8& fresh, V8& sx, V8& sy) {
+  // fresh: the lanes new to the sums; up gains the lanes above kUpperHeightMm
+  void chunk(int s, const I8& at, const I8& fresh, V8& sx, V8& sy, I8& up) {
     V8 x, y, h;
-    std::memcpy(&x, v_.x_mm() + s, sizeof x);
-    std::memcpy(&y, v_.y_mm() + s, sizeof y);
-    std::memcpy(&h, v_.h_mm() + s, sizeof h);
+    simd::load(v_.x_mm() + s, x);
+    simd::load(v_.y_mm() + s, y);
+    simd::load(v_.h_mm() + s, h);
     sx += simd::select(fresh, x, zero_);
     sy += simd::select(fresh, y, zero_);
     lo_h_ = simd::select(h < lo_h_, h, lo_h_);
@@ -91,8 +95,18 @@ class RunAccumulator {
     const I8 better = (d2 < best_) | ((d2 == best_) & (at < best_at_));
     best_ = simd::select(better, d2, best_);
     best_at_ = simd::select(better, at, best_at_);
+    up = up | (h > upper_);
+  }
+
+  // The extent and bearing span of the lanes above kUpperHeightMm of the chunk at s.
+  void upper_chunk(int s) {
+    V8 h;
+    simd::load(v_.h_mm() + s, h);
     const I8 up = h > upper_;
-    if (!simd::bits_from_lanes(up)) return;  // (pawns never reach kUpperHeightMm)
+    if (!simd::any(up)) return;
+    V8 x, y;
+    simd::load(v_.x_mm() + s, x);
+    simd::load(v_.y_mm() + s, y);
     ulx_ = simd::select(up & (x < ulx_), x, ulx_);
     uhx_ = simd::select(up & (x > uhx_), x, uhx_);
     uly_ = simd::select(up & (y < uly_), y, uly_);
@@ -211,14 +225,14 @@ inline int next_clear(const std::uint64_t* bits, int pos) {
 std::uint64_t Labeler::links8(const VertexImage& v, int i) const {
   using simd::V8;
   V8 ax, ay, ah, ad, bx, by, bh, bd;
-  std::memcpy(&ax, v.x_mm() + i - 1, sizeof ax);
-  std::memcpy(&ay, v.y_mm() + i - 1, sizeof ay);
-  std::memcpy(&ah, v.h_mm() + i - 1, sizeof ah);
-  std::memcpy(&ad, v.depth_mm() + i - 1, sizeof ad);
-  std::memcpy(&bx, v.x_mm() + i, sizeof bx);
-  std::memcpy(&by, v.y_mm() + i, sizeof by);
-  std::memcpy(&bh, v.h_mm() + i, sizeof bh);
-  std::memcpy(&bd, v.depth_mm() + i, sizeof bd);
+  simd::load(v.x_mm() + i - 1, ax);
+  simd::load(v.y_mm() + i - 1, ay);
+  simd::load(v.h_mm() + i - 1, ah);
+  simd::load(v.depth_mm() + i - 1, ad);
+  simd::load(v.x_mm() + i, bx);
+  simd::load(v.y_mm() + i, by);
+  simd::load(v.h_mm() + i, bh);
+  simd::load(v.depth_mm() + i, bd);
   const V8 zero = {};
   // close(), eight at a time in the same order of operations
   const V8 d = simd::select(ad > bd, ad, bd);

@@ -118,6 +118,33 @@ inline Pair<H> select(const Pair<M>& mask, const Pair<H>& a, const Pair<H>& b) {
 }
 #endif
 
+/// Loads out from p: eight floats, sixteen raw values, or four points as x0 y0 ... x3 y3 (no alignment
+/// needed; a pair half by half, so that GCC keeps it in registers).
+template <class V, class T>
+inline void load(const T* p, V& out) {
+  static_assert(std::is_trivially_copyable_v<T> && sizeof(V) % sizeof(T) == 0);
+  const auto* from = reinterpret_cast<const char*>(p);
+#if defined(__AVX2__)
+  std::memcpy(&out, from, sizeof out);
+#else
+  std::memcpy(&out.lo, from, sizeof out.lo);
+  std::memcpy(&out.hi, from + sizeof out.lo, sizeof out.hi);
+#endif
+}
+
+/// Stores v at p (no alignment needed).
+template <class V, class T>
+inline void store(T* p, const V& v) {
+  static_assert(std::is_trivially_copyable_v<T> && sizeof(V) % sizeof(T) == 0);
+  auto* to = reinterpret_cast<char*>(p);  // (T may have constructors: Point2f)
+#if defined(__AVX2__)
+  std::memcpy(to, &v, sizeof v);
+#else
+  std::memcpy(to, &v.lo, sizeof v.lo);
+  std::memcpy(to + sizeof v.lo, &v.hi, sizeof v.hi);
+#endif
+}
+
 /// Which kernels this build's vector code uses: "avx2", "neon" or "sse2".
 constexpr const char* kernel_name() {
 #if defined(__AVX2__)
@@ -291,6 +318,16 @@ inline bool any(const S16& v) {
   return !__builtin_ia32_ptestz256(q, q);
 #elif defined(__aarch64__)
   return vmaxvq_u16(vreinterpretq_u16_s16(v.lo | v.hi)) != 0;
+#else
+  return _mm_movemask_epi8(reinterpret_cast<__m128i>(v.lo | v.hi)) != 0;
+#endif
+}
+
+inline bool any(const I8& v) {
+#if defined(__AVX2__)
+  return !_mm256_testz_si256(reinterpret_cast<__m256i>(v), reinterpret_cast<__m256i>(v));
+#elif defined(__aarch64__)
+  return vmaxvq_u32(vreinterpretq_u32_s32(v.lo | v.hi)) != 0;
 #else
   return _mm_movemask_epi8(reinterpret_cast<__m128i>(v.lo | v.hi)) != 0;
 #endif
