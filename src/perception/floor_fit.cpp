@@ -203,7 +203,7 @@ std::size_t FloorFitter::sample(const std::uint16_t* raw, const DepthModel& mode
       simd::load(xu_s_.data() + j, c);
       const V8 x = vox + d * (c * vcx + vrx), y = voy + d * (c * vcy + vry), z = voz + d * (c * vcz + vrz);
       const auto keep = (d > zero) & (z <= vband) & (z >= -vband) & (x * x + y * y <= vr2);
-      if (!simd::bits_from_lanes(keep)) continue;
+      if (!simd::any(keep)) continue;
       const V8 xc = x - vx0, yc = y - vy0, zk = simd::select(keep, z, vfar);
       simd::store(xs_.data() + count, xc);
       simd::store(ys_.data() + count, yc);

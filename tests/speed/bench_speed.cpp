@@ -2,10 +2,7 @@
 // mask.
 //
 // Each benchmark runs a fixed number of frames and reports the median and 99th percentile of the per-frame
-// times (microseconds) as counters. With --callgrind NAME[,NAME...|all] it instead runs the whole frame
-// --callgrind-count times per named frame with callgrind's collection switched on only around the frame call,
-// and dumps callgrind's counts after each frame's runs under the frame's name (run it under
-// valgrind --tool=callgrind --collect-atstart=no).
+// times (microseconds) as counters. Instruction counts come from kp_icount (icount.cpp).
 #include <benchmark/benchmark.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
@@ -13,7 +10,6 @@
 #include <pcl/segmentation/euclidean_cluster_comparator.h>
 #include <pcl/segmentation/extract_clusters.h>
 #include <pcl/segmentation/organized_connected_component_segmentation.h>
-#include <valgrind/callgrind.h>
 
 #include <algorithm>
 #include <array>
@@ -354,8 +350,8 @@ void pair_euclidean_frame(benchmark::State& state, const Prepared& p) {
   state.counters["ratio_median"] = ratio[ratio.size() / 2];
 }
 
-void prepare(const std::string& real_dir, const std::string& config_dir, const std::string& only) {
-  for (SpeedFrame& f : speed_frames(real_dir, config_dir, only)) {
+void prepare(const std::string& real_dir, const std::string& config_dir) {
+  for (SpeedFrame& f : speed_frames(real_dir, config_dir)) {
     Prepared p;
     p.frame = std::move(f);
     p.pipeline = std::make_unique<Pipeline>(p.frame.cfg);
@@ -403,44 +399,17 @@ void register_all(int frames) {
   }
 }
 
-// One whole frame (pipeline and CAN frames) with callgrind's collection switched on around it.
-void counted_frame(const Prepared& p, const CanEncoder& enc,
-                   std::array<kp_can_frame, kMaxCanFramesPerFrame>& out) {
-  CALLGRIND_TOGGLE_COLLECT;
-  const FrameResult& r = p.pipeline->process(p.frame.raw.data(), 0, p.frame.pose);
-  enc.encode_frame(r, CanFrameInfo{}, out);
-  CALLGRIND_TOGGLE_COLLECT;
-}
-
-int callgrind(int count) {
-  int done = 0;
-  for (const Prepared& p : prepared()) {
-    const CanEncoder enc(p.frame.cfg.can);
-    std::array<kp_can_frame, kMaxCanFramesPerFrame> out{};
-    for (int k = 0; k < 3; ++k) p.pipeline->process(p.frame.raw.data(), 0, p.frame.pose);  // warm-up
-    for (int k = 0; k < count; ++k) counted_frame(p, enc, out);
-    CALLGRIND_DUMP_STATS_AT(p.frame.name.c_str());
-    ++done;
-  }
-  std::printf("{\"frames_per_scene\": %d, \"scenes\": %d}\n", count, done);
-  return done > 0 ? 0 : 1;
-}
-
 }  // namespace
 }  // namespace kp
 
 int main(int argc, char** argv) {
-  std::string real_dir = KP_REAL_KINECT_DIR, config_dir = KP_CONFIG_DIR, cg;
-  int frames = 300, cg_count = 20;
+  std::string real_dir = KP_REAL_KINECT_DIR, config_dir = KP_CONFIG_DIR;
+  int frames = 300;
   std::vector<char*> rest{argv[0]};
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--frames" && i + 1 < argc) {
       frames = std::max(1, std::atoi(argv[++i]));
-    } else if (a == "--callgrind" && i + 1 < argc) {
-      cg = argv[++i];
-    } else if (a == "--callgrind-count" && i + 1 < argc) {
-      cg_count = std::max(1, std::atoi(argv[++i]));
     } else if (a == "--real-dir" && i + 1 < argc) {
       real_dir = argv[++i];
     } else {
@@ -449,12 +418,11 @@ int main(int argc, char** argv) {
   }
   cv::setNumThreads(1);  // one core, like ours
   try {
-    kp::prepare(real_dir, config_dir, cg == "all" ? "" : cg);
+    kp::prepare(real_dir, config_dir);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "kp_speed: %s\n", e.what());
     return 2;
   }
-  if (!cg.empty()) return kp::callgrind(cg_count);
   kp::register_all(frames);
   int n = static_cast<int>(rest.size());
   benchmark::Initialize(&n, rest.data());

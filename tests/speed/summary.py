@@ -8,8 +8,10 @@ import sys
 
 # Published single-core 7-zip MIPS (../shared/reference/performance.md): this machine kind and a Pi 4.
 MIPS_HERE, MIPS_PI4 = 3176.0, 1800.0
-PI4_HZ = 1.8e9
+# The robot's boards, at a stated one instruction per cycle: Pi 4 (Cortex-A72, 1.8 GHz), Pi 5 (A76, 2.4 GHz).
+BOARDS_HZ = {"pi4_cortex_a72_1800mhz": 1.8e9, "pi5_cortex_a76_2400mhz": 2.4e9}
 FRAME_BUDGET_US = 1e6 / 30.0
+STAGES = ("floor", "filter", "label", "classify", "can")
 
 
 def load_benchmarks(path):
@@ -37,34 +39,65 @@ def load_benchmarks(path):
     return data.get("context", {}), out
 
 
-def load_callgrind(directory, count):
-    per_frame = {}
-    for path in glob.glob(f"{directory}/callgrind.out*"):
-        name, total = None, None
+def load_counts(specs):
+    """{build: {frame: {stage: instructions}}} from NAME=FILE arguments (tests/speed/icount.py's output)."""
+    out = {}
+    for spec in specs:
+        name, path = spec.split("=", 1)
         with open(path) as f:
-            for line in f:
-                if line.startswith("desc: Trigger: Client Request: "):
-                    name = line[len("desc: Trigger: Client Request: "):].strip()
-                elif line.startswith("totals:") or line.startswith("summary:"):
-                    total = int(line.split()[1])
-        if name and total is not None:
-            per_frame[name] = total // count
-    return per_frame
+            out[name] = json.load(f)["frames"]
+    return out
 
 
 def ratio(a, b):
     return round(a / b, 2) if a and b else None
 
 
+def instructions(r, name, counts, frame):
+    """The per-build counts of one frame, their ratios to the AVX2 build, and the boards' estimates."""
+    per = {build: c[name] for build, c in counts.items() if name in c}
+    if not per:
+        return
+    r["instructions"] = per
+    if "avx2" in per:
+        r["instructions_over_avx2"] = {
+            build: {k: ratio(v.get(k), per["avx2"].get(k)) for k in ("frame",) + STAGES if k != "can"}
+            for build, v in per.items() if build != "avx2"}
+    if "arm64" in per:
+        r["boards_at_1_instruction_per_cycle"] = {
+            board: {"us": round(per["arm64"]["frame"] / hz * 1e6, 1),
+                    "share_of_one_core_at_30hz": round(per["arm64"]["frame"] / hz * 1e6 / FRAME_BUDGET_US, 3)}
+            for board, hz in BOARDS_HZ.items()}
+    if frame.get("median_us"):
+        r["pi4_scaled_by_7zip_mips_us"] = round(frame["median_us"] * MIPS_HERE / MIPS_PI4, 1)
+
+
+def count_targets(r, targets):
+    """The instruction-count targets of one simulated frame (docs/performance.md)."""
+    over = r.get("instructions_over_avx2", {})
+    arm, base = over.get("arm64"), over.get("baseline")
+    checks = {}
+    if arm:
+        checks["arm64 frame <= 1.6x avx2"] = arm["frame"] <= 1.6
+        checks["arm64 each stage <= 2.5x avx2"] = all(arm[k] <= 2.5 for k in STAGES if k != "can")
+        checks["pi4 <= 11 % of one core at 30 Hz"] = (
+            r["boards_at_1_instruction_per_cycle"]["pi4_cortex_a72_1800mhz"]["share_of_one_core_at_30hz"] <= 0.11)
+    if base:
+        checks["baseline x86-64 frame <= 2.0x avx2"] = base["frame"] <= 2.0
+    for k, ok in checks.items():
+        targets.setdefault(k, []).append(None if ok else r["name"])
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("speed_json")
-    ap.add_argument("--callgrind-dir")
-    ap.add_argument("--callgrind-count", type=int, default=10)
+    ap.add_argument("--counts", action="append", default=[], metavar="BUILD=FILE")
     args = ap.parse_args()
     context, frames = load_benchmarks(args.speed_json)
-    instr = load_callgrind(args.callgrind_dir, args.callgrind_count) if args.callgrind_dir else {}
-    report = {"build": "bench preset: -O3 -march=x86-64-v3, one core",
+    counts = load_counts(args.counts)
+    report = {"build": "times: bench preset (-O3 -march=x86-64-v3), one core; instructions: "
+                       "avx2 = bench preset, baseline = release (x86-64, SSE2), arm64 = release for aarch64 "
+                       "(the robot's), counted per frame and per stage by kp_icount",
               "machine": {k: context.get(k) for k in ("host_name", "num_cpus", "mhz_per_cpu", "load_avg")},
               "frames": {}}
     targets = {}
@@ -95,15 +128,7 @@ def main():
                 "pcl_euclidean_over_frame": ratio(euc.get("median_us"), frame.get("median_us")),
             },
         }
-        if name in instr:
-            n = instr[name]
-            r["instructions_per_frame"] = n
-            r["pi4_estimate"] = {
-                "scaled_by_7zip_mips_us": round(frame["median_us"] * MIPS_HERE / MIPS_PI4, 1),
-                "at_1_instruction_per_cycle_us": round(n / PI4_HZ * 1e6, 1),
-            }
-            r["pi4_estimate"]["share_of_one_core_at_30hz"] = round(
-                max(r["pi4_estimate"].values()) / FRAME_BUDGET_US, 3)
+        instructions(r, name, counts, frame)
         report["frames"][name] = r
         pr = r["paired"]
         def inv(key):  # ours over the peer, from a pair
@@ -129,6 +154,9 @@ def main():
                 checks["frame >= 1000x faster than pcl euclidean"] = ra["pcl_euclidean_over_frame"] >= 1000
             for k, ok in checks.items():
                 targets.setdefault(k, []).append(name if not ok else None)
+            r["name"] = name
+            count_targets(r, targets)
+            del r["name"]
     report["targets_from"] = "paired ratios where a pair ran, else ratios of separate medians"
     report["targets_on_simulated_frames"] = {
         k: ("met" if not any(v) else "missed on " + ", ".join(x for x in v if x)) for k, v in targets.items()}

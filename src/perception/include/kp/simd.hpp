@@ -346,14 +346,15 @@ inline void floats_from_raw(const std::uint16_t* p, V8& out) {
 #endif
 }
 
-/// Lane masks as eight bits: bit k set where lane k is true (movemask on x86, two NEON sums on ARM).
+/// Lane masks as eight bits: bit k set where lane k is true (movemask on x86, one NEON sum on ARM).
 inline std::uint32_t bits_from_lanes(const I8& lanes) {
 #if defined(__AVX2__)
   return static_cast<std::uint32_t>(_mm256_movemask_ps(reinterpret_cast<__m256>(lanes)));
 #elif defined(__aarch64__)
-  const uint32x4_t w = {1, 2, 4, 8};
-  return vaddvq_u32(vandq_u32(vreinterpretq_u32_s32(lanes.lo), w)) |
-         (vaddvq_u32(vandq_u32(vreinterpretq_u32_s32(lanes.hi), w)) << 4);
+  // the eight masks narrowed to 16 bits (one uzp1), each kept as its bit's weight, summed across
+  const uint16x8_t w = {1, 2, 4, 8, 16, 32, 64, 128};
+  const uint16x8_t m = vuzp1q_u16(vreinterpretq_u16_s32(lanes.lo), vreinterpretq_u16_s32(lanes.hi));
+  return vaddvq_u16(vandq_u16(m, w));
 #else
   return static_cast<std::uint32_t>(_mm_movemask_ps(reinterpret_cast<__m128>(lanes.lo)) |
                                     (_mm_movemask_ps(reinterpret_cast<__m128>(lanes.hi)) << 4));
