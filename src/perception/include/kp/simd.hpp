@@ -56,8 +56,7 @@ struct Pair {
   Pair() = default;  // (uninitialised; "= {}" gives zeros)
   Pair(const H& l, const H& h) : lo(l), hi(h) {}
   template <class... T>
-  requires(sizeof...(T) == 2 * kHalf)
-      Pair(T... lanes) {  // NOLINT(google-explicit-constructor): {a, b, ...} as for a vector
+  requires(sizeof...(T) == 2 * kHalf) Pair(T... lanes) {  // (not explicit: {a, b, ...} as for a vector)
     const Lane v[] = {static_cast<Lane>(lanes)...};
     std::memcpy(this, v, sizeof v);
   }
