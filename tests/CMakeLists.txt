@@ -83,6 +83,16 @@ add_test(NAME Replay.OutputMatchesTheRecordedDigests
     ${CMAKE_CURRENT_BINARY_DIR}/replay_digests ${CMAKE_CROSSCOMPILING_EMULATOR})
 set_tests_properties(Replay.OutputMatchesTheRecordedDigests PROPERTIES LABELS e2e TIMEOUT 900)
 
+# A dispatching build (the default x86-64 one) runs its AVX2 copy of the stages on this machine's CPU; the
+# same replays and the reference equivalence with the baseline stages forced (KP_SIMD=baseline).
+add_test(NAME Replay.TheForcedBaselinePathMatchesTheRecordedDigests
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/replay_digests.py $<TARGET_FILE:kinect-perception>
+    $<TARGET_FILE:kp-dev> ${PROJECT_SOURCE_DIR}/tests/data/replay-digests.txt
+    ${CMAKE_CURRENT_BINARY_DIR}/replay_digests_baseline ${CMAKE_CROSSCOMPILING_EMULATOR})
+add_test(NAME ReferenceEquivalence.TheForcedBaselinePathMatches COMMAND kp_reference_tests)
+set_tests_properties(Replay.TheForcedBaselinePathMatchesTheRecordedDigests
+  ReferenceEquivalence.TheForcedBaselinePathMatches PROPERTIES ENVIRONMENT KP_SIMD=baseline LABELS e2e TIMEOUT 900)
+
 # The robot's executable links no simulator or bench code.
 add_test(NAME RobotBinary.HoldsNoSimulatorOrBenchCode
   COMMAND ${PROJECT_SOURCE_DIR}/tests/robot_symbols_check.sh ${CMAKE_NM} $<TARGET_FILE:kinect-perception>

@@ -16,20 +16,19 @@ namespace kp {
 namespace {
 
 // For each 8-bit mask, the indices of its set lanes in order, then zeros: a shuffle by it packs those lanes
-// to the front.
+// to the front. Made at compile time (no static initialiser: the AVX2 copy of this file must run no code
+// before the CPU is known to have AVX2).
 struct PackLanes {
-  simd::I8 lanes[256];
-  PackLanes() {
+  std::int32_t lanes[256][8] = {};
+  constexpr PackLanes() {
     for (int m = 0; m < 256; ++m) {
-      std::int32_t l[8] = {};
       int k = 0;
       for (int lane = 0; lane < 8; ++lane)
-        if ((m >> lane) & 1) l[k++] = lane;
-      std::memcpy(&lanes[m], l, sizeof l);
+        if ((m >> lane) & 1) lanes[m][k++] = lane;
     }
   }
 };
-const PackLanes kPackLanes;
+constexpr PackLanes kPackLanes;
 
 // The smallest and largest of float(-by x + bx y) over the points (lo and hi come in as the starting values):
 // four points at a time, each value computed as one by one (the same floats).
@@ -133,7 +132,8 @@ std::size_t Classifier::gather_run(const Run& run, const VertexImage& vertices, 
     simd::V8 x, y;
     simd::load(px + u, x);
     simd::load(py + u, y);
-    const simd::I8& pick = kPackLanes.lanes[in];
+    simd::I8 pick;
+    simd::load(kPackLanes.lanes[in], pick);
     simd::V8 xs, ys, p0, p1;
     simd::permute(x, pick, xs);
     simd::permute(y, pick, ys);
@@ -294,9 +294,11 @@ void complete(const Cluster& cl, const std::optional<PoseTransform>& tf, Detecti
 
 }  // namespace
 
-std::size_t Classifier::classify(std::span<const Run> runs, std::span<const Cluster> clusters,
-                                 const VertexImage& vertices, const std::optional<Pose2D>& pose,
-                                 std::span<Detection> out, ClassifyStats& stats) {
+std::size_t Classifier::KP_AVX2_ENTRY(classify)(std::span<const Run> runs, std::span<const Cluster> clusters,
+                                                const VertexImage& vertices,
+                                                const std::optional<Pose2D>& pose, std::span<Detection> out,
+                                                ClassifyStats& stats) {
+  KP_DISPATCH(classify_avx2(runs, clusters, vertices, pose, out, stats));
   stats = {};
   verdicts_.clear();
   stats.clusters = static_cast<std::uint32_t>(clusters.size());

@@ -486,7 +486,9 @@ void box_pass(const BoxPass& p, MaskRow* bits, FilterCounts& n, FilterStats& st)
 
 }  // namespace
 
-FilterStats filter_field(const FilterInput& in, const FieldFilterConfig& cfg, const FilterOutput& out) {
+FilterStats KP_AVX2_ENTRY(filter_field)(const FilterInput& in, const FieldFilterConfig& cfg,
+                                        const FilterOutput& out) {
+  KP_DISPATCH(filter_field_avx2(in, cfg, out));
   static_assert(kPixels % 8 == 0);
   FilterStats st;
   const FilterSetup s(cfg, in.pose);

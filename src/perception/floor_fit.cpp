@@ -260,7 +260,9 @@ bool FloorFitter::solve(std::size_t padded, double& a, double& b, double& cc, do
   return true;
 }
 
-FloorPlane FloorFitter::fit(const std::uint16_t* raw, const DepthModel& model, const RobotRays& rays) {
+FloorPlane FloorFitter::KP_AVX2_ENTRY(fit)(const std::uint16_t* raw, const DepthModel& model,
+                                           const RobotRays& rays) {
+  KP_DISPATCH(fit_avx2(raw, model, rays));
   if (!cfg_.enabled) return fallback_plane(FloorFallback::kDisabled, 0);
   // x and y are centred on where the optical axis meets the floor (float sums of squares then stay accurate)
   const Vec3f o = rays.origin(), axis = rays.row_term(kHeight / 2);

@@ -390,7 +390,8 @@ void Labeler::cluster_stats(std::uint32_t c, const VertexImage& vertices) {
   acc.fold_into(cl, nearest_at);
 }
 
-void Labeler::label(const MaskRow* bits, const VertexImage& vertices) {
+void Labeler::KP_AVX2_ENTRY(label)(const MaskRow* bits, const VertexImage& vertices) {
+  KP_DISPATCH(label_avx2(bits, vertices));
   nruns_ = 0;
   clusters_.clear();
   overflow_ = false;

@@ -27,6 +27,7 @@
 #include "kp/pose_log.hpp"
 #include "kp/publisher.hpp"
 #include "kp/sd_notify.hpp"
+#include "kp/simd.hpp"
 
 namespace kp {
 
@@ -270,6 +271,7 @@ int run_live(const RunOptions& cli) {
     return 2;
   }
   set_log_level(cli.log_level.value_or(cfg.run.log_level));
+  spdlog::debug("vector kernels: {}", simd::active_kernels());
   FramePublisher pub(cfg.can);
   LiveOutputs outs;
   if (!outs.open(o, pub, err)) {

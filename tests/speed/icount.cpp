@@ -89,7 +89,8 @@ int count_all(const std::string& real_dir, const std::string& only, int count) {
   std::vector<SpeedFrame> frames = speed_frames(real_dir, KP_CONFIG_DIR, only);
   // (count_all's own address lets a profile of run-time addresses be mapped to the binary's symbols)
   std::printf("{\"count\": %d, \"kernels\": \"%s\", \"anchor\": \"%#jx\", \"markers\": {", count,
-              simd::kernel_name(), static_cast<std::uintmax_t>(reinterpret_cast<std::uintptr_t>(&count_all)));
+              simd::active_kernels(),
+              static_cast<std::uintmax_t>(reinterpret_cast<std::uintptr_t>(&count_all)));
   for (std::size_t i = 0; i < frames.size(); ++i) {
     Counted c;
     c.frame = std::move(frames[i]);

@@ -40,13 +40,15 @@ def load_benchmarks(path):
 
 
 def load_counts(specs):
-    """{build: {frame: {stage: instructions}}} from NAME=FILE arguments (tests/speed/icount.py's output)."""
-    out = {}
+    """{build: {frame: {stage: instructions}}} and {build: kernels} from NAME=FILE arguments
+    (tests/speed/icount.py's output)."""
+    out, kernels = {}, {}
     for spec in specs:
         name, path = spec.split("=", 1)
         with open(path) as f:
-            out[name] = json.load(f)["frames"]
-    return out
+            data = json.load(f)
+        out[name], kernels[name] = data["frames"], data["kernels"]
+    return out, kernels
 
 
 def ratio(a, b):
@@ -84,6 +86,8 @@ def count_targets(r, targets):
             r["boards_at_1_instruction_per_cycle"]["pi4_cortex_a72_1800mhz"]["share_of_one_core_at_30hz"] <= 0.11)
     if base:
         checks["baseline x86-64 frame <= 2.0x avx2"] = base["frame"] <= 2.0
+    if over.get("default"):
+        checks["default x86-64 build frame <= 1.25x avx2"] = over["default"]["frame"] <= 1.25
     for k, ok in checks.items():
         targets.setdefault(k, []).append(None if ok else r["name"])
 
@@ -94,10 +98,12 @@ def main():
     ap.add_argument("--counts", action="append", default=[], metavar="BUILD=FILE")
     args = ap.parse_args()
     context, frames = load_benchmarks(args.speed_json)
-    counts = load_counts(args.counts)
+    counts, kernels = load_counts(args.counts)
     report = {"build": "times: bench preset (-O3 -march=x86-64-v3), one core; instructions: "
-                       "avx2 = bench preset, baseline = release (x86-64, SSE2), arm64 = release for aarch64 "
-                       "(the robot's), counted per frame and per stage by kp_icount",
+                       "avx2 = bench preset, default = release as it runs on this CPU, baseline = release with "
+                       "KP_SIMD=baseline (x86-64, SSE2), arm64 = release for aarch64 (the robot's), counted per "
+                       "frame and per stage by kp_icount",
+              "kernels": kernels,
               "machine": {k: context.get(k) for k in ("host_name", "num_cpus", "mhz_per_cpu", "load_avg")},
               "frames": {}}
     targets = {}

@@ -18,6 +18,7 @@
 #include "kp/pipeline.hpp"
 #include "kp/pose_log.hpp"
 #include "kp/publisher.hpp"
+#include "kp/simd.hpp"
 
 namespace kp {
 
@@ -204,8 +205,8 @@ int run_replay(const ReplayArgs& a) {
     ++c.frames;
   }
   std::fflush(outputs.out ? outputs.out.get() : stdout);
-  spdlog::info("replayed {} depth frames from {} ({} unreadable, {} on the configured floor)", c.frames,
-               a.dump_dir, c.failed, c.fallbacks);
+  spdlog::info("replayed {} depth frames from {} ({} unreadable, {} on the configured floor; {} kernels)",
+               c.frames, a.dump_dir, c.failed, c.fallbacks, simd::active_kernels());
   return c.failed ? kExitDump : kExitOk;
 }
 

@@ -101,6 +101,10 @@ class Classifier {
   std::size_t classify(std::span<const Run> runs, std::span<const Cluster> clusters,
                        const VertexImage& vertices, const std::optional<Pose2D>& pose,
                        std::span<Detection> out, ClassifyStats& stats);
+  /// classify() as built for x86-64-v3 (the default x86 build's AVX2 copy; simd::avx2_active() picks it).
+  std::size_t classify_avx2(std::span<const Run> runs, std::span<const Cluster> clusters,
+                            const VertexImage& vertices, const std::optional<Pose2D>& pose,
+                            std::span<Detection> out, ClassifyStats& stats);
 
   /// What happened to each cluster of at least min_pixels in the last frame.
   std::span<const ClusterVerdict> verdicts() const { return {verdicts_.data(), verdicts_.size()}; }

@@ -108,6 +108,8 @@ struct FilterOutput {
 
 /// Builds the mask and the organised point matrix (paper section 4.1).
 FilterStats filter_field(const FilterInput& in, const FieldFilterConfig& cfg, const FilterOutput& out);
+/// filter_field() as built for x86-64-v3 (the default x86 build's AVX2 copy; simd::avx2_active() picks it).
+FilterStats filter_field_avx2(const FilterInput& in, const FieldFilterConfig& cfg, const FilterOutput& out);
 
 /// The mask bytes 0 / 1 of kHeight row bitsets.
 void mask_bytes_from_bits(const MaskRow* bits, std::uint8_t* mask);

@@ -31,6 +31,8 @@ class FloorFitter {
 
   /// Fits the floor in robot coordinates from the configured mount; falls back to z = 0 when it cannot.
   FloorPlane fit(const std::uint16_t* raw, const DepthModel& model, const RobotRays& rays);
+  /// fit() as built for x86-64-v3 (the default x86 build's AVX2 copy; simd::avx2_active() picks it).
+  FloorPlane fit_avx2(const std::uint16_t* raw, const DepthModel& model, const RobotRays& rays);
 
  private:
   std::size_t sample(const std::uint16_t* raw, const DepthModel& model, const RobotRays& rays, float x0,

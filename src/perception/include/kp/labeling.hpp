@@ -121,6 +121,8 @@ class Labeler {
 
   /// Labels the mask given as kHeight row bitsets; vertices are read for mask pixels only.
   void label(const MaskRow* bits, const VertexImage& vertices);
+  /// label() as built for x86-64-v3 (the default x86 build's AVX2 copy; simd::avx2_active() picks it).
+  void label_avx2(const MaskRow* bits, const VertexImage& vertices);
   /// The same for a mask of bytes (nonzero = mask pixel).
   void label(const std::uint8_t* mask, const VertexImage& vertices);
 

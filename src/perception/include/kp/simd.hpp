@@ -144,7 +144,8 @@ inline void store(T* p, const V& v) {
 #endif
 }
 
-/// Which kernels this build's vector code uses: "avx2", "neon" or "sse2".
+/// Which kernels this build's vector code uses: "avx2", "neon" or "sse2" (for the code compiled here; see
+/// active_kernels() for what runs).
 constexpr const char* kernel_name() {
 #if defined(__AVX2__)
   return "avx2";
@@ -154,6 +155,36 @@ constexpr const char* kernel_name() {
   return "sse2";
 #endif
 }
+
+// Run-time dispatch (docs/performance.md). The default x86-64 build (KP_SIMD_DISPATCH) also carries the
+// stages compiled for x86-64-v3 (KP_SIMD_AVX2_COPY): each stage's entry (filter_field, FloorFitter::fit,
+// Labeler::label, Classifier::classify) starts with KP_DISPATCH, which hands the call to its _avx2 twin
+// when avx2_active(). In the copy KP_AVX2_ENTRY names the entry name_avx2 and KP_DISPATCH is empty.
+#if defined(KP_SIMD_AVX2_COPY)
+#define KP_AVX2_ENTRY(name) name##_avx2
+#define KP_DISPATCH(call)
+#elif defined(KP_SIMD_DISPATCH)
+#define KP_AVX2_ENTRY(name) name
+#define KP_DISPATCH(call) \
+  if (::kp::simd::avx2_active()) return call
+#else
+#define KP_AVX2_ENTRY(name) name
+#define KP_DISPATCH(call)
+#endif
+
+/// Whether the stages run their AVX2 copy: in a dispatching build, when the CPU has x86-64-v3 and the
+/// environment does not set KP_SIMD=baseline (decided once); elsewhere false.
+bool avx2_active();
+
+/// What the stages run: "avx2" (built for it, or picked at run time), "neon" or "sse2".
+const char* active_kernels();
+
+/// Whether this build carries the AVX2 copy (the default x86-64 build, sanitizers aside).
+bool dispatching();
+
+/// The choice avx2_active() makes from KP_SIMD's value (null: unset) and whether the CPU has x86-64-v3:
+/// the copy unless KP_SIMD is "baseline" or the CPU lacks it.
+bool avx2_wanted(const char* kp_simd, bool cpu_has_x86_64_v3);
 
 /// v's lanes where mask is set, +0 elsewhere (as mask ? v : 0, by one AND).
 inline V8 zero_unless(const I8& mask, const V8& v) {

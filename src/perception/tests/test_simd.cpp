@@ -1,0 +1,63 @@
+// The vector helpers' lanes and bits, and the run-time choice of the AVX2 copy.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+
+#include "kp/simd.hpp"
+
+namespace kp {
+namespace {
+
+TEST(Simd, TheAvx2CopyIsWantedOnlyOnACpuThatHasItAndNotWhenTheBaselineIsForced) {
+  EXPECT_TRUE(simd::avx2_wanted(nullptr, true));
+  EXPECT_TRUE(simd::avx2_wanted("", true));
+  EXPECT_FALSE(simd::avx2_wanted("baseline", true));
+  EXPECT_FALSE(simd::avx2_wanted(nullptr, false));
+  EXPECT_FALSE(simd::avx2_wanted("avx2", false));  // (it cannot be forced onto a CPU without it)
+}
+
+TEST(Simd, TheActiveKernelsFollowTheBuildTheCpuAndKpSimd) {
+  const char* forced = std::getenv("KP_SIMD");
+  const bool baseline = forced && std::strcmp(forced, "baseline") == 0;
+  bool cpu_has_v3 = false;
+#if defined(__x86_64__)
+  __builtin_cpu_init();
+  cpu_has_v3 = __builtin_cpu_supports("x86-64-v3") > 0;
+#endif
+  const bool avx2 =
+      simd::dispatching() ? cpu_has_v3 && !baseline : std::strcmp(simd::kernel_name(), "avx2") == 0;
+  EXPECT_EQ(simd::avx2_active(), simd::dispatching() && avx2);
+  EXPECT_STREQ(simd::active_kernels(), avx2 ? "avx2" : simd::kernel_name());
+}
+
+TEST(Simd, LaneMasksBecomeBitsAndBack) {
+  for (std::uint32_t bits = 0; bits < 256; ++bits) {
+    simd::I8 lanes;
+    simd::lanes_from_bits(bits, lanes);
+    EXPECT_EQ(simd::bits_from_lanes(lanes), bits);
+    EXPECT_EQ(simd::any(lanes), bits != 0);
+    EXPECT_EQ(simd::count_bits8(bits), __builtin_popcount(bits));
+  }
+}
+
+TEST(Simd, SelectAndPermuteMoveWholeLanes) {
+  const simd::V8 a = {0.5f, -1.0f, 2.0f, -0.0f, 4.0f, 5.5f, -6.0f, 7.0f};
+  const simd::V8 b = {10.0f, 11.0f, 12.0f, 13.0f, 14.0f, 15.0f, 16.0f, 17.0f};
+  const simd::I8 odd = {0, -1, 0, -1, 0, -1, 0, -1};
+  const simd::V8 s = simd::select(odd, a, b);
+  const simd::I8 reverse = {7, 6, 5, 4, 3, 2, 1, 0};
+  simd::V8 r;
+  simd::permute(a, reverse, r);
+  const simd::V8 m = simd::abs(a);
+  for (int k = 0; k < 8; ++k) {
+    EXPECT_EQ(s[k], k % 2 ? a[k] : b[k]);
+    EXPECT_EQ(r[k], a[7 - k]);
+    EXPECT_EQ(m[k], std::abs(a[k]));
+  }
+  EXPECT_FALSE(std::signbit(m[3]));  // |-0| is +0
+}
+
+}  // namespace
+}  // namespace kp
