@@ -21,11 +21,7 @@ TEST(Simd, TheAvx2CopyIsWantedOnlyOnACpuThatHasItAndNotWhenTheBaselineIsForced) 
 TEST(Simd, TheActiveKernelsFollowTheBuildTheCpuAndKpSimd) {
   const char* forced = std::getenv("KP_SIMD");
   const bool baseline = forced && std::strcmp(forced, "baseline") == 0;
-  bool cpu_has_v3 = false;
-#if defined(__x86_64__)
-  __builtin_cpu_init();
-  cpu_has_v3 = __builtin_cpu_supports("x86-64-v3") > 0;
-#endif
+  const bool cpu_has_v3 = simd::cpu_has_x86_64_v3();
   const bool avx2 =
       simd::dispatching() ? cpu_has_v3 && !baseline : std::strcmp(simd::kernel_name(), "avx2") == 0;
   EXPECT_EQ(simd::avx2_active(), simd::dispatching() && avx2);

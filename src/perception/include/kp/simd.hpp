@@ -182,6 +182,9 @@ const char* active_kernels();
 /// Whether this build carries the AVX2 copy (the default x86-64 build, sanitizers aside).
 bool dispatching();
 
+/// Whether the CPU runs x86-64-v3 code (AVX2, FMA, BMI2, ...); false off x86.
+bool cpu_has_x86_64_v3();
+
 /// The choice avx2_active() makes from KP_SIMD's value (null: unset) and whether the CPU has x86-64-v3:
 /// the copy unless KP_SIMD is "baseline" or the CPU lacks it.
 bool avx2_wanted(const char* kp_simd, bool cpu_has_x86_64_v3);
