@@ -54,37 +54,43 @@ class RunAccumulator {
   // The n >= 8 consecutive vertices from pixel i: chunks of eight; one that would go past the run's end is
   // moved back to end there (minimum, maximum and nearest do not mind a pixel seen twice, the sums take only
   // its new lanes). The extent above kUpperHeightMm (pawns never reach it) is a second walk over the run,
-  // made only when a lane was up: fewer live registers in the first (one NEON register holds four lanes).
+  // made once the cluster has a vertex that high: fewer live registers in the first (one NEON register holds
+  // four lanes).
   void add_run(int i, int n) {
     pixels_ += static_cast<std::uint32_t>(n);
-    V8 sx = zero_, sy = zero_;
-    I8 up = {};
-    for (int k = 0; k < n; k += 8) {
-      const int s = k + 8 <= n ? i + k : i + n - 8;
-      const I8 at = lane_ + s;
-      chunk(s, at, at >= i + k, sx, sy, up);
+    V8 sx = zero_, sy = zero_, x, y;
+    int k = 0;
+    for (; k + 8 <= n; k += 8) {
+      chunk(i + k, lane_ + (i + k), x, y);
+      sx += x;
+      sy += y;
+    }
+    if (k < n) {
+      const I8 at = lane_ + (i + n - 8);
+      chunk(i + n - 8, at, x, y);
+      const I8 fresh = at >= i + k;
+      sx += simd::select(fresh, x, zero_);
+      sy += simd::select(fresh, y, zero_);
     }
     D4 lo, hi;
     simd::halves_to_doubles(sx, lo, hi);
     sum_x_ += lo + hi;
     simd::halves_to_doubles(sy, lo, hi);
     sum_y_ += lo + hi;
-    if (!simd::any(up)) return;
-    for (int k = 0; k < n; k += 8) upper_chunk(k + 8 <= n ? i + k : i + n - 8);
+    if (!simd::any(hi_h_ > upper_)) return;
+    for (k = 0; k < n; k += 8) upper_chunk(k + 8 <= n ? i + k : i + n - 8);
   }
 
   /// Adds what was accumulated to c; c's nearest vertex (if any) is pixel c_nearest_at.
   void fold_into(Cluster& c, int c_nearest_at) const;
 
  private:
-  // fresh: the lanes new to the sums; up gains the lanes above kUpperHeightMm
-  void chunk(int s, const I8& at, const I8& fresh, V8& sx, V8& sy, I8& up) {
-    V8 x, y, h;
+  // The chunk at s (pixel indices at): minimum, maximum and nearest; its x and y for the sums.
+  void chunk(int s, const I8& at, V8& x, V8& y) {
+    V8 h;
     simd::load(v_.x_mm() + s, x);
     simd::load(v_.y_mm() + s, y);
     simd::load(v_.h_mm() + s, h);
-    sx += simd::select(fresh, x, zero_);
-    sy += simd::select(fresh, y, zero_);
     lo_h_ = simd::select(h < lo_h_, h, lo_h_);
     hi_h_ = simd::select(h > hi_h_, h, hi_h_);
     lo_x_ = simd::select(x < lo_x_, x, lo_x_);
@@ -95,7 +101,6 @@ class RunAccumulator {
     const I8 better = (d2 < best_) | ((d2 == best_) & (at < best_at_));
     best_ = simd::select(better, d2, best_);
     best_at_ = simd::select(better, at, best_at_);
-    up = up | (h > upper_);
   }
 
   // The extent and bearing span of the lanes above kUpperHeightMm of the chunk at s.
@@ -222,17 +227,17 @@ inline int next_clear(const std::uint64_t* bits, int pos) {
 
 }  // namespace
 
-std::uint64_t Labeler::links8(const VertexImage& v, int i) const {
+std::uint64_t Labeler::links8(const float* x, const float* y, const float* h, const float* depth) const {
   using simd::V8;
   V8 ax, ay, ah, ad, bx, by, bh, bd;
-  simd::load(v.x_mm() + i - 1, ax);
-  simd::load(v.y_mm() + i - 1, ay);
-  simd::load(v.h_mm() + i - 1, ah);
-  simd::load(v.depth_mm() + i - 1, ad);
-  simd::load(v.x_mm() + i, bx);
-  simd::load(v.y_mm() + i, by);
-  simd::load(v.h_mm() + i, bh);
-  simd::load(v.depth_mm() + i, bd);
+  simd::load(x - 1, ax);
+  simd::load(y - 1, ay);
+  simd::load(h - 1, ah);
+  simd::load(depth - 1, ad);
+  simd::load(x, bx);
+  simd::load(y, by);
+  simd::load(h, bh);
+  simd::load(depth, bd);
   const V8 zero = {};
   // close(), eight at a time in the same order of operations
   const V8 d = simd::select(ad > bd, ad, bd);
@@ -250,9 +255,11 @@ void Labeler::encode_row(int v, const MaskRow& on, const VertexImage& p) {
   const int i0 = v * kWidth;
   // links as a bitset: a mask pixel that joins its left neighbour
   MaskRow link;
+  // (the row's planes once: on ARM each plane's offset costs instructions per load)
+  const float *x = p.x_mm() + i0, *y = p.y_mm() + i0, *h = p.h_mm() + i0, *depth = p.depth_mm() + i0;
   simd::map_busy_groups_in_bits(on, link, [&](int g, std::uint32_t) -> std::uint32_t {
     const int u0 = g * 8;
-    if (u0 > 0) return static_cast<std::uint32_t>(links8(p, i0 + u0));
+    if (u0 > 0) return static_cast<std::uint32_t>(links8(x + u0, y + u0, h + u0, depth + u0));
     std::uint32_t l = 0;  // the row's first pixel has no left neighbour (and vertices[-1] does not exist)
     for (int k = 1; k < 8; ++k) l |= static_cast<std::uint32_t>(close(p.at(i0 + k - 1), p.at(i0 + k))) << k;
     return l;

@@ -146,8 +146,9 @@ class Labeler {
   }
 
  private:
-  /// Bit k: close(pixel i + k - 1, pixel i + k) for k = 0-7 (pixel i - 1 must exist).
-  std::uint64_t links8(const VertexImage& v, int i) const;
+  /// Bit k: close(pixel i + k - 1, pixel i + k) for k = 0-7, from the vertex planes at pixel i (pixel i - 1
+  /// must exist).
+  std::uint64_t links8(const float* x, const float* y, const float* h, const float* depth) const;
   /// One row's runs (mask bits and links as bitsets), appended to runs_.
   void encode_row(int v, const MaskRow& on, const VertexImage& p);
   std::uint32_t find(std::uint32_t i);
