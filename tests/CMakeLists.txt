@@ -93,6 +93,19 @@ add_test(NAME ReferenceEquivalence.TheForcedBaselinePathMatches COMMAND kp_refer
 set_tests_properties(Replay.TheForcedBaselinePathMatchesTheRecordedDigests
   ReferenceEquivalence.TheForcedBaselinePathMatches PROPERTIES ENVIRONMENT KP_SIMD=baseline LABELS e2e TIMEOUT 900)
 
+# The default x86-64 build on a CPU without AVX (qemu-user emulating "qemu64", plain x86-64): it picks the
+# baseline stages, never executes an AVX instruction (qemu would stop it with SIGILL) and gives the same
+# outputs. scripts/setup installs qemu-user-static.
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64)$" AND NOT CMAKE_CROSSCOMPILING AND NOT KP_MARCH
+   AND NOT CMAKE_CXX_FLAGS MATCHES "-fsanitize")
+  find_program(KP_QEMU_X86_64 NAMES qemu-x86_64-static qemu-x86_64 REQUIRED)
+  add_test(NAME Replay.TheDefaultBuildRunsOnAnX86CpuWithoutAvx
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/replay_digests.py $<TARGET_FILE:kinect-perception>
+      $<TARGET_FILE:kp-dev> ${PROJECT_SOURCE_DIR}/tests/data/replay-digests.txt
+      ${CMAKE_CURRENT_BINARY_DIR}/replay_digests_qemu64 ${KP_QEMU_X86_64} -cpu qemu64)
+  set_tests_properties(Replay.TheDefaultBuildRunsOnAnX86CpuWithoutAvx PROPERTIES LABELS e2e TIMEOUT 900)
+endif()
+
 # The robot's executable links no simulator or bench code.
 add_test(NAME RobotBinary.HoldsNoSimulatorOrBenchCode
   COMMAND ${PROJECT_SOURCE_DIR}/tests/robot_symbols_check.sh ${CMAKE_NM} $<TARGET_FILE:kinect-perception>
