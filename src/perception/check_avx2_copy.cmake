@@ -10,7 +10,6 @@ string(REGEX REPLACE "[^\n]* [A-Za-z] [^\n]*_avx2E[^\n]*\n" "" others "${globals
 if(NOT others STREQUAL "")
   message(FATAL_ERROR "${OBJECT}: global symbols besides the _avx2 entries:\n${others}")
 endif()
-execute_process(COMMAND ${NM} ${OBJECT} OUTPUT_VARIABLE all COMMAND_ERROR_IS_FATAL ANY)
 string(REGEX MATCHALL "_avx2E" entries "${globals}")
 list(LENGTH entries n)
 if(NOT n EQUAL 4)

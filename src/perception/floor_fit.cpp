@@ -181,7 +181,7 @@ std::size_t FloorFitter::sample(const std::uint16_t* raw, const DepthModel& mode
   const int step = cfg_.sample_step_px;
   const int cols = (kWidth + step - 1) / step;
   for (int j = 0; j < cols; ++j) xu_s_[static_cast<std::size_t>(j)] = xu[j * step];  // the sampled columns
-  // (vector + scalar broadcasts the scalar; no function returns a V8, which would change the ABI without AVX)
+  // (vector + scalar broadcasts the scalar)
   const V8 zero = {};
   const V8 vox = zero + o.x, voy = zero + o.y, voz = zero + o.z, vcx = zero + col.x, vcy = zero + col.y,
            vcz = zero + col.z, vx0 = zero + x0, vy0 = zero + y0, vband = zero + band0, vr2 = zero + max_r2,

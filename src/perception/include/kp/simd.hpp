@@ -30,7 +30,6 @@ using I4 = std::int32_t __attribute__((vector_size(16)));   ///< four lane masks
 using H8 = std::uint16_t __attribute__((vector_size(16)));  ///< eight raw values
 using M8 = std::int16_t __attribute__((vector_size(16)));   ///< eight 16-bit lane masks
 using D2 = double __attribute__((vector_size(16)));         ///< two doubles
-using Q2 = std::int64_t __attribute__((vector_size(16)));   ///< two 64-bit lane masks
 
 #if defined(__AVX2__)
 using V8 = float __attribute__((vector_size(32)));
@@ -343,24 +342,14 @@ inline void swap_neighbours(const V8& v, V8& out) {
 #endif
 }
 
-/// Whether any lane is nonzero.
-inline bool any(const S16& v) {
+/// Whether any lane of a lane-mask vector (I8, S16) is nonzero.
+template <class V>
+requires(sizeof(V) == 32) inline bool any(const V& v) {
 #if defined(__AVX2__)
-  using Q4 = long long __attribute__((vector_size(32)));
-  const Q4 q = reinterpret_cast<Q4>(v);
-  return !__builtin_ia32_ptestz256(q, q);
+  const auto q = reinterpret_cast<__m256i>(v);
+  return !_mm256_testz_si256(q, q);
 #elif defined(__aarch64__)
-  return vmaxvq_u16(vreinterpretq_u16_s16(v.lo | v.hi)) != 0;
-#else
-  return _mm_movemask_epi8(reinterpret_cast<__m128i>(v.lo | v.hi)) != 0;
-#endif
-}
-
-inline bool any(const I8& v) {
-#if defined(__AVX2__)
-  return !_mm256_testz_si256(reinterpret_cast<__m256i>(v), reinterpret_cast<__m256i>(v));
-#elif defined(__aarch64__)
-  return vmaxvq_u32(vreinterpretq_u32_s32(v.lo | v.hi)) != 0;
+  return vmaxvq_u32(reinterpret_cast<uint32x4_t>(v.lo | v.hi)) != 0;
 #else
   return _mm_movemask_epi8(reinterpret_cast<__m128i>(v.lo | v.hi)) != 0;
 #endif
