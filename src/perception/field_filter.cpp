@@ -258,6 +258,17 @@ struct FilterSetup {
 // The pixel counters of passes 2 and 3.
 struct FilterCounts {
   std::uint32_t wall_masked = 0, kept = 0, in_height = 0;
+  // the vector passes' counts lane by lane, as minus the sums of their lane masks (true is -1) (a vector
+  // subtract where a bit count costs a table walk on the x86-64 baseline and a round trip through a vector
+  // register on ARM); at most kPixels / 8 per lane
+  I8 lanes_wall_masked{}, lanes_kept{}, lanes_in_height{};
+  void add_lanes() {
+    for (int k = 0; k < 8; ++k) {
+      wall_masked += static_cast<std::uint32_t>(lanes_wall_masked[k]);
+      kept += static_cast<std::uint32_t>(lanes_kept[k]);
+      in_height += static_cast<std::uint32_t>(lanes_in_height[k]);
+    }
+  }
 };
 
 // With a face found, points must stay clear of it (by mm or raw steps) and the face replaces the margin on
@@ -322,8 +333,14 @@ struct Pass2 {
 
 // Pass 2 for the candidates bits8 of one group of eight (row v, first column u0): the exact vertices, the
 // height test, wall-top samples on every 2nd row and column, and (kWindow) pass 3's no-pose window test.
+// Pass 3's window counts in pass 2 (lane by lane, as FilterCounts).
+struct WindowLanes {
+  I8 in_height{}, kept{};
+};
+
 template <bool kWindow>
-[[gnu::always_inline]] inline std::uint32_t vertex_group(const Pass2& p, int v, int u0, std::uint32_t bits8) {
+[[gnu::always_inline]] inline std::uint32_t vertex_group(const Pass2& p, int v, int u0, std::uint32_t bits8,
+                                                         WindowLanes& counts) {
   const Pass2Constants& k = p.k;
   const auto r = static_cast<std::size_t>(v);
   const int i = v * kWidth + u0;
@@ -351,11 +368,10 @@ template <bool kWindow>
     if (simd::bits_from_lanes(top) & 0x55u) add_wall_samples(k, p.field8, top, x, y, p.hist);
   }
   if constexpr (kWindow) {  // pass 3's window test (below), the same floats
-    const std::uint32_t in_window =
-        simd::bits_from_lanes(keep & (x > k.zero) & (x <= k.range) & (y <= k.half) & (y >= -k.half));
-    p.n.in_height += static_cast<std::uint32_t>(simd::count_bits8(simd::bits_from_lanes(keep)));
-    p.n.kept += static_cast<std::uint32_t>(simd::count_bits8(in_window));
-    return in_window;
+    const I8 in_window = keep & (x > k.zero) & (x <= k.range) & (y <= k.half) & (y >= -k.half);
+    counts.in_height -= keep;
+    counts.kept -= in_window;
+    return simd::bits_from_lanes(in_window);
   }
   return simd::bits_from_lanes(keep);
 }
@@ -367,13 +383,16 @@ template <bool kWindow>
 [[gnu::always_inline]] inline std::uint32_t vertex_pass(const Pass2& p, const CandidateTest& cand_test,
                                                         MaskRow* bits) {
   simd::S16 valid = {};
+  WindowLanes counts;
   for (int v = 0; v < kHeight; ++v) {
     MaskRow& row_bits = bits[static_cast<std::size_t>(v)];
     cand_test.row(p.raw + v * kWidth, p.g.xu, p.g.bh[static_cast<std::size_t>(v)], row_bits, valid);
     simd::rewrite_busy_groups_in_bits(row_bits, [&](int gi, std::uint32_t bits8) {
-      return vertex_group<kWindow>(p, v, gi * kGroup, bits8);
+      return vertex_group<kWindow>(p, v, gi * kGroup, bits8, counts);
     });
   }
+  p.n.lanes_in_height += counts.in_height;
+  p.n.lanes_kept += counts.kept;
   std::uint32_t n = 0;
   for (int k = 0; k < 16; ++k) n += static_cast<std::uint32_t>(valid[k]);
   return n;
@@ -386,6 +405,7 @@ void field_pass(const BorderLimits& b, const FieldFrame8& field8, const VertexIm
   const V8 zero = {};
   const V8 vclear = zero + b.clear_mm, vcpm = zero + b.clear_per_mm2;
   const I8 any = zero < (b.any_wall ? zero + 1.0f : zero);
+  I8 in_height{}, wall_masked{}, kept{};
   rewrite_busy_groups(bits, [&](int, int i, std::uint32_t bits8) {
     V8 x, y, d;
     I8 cand;
@@ -403,12 +423,14 @@ void field_pass(const BorderLimits& b, const FieldFrame8& field8, const VertexIm
                        (-fy < zero + b.lim_lo[3]);
     wall = wall & any & cand;
     const I8 keep = cand & ~wall & ~outside;
-    n.in_height += static_cast<std::uint32_t>(simd::count_bits8(bits8));
-    n.wall_masked += static_cast<std::uint32_t>(simd::count_bits8(simd::bits_from_lanes(wall)));
-    const std::uint32_t kept_bits = simd::bits_from_lanes(keep);
-    n.kept += static_cast<std::uint32_t>(simd::count_bits8(kept_bits));
-    return kept_bits;
+    in_height -= cand;
+    wall_masked -= wall;
+    kept -= keep;
+    return simd::bits_from_lanes(keep);
   });
+  n.lanes_in_height += in_height;
+  n.lanes_wall_masked += wall_masked;
+  n.lanes_kept += kept;
 }
 
 // One pixel's field test at field point (fx, fy): inside the field and clear of the walls (sets wall when a
@@ -519,6 +541,7 @@ FilterStats KP_AVX2_ENTRY(filter_field)(const FilterInput& in, const FieldFilter
     box_pass({s, b, cfg, t, out.vertices}, out.bits, n, st);
   }
   if (out.mask) mask_bytes_from_bits(out.bits, out.mask);
+  n.add_lanes();
   st.in_height = n.in_height;
   st.wall_masked = n.wall_masked;
   st.kept = n.kept;

@@ -56,45 +56,73 @@ struct BandPlane {
   float a, b, c, band;
 };
 
-// The least-squares sums of the samples within the band of the plane.
-PlaneSums plane_sums(const SampleSpan& smp, const BandPlane& p) {
+// Lane by lane partial sums of one block of samples (lane k: the samples 8 j + k).
+struct LaneSums {
+  float n[kLanes], sx[kLanes], sy[kLanes], sz[kLanes], sxx[kLanes], sxy[kLanes], syy[kLanes], sxz[kLanes],
+      syz[kLanes];
+};
+
+using simd::NativeF;
+using simd::NativeI;
+constexpr int kGroup = simd::kNativeLanes;
+
+// The lanes first to first + kGroup - 1 of the sums over samples [start, end) within the band of the plane
+// (one lane group at a time: see simd::NativeF).
+void group_sums(const SampleSpan& smp, std::size_t start, std::size_t end, int first, const BandPlane& p,
+                LaneSums& out) {
   const float* __restrict xs = smp.xs;
   const float* __restrict ys = smp.ys;
   const float* __restrict zs = smp.zs;
-  const std::size_t count = smp.count;
-  const V8 zero = {};
-  const V8 va = zero + p.a, vb = zero + p.b, vc = zero + p.c, vband = zero + p.band;
-  const V8 one = zero + 1.0f;
+  const NativeF zero = {};
+  const NativeF va = zero + p.a, vb = zero + p.b, vc = zero + p.c, vband = zero + p.band;
+  NativeI n = {};
+  NativeF sx = zero, sy = zero, sz = zero, sxx = zero, sxy = zero, syy = zero, sxz = zero, syz = zero;
+  for (auto i = start + static_cast<std::size_t>(first); i < end; i += kLanes) {
+    NativeF x, y, z;
+    simd::load(xs + i, x);
+    simd::load(ys + i, y);
+    simd::load(zs + i, z);
+    const NativeF r = z - (va * x + vb * y + vc);
+    // |r| <= band as the sign bit cleared (a NaN fails as in the two-sided test); an inlier's x, y, z as
+    // masks, not products with a 0 / 1 weight: the same sums (0 * x is -0 for a negative x, and adding
+    // -0 or +0 to a sum that starts at +0 gives the same sum); the count as minus the sum of the masks
+    const NativeI in = simd::abs(r) <= vband;
+    const NativeF wx = simd::zero_unless(in, x), wy = simd::zero_unless(in, y), wz = simd::zero_unless(in, z);
+    n -= in;
+    sx += wx;
+    sy += wy;
+    sz += wz;
+    sxx += wx * x;
+    sxy += wx * y;
+    syy += wy * y;
+    sxz += wx * z;
+    syz += wy * z;
+  }
+  const NativeF count = simd::to_floats(n);
+  simd::store(out.n + first, count);
+  simd::store(out.sx + first, sx);
+  simd::store(out.sy + first, sy);
+  simd::store(out.sz + first, sz);
+  simd::store(out.sxx + first, sxx);
+  simd::store(out.sxy + first, sxy);
+  simd::store(out.syy + first, syy);
+  simd::store(out.sxz + first, sxz);
+  simd::store(out.syz + first, syz);
+}
+
+// The least-squares sums of the samples within the band of the plane: lane by lane in float (the
+// coordinates are centred, so float keeps ~7 digits of sums that stay below 1e11), then added in double,
+// lane 0 first, every kBlock samples.
+PlaneSums plane_sums(const SampleSpan& smp, const BandPlane& p) {
   PlaneSums out;
-  constexpr std::size_t kBlock = 1024;  // flush the float lanes into double every kBlock samples
-  for (std::size_t start = 0; start < count; start += kBlock) {
-    const std::size_t end = std::min(count, start + kBlock);
-    V8 n = zero, sx = zero, sy = zero, sz = zero, sxx = zero, sxy = zero, syy = zero, sxz = zero, syz = zero;
-    for (std::size_t i = start; i < end; i += kLanes) {
-      V8 x, y, z;
-      simd::load(xs + i, x);
-      simd::load(ys + i, y);
-      simd::load(zs + i, z);
-      const V8 r = z - (va * x + vb * y + vc);
-      // |r| <= band as the sign bit cleared (a NaN fails as in the two-sided test); an inlier's x, y, z as
-      // masks, not products with a 0 / 1 weight: the same sums (0 * x is -0 for a negative x, and adding
-      // -0 or +0 to a sum that starts at +0 gives the same sum)
-      const simd::I8 in = simd::abs(r) <= vband;
-      const V8 w = simd::zero_unless(in, one), wx = simd::zero_unless(in, x), wy = simd::zero_unless(in, y),
-               wz = simd::zero_unless(in, z);
-      n += w;
-      sx += wx;
-      sy += wy;
-      sz += wz;
-      sxx += wx * x;
-      sxy += wx * y;
-      syy += wy * y;
-      sxz += wx * z;
-      syz += wy * z;
-    }
+  constexpr std::size_t kBlock = 1024;
+  for (std::size_t start = 0; start < smp.count; start += kBlock) {
+    const std::size_t end = std::min(smp.count, start + kBlock);
+    LaneSums s;
+    for (int first = 0; first < kLanes; first += kGroup) group_sums(smp, start, end, first, p, s);
     for (int k = 0; k < kLanes; ++k) {
-      out.n += n[k], out.sx += sx[k], out.sy += sy[k], out.sz += sz[k], out.sxx += sxx[k];
-      out.sxy += sxy[k], out.syy += syy[k], out.sxz += sxz[k], out.syz += syz[k];
+      out.n += s.n[k], out.sx += s.sx[k], out.sy += s.sy[k], out.sz += s.sz[k], out.sxx += s.sxx[k];
+      out.sxy += s.sxy[k], out.syy += s.syy[k], out.sxz += s.sxz[k], out.syz += s.syz[k];
     }
   }
   return out;
@@ -120,39 +148,61 @@ struct InlierSpread {
   std::uint32_t n = 1;
 };
 
-InlierSpread inlier_spread(const SampleSpan& smp, const BandPlane& p) {
-  const V8 zero = {};
-  const V8 one = zero + 1.0f, va = zero + p.a, vb = zero + p.b, vc = zero + p.c, last_band = zero + p.band;
-  V8 lo_x = zero + 1e30f, hi_x = zero - 1e30f, lo_y = lo_x, hi_y = hi_x, sx = zero, sy = zero, srr = zero,
-     cnt = zero;
-  for (std::size_t k = 0; k < smp.count; k += kLanes) {
-    V8 x, y, z;
+// Lane by lane extremes and sums of the inliers (lane k: the samples 8 j + k).
+struct LaneSpread {
+  float lo_x[kLanes], hi_x[kLanes], lo_y[kLanes], hi_y[kLanes], sx[kLanes], sy[kLanes], srr[kLanes],
+      cnt[kLanes];
+};
+
+// The lanes first to first + kGroup - 1 of the inliers' spread (one lane group at a time, as group_sums).
+void group_spread(const SampleSpan& smp, int first, const BandPlane& p, LaneSpread& out) {
+  const NativeF zero = {};
+  const NativeF va = zero + p.a, vb = zero + p.b, vc = zero + p.c, last_band = zero + p.band;
+  NativeF lo_x = zero + 1e30f, hi_x = zero - 1e30f, lo_y = lo_x, hi_y = hi_x, sx = zero, sy = zero,
+          srr = zero;
+  NativeI cnt = {};
+  for (auto k = static_cast<std::size_t>(first); k < smp.count; k += kLanes) {
+    NativeF x, y, z;
     simd::load(smp.xs + k, x);
     simd::load(smp.ys + k, y);
     simd::load(smp.zs + k, z);
-    const V8 r = z - (va * x + vb * y + vc);
-    const auto in = (r <= last_band) & (r >= -last_band);
-    lo_x = simd::select(in & (x < lo_x), x, lo_x);
-    hi_x = simd::select(in & (x > hi_x), x, hi_x);
-    lo_y = simd::select(in & (y < lo_y), y, lo_y);
-    hi_y = simd::select(in & (y > hi_y), y, hi_y);
-    const V8 w = simd::select(in, one, zero);
-    sx += w * x;
-    sy += w * y;
-    srr += w * r * r;
-    cnt += w;
+    const NativeF r = z - (va * x + vb * y + vc);
+    const NativeI in = (r <= last_band) & (r >= -last_band);
+    lo_x = (in & (x < lo_x)) ? x : lo_x;
+    hi_x = (in & (x > hi_x)) ? x : hi_x;
+    lo_y = (in & (y < lo_y)) ? y : lo_y;
+    hi_y = (in & (y > hi_y)) ? y : hi_y;
+    const NativeF wx = simd::zero_unless(in, x), wy = simd::zero_unless(in, y), wr = simd::zero_unless(in, r);
+    sx += wx;
+    sy += wy;
+    srr += wr * r;
+    cnt -= in;
   }
+  const NativeF count = simd::to_floats(cnt);
+  simd::store(out.lo_x + first, lo_x);
+  simd::store(out.hi_x + first, hi_x);
+  simd::store(out.lo_y + first, lo_y);
+  simd::store(out.hi_y + first, hi_y);
+  simd::store(out.sx + first, sx);
+  simd::store(out.sy + first, sy);
+  simd::store(out.srr + first, srr);
+  simd::store(out.cnt + first, count);
+}
+
+InlierSpread inlier_spread(const SampleSpan& smp, const BandPlane& p) {
+  LaneSpread l;
+  for (int first = 0; first < kLanes; first += kGroup) group_spread(smp, first, p, l);
   InlierSpread s;
   double inliers = 0.0;
   for (int k = 0; k < kLanes; ++k) {
-    s.min_x = std::min(s.min_x, double{lo_x[k]});
-    s.max_x = std::max(s.max_x, double{hi_x[k]});
-    s.min_y = std::min(s.min_y, double{lo_y[k]});
-    s.max_y = std::max(s.max_y, double{hi_y[k]});
-    s.mean_x += sx[k];
-    s.mean_y += sy[k];
-    s.ss += srr[k];
-    inliers += cnt[k];
+    s.min_x = std::min(s.min_x, double{l.lo_x[k]});
+    s.max_x = std::max(s.max_x, double{l.hi_x[k]});
+    s.min_y = std::min(s.min_y, double{l.lo_y[k]});
+    s.max_y = std::max(s.max_y, double{l.hi_y[k]});
+    s.mean_x += l.sx[k];
+    s.mean_y += l.sy[k];
+    s.ss += l.srr[k];
+    inliers += l.cnt[k];
   }
   s.n = std::max(static_cast<std::uint32_t>(inliers), 1u);
   return s;

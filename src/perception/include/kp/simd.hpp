@@ -116,8 +116,8 @@ inline Pair<H> select(const Pair<M>& mask, const Pair<H>& a, const Pair<H>& b) {
 }
 #endif
 
-/// Loads out from p: eight floats, sixteen raw values, or four points as x0 y0 ... x3 y3 (no alignment
-/// needed; a pair half by half, so that GCC keeps it in registers).
+/// Loads out from p: eight floats, sixteen raw values, four points as x0 y0 ... x3 y3, or one native
+/// register (no alignment needed; a pair half by half, so that GCC keeps it in registers).
 template <class V, class T>
 inline void load(const T* p, V& out) {
   static_assert(std::is_trivially_copyable_v<T> && sizeof(V) % sizeof(T) == 0);
@@ -125,8 +125,12 @@ inline void load(const T* p, V& out) {
 #if defined(__AVX2__)
   std::memcpy(&out, from, sizeof out);
 #else
-  std::memcpy(&out.lo, from, sizeof out.lo);
-  std::memcpy(&out.hi, from + sizeof out.lo, sizeof out.hi);
+  if constexpr (sizeof(V) == 16) {
+    std::memcpy(&out, from, sizeof out);
+  } else {
+    std::memcpy(&out.lo, from, sizeof out.lo);
+    std::memcpy(&out.hi, from + sizeof out.lo, sizeof out.hi);
+  }
 #endif
 }
 
@@ -138,9 +142,31 @@ inline void store(T* p, const V& v) {
 #if defined(__AVX2__)
   std::memcpy(to, &v, sizeof v);
 #else
-  std::memcpy(to, &v.lo, sizeof v.lo);
-  std::memcpy(to + sizeof v.lo, &v.hi, sizeof v.hi);
+  if constexpr (sizeof(V) == 16) {
+    std::memcpy(to, &v, sizeof v);
+  } else {
+    std::memcpy(to, &v.lo, sizeof v.lo);
+    std::memcpy(to + sizeof v.lo, &v.hi, sizeof v.hi);
+  }
 #endif
+}
+
+// The widest native float register and its lane masks: V8 / I8 with AVX2, F4 / I4 elsewhere. A loop with
+// many accumulators runs over one lane group at a time in these (lanes 0-3, then 4-7, of every eight
+// samples): each lane then sums the same samples in the same order as in a V8, and the accumulators stay in
+// registers where pairs of them would spill.
+#if defined(__AVX2__)
+using NativeF = V8;
+using NativeI = I8;
+#else
+using NativeF = F4;
+using NativeI = I4;
+#endif
+constexpr int kNativeLanes = sizeof(NativeF) / sizeof(float);
+
+/// Lane counts as floats (exact below 2^24).
+inline NativeF to_floats(const NativeI& v) {
+  return __builtin_convertvector(v, NativeF);
 }
 
 /// Which kernels this build's vector code uses: "avx2", "neon" or "sse2" (for the code compiled here; see
@@ -196,6 +222,14 @@ inline V8 zero_unless(const I8& mask, const V8& v) {
   return {reinterpret_cast<F4>(mask.lo & reinterpret_cast<I4>(v.lo)),
           reinterpret_cast<F4>(mask.hi & reinterpret_cast<I4>(v.hi))};
 #endif
+}
+
+/// v's lanes where mask is set, +0 elsewhere, and |v|, for four lanes.
+inline F4 zero_unless(const I4& mask, const F4& v) {
+  return reinterpret_cast<F4>(mask & reinterpret_cast<I4>(v));
+}
+inline F4 abs(const F4& v) {
+  return reinterpret_cast<F4>(reinterpret_cast<I4>(v) & 0x7fffffff);
 }
 
 /// |v| lane by lane (the sign bit cleared).
