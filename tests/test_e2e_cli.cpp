@@ -260,6 +260,15 @@ TEST_F(Cli, BadArgumentsAndConfigExit2WithTheKeyAndRange) {
       << r.output;
   r = run("config --check " + cfg.string());
   EXPECT_EQ(r.status, 2);
+  // every number option refuses NaN and the infinities before anything starts (CLI::Range alone lets NaN
+  // through); the parse ends before run opens a device
+  for (const char* opt : {"--rate", "--tx-burst", "--max-frames", "--fifo", "--cpu"}) {
+    for (const char* v : {"nan", "NaN", "inf", "-inf", "1e400"}) {
+      r = run(std::string("run --can-log /dev/null ") + opt + " " + v);
+      EXPECT_EQ(r.status, 2) << opt << " " << v << ": " << r.output;
+    }
+  }
+  EXPECT_NE(run("run --rate nan").output.find("--rate: must be a finite number"), std::string::npos);
 }
 
 TEST_F(Cli, UnreadableDumpExits1AndACorruptFrameLosesNothingElse) {
@@ -285,6 +294,23 @@ TEST_F(Cli, UnreadableDumpExits1AndACorruptFrameLosesNothingElse) {
   EXPECT_EQ(count(r.output, "\"error\": \"dump: "), 1u);
   EXPECT_EQ(count(r.output, "\"class\": \"king\""), 3u);  // the other three frames are all there
   EXPECT_NE(r.output.find("above the 11-bit maximum 2047"), std::string::npos);
+}
+
+// A recording cut short (recorder killed, card full): its last depth file is truncated. Every complete frame
+// is replayed, the short one is an "error" line naming the file, and the exit status is 1.
+TEST_F(Cli, AReplayOfADumpCutShortKeepsEveryCompleteFrame) {
+  const fs::path cut = dir_ / "cut";
+  fs::copy(dir_ / "demo", cut);
+  std::string last;
+  std::istringstream idx(slurp(cut / "INDEX.txt"));
+  for (std::string line; std::getline(idx, line);)
+    if (line[0] == 'd') last = line;
+  fs::resize_file(cut / last, 300000);
+  const Result r = run("replay " + cut.string() + " --pose 1500,150,90");
+  EXPECT_EQ(r.status, 1) << r.output;
+  EXPECT_EQ(count(r.output, "\"error\": \"dump: "), 1u) << r.output;
+  EXPECT_NE(r.output.find(last + " is 300000 bytes, a depth file has 614417"), std::string::npos) << r.output;
+  EXPECT_EQ(count(r.output, "\"class\": \"king\""), 3u);  // the three complete frames
 }
 
 // Frames no Kinect gives: noise over the whole 11-bit range, values above it, all zero, all "no reading".

@@ -9,17 +9,25 @@
 
 namespace kp {
 
-std::int16_t can_i16(double v) {
+namespace {
+
+// v clamped to [lo, hi] in double, then rounded: lround of a value beyond long's range (an infinity) is
+// undefined (x86-64 gives LONG_MIN, so +inf would become the lower limit); NaN gives 0.
+long saturate(double v, double lo, double hi) {
   if (!(v == v)) return 0;
-  return static_cast<std::int16_t>(std::clamp(std::lround(v), -32768l, 32767l));
+  return std::lround(std::clamp(v, lo, hi));
+}
+
+}  // namespace
+
+std::int16_t can_i16(double v) {
+  return static_cast<std::int16_t>(saturate(v, -32768.0, 32767.0));
 }
 std::uint16_t can_u16(double v) {
-  if (!(v == v)) return 0;
-  return static_cast<std::uint16_t>(std::clamp(std::lround(v), 0l, 65535l));
+  return static_cast<std::uint16_t>(saturate(v, 0.0, 65535.0));
 }
 std::uint8_t can_u8(double v) {
-  if (!(v == v)) return 0;
-  return static_cast<std::uint8_t>(std::clamp(std::lround(v), 0l, 255l));
+  return static_cast<std::uint8_t>(saturate(v, 0.0, 255.0));
 }
 
 CanEncoder::CanEncoder(const CanConfig& cfg)
@@ -107,7 +115,7 @@ kp_can_status status_message(const StatusInputs& in) {
   st.dropped_frames = static_cast<std::uint8_t>(in.dropped_frames & 0xFFu);
   st.deadline_misses = static_cast<std::uint8_t>(in.deadline_misses & 0xFFu);
   st.can_errors = static_cast<std::uint8_t>(in.can_errors & 0xFFu);
-  st.pitch_quarter_deg = static_cast<std::int8_t>(std::clamp(std::lround(in.pitch_deg * 4.0), -128l, 127l));
+  st.pitch_quarter_deg = static_cast<std::int8_t>(saturate(in.pitch_deg * 4.0, -128.0, 127.0));
   return st;
 }
 

@@ -144,17 +144,8 @@ bool DumpReader::open(const std::string& dir, std::string& error) {
       error = fmt::format("dump: {}:{}: listed file {} is missing", index, line, e.path);
       return false;
     }
-    const auto size = static_cast<std::size_t>(fst.st_size);
-    if (e.kind == DumpEntry::Kind::kDepth && size != kDepthFileBytes) {
-      error = fmt::format("dump: {}:{}: {} is {} bytes, a depth file has {} (17-byte header + 640x480x2)",
-                          index, line, e.path, size, kDepthFileBytes);
-      return false;
-    }
-    if (e.kind == DumpEntry::Kind::kAccel && size != kAccelFileBytes) {
-      error = fmt::format("dump: {}:{}: {} is {} bytes, an accelerometer file has {}", index, line, e.path,
-                          size, kAccelFileBytes);
-      return false;
-    }
+    // (a depth or accelerometer file of the wrong size is reported when its frame is read: a recording cut
+    // short keeps every complete frame)
     if (e.kind == DumpEntry::Kind::kDepth) ++depth_count_;
     entries_.push_back(std::move(e));
   }
@@ -169,6 +160,15 @@ bool DumpReader::read_depth(const DumpEntry& e, std::uint16_t* out, std::string&
   Fd fd(e.path);
   if (fd.get() < 0) {
     error = fmt::format("dump: cannot open {}: {}", e.path, std::strerror(errno));
+    return false;
+  }
+  struct stat st {};
+  if (::fstat(fd.get(), &st) != 0 || static_cast<std::size_t>(st.st_size) != kDepthFileBytes) {
+    error = fmt::format("dump: {} is {} bytes, a depth file has {} (17-byte header + 640x480x2){}", e.path,
+                        st.st_size, kDepthFileBytes,
+                        static_cast<std::size_t>(st.st_size) < kDepthFileBytes
+                            ? ": cut short (the recorder stopped or the disk filled up)"
+                            : "");
     return false;
   }
   char header[kDepthHeaderBytes];
@@ -210,8 +210,10 @@ bool DumpReader::read_depth(const DumpEntry& e, std::uint16_t* out, std::string&
 bool DumpReader::read_accel(const DumpEntry& e, AccelSample& out, std::string& error) {
   Fd fd(e.path);
   unsigned char b[kAccelFileBytes];
-  if (fd.get() < 0 || !read_exact(fd.get(), b, sizeof b)) {
-    error = fmt::format("dump: {}: cannot read 12 accelerometer bytes", e.path);
+  struct stat st {};
+  if (fd.get() < 0 || ::fstat(fd.get(), &st) != 0 ||
+      static_cast<std::size_t>(st.st_size) != kAccelFileBytes || !read_exact(fd.get(), b, sizeof b)) {
+    error = fmt::format("dump: {}: not the 12 bytes of an accelerometer file", e.path);
     return false;
   }
   auto i16 = [&](int o) { return static_cast<std::int16_t>(b[o] | (b[o + 1] << 8)); };

@@ -6,4 +6,4 @@ kp_component(kp_robot
     sd_notify.cpp
     run_loop.cpp
   DEPS kp_output PkgConfig::FREENECT PkgConfig::LIBUSB Threads::Threads ${CMAKE_DL_LIBS})
-kp_component_tests(kp_robot_tests SOURCES tests/test_can_protocol.cpp DEPS kp_robot)
+kp_component_tests(kp_robot_tests SOURCES tests/test_can_protocol.cpp tests/test_kinect_usb.cpp DEPS kp_robot)

@@ -12,6 +12,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <numbers>
+#include <string_view>
 
 namespace kp {
 
@@ -26,14 +27,18 @@ UpdateTiltFn update_tilt_fn() {
 
 constexpr std::uint32_t kFrameTicks = 2000000;  // 60 MHz ticks per 30 Hz frame
 
-// After a crash the camera can answer LIBUSB_ERROR_BUSY until it is reset: a USB port reset of 045e:02ae.
+// After a crash the camera can answer LIBUSB_ERROR_BUSY until it is reset: a USB port reset of every Kinect
+// camera present (kKinectUsbIds).
 bool reset_kinect_camera() {
   libusb_context* ctx = nullptr;
   if (libusb_init(&ctx) != 0) return false;
   bool done = false;
-  if (libusb_device_handle* h = libusb_open_device_with_vid_pid(ctx, 0x045e, 0x02ae)) {
-    done = libusb_reset_device(h) == 0;
-    libusb_close(h);
+  for (const KinectUsbId& id : kKinectUsbIds) {
+    if (std::string_view(id.part) != "camera") continue;
+    if (libusb_device_handle* h = libusb_open_device_with_vid_pid(ctx, 0x045e, id.product)) {
+      done = libusb_reset_device(h) == 0 || done;
+      libusb_close(h);
+    }
   }
   libusb_exit(ctx);
   return done;

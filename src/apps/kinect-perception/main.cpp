@@ -3,7 +3,9 @@
 #include <spdlog/spdlog.h>
 
 #include <CLI/CLI.hpp>
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <string>
 
 #include "kp/calibrate_dump.hpp"
@@ -20,6 +22,16 @@ namespace {
 using kp::kExitArgs;
 using kp::kExitDump;
 using kp::kExitOk;
+
+// A number option's check that refuses NaN and the infinities (CLI::Range lets NaN through: every
+// comparison with it is false).
+const CLI::Validator kFinite(
+    [](const std::string& text) {
+      char* end = nullptr;
+      const double v = std::strtod(text.c_str(), &end);
+      return end != text.c_str() && std::isfinite(v) ? std::string() : "must be a finite number";
+    },
+    "FINITE");
 
 struct CalibrateArgs {
   std::string dump_dir, known, pose, config, out;
@@ -139,7 +151,7 @@ CLI::App* add_run(CLI::App& app, kp::RunOptions& ro) {
   run->add_option("--max-frames", ro.max_frames, "stop after this many frames")
       ->check(CLI::NonNegativeNumber);
   run->add_option("--rate", ro.rate_hz, "loop and status rate (Hz; default run.rate_hz)")
-      ->check(CLI::Range(1.0, 100.0));
+      ->check(kFinite & CLI::Range(1.0, 100.0));
   run->add_option("--fifo", ro.fifo_priority, "SCHED_FIFO priority of the loop (1-99)")
       ->check(CLI::Range(0, 99));
   run->add_flag("--mlock", ro.mlock, "lock all memory (mlockall)");

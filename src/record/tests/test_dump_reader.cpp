@@ -86,12 +86,22 @@ TEST_F(DumpTest, IndexProblemsNameTheLine) {
   EXPECT_NE(err.find("is not a directory"), std::string::npos);
 }
 
-TEST_F(DumpTest, TruncatedFileIsRejectedAtOpen) {
+// A recording cut short: the dump opens, its complete frames read, and the short one is refused when read,
+// with its size.
+TEST_F(DumpTest, ATruncatedFileIsRefusedWhenReadAndTheOthersStillRead) {
   fs::resize_file(dir_ / first_depth(), 1000);
   DumpReader r;
   std::string err;
-  EXPECT_FALSE(r.open(dir_.string(), err));
-  EXPECT_NE(err.find("is 1000 bytes, a depth file has 614417"), std::string::npos) << err;
+  ASSERT_TRUE(r.open(dir_.string(), err)) << err;
+  std::vector<std::uint16_t> raw(kPixels);
+  EXPECT_FALSE(DumpReader::read_depth(r.entries()[0], raw.data(), err));
+  EXPECT_NE(err.find(first_depth() + " is 1000 bytes, a depth file has 614417"), std::string::npos) << err;
+  EXPECT_NE(err.find("cut short"), std::string::npos) << err;
+  EXPECT_TRUE(DumpReader::read_depth(r.entries()[2], raw.data(), err)) << err;
+  fs::resize_file(dir_ / r.entries()[1].name, 5);  // the accelerometer file
+  AccelSample a;
+  EXPECT_FALSE(DumpReader::read_accel(r.entries()[1], a, err));
+  EXPECT_NE(err.find("not the 12 bytes of an accelerometer file"), std::string::npos) << err;
 }
 
 TEST_F(DumpTest, BadHeaderAndOutOfRangeValuesAreRejectedOnRead) {

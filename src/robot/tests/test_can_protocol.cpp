@@ -176,6 +176,15 @@ TEST(CanProtocol, LimitsAndRounding) {
   EXPECT_EQ(can_u16(70000.0), 65535);
   EXPECT_EQ(can_u8(255.4), 255);
   EXPECT_EQ(can_u8(300.0), 255);
+  // infinities and values beyond long's range saturate at the limit on their side (lround alone would give
+  // LONG_MIN on x86-64)
+  EXPECT_EQ(can_i16(INFINITY), 32767);
+  EXPECT_EQ(can_i16(-INFINITY), -32768);
+  EXPECT_EQ(can_i16(1e300), 32767);
+  EXPECT_EQ(can_u16(INFINITY), 65535);
+  EXPECT_EQ(can_u16(-INFINITY), 0);
+  EXPECT_EQ(can_u8(1e30), 255);
+  EXPECT_EQ(can_u8(NAN), 0);
   kp_can_status s{};
   s.latency_100us = 9999;  // saturates at the 12-bit field's 409.5 ms
   kp_can_frame f;
@@ -473,6 +482,12 @@ TEST(CanStatus, PlainUnitsArePackedRoundedAndSaturated) {
   EXPECT_EQ(st.pitch_quarter_deg, 58);
   in.pitch_deg = 90.0;
   EXPECT_EQ(status_message(in).pitch_quarter_deg, 127);
+  in.pitch_deg = INFINITY;
+  EXPECT_EQ(status_message(in).pitch_quarter_deg, 127);
+  in.pitch_deg = -INFINITY;
+  EXPECT_EQ(status_message(in).pitch_quarter_deg, -128);
+  in.latency_us = INFINITY;
+  EXPECT_EQ(status_message(in).latency_100us, 65535);
 }
 
 }  // namespace

@@ -13,6 +13,27 @@
 
 namespace kp {
 
+/// A USB device of a Kinect v1 that libfreenect 0.5.3 drives (vendor 045e, Microsoft).
+struct KinectUsbId {
+  std::uint16_t product;  ///< USB product id
+  const char* part;       ///< "camera", "motor" or "audio"
+  const char* model;      ///< which Kinects have it
+};
+
+/// Every Kinect v1 device libfreenect knows (freenect_internal.h): the Xbox 360 Kinect (model 1414, and model
+/// 1473, whose camera has the same id and whose motor answers through the audio device) and the Kinect for
+/// Windows. The udev rules (board/common/60-kinect-perception.rules) list them all.
+inline constexpr KinectUsbId kKinectUsbIds[] = {
+    {0x02ae, "camera", "Xbox 360 Kinect 1414 and 1473"},
+    {0x02bf, "camera", "Kinect for Windows"},
+    {0x02b0, "motor", "Xbox 360 Kinect 1414"},
+    {0x02c2, "motor", "Kinect for Windows"},
+    {0x02ad, "audio", "Xbox 360 Kinect 1414 and 1473"},
+    {0x02be, "audio", "Kinect for Windows, 1473 (as it starts)"},
+    {0x02c3, "audio", "Kinect for Windows, 1473 (the SDK's firmware)"},
+    {0x02bb, "audio", "Kinect for Windows, 1473 (the beta SDK's firmware)"},
+};
+
 /// What the capture side is doing.
 enum class SensorState : std::uint8_t {
   kOk = 0,        ///< streaming
