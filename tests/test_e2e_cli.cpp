@@ -6,6 +6,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cctype>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -200,6 +201,59 @@ TEST_F(Cli, RunFlagsABlindSensor) {
     blind_frames += (flags & KP_CAN_FLAG_BLIND) ? 1u : 0u;
   }
   EXPECT_EQ(blind_frames, 3u);
+}
+
+// STATUS messages of a candump -L log, decoded.
+std::vector<kp_can_status> statuses(const std::string& log) {
+  std::vector<kp_can_status> out;
+  for (std::size_t pos = log.find(" can0 208#"); pos != std::string::npos;
+       pos = log.find(" can0 208#", pos + 1)) {
+    kp_can_frame f{};
+    f.id = 0x208;
+    const std::size_t data = pos + 10;
+    while (f.dlc < 8 && data + 2 * f.dlc + 1 < log.size() && std::isxdigit(log[data + 2 * f.dlc])) {
+      f.data[f.dlc] = static_cast<std::uint8_t>(std::stoul(log.substr(data + 2 * f.dlc, 2), nullptr, 16));
+      ++f.dlc;
+    }
+    kp_can_status st{};
+    if (kp_can_decode_status(&f, 0x200, &st) == KP_CAN_OK) out.push_back(st);
+  }
+  return out;
+}
+
+// A Kinect that is open but sends nothing (fakenect replaying a dump with a 1.2 s gap, as libfreenect's dead
+// transfers would): STATUS says stalled after two frame periods, the device is closed and reopened after the
+// configured stall time, and the frames after the gap are processed.
+TEST_F(Cli, RunReportsAStalledKinectAndReopensIt) {
+  kp::DumpWriter w;
+  std::string err;
+  ASSERT_TRUE(w.open((dir_ / "gap").string(), err)) << err;
+  std::vector<std::uint16_t> raw(kp::kPixels, 900);
+  for (int k = 0; k < 6; ++k) {
+    const double t = 1700000000.0 + k / 30.0 + (k >= 3 ? 1.2 : 0.0);
+    ASSERT_TRUE(w.write_depth(raw.data(), t, 2000000u * (k + 1u), err)) << err;
+  }
+  ASSERT_TRUE(w.close(err)) << err;
+  const fs::path cfg = dir_ / "stall.toml", can = dir_ / "stall.log";
+  std::ofstream(cfg) << "[run]\nstall_reopen_s = 0.5\n";
+  const std::string env = "FAKENECT_PATH=" + (dir_ / "gap").string() + " LD_LIBRARY_PATH=" KP_FAKENECT_DIR;
+  const Result r = run("run --config " + cfg.string() + " --can-log " + can.string(), env);
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("no frame for 500 ms or more with the Kinect open: closing and reopening it"),
+            std::string::npos)
+      << r.output;
+  EXPECT_NE(
+      r.output.find("end of dump: 6 frames processed, 6 delivered, 0 skipped, 0 dropped, 0 deadline misses, "
+                    "1 reopens (1 after a stall)"),
+      std::string::npos)
+      << r.output;
+  std::size_t stalled = 0, ok = 0;
+  for (const kp_can_status& st : statuses(slurp(can))) {
+    stalled += st.sensor == KP_CAN_SENSOR_STALLED;
+    ok += st.sensor == KP_CAN_SENSOR_OK;
+  }
+  EXPECT_GE(stalled, 20u);  // 1.2 s at 30 Hz, less the two periods before a stall shows
+  EXPECT_GE(ok, 1u);
 }
 
 // The systemd notify protocol, tested without systemd: a datagram socket as NOTIFY_SOCKET.

@@ -285,6 +285,9 @@ void run_specs(Config& c, std::vector<ParamSpec>& out) {
                  {"run.cpu", K::kInt, &c.run.cpu, -1, 1023, "-", "pin the loop to this CPU (-1 = any)"},
                  {"run.tx_burst", K::kInt, &c.run.tx_burst, 1, 64, "count",
                   "CAN frames handed to the controller per 1 ms tick (an MCP2515 queues 10)"},
+                 {"run.stall_reopen_s", K::kDouble, &c.run.stall_reopen_s, 0.2, 10.0, "s",
+                  "with the Kinect open and no frame for this long, close it and open it again (STATUS says "
+                  "stalled after two frame periods)"},
                  {"run.blind_fraction", K::kDouble, &c.run.blind_fraction, 0.1, 1.0, "-",
                   "share of pixels without depth above which the frame is flagged blind / too close"},
                  {"run.log_level", K::kChoice, &c.run.log_level, 0, 5, "-",

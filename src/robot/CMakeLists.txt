@@ -4,6 +4,8 @@ kp_component(kp_robot
     freenect_source.cpp
     can_transport.cpp
     sd_notify.cpp
+    status_counters.cpp
     run_loop.cpp
   DEPS kp_output PkgConfig::FREENECT PkgConfig::LIBUSB Threads::Threads ${CMAKE_DL_LIBS})
-kp_component_tests(kp_robot_tests SOURCES tests/test_can_protocol.cpp tests/test_kinect_usb.cpp DEPS kp_robot)
+kp_component_tests(kp_robot_tests SOURCES tests/test_can_protocol.cpp tests/test_kinect_usb.cpp
+  tests/test_stall_watch.cpp tests/test_status_counters.cpp DEPS kp_robot)

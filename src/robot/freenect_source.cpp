@@ -56,7 +56,8 @@ bool FreenectSource::replaying_dump() {
   return std::getenv("FAKENECT_PATH") != nullptr;
 }
 
-FreenectSource::FreenectSource() {
+FreenectSource::FreenectSource(std::int64_t stall_reopen_us)
+    : watch_(kKinectFramePeriodUs, stall_reopen_us), stall_reopen_us_(stall_reopen_us) {
   for (auto& b : buffers_) b.assign(kPixels, kRawNoReading);
 }
 
@@ -71,7 +72,12 @@ void FreenectSource::start() {
 }
 
 void FreenectSource::stop() {
-  running_.store(false);
+  {
+    // under the mutex the capture thread's wait for the processor holds: set between its test and its sleep,
+    // the wake-up would be lost and join() would wait forever
+    std::lock_guard<std::mutex> lock(mu_);
+    running_.store(false);
+  }
   taken_.notify_all();
   if (thread_.joinable()) thread_.join();
 }
@@ -96,6 +102,7 @@ bool FreenectSource::take(SourceFrame& out, std::int64_t deadline_us) {
   out.arrival_us = ready_arrival_us_;
   out.skipped = pending_skips_;
   pending_skips_ = 0;
+  if (replay_) watch_.frame(now_us());  // the capture waited for this take: the next frame is owed from now
   taken_.notify_one();
   return true;
 }
@@ -106,6 +113,10 @@ void FreenectSource::on_depth(void* /*buffer*/, std::uint32_t timestamp) {
     std::unique_lock<std::mutex> lock(mu_);
     // A dump is a bench run: every frame is processed, so the capture waits for the processor (here, on the
     // capture thread; fakenect then shortens its next pause). Live, the newest frame wins.
+    // a frame after the stall time (inside one long events call: fakenect sleeps a dump's gaps there) still
+    // ends in a reopen, as the silence would have without the frame
+    if (watch_.reopen_due(t)) late_ = true;
+    watch_.frame(t);
     if (replay_) taken_.wait(lock, [this] { return !fresh_ || !running_.load(); });
     ++stats_.frames;
     if (have_last_ts_) {  // gaps in the device clock are frames libfreenect dropped
@@ -203,16 +214,31 @@ void FreenectSource::poll_accel(void* dev_p, bool dump, std::int64_t t, bool& bl
   }
 }
 
-// Processes libfreenect's events until the stream ends (end of a dump, or the device is gone) or stop().
-void FreenectSource::stream(void* ctx, void* dev) {
+// Processes libfreenect's events until the stream ends (end of a dump, or the device is gone), no frame
+// came for the stall time (libfreenect 0.5.3 marks a transfer dead when a resubmit fails with anything but
+// NO_DEVICE; its events then return 0 and no frame comes), or stop(). True if it ended on a stall.
+bool FreenectSource::stream(void* ctx, void* dev) {
   const bool dump = replaying_dump();
   freenect_set_led(static_cast<freenect_device*>(dev), LED_GREEN);
   std::int64_t next_accel = 0;
-  bool blinking = false;
+  bool blinking = false, stalled = false;
   while (running_.load()) {
     timeval tv{0, 50000};
     if (freenect_process_events_timeout(static_cast<freenect_context*>(ctx), &tv) < 0) break;
     const std::int64_t t = now_us();
+    bool late = false;
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      std::swap(late, late_);
+    }
+    if (late || watch_.reopen_due(t)) {
+      spdlog::warn("no frame for {} ms or more with the Kinect open: closing and reopening it",
+                   stall_reopen_us_ / 1000);
+      std::lock_guard<std::mutex> lock(mu_);
+      ++stats_.stall_reopens;
+      stalled = true;
+      break;
+    }
     if (t < next_accel) continue;
     next_accel = t + 500000;
     poll_accel(dev, dump, t, blinking);
@@ -221,6 +247,7 @@ void FreenectSource::stream(void* ctx, void* dev) {
   freenect_close_device(static_cast<freenect_device*>(dev));
   freenect_shutdown(static_cast<freenect_context*>(ctx));
   dev_ = nullptr;
+  return stalled;
 }
 
 void FreenectSource::run() {
@@ -234,14 +261,19 @@ void FreenectSource::run() {
       close_after_failure(ctx, dev, dump, backoff_ms, failed_opens);
       continue;
     }
-    if (state_.load() == SensorState::kNoSensor && stats_.frames > 0) {
+    {
       std::lock_guard<std::mutex> lock(mu_);
-      ++stats_.reopens;
+      if (state_.load() == SensorState::kNoSensor && stats_.frames > 0) ++stats_.reopens;
+      have_last_ts_ = false;  // a new device (or a reset one) has its own clock: no gap against the old one
     }
+    watch_.opened(now_us());
     state_.store(SensorState::kOk);
     backoff_ms = 100;
     failed_opens = 0;
-    stream(ctx, dev);
+    if (stream(ctx, dev)) {  // a stall: reopen right away (a dump's replay goes on where it stopped)
+      state_.store(SensorState::kNoSensor);
+      continue;
+    }
     if (dump) {
       state_.store(SensorState::kEnd);
       cv_.notify_all();

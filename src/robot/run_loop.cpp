@@ -28,6 +28,7 @@
 #include "kp/publisher.hpp"
 #include "kp/sd_notify.hpp"
 #include "kp/simd.hpp"
+#include "kp/status_counters.hpp"
 
 namespace kp {
 
@@ -121,7 +122,14 @@ class LiveLoop {
  public:
   LiveLoop(const Config& cfg, const RunOptions& o, std::optional<Pose2D> pose, FramePublisher& pub,
            LiveOutputs& outs)
-      : cfg_(cfg), o_(o), pose_(pose), pub_(pub), outs_(outs), pipeline_(cfg), can_in_(pub.base(), {}) {}
+      : cfg_(cfg),
+        o_(o),
+        pose_(pose),
+        pub_(pub),
+        outs_(outs),
+        pipeline_(cfg),
+        can_in_(pub.base(), {}),
+        source_(static_cast<std::int64_t>(cfg.run.stall_reopen_s * 1e6)) {}
 
   void run();
   void finish();
@@ -143,7 +151,7 @@ class LiveLoop {
   std::int64_t period_us_ = 0, t_start_ = 0, next_status_ = 0, next_pump_ = 0, last_rate_t_ = 0;
   std::uint64_t processed_ = 0, misses_ = 0, last_processed_ = 0;
   std::uint16_t last_latency_100us_ = 0;
-  std::uint32_t errors_at_last_status_ = 0;
+  StatusCounters counters_;
   double rate_hz_ = 0.0;
   bool floor_fitted_ = false, pose_used_ = false, blind_ = false;
 };
@@ -154,10 +162,8 @@ void LiveLoop::receive() {
   kp_can_frame in;
   std::int64_t t_in = 0;
   while (outs_.transport->receive(in, t_in)) can_in_.feed(in, t_in);
-  if (can_in_.take_reset_request()) {
-    misses_ = 0;
-    outs_.transport->stats() = {};
-  }
+  if (can_in_.take_reset_request())
+    counters_.reset(raw_counters(source_.stats(), misses_, outs_.transport->stats()));
   source_.identify_until(can_in_.identify_until_us());
 }
 
@@ -199,14 +205,10 @@ void LiveLoop::status_tick(std::int64_t now) {
   si.pose = pose_used_;
   si.floor_fitted = floor_fitted_;
   si.blind = blind_;
-  si.bus_error = ts.error_frames != errors_at_last_status_;
-  errors_at_last_status_ = ts.error_frames;
-  si.sensor = static_cast<std::uint8_t>(source_.state());
+  si.sensor = static_cast<std::uint8_t>(source_.state_at(now));
   si.rate_hz = rate_hz_;
   si.latency_us = last_latency_100us_ * 100.0;
-  si.dropped_frames = ss.dropped + ss.skipped;
-  si.deadline_misses = misses_;
-  si.can_errors = ts.queue_full + ts.dropped + ts.error_frames;
+  counters_.fill(raw_counters(ss, misses_, ts), si);
   si.pitch_deg = ss.accel_valid ? ss.accel_pitch_deg : cfg_.mount.pitch_deg;
   pub_.status(si, static_cast<double>(now) * 1e-6);
   if (outs_.tx) next_pump_ = now + o_.tx_tick_us;
@@ -251,11 +253,13 @@ void LiveLoop::finish() {
   const SourceStats ss = source_.stats();
   const CanTransportStats ts = outs_.transport ? outs_.transport->stats() : CanTransportStats{};
   spdlog::info(
-      "{}: {} frames processed, {} delivered, {} skipped, {} dropped, {} deadline misses; "
-      "CAN: {} sent, {} queue full, {} dropped, {} received, {} malformed, {} error frames, {} bus-off",
+      "{}: {} frames processed, {} delivered, {} skipped, {} dropped, {} deadline misses, {} reopens ({} "
+      "after "
+      "a stall); CAN: {} sent, {} queue full, {} dropped, {} received, {} malformed, {} error frames, {} "
+      "bus-off",
       end ? "end of dump" : (g_stop ? "stopped" : "done"), processed_, ss.frames, ss.skipped, ss.dropped,
-      misses_, ts.sent, ts.queue_full, ts.dropped, ts.received, can_in_.stats().malformed, ts.error_frames,
-      ts.bus_off);
+      misses_, ss.reopens, ss.stall_reopens, ts.sent, ts.queue_full, ts.dropped, ts.received,
+      can_in_.stats().malformed, ts.error_frames, ts.bus_off);
 }
 
 }  // namespace

@@ -9,6 +9,7 @@
 #include <thread>
 #include <vector>
 
+#include "kp/stall_watch.hpp"
 #include "kp/types.hpp"
 
 namespace kp {
@@ -52,19 +53,24 @@ struct SourceFrame {
 
 /// Counters of the capture side.
 struct SourceStats {
-  std::uint64_t frames = 0;      ///< frames delivered by libfreenect
-  std::uint64_t skipped = 0;     ///< overwritten before processing (processing fell behind)
-  std::uint64_t dropped = 0;     ///< missing frames seen as device-timestamp gaps
-  std::uint64_t reopens = 0;     ///< successful reopen after loss of the device
-  float accel_pitch_deg = 0.0f;  ///< pitch from the accelerometer (degrees, + = looking down)
+  std::uint64_t frames = 0;         ///< frames delivered by libfreenect
+  std::uint64_t skipped = 0;        ///< overwritten before processing (processing fell behind)
+  std::uint64_t dropped = 0;        ///< missing frames seen as device-timestamp gaps
+  std::uint64_t reopens = 0;        ///< successful reopen after loss of the device
+  std::uint64_t stall_reopens = 0;  ///< closed and reopened because no frame came for the stall time
+  float accel_pitch_deg = 0.0f;     ///< pitch from the accelerometer (degrees, + = looking down)
   bool accel_zero = false;   ///< accelerometer reads all zeros (1473 / Kinect for Windows without firmware)
   bool accel_valid = false;  ///< accel_pitch_deg holds a reading
 };
 
+/// The Kinect's frame period: 30 Hz (us).
+inline constexpr std::int64_t kKinectFramePeriodUs = 33333;
+
 /// Captures on its own thread (every libfreenect call stays on it); the newest frame wins.
 class FreenectSource {
  public:
-  FreenectSource();
+  /// stall_reopen_us: with the device open and no frame for this long, it is closed and opened again (us).
+  explicit FreenectSource(std::int64_t stall_reopen_us = 1000000);
   ~FreenectSource();
   FreenectSource(const FreenectSource&) = delete;
   FreenectSource& operator=(const FreenectSource&) = delete;
@@ -77,7 +83,14 @@ class FreenectSource {
   /// Waits until a new frame arrives or until deadline_us (steady clock); true with the frame if one did.
   bool take(SourceFrame& out, std::int64_t deadline_us);
 
+  /// What the capture thread last set (ok, no sensor, end).
   SensorState state() const { return state_.load(); }
+  /// What STATUS reports at now (steady clock, us): state(), or stalled when the device is open and no frame
+  /// came for two frame periods.
+  SensorState state_at(std::int64_t now) const {
+    const SensorState s = state_.load();
+    return s == SensorState::kOk && watch_.stalled(now) ? SensorState::kStalled : s;
+  }
   /// True if a frame is waiting to be taken.
   bool pending() const {
     std::lock_guard<std::mutex> lock(mu_);
@@ -96,7 +109,7 @@ class FreenectSource {
   void run();
   bool open(void*& ctx, void*& dev);
   void close_after_failure(void* ctx, void* dev, bool dump, int& backoff_ms, int& failed_opens);
-  void stream(void* ctx, void* dev);
+  bool stream(void* ctx, void* dev);
   void poll_accel(void* dev, bool dump, std::int64_t t, bool& blinking);
   void on_depth(void* buffer, std::uint32_t timestamp);
 
@@ -115,6 +128,9 @@ class FreenectSource {
   std::atomic<SensorState> state_{SensorState::kNoSensor};
   std::atomic<std::int64_t> identify_until_us_{0};
   SourceStats stats_;
+  StallWatch watch_;
+  std::int64_t stall_reopen_us_;
+  bool late_ = false;  ///< a frame came after the stall time (under mu_)
   bool have_last_ts_ = false;
   std::uint32_t last_ts_ = 0;
   void* dev_ = nullptr;  ///< freenect_device*, capture thread only
