@@ -1,5 +1,9 @@
-/* kinect-perception CAN protocol, version 1: ids, signal layouts, encode and decode (plain C99, no
+/* kinect-perception CAN protocol, version 2: ids, signal layouts, encode and decode (plain C99, no
  * dependencies).
+ *
+ * Versions: 2 adds the sensor state "stopped" (the last STATUS before the firmware exits); every version 1
+ * message keeps its layout, so version 1 frames decode here (FRAME.version 1 or 2) and version 1 decoders
+ * (kinect_perception_can_v1.dbc) still read every version 1 message of version 2.
  *
  * Classic CAN, 11-bit identifiers = base id (default 0x200, configurable) + the offsets below; a lower id
  * wins arbitration, so the motion controller's commands come first, then status, the nearest enemy and
@@ -22,7 +26,7 @@
 extern "C" {
 #endif
 
-#define KP_CAN_PROTOCOL_VERSION 1u
+#define KP_CAN_PROTOCOL_VERSION 2u
 #define KP_CAN_DEFAULT_BASE_ID 0x200u
 #define KP_CAN_MAX_DETECTIONS 63u /* detection index range 0..62 in 6 bits; 63 = none */
 
@@ -55,6 +59,7 @@ extern "C" {
 #define KP_CAN_SENSOR_NONE 1u    /* no Kinect (unplugged, dead): reopening with back-off */
 #define KP_CAN_SENSOR_STALLED 2u /* open, but no frame for longer than two periods */
 #define KP_CAN_SENSOR_END 3u     /* end of a replayed dump */
+#define KP_CAN_SENSOR_STOPPED 4u /* version 2: the firmware is stopping (the last STATUS, enabled 0) */
 
 /* FRAME.flags and STATUS.flags bits. */
 #define KP_CAN_FLAG_POSE 0x01u      /* a pose was used: DET_POS holds field coordinates, else robot frame */
@@ -189,7 +194,7 @@ typedef struct {
 #define KP_CAN_ERR_ID (-1)      /* not this message */
 #define KP_CAN_ERR_DLC (-2)     /* wrong data length */
 #define KP_CAN_ERR_VALUE (-3)   /* a field out of its range */
-#define KP_CAN_ERR_VERSION (-4) /* FRAME of another protocol version */
+#define KP_CAN_ERR_VERSION (-4) /* FRAME of a protocol version this header does not know */
 
 /* ---- byte helpers (little-endian) ---- */
 
@@ -277,7 +282,7 @@ static inline int kp_can_decode_status(const kp_can_frame* f, uint32_t base, kp_
   m->deadline_misses = f->data[5];
   m->can_errors = f->data[6];
   m->pitch_quarter_deg = (int8_t)f->data[7];
-  if (m->sensor > KP_CAN_SENSOR_END) return KP_CAN_ERR_VALUE;
+  if (m->sensor > KP_CAN_SENSOR_STOPPED) return KP_CAN_ERR_VALUE;
   return KP_CAN_OK;
 }
 
@@ -315,7 +320,7 @@ static inline void kp_can_encode_frame_header(const kp_can_frame_header* m, uint
 static inline int kp_can_decode_frame_header(const kp_can_frame* f, uint32_t base, kp_can_frame_header* m) {
   int r = kp_can_check(f, base, KP_CAN_FRAME, 8);
   if (r != KP_CAN_OK) return r;
-  if (f->data[0] != KP_CAN_PROTOCOL_VERSION) return KP_CAN_ERR_VERSION;
+  if (f->data[0] < 1u || f->data[0] > KP_CAN_PROTOCOL_VERSION) return KP_CAN_ERR_VERSION;
   if (f->data[2] > KP_CAN_MAX_DETECTIONS) return KP_CAN_ERR_VALUE;
   m->version = f->data[0];
   m->sequence = f->data[1];

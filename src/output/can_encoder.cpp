@@ -150,7 +150,7 @@ std::string number(double v) {
 
 std::string can_dbc_text(std::uint32_t base) {
   std::string s =
-      "VERSION \"kinect-perception CAN protocol 1\"\n\nNS_ :\n\tCM_\n\tBA_DEF_\n\tBA_\n\tVAL_\n\nBS_:\n\n"
+      "VERSION \"kinect-perception CAN protocol 2\"\n\nNS_ :\n\tCM_\n\tBA_DEF_\n\tBA_\n\tVAL_\n\nBS_:\n\n"
       "BU_: PERCEPTION MOTION_CONTROLLER\n";
   const char* prev = "";
   for (const SignalRow& r : kRows) {
@@ -174,7 +174,7 @@ std::string can_dbc_text(std::uint32_t base) {
       base + KP_CAN_DET_POS);
   s += fmt::format("VAL_ {} command 0 \"disable\" 1 \"enable\" 2 \"reset_counters\" 3 \"identify\" ;\n",
                    base + KP_CAN_COMMAND);
-  s += fmt::format("VAL_ {} sensor 0 \"ok\" 1 \"none\" 2 \"stalled\" 3 \"end_of_dump\" ;\n",
+  s += fmt::format("VAL_ {} sensor 0 \"ok\" 1 \"none\" 2 \"stalled\" 3 \"end_of_dump\" 4 \"stopped\" ;\n",
                    base + KP_CAN_STATUS);
   return s;
 }

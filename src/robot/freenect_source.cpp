@@ -6,10 +6,12 @@
 #include <fmt/format.h>
 #include <libfreenect.h>
 #include <libusb.h>
+#include <pthread.h>
 #include <spdlog/spdlog.h>
 
 #include <chrono>
 #include <cmath>
+#include <csignal>
 #include <cstdlib>
 #include <numbers>
 #include <string_view>
@@ -68,7 +70,14 @@ FreenectSource::~FreenectSource() {
 void FreenectSource::start() {
   if (running_.exchange(true)) return;
   replay_ = replaying_dump();
+  ended_flag_ = false;
+  // the capture thread blocks every signal: SIGTERM and SIGINT go to the loop's thread, and no libusb call
+  // here is interrupted (LIBUSB_ERROR_INTERRUPTED would look like an unplug)
+  sigset_t all, old;
+  sigfillset(&all);
+  pthread_sigmask(SIG_BLOCK, &all, &old);
   thread_ = std::thread([this] { run(); });
+  pthread_sigmask(SIG_SETMASK, &old, nullptr);
 }
 
 void FreenectSource::stop() {
@@ -80,6 +89,19 @@ void FreenectSource::stop() {
   }
   taken_.notify_all();
   if (thread_.joinable()) thread_.join();
+}
+
+bool FreenectSource::stop_within(std::int64_t timeout_us) {
+  if (!thread_.joinable()) return true;
+  {
+    std::unique_lock<std::mutex> lock(mu_);
+    running_.store(false);
+    taken_.notify_all();
+    if (!ended_.wait_for(lock, std::chrono::microseconds(timeout_us), [this] { return ended_flag_; }))
+      return false;
+  }
+  thread_.join();
+  return true;
 }
 
 SourceStats FreenectSource::stats() const {
@@ -284,7 +306,10 @@ void FreenectSource::run() {
       spdlog::warn("Kinect lost; reopening");
     }
   }
+  std::lock_guard<std::mutex> lock(mu_);
   running_.store(false);
+  ended_flag_ = true;
+  ended_.notify_all();
 }
 
 }  // namespace kp

@@ -13,6 +13,7 @@
 #include <chrono>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <memory>
 #include <optional>
@@ -132,12 +133,14 @@ class LiveLoop {
         source_(static_cast<std::int64_t>(cfg.run.stall_reopen_s * 1e6)) {}
 
   void run();
-  void finish();
+  bool finish();
 
  private:
   void receive();
   bool process(const SourceFrame& f);
+  StatusInputs status_inputs(std::int64_t now);
   void status_tick(std::int64_t now);
+  void drain();
 
   const Config& cfg_;
   const RunOptions& o_;
@@ -190,14 +193,8 @@ bool LiveLoop::process(const SourceFrame& f) {
   return o_.max_frames <= 0 || processed_ < static_cast<std::uint64_t>(o_.max_frames);
 }
 
-// The status goes out every cycle, frames or not; the watchdog is fed as long as the loop cycles.
-void LiveLoop::status_tick(std::int64_t now) {
-  if (now - last_rate_t_ >= 1000000) {
-    rate_hz_ =
-        static_cast<double>(processed_ - last_processed_) * 1e6 / static_cast<double>(now - last_rate_t_);
-    last_processed_ = processed_;
-    last_rate_t_ = now;
-  }
+// What STATUS says at now.
+StatusInputs LiveLoop::status_inputs(std::int64_t now) {
   const SourceStats ss = source_.stats();
   const CanTransportStats ts = outs_.transport ? outs_.transport->stats() : CanTransportStats{};
   StatusInputs si;
@@ -210,7 +207,18 @@ void LiveLoop::status_tick(std::int64_t now) {
   si.latency_us = last_latency_100us_ * 100.0;
   counters_.fill(raw_counters(ss, misses_, ts), si);
   si.pitch_deg = ss.accel_valid ? ss.accel_pitch_deg : cfg_.mount.pitch_deg;
-  pub_.status(si, static_cast<double>(now) * 1e-6);
+  return si;
+}
+
+// The status goes out every cycle, frames or not; the watchdog is fed as long as the loop cycles.
+void LiveLoop::status_tick(std::int64_t now) {
+  if (now - last_rate_t_ >= 1000000) {
+    rate_hz_ =
+        static_cast<double>(processed_ - last_processed_) * 1e6 / static_cast<double>(now - last_rate_t_);
+    last_processed_ = processed_;
+    last_rate_t_ = now;
+  }
+  pub_.status(status_inputs(now), static_cast<double>(now) * 1e-6);
   if (outs_.tx) next_pump_ = now + o_.tx_tick_us;
   notify_.watchdog(now);
   next_status_ += period_us_;
@@ -241,15 +249,28 @@ void LiveLoop::run() {
   }
 }
 
-// Lets the last frame's messages out (bounded: at most a few ticks), stops the capture, prints the totals.
-void LiveLoop::finish() {
+// Sends what the queue holds (bounded: at most 50 pacing ticks).
+void LiveLoop::drain() {
   for (int k = 0; outs_.tx && k < 50 && !outs_.tx->empty(); ++k) {
     outs_.tx->pump();
     std::this_thread::sleep_for(std::chrono::microseconds(o_.tx_tick_us));
   }
-  notify_.send("STOPPING=1");
+}
+
+// Lets the last frame's messages out, then a last STATUS (enabled 0, sensor stopped: the bus learns of the
+// stop from it, not from silence), stops the capture (within kStopUs) and prints the totals. False if the
+// capture thread did not stop in time.
+bool LiveLoop::finish() {
+  drain();
   const bool end = source_.state() == SensorState::kEnd;
-  source_.stop();
+  StatusInputs last = status_inputs(FreenectSource::now_us());
+  last.enabled = false;
+  last.sensor = static_cast<std::uint8_t>(SensorState::kStopped);
+  pub_.status(last, static_cast<double>(FreenectSource::now_us()) * 1e-6);
+  drain();
+  notify_.send("STOPPING=1");
+  constexpr std::int64_t kStopUs = 800000;  // with the rest, well within the 1 s an orderly stop may take
+  if (!source_.stop_within(kStopUs)) return false;
   const SourceStats ss = source_.stats();
   const CanTransportStats ts = outs_.transport ? outs_.transport->stats() : CanTransportStats{};
   spdlog::info(
@@ -260,6 +281,7 @@ void LiveLoop::finish() {
       end ? "end of dump" : (g_stop ? "stopped" : "done"), processed_, ss.frames, ss.skipped, ss.dropped,
       misses_, ss.reopens, ss.stall_reopens, ts.sent, ts.queue_full, ts.dropped, ts.received,
       can_in_.stats().malformed, ts.error_frames, ts.bus_off);
+  return true;
 }
 
 }  // namespace
@@ -287,7 +309,14 @@ int run_live(const RunOptions& cli) {
   LiveLoop loop(cfg, o, pose, pub, outs);
   apply_realtime(o);
   loop.run();
-  loop.finish();
+  if (!loop.finish()) {
+    // a libfreenect call that never returns (a control transfer has no timeout): exit without the join, the
+    // device left to the kernel, rather than outlive the unit's stop timeout
+    spdlog::error("the capture thread did not stop within 0.8 s (libfreenect blocked): exiting without it");
+    flush_logging();
+    std::fflush(nullptr);  // the JSON Lines and the candump log written so far (_Exit closes no stream)
+    std::_Exit(1);
+  }
   flush_logging();  // what the queue holds, and how many messages it dropped
   return 0;
 }

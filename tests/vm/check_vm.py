@@ -73,7 +73,9 @@ def main():
     flagged = [s for s in st4 if int(s["flags"]) & 0x20]
     check(len(st4) >= 30 and len(flagged) >= 1,
           "t4: %d status messages, %d with the bus-error flag" % (len(st4), len(flagged)))
-    check(all(int(s["sensor"]) == 1 for s in st4), "t4: sensor state 'none' without a Kinect")
+    check(all(int(s["sensor"]) == 1 for s in st4[:-1]), "t4: sensor state 'none' without a Kinect")
+    check(bool(st4) and int(st4[-1]["sensor"]) == 4 and not int(st4[-1]["flags"]) & 0x10,
+          "t4: after SIGTERM a last STATUS on vcan0 says stopped, enabled 0")
     check("1 bus-off" in open(files["t4.err"]).read(), "t4: one bus-off counted")
     print("vm-test: %d failures" % len(failures))
     return 1 if failures else 0

@@ -96,7 +96,7 @@ TEST(CanProtocol, EveryMessageRoundTripsAndMatchesTheSignalTable) {
 
   const kp_can_frame_header h{KP_CAN_PROTOCOL_VERSION, 201, 12, KP_CAN_FLAG_POSE, 15, 40000};
   kp_can_encode_frame_header(&h, kBase, &f);
-  EXPECT_EQ(signal(f, "FRAME", "version"), 1);
+  EXPECT_EQ(signal(f, "FRAME", "version"), KP_CAN_PROTOCOL_VERSION);
   EXPECT_EQ(signal(f, "FRAME", "sequence"), 201);
   EXPECT_EQ(signal(f, "FRAME", "count"), 12);
   EXPECT_EQ(signal(f, "FRAME", "flags"), 1);
@@ -149,9 +149,23 @@ TEST(CanProtocol, MalformedFramesAreRejected) {
 
   kp_can_frame_header h{KP_CAN_PROTOCOL_VERSION, 0, 3, 0, 0, 0};
   kp_can_encode_frame_header(&h, kBase, &f);
-  f.data[0] = 2;
+  f.data[0] = 3;  // a version this header does not know
   kp_can_frame_header h2{};
   EXPECT_EQ(kp_can_decode_frame_header(&f, kBase, &h2), KP_CAN_ERR_VERSION);
+  f.data[0] = 0;
+  EXPECT_EQ(kp_can_decode_frame_header(&f, kBase, &h2), KP_CAN_ERR_VERSION);
+  f.data[0] = 1;  // version 1 frames stay decodable
+  EXPECT_EQ(kp_can_decode_frame_header(&f, kBase, &h2), KP_CAN_OK);
+  EXPECT_EQ(h2.version, 1);
+  EXPECT_EQ(h2.count, 3);
+  kp_can_status st{};
+  st.sensor = KP_CAN_SENSOR_STOPPED;  // version 2's new state
+  kp_can_encode_status(&st, kBase, &f);
+  kp_can_status st2{};
+  EXPECT_EQ(kp_can_decode_status(&f, kBase, &st2), KP_CAN_OK);
+  EXPECT_EQ(st2.sensor, KP_CAN_SENSOR_STOPPED);
+  f.data[1] = static_cast<std::uint8_t>((f.data[1] & 0xF0u) | 5u);
+  EXPECT_EQ(kp_can_decode_status(&f, kBase, &st2), KP_CAN_ERR_VALUE);
   const kp_can_det_pos d{1, 0, KP_CAN_CLASS_PAWN, 0, 0, 50};
   kp_can_encode_det_pos(&d, kBase, &f);
   f.data[1] = 6;  // no such class
@@ -276,6 +290,21 @@ TEST(CanEncoder, NoEnemyNoPoseAndDisabled) {
   CanFrameInfo off;
   off.enabled = false;
   EXPECT_EQ(enc.encode_frame(r, off, out), 2u);
+}
+
+// The version 1 DBC, kept as released: every message and signal line of it is in the current DBC unchanged,
+// so a motion controller built on version 1 still decodes what it knows.
+TEST(CanDbc, EveryVersion1MessageKeepsItsLayout) {
+  std::ifstream v1(std::string(KP_SOURCE_DIR) + "/include/kinect_perception_can_v1.dbc");
+  ASSERT_TRUE(v1);
+  const std::string now = can_dbc_text();
+  int lines = 0;
+  for (std::string line; std::getline(v1, line);) {
+    if (line.rfind("BO_ ", 0) != 0 && line.rfind(" SG_ ", 0) != 0) continue;
+    EXPECT_NE(now.find(line + "\n"), std::string::npos) << line;
+    ++lines;
+  }
+  EXPECT_EQ(lines, 8 + 42);  // version 1's eight messages and their signals
 }
 
 TEST(CanDbc, TheFileIsGeneratedFromTheHeader) {

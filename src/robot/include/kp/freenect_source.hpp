@@ -41,6 +41,7 @@ enum class SensorState : std::uint8_t {
   kNoSensor = 1,  ///< no Kinect (unplugged, dead, busy): reopening with back-off
   kStalled = 2,   ///< open, but frames stopped
   kEnd = 3,       ///< fakenect reached the end of its dump
+  kStopped = 4,   ///< the firmware is stopping (the last STATUS; protocol version 2)
 };
 
 /// One delivered frame (points into the source's buffers until the next take()).
@@ -79,6 +80,9 @@ class FreenectSource {
   void start();
   /// Stops and joins the capture thread.
   void stop();
+  /// Stops the capture thread and joins it if it ends within timeout_us; false if it did not (a libfreenect
+  /// call that does not return: the caller then exits without the join).
+  bool stop_within(std::int64_t timeout_us);
 
   /// Waits until a new frame arrives or until deadline_us (steady clock); true with the frame if one did.
   bool take(SourceFrame& out, std::int64_t deadline_us);
@@ -122,6 +126,8 @@ class FreenectSource {
   mutable std::mutex mu_;
   std::condition_variable cv_;
   std::condition_variable taken_;  ///< replaying a dump: the capture waits until the last frame was taken
+  std::condition_variable ended_;  ///< the capture thread is done (ended_flag_)
+  bool ended_flag_ = false;
   bool replay_ = false;
   std::thread thread_;
   std::atomic<bool> running_{false};
