@@ -8,6 +8,7 @@
 #include <linux/can/error.h>
 #include <linux/can/raw.h>
 #include <net/if.h>
+#include <spdlog/spdlog.h>
 #include <sys/ioctl.h>
 #include <sys/socket.h>
 #include <sys/time.h>
@@ -34,6 +35,11 @@ double wall_s() {
   return static_cast<double>(ts.tv_sec) + static_cast<double>(ts.tv_nsec) * 1e-9;
 }
 
+// An errno that means the interface is down or gone.
+bool interface_lost(int e) {
+  return e == ENETDOWN || e == ENODEV || e == ENXIO;
+}
+
 }  // namespace
 
 SocketCanTransport::~SocketCanTransport() {
@@ -41,6 +47,52 @@ SocketCanTransport::~SocketCanTransport() {
 }
 
 bool SocketCanTransport::open(const std::string& name, std::uint32_t base_id, std::string& error) {
+  name_ = name;
+  base_ = base_id;
+  bool down = false;
+  if (open_socket(error, down)) return true;
+  if (fd_ >= 0) ::close(fd_);
+  fd_ = -1;
+  if (!down) return false;
+  // there but down (networkd may bring it up after the firmware starts): run, and open it once it is up
+  spdlog::warn("{}: opening it once it is up", error);
+  backoff_.failed(steady_us());
+  return true;
+}
+
+// Closes the socket after a loss; sends are dropped until reopen_if_due() opens it again.
+void SocketCanTransport::lose(int err) {
+  if (fd_ >= 0) ::close(fd_);
+  fd_ = -1;
+  ++stats_.link_losses;
+  backoff_.reset();
+  backoff_.failed(steady_us());
+  spdlog::warn("CAN interface {} lost ({}): reopening it with back-off", name_, std::strerror(err));
+}
+
+// Opens the socket again when the back-off allows and the interface is up; true if it is open.
+bool SocketCanTransport::reopen_if_due() {
+  if (fd_ >= 0) return true;
+  const std::int64_t now = steady_us();
+  if (!backoff_.due(now)) return false;
+  std::string error;
+  bool down = false;
+  if (!open_socket(error, down)) {
+    if (fd_ >= 0) ::close(fd_);
+    fd_ = -1;
+    backoff_.failed(now);
+    spdlog::debug("{} (next try in {} ms)", error, backoff_.wait_us() / 1000);
+    return false;
+  }
+  backoff_.reset();
+  ++stats_.reopens;
+  spdlog::info("CAN interface {} is back: sending again", name_);
+  return true;
+}
+
+bool SocketCanTransport::open_socket(std::string& error, bool& down) {
+  const std::string& name = name_;
+  const std::uint32_t base_id = base_;
   fd_ = ::socket(PF_CAN, SOCK_RAW | SOCK_NONBLOCK | SOCK_CLOEXEC, CAN_RAW);
   if (fd_ < 0) {
     error = fmt::format("SocketCAN: socket(PF_CAN): {}{}", std::strerror(errno),
@@ -57,6 +109,12 @@ bool SocketCanTransport::open(const std::string& name, std::uint32_t base_id, st
     error = fmt::format("SocketCAN: no interface {}: {}", name, std::strerror(errno));
     return false;
   }
+  const int index = ifr.ifr_ifindex;
+  if (::ioctl(fd_, SIOCGIFFLAGS, &ifr) < 0 || !(ifr.ifr_flags & IFF_UP)) {
+    error = fmt::format("SocketCAN: interface {} is down (ip link set {} up)", name, name);
+    down = true;
+    return false;
+  }
   // only what the motion controller sends us, plus every error frame
   const can_filter filters[2] = {
       {(base_id + KP_CAN_COMMAND) & CAN_SFF_MASK, CAN_SFF_MASK | CAN_EFF_FLAG | CAN_RTR_FLAG},
@@ -71,7 +129,7 @@ bool SocketCanTransport::open(const std::string& name, std::uint32_t base_id, st
   }
   sockaddr_can addr{};
   addr.can_family = AF_CAN;
-  addr.can_ifindex = ifr.ifr_ifindex;
+  addr.can_ifindex = index;
   if (::bind(fd_, reinterpret_cast<sockaddr*>(&addr), sizeof addr) < 0) {
     error = fmt::format("SocketCAN: bind to {}: {}", name, std::strerror(errno));
     return false;
@@ -80,6 +138,10 @@ bool SocketCanTransport::open(const std::string& name, std::uint32_t base_id, st
 }
 
 SendResult SocketCanTransport::send(const kp_can_frame& f) {
+  if (!reopen_if_due()) {
+    ++stats_.dropped;  // the interface is down or gone: the frame is lost, and counted
+    return SendResult::kError;
+  }
   can_frame cf{};
   cf.can_id = f.id & CAN_SFF_MASK;
   cf.can_dlc = f.dlc > 8 ? 8 : f.dlc;
@@ -93,11 +155,13 @@ SendResult SocketCanTransport::send(const kp_can_frame& f) {
     ++stats_.queue_full;
     return SendResult::kQueueFull;
   }
+  if (n < 0 && interface_lost(errno)) lose(errno);
   ++stats_.dropped;  // bus down, interface gone: the caller keeps going
   return SendResult::kError;
 }
 
 bool SocketCanTransport::receive(kp_can_frame& f, std::int64_t& receive_us) {
+  if (!reopen_if_due()) return false;
   for (;;) {
     can_frame cf{};
     iovec iov{&cf, sizeof cf};
@@ -108,6 +172,10 @@ bool SocketCanTransport::receive(kp_can_frame& f, std::int64_t& receive_us) {
     msg.msg_control = control;
     msg.msg_controllen = sizeof control;
     const ssize_t n = ::recvmsg(fd_, &msg, MSG_DONTWAIT);
+    if (n < 0 && interface_lost(errno)) {
+      lose(errno);
+      return false;
+    }
     if (n < static_cast<ssize_t>(sizeof cf)) return false;  // nothing waiting (or a short read: ignored)
     receive_us = steady_us();
     for (cmsghdr* c = CMSG_FIRSTHDR(&msg); c; c = CMSG_NXTHDR(&msg, c)) {

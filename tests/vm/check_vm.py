@@ -39,7 +39,7 @@ def main():
         if not ok:
             failures.append(what)
 
-    for t in ("t1", "t2a", "t2b", "t3", "t4"):
+    for t in ("t1", "t2a", "t2b", "t3", "t4", "t5"):
         check("VMTEST %s rc=0" % t in text, "%s: the firmware exited 0" % t)
     # 1: every frame processed; the captured bus traffic decodes to the JSON detections
     t1 = [json.loads(l) for l in open(files["t1.jsonl"])]
@@ -77,6 +77,31 @@ def main():
     check(bool(st4) and int(st4[-1]["sensor"]) == 4 and not int(st4[-1]["flags"]) & 0x10,
           "t4: after SIGTERM a last STATUS on vcan0 says stopped, enabled 0")
     check("1 bus-off" in open(files["t4.err"]).read(), "t4: one bus-off counted")
+    # 5: the interface down and up, then deleted and added again: the socket is reopened both times, detections
+    # reach the bus again within 30 STATUS cycles of each return (candump's own times), the loss is counted
+    err5 = open(files["t5.err"]).read()
+    check(err5.count("CAN interface vcan0 lost") == 2 and err5.count("CAN interface vcan0 is back") == 2,
+          "t5: the interface was lost twice and reopened twice")
+    msgs = []  # (time s, id, data bytes)
+    for line in open(files["t5.can"]):
+        m = re.match(r"\((\d+\.\d+)\) \S+ ([0-9A-F]{3})#([0-9A-F]*)", line.strip())
+        if m:
+            msgs.append((float(m.group(1)), int(m.group(2), 16), bytes.fromhex(m.group(3))))
+    marks = [t for t, i, d in msgs if i == 0x7F1]
+    check(len(marks) == 2, "t5: both returns marked on the bus (%d)" % len(marks))
+    for k, mark in enumerate(marks):
+        after = [t for t, i, d in msgs if i == 0x20A and t > mark]
+        delay = after[0] - mark if after else None
+        check(delay is not None and delay <= 30 / 30.0,
+              "t5: detections on the bus again %s s after return %d (at most 30 STATUS cycles, 1 s)"
+              % ("%.3f" % delay if delay is not None else "never", k + 1))
+        before = [d for t, i, d in msgs if i == 0x208 and t < mark]
+        later = [d for t, i, d in msgs if i == 0x208 and t > mark]
+        if before and later:
+            lost = (later[0][6] - before[-1][6]) % 256
+            check(lost > 0, "t5: %d CAN frames lost during outage %d counted on STATUS" % (lost, k + 1))
+        else:
+            check(False, "t5: STATUS before and after outage %d" % (k + 1))
     print("vm-test: %d failures" % len(failures))
     return 1 if failures else 0
 

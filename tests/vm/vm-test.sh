@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Boots Debian's own kernel under qemu (software emulation) with vcan, runs the firmware on a dump with SocketCAN
 # output, and checks on the host what candump captured: detections decoded with the DBC, poses sent with cansend
-# moving the field-frame output, a throttled bus (tc tbf) losing frames but no processed frame, a bus-off.
+# moving the field-frame output, a throttled bus (tc tbf) losing frames but no processed frame, a bus-off, and
+# the interface going down and up, then away and back, mid-run.
 # usage: tests/vm/vm-test.sh BINARY DEV_BINARY WORKDIR (the developer tool renders the dump)
 set -euo pipefail
 bin=$(realpath "$1")
@@ -52,6 +53,14 @@ done
 "$dev" simulate --scene-set demo --seed 2 --frames 10 --out "$work/dump" >/dev/null 2>&1 || true
 [ -f "$work/dump/INDEX.txt" ] || { rm -rf "$work/dump"; "$dev" simulate --scene-set demo --seed 2 --frames 10 --out "$work/dump"; }
 cp "$work"/dump/* "$root/dump/"
+# a 6 s dump for test 5: the ten frames again and again, as symbolic links (fakenect reads names from INDEX.txt)
+mkdir -p "$root/dump5"
+mapfile -t frames < <(grep '^d-' "$work/dump/INDEX.txt")
+for i in $(seq 0 179); do
+  name=$(printf 'd-%d.%06d-%d.pgm' $((1700000000 + i / 30)) $(((i % 30) * 33333)) $((2000000 * (i + 1))))
+  ln -s "/dump/${frames[$((i % ${#frames[@]}))]}" "$root/dump5/$name"
+  echo "$name" >> "$root/dump5/INDEX.txt"
+done
 
 cat > "$root/init" <<INIT
 #!/bin/busybox sh
@@ -84,6 +93,21 @@ sleep 1
 /usr/bin/cansend vcan0 20000040#0000000000000000 && echo "VMTEST bus-off injected"
 sleep 1
 kill -TERM \$K; wait \$K; echo "VMTEST t4 rc=\$?"
+sleep 0.2; kill \$CD
+# 5: the interface goes down and up, then away and back (a USB adapter unplugged), while frames come; cansend
+# marks each return on the bus (candump -L any keeps capturing across the loss)
+/usr/bin/candump -L any > /tmp/t5.can & CD=\$!
+sleep 0.2
+env FAKENECT_PATH=/dump5 LD_LIBRARY_PATH=/usr/lib/$arch/fakenect \$KP run --can vcan0 --pose 1500,150,90 2> /tmp/t5.err & K=\$!
+sleep 1.5
+/usr/sbin/ip link set vcan0 down && echo "VMTEST t5 down"
+sleep 0.5
+/usr/sbin/ip link set vcan0 up && /usr/bin/cansend vcan0 7F1#01 && echo "VMTEST t5 up"
+sleep 1.5
+/usr/sbin/ip link del vcan0 && echo "VMTEST t5 deleted"
+sleep 0.5
+/usr/sbin/ip link add dev vcan0 type vcan && /usr/sbin/ip link set up vcan0 && /usr/bin/cansend vcan0 7F1#02 && echo "VMTEST t5 added"
+wait \$K; echo "VMTEST t5 rc=\$?"
 sleep 0.2; kill \$CD
 for f in /tmp/*.can /tmp/*.jsonl /tmp/*.err; do
   echo "VMTEST-FILE-BEGIN \$(basename \$f)"; cat \$f; echo "VMTEST-FILE-END"

@@ -490,6 +490,23 @@ TEST(SocketCan, WithoutKernelSupportOrInterfaceOpenFailsWithAMessage) {
 namespace kp {
 namespace {
 
+TEST(Backoff, DoublesUpToTheLongestWaitAndStartsAgainAfterASuccess) {
+  Backoff b(50000, 500000);
+  EXPECT_TRUE(b.due(0));
+  std::int64_t t = 1000;
+  const std::int64_t waits[] = {50000, 100000, 200000, 400000, 500000, 500000};
+  for (const std::int64_t w : waits) {
+    b.failed(t);
+    EXPECT_FALSE(b.due(t + w - 1)) << w;
+    EXPECT_TRUE(b.due(t + w)) << w;
+    t += w;
+  }
+  b.reset();
+  EXPECT_TRUE(b.due(t));
+  b.failed(t);
+  EXPECT_TRUE(b.due(t + 50000));
+}
+
 TEST(CanStatus, PlainUnitsArePackedRoundedAndSaturated) {
   StatusInputs in;
   in.pose = true;

@@ -18,6 +18,8 @@ struct CanTransportStats {
   std::uint32_t received = 0;      ///< data frames received
   std::uint32_t error_frames = 0;  ///< error frames received
   std::uint32_t bus_off = 0;       ///< bus-off error frames received
+  std::uint32_t link_losses = 0;   ///< the interface went down or away (ENETDOWN, ENODEV, ENXIO)
+  std::uint32_t reopens = 0;       ///< the socket opened again after a loss
 };
 
 /// The result of one send.
@@ -39,18 +41,55 @@ class CanTransport {
   CanTransportStats stats_;
 };
 
-/// SocketCAN on an interface (can0, vcan0); receives only the ids given, plus error frames.
+/// When to try again after a failure: the shortest wait, doubling up to the longest; times passed in (steady
+/// clock, us).
+class Backoff {
+ public:
+  Backoff(std::int64_t min_us, std::int64_t max_us) : min_us_(min_us), max_us_(max_us), wait_us_(min_us) {}
+  /// Whether a try is due at now.
+  bool due(std::int64_t now) const { return now >= next_us_; }
+  /// A try failed at now: the next is due one (doubled) wait later.
+  void failed(std::int64_t now) {
+    next_us_ = now + wait_us_;
+    wait_us_ = wait_us_ * 2 > max_us_ ? max_us_ : wait_us_ * 2;
+  }
+  /// Succeeded (or lost again after a success): the next failure waits the shortest time again.
+  void reset() {
+    wait_us_ = min_us_;
+    next_us_ = 0;
+  }
+  std::int64_t wait_us() const { return wait_us_; }
+
+ private:
+  std::int64_t min_us_, max_us_, wait_us_, next_us_ = 0;
+};
+
+/// SocketCAN on an interface (can0, vcan0); receives only the ids given, plus error frames. When the
+/// interface goes down or away (ip link set down, a USB adapter unplugged: ENETDOWN, ENODEV, ENXIO) the
+/// socket is closed and opened again by name, with back-off, once the interface is up: a re-added interface
+/// has a new index. Until then sends are dropped and counted; nothing blocks.
 class SocketCanTransport : public CanTransport {
  public:
   ~SocketCanTransport() override;
-  /// Opens and binds; false with a message (no AF_CAN in the kernel, no such interface, ...).
+  /// Opens and binds; false with a message (no AF_CAN in the kernel, no such interface, ...). An interface
+  /// that is there but down is opened once it is up (true, with a warning).
   bool open(const std::string& interface_name, std::uint32_t base_id, std::string& error);
   SendResult send(const kp_can_frame& f) override;
   bool receive(kp_can_frame& f, std::int64_t& receive_us) override;
   int fd() const { return fd_; }
+  /// Whether the socket is open (false between a loss and the reopen).
+  bool up() const { return fd_ >= 0; }
 
  private:
+  bool open_socket(std::string& error, bool& down);
+  void lose(int err);
+  bool reopen_if_due();
+
   int fd_ = -1;
+  std::string name_;
+  std::uint32_t base_ = 0;
+  // 50 ms doubling to 0.5 s: a try is a socket and two ioctls, and detections must be back within a second
+  Backoff backoff_{50000, 500000};
 };
 
 /// Writes what would be sent as a candump -L log; receives nothing.
