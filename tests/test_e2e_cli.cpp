@@ -401,6 +401,56 @@ TEST_F(Cli, AReplayOfADumpCutShortKeepsEveryCompleteFrame) {
   EXPECT_EQ(count(r.output, "\"class\": \"king\""), 3u);  // the three complete frames
 }
 
+// The command prefix that runs what follows with DIR a 4 KiB tmpfs (a full disk after two JSON lines) in a
+// mount namespace of its own, copies what it wrote to COPY and keeps its exit status; "" if this machine
+// cannot make one.
+std::string on_a_full_disk(const fs::path& dir, const fs::path& copy) {
+  if (std::system("unshare -rm true 2>/dev/null") != 0) return "";
+  fs::create_directories(dir);
+  fs::create_directories(copy);
+  return "unshare -rm sh -c 'mount -t tmpfs -o size=4k tmpfs " + dir.string() +
+         " && \"$0\" \"$@\"; rc=$?; cp " + dir.string() + "/* " + copy.string() + "/; exit $rc'";
+}
+
+// Every line of a JSON Lines file parses, and the file ends with a complete line.
+void expect_complete_json_lines(const std::string& text, std::size_t at_least) {
+  ASSERT_FALSE(text.empty());
+  EXPECT_EQ(text.back(), '\n');
+  std::istringstream in(text);
+  std::size_t n = 0;
+  for (std::string line; std::getline(in, line); ++n) {
+    const nlohmann::json j = nlohmann::json::parse(line, nullptr, false);
+    EXPECT_FALSE(j.is_discarded()) << line;
+  }
+  EXPECT_GE(n, at_least);
+}
+
+// A full disk: a clear message, exit status 1, and what was written ends with a complete line, in replay
+// (written as it goes) and in run (written by a thread behind a bounded queue).
+TEST_F(Cli, AFullDiskGivesAClearMessageExit1AndCompleteLines) {
+  const std::string replay_full = on_a_full_disk(dir_ / "full1", dir_ / "copy1");
+  if (replay_full.empty()) GTEST_SKIP() << "no mount namespace (unshare -rm) on this machine";
+  Result r = run("replay " + (dir_ / "demo").string() + " --pose 1500,150,90 --out " +
+                     (dir_ / "full1" / "out.jsonl").string(),
+                 replay_full);
+  EXPECT_EQ(r.status, 1) << r.output;
+  EXPECT_NE(r.output.find("No space left on device (what it holds ends with a complete line)"),
+            std::string::npos)
+      << r.output;
+  expect_complete_json_lines(slurp(dir_ / "copy1" / "out.jsonl"), 1);
+  const std::string run_full = on_a_full_disk(dir_ / "full2", dir_ / "copy2");
+  const std::string env =
+      "FAKENECT_PATH=" + (dir_ / "demo").string() + " LD_LIBRARY_PATH=" KP_FAKENECT_DIR " " + run_full;
+  r = run("run --pose 1500,150,90 --out " + (dir_ / "full2" / "out.jsonl").string(), env);
+  EXPECT_EQ(r.status, 1) << r.output;
+  EXPECT_NE(r.output.find("No space left on device (what it holds ends with a complete line)"),
+            std::string::npos)
+      << r.output;
+  EXPECT_NE(r.output.find("end of dump: 4 frames processed"), std::string::npos)
+      << r.output;  // the loop went on
+  expect_complete_json_lines(slurp(dir_ / "copy2" / "out.jsonl"), 1);
+}
+
 // Frames no Kinect gives: noise over the whole 11-bit range, values above it, all zero, all "no reading".
 // The replay goes on past the bad frame and every line it writes is JSON.
 void write_garbage_dump(const fs::path& dir) {

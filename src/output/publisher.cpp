@@ -46,13 +46,13 @@ bool FramePublisher::unreadable(std::uint32_t device_timestamp, std::string_view
   return ok;
 }
 
-JsonLinesSink::JsonLinesSink(std::FILE* out, std::string name) : out_(out), name_(std::move(name)) {
+JsonLinesSink::JsonLinesSink(LineSink& out, std::string name) : out_(out), name_(std::move(name)) {
   line_.reserve(64 * 1024);
 }
 
 bool JsonLinesSink::write() {
   line_.push_back('\n');
-  return std::fwrite(line_.data(), 1, line_.size(), out_) == line_.size();
+  return out_.line({line_.data(), line_.size()});
 }
 
 bool JsonLinesSink::frame(const PublishedFrame& f) {

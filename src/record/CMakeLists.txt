@@ -7,7 +7,9 @@ kp_component(kp_record
     truth.cpp
     json_output.cpp
     can_log.cpp
-  DEPS kp_perception kp_protocol tomlplusplus::tomlplusplus fmt::fmt)
+    line_output.cpp
+  DEPS kp_perception kp_protocol tomlplusplus::tomlplusplus fmt::fmt Threads::Threads)
 kp_component_tests(kp_record_tests
   SOURCES tests/test_dump_reader.cpp tests/test_pose_log.cpp tests/test_json_output.cpp
+    tests/test_line_output.cpp
   DEPS kp_record nlohmann_json::nlohmann_json)

@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 
 namespace kp {
@@ -14,8 +15,12 @@ bool CanLogWriter::write(const kp_can_frame& f, double time_s) {
   data[2 * (f.dlc > 8 ? 8 : f.dlc)] = '\0';
   const auto secs = static_cast<long long>(time_s);
   const long long usecs = std::llround((time_s - static_cast<double>(secs)) * 1e6);
-  return std::fprintf(out_, "(%lld.%06lld) %s %03X#%s\n", secs + usecs / 1000000, usecs % 1000000,
-                      iface_.c_str(), static_cast<unsigned>(f.id & 0x7FFu), data) > 0;
+  char line[96];
+  const int n = std::snprintf(line, sizeof line, "(%lld.%06lld) %s %03X#%s\n", secs + usecs / 1000000,
+                              usecs % 1000000, iface_.c_str(), static_cast<unsigned>(f.id & 0x7FFu), data);
+  if (n <= 0 || static_cast<std::size_t>(n) >= sizeof line)
+    return false;  // (an interface name past 15 chars)
+  return out_.line({line, static_cast<std::size_t>(n)});
 }
 
 namespace {

@@ -24,6 +24,7 @@
 #include "kp/can_transport.hpp"
 #include "kp/config.hpp"
 #include "kp/freenect_source.hpp"
+#include "kp/line_output.hpp"
 #include "kp/pipeline.hpp"
 #include "kp/pose_log.hpp"
 #include "kp/publisher.hpp"
@@ -38,11 +39,6 @@ namespace {
 volatile std::sig_atomic_t g_stop = 0;
 void on_signal(int) {
   g_stop = 1;
-}
-
-using File = std::unique_ptr<std::FILE, int (*)(std::FILE*)>;
-File open_out(const std::string& path) {
-  return File(path.empty() ? nullptr : std::fopen(path.c_str(), "w"), &std::fclose);
 }
 
 // Optional real-time settings; each one refused by the system is reported and the loop runs without it.
@@ -88,8 +84,10 @@ bool resolve_options(const RunOptions& cli, const Config& cfg, RunOptions& o, st
 }
 
 // The loop's outputs: JSON Lines, the CAN bus (SocketCAN or a candump log) behind the paced queue, a summary.
+// The files are written by a thread each, behind a bounded queue: the loop never waits on a disk.
 struct LiveOutputs {
-  File out{nullptr, &std::fclose}, can_file{nullptr, &std::fclose};
+  LineFile out_file, can_file;
+  std::optional<AsyncLines> out_q, can_q;
   std::unique_ptr<CanTransport> transport;
   std::optional<TxQueue> tx;
   std::optional<JsonLinesSink> json;
@@ -97,24 +95,40 @@ struct LiveOutputs {
   std::optional<SummarySink> summary;
 
   bool open(const RunOptions& o, FramePublisher& pub, std::string& error) {
-    out = open_out(o.out);
-    can_file = open_out(o.can_log);
-    if ((!o.out.empty() && !out) || (!o.can_log.empty() && !can_file)) {
-      error = fmt::format("cannot write {}", !out && !o.out.empty() ? o.out : o.can_log);
-      return false;
-    }
+    if (!o.out.empty() && !out_file.open(o.out, error)) return false;
+    if (!o.can_log.empty() && !can_file.open(o.can_log, error)) return false;
     if (!o.can.empty()) {
       auto sc = std::make_unique<SocketCanTransport>();
       if (!sc->open(o.can, pub.base(), error)) return false;
       transport = std::move(sc);
-    } else if (can_file) {
-      transport = std::make_unique<LogCanTransport>(can_file.get(), "can0");
+    } else if (!o.can_log.empty()) {
+      can_q.emplace(can_file).start();
+      transport = std::make_unique<LogCanTransport>(*can_q, "can0");
     }
-    if (out) pub.add(json.emplace(out.get(), o.out));
+    if (!o.out.empty()) pub.add(json.emplace(out_q.emplace(out_file), o.out));
+    if (out_q) out_q->start();
     if (transport)
       pub.add(bus.emplace(tx.emplace(*transport, o.tx_burst), o.can.empty() ? o.can_log : o.can));
     if (o.summary) pub.add(summary.emplace());
     return true;
+  }
+
+  // Writes what the queues hold, stops their threads and closes the files; false (each error logged) if a
+  // write or a close failed. Lines the full queues dropped are counted in the log.
+  bool close() {
+    bool ok = true;
+    for (auto [q, f] : {std::pair{&out_q, &out_file}, std::pair{&can_q, &can_file}}) {
+      if (!*q) continue;
+      (*q)->finish();
+      if ((*q)->dropped() > 0)
+        spdlog::warn("{}: {} lines dropped (the disk did not keep up)", f->name(), (*q)->dropped());
+      std::string e;
+      if (!f->close(e)) {
+        spdlog::error("{}", e);
+        ok = false;
+      }
+    }
+    return ok;
   }
 };
 
@@ -313,12 +327,13 @@ int run_live(const RunOptions& cli) {
     // a libfreenect call that never returns (a control transfer has no timeout): exit without the join, the
     // device left to the kernel, rather than outlive the unit's stop timeout
     spdlog::error("the capture thread did not stop within 0.8 s (libfreenect blocked): exiting without it");
+    outs.close();  // the JSON Lines and the candump log written so far
     flush_logging();
-    std::fflush(nullptr);  // the JSON Lines and the candump log written so far (_Exit closes no stream)
     std::_Exit(1);
   }
+  const bool written = outs.close();
   flush_logging();  // what the queue holds, and how many messages it dropped
-  return 0;
+  return written ? 0 : 1;
 }
 
 }  // namespace kp

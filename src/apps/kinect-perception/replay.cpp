@@ -86,25 +86,33 @@ class ReplayPoses {
   bool use_log_ = false, use_can_ = false;
 };
 
-// The output files and their sinks, wired into a publisher.
+// The output files and their sinks, wired into a publisher (replay writes as it goes, on one thread).
 struct ReplayOutputs {
-  File out{nullptr, &std::fclose}, can_file{nullptr, &std::fclose};
+  LineFile out, can_file;
   std::optional<JsonLinesSink> json;
   std::optional<CandumpSink> candump;
   std::optional<SummarySink> summary;
 
   bool open(const ReplayArgs& a, FramePublisher& pub, std::string& error) {
-    if (!a.out.empty()) out.reset(std::fopen(a.out.c_str(), "w"));
-    if (!a.can_log.empty()) can_file.reset(std::fopen(a.can_log.c_str(), "w"));
-    if ((!a.out.empty() && !out) || (!a.can_log.empty() && !can_file)) {
-      error = fmt::format("cannot write {}", !a.out.empty() && !out ? a.out : a.can_log);
+    if (a.out.empty()) {
+      out.use_stdout();
+    } else if (!out.open(a.out, error)) {
       return false;
     }
-    json.emplace(out ? out.get() : stdout, a.out.empty() ? "standard output" : a.out);
+    if (!a.can_log.empty() && !can_file.open(a.can_log, error)) return false;
+    json.emplace(out, out.name());
     pub.add(*json);
-    if (can_file) pub.add(candump.emplace(can_file.get(), a.can_log));
+    if (!a.can_log.empty()) pub.add(candump.emplace(can_file, a.can_log));
     if (a.summary) pub.add(summary.emplace());
     return true;
+  }
+  // Closes the files; false (each error logged) if a write or a close failed.
+  bool close() {
+    std::string e1, e2;
+    const bool ok1 = out.close(e1), ok2 = can_file.name().empty() || can_file.close(e2);
+    if (!ok1) spdlog::error("{}", e1);
+    if (!ok2) spdlog::error("{}", e2);
+    return ok1 && ok2;
   }
 };
 
@@ -182,6 +190,7 @@ int run_replay(const ReplayArgs& a) {
   std::vector<std::uint16_t> raw(kPixels);
   TimestampUnwrapper unwrap;
   ReplayCounters c;
+  bool write_failed = false;
   for (const DumpEntry& e : dump.entries()) {
     if (e.kind != DumpEntry::Kind::kDepth) continue;  // accelerometer and RGB files: validated, not used yet
     const std::int64_t t = unwrap.unwrap(e.device_timestamp);
@@ -198,16 +207,15 @@ int run_replay(const ReplayArgs& a) {
       if (a.debug) verdicts = pipeline.classifier().verdicts();
       ok = publish(pub, r, {e, t, pose.has_value(), verdicts}, c, cfg);
     }
-    if (!ok) {
-      spdlog::error("cannot write {}", pub.failed());
-      return kExitArgs;
-    }
+    if (!ok && !write_failed)
+      spdlog::error("cannot write {}: the replay goes on, the exit status will be 1", pub.failed());
+    write_failed = write_failed || !ok;
     ++c.frames;
   }
-  std::fflush(outputs.out ? outputs.out.get() : stdout);
+  const bool closed = outputs.close();
   spdlog::info("replayed {} depth frames from {} ({} unreadable, {} on the configured floor; {} kernels)",
                c.frames, a.dump_dir, c.failed, c.fallbacks, simd::active_kernels());
-  return c.failed ? kExitDump : kExitOk;
+  return c.failed || write_failed || !closed ? kExitDump : kExitOk;
 }
 
 }  // namespace kp

@@ -322,17 +322,23 @@ TEST(CanDbc, TheFileIsGeneratedFromTheHeader) {
   }
 }
 
+// Lines into a string.
+struct StringLines : LineSink {
+  std::string text;
+  bool line(std::string_view t) override {
+    text += t;
+    return true;
+  }
+};
+
 TEST(CanLog, WriteAndParseRoundTrip) {
-  char buf[256] = {};
-  std::FILE* mem = fmemopen(buf, sizeof buf, "w");
-  ASSERT_NE(mem, nullptr);
-  CanLogWriter w(mem, "can0");
+  StringLines out;
+  CanLogWriter w(out, "can0");
   kp_can_frame f{0x20B, 8, {0xDE, 0xAD, 0xBE, 0xEF, 0, 1, 2, 3}};
   ASSERT_TRUE(w.write(f, 1436509052.249713));
   kp_can_frame g{0x208, 0, {}};
   ASSERT_TRUE(w.write(g, 1.9999996));
-  std::fclose(mem);
-  const std::string text(buf);
+  const std::string text = out.text;
   EXPECT_EQ(text, "(1436509052.249713) can0 20B#DEADBEEF00010203\n(2.000000) can0 208#\n");
   CanLogEntry e;
   std::string err;

@@ -18,6 +18,7 @@
 #include "kp/can_encoder.hpp"
 #include "kp/can_log.hpp"
 #include "kp/classifier.hpp"
+#include "kp/line_output.hpp"
 #include "kp/pipeline.hpp"
 
 namespace kp {
@@ -81,14 +82,14 @@ class FramePublisher {
 /// JSON Lines: one object per frame (the replay contract, docs/output.md).
 class JsonLinesSink : public FrameSink {
  public:
-  JsonLinesSink(std::FILE* out, std::string name);
+  JsonLinesSink(LineSink& out, std::string name);
   bool frame(const PublishedFrame& f) override;
   bool unreadable(std::uint32_t index, std::uint32_t device_timestamp, std::string_view error) override;
   std::string_view target() const override { return name_; }
 
  private:
   bool write();
-  std::FILE* out_;
+  LineSink& out_;
   std::string name_;
   fmt::memory_buffer line_;
 };
@@ -96,7 +97,7 @@ class JsonLinesSink : public FrameSink {
 /// A candump -L log of every message, timed as published (the replay's CAN output).
 class CandumpSink : public FrameSink {
  public:
-  CandumpSink(std::FILE* out, std::string name, std::string interface_name = "can0")
+  CandumpSink(LineSink& out, std::string name, std::string interface_name = "can0")
       : writer_(out, std::move(interface_name)), name_(std::move(name)) {}
   bool frame(const PublishedFrame& f) override;
   bool status(const kp_can_frame& status, double time_s) override;

@@ -1,23 +1,23 @@
 // candump -L log files: "(1436509052.249713) can0 123#DEADBEEF", written and read for bench runs.
 #pragma once
 
-#include <cstdio>
 #include <string>
 #include <string_view>
 
 #include "kinect_perception_can.h"
+#include "kp/line_output.hpp"
 
 namespace kp {
 
-/// Appends frames to a candump -L log.
+/// Appends frames to a candump -L log, one line each.
 class CanLogWriter {
  public:
-  CanLogWriter(std::FILE* out, std::string interface_name) : out_(out), iface_(std::move(interface_name)) {}
-  /// Writes one line; false if the write failed.
+  CanLogWriter(LineSink& out, std::string interface_name) : out_(out), iface_(std::move(interface_name)) {}
+  /// Writes one line; false if the output failed.
   bool write(const kp_can_frame& f, double time_s);
 
  private:
-  std::FILE* out_;
+  LineSink& out_;
   std::string iface_;
 };
 

@@ -95,7 +95,7 @@ class SocketCanTransport : public CanTransport {
 /// Writes what would be sent as a candump -L log; receives nothing.
 class LogCanTransport : public CanTransport {
  public:
-  LogCanTransport(std::FILE* out, std::string interface_name) : writer_(out, std::move(interface_name)) {}
+  LogCanTransport(LineSink& out, std::string interface_name) : writer_(out, std::move(interface_name)) {}
   SendResult send(const kp_can_frame& f) override;
   bool receive(kp_can_frame&, std::int64_t&) override { return false; }
 
