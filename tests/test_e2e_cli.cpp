@@ -330,6 +330,24 @@ TEST_F(Cli, RefusedRealtimeSettingsAreReported) {
   EXPECT_NE(r.output.find("end of dump: 4 frames processed"), std::string::npos) << r.output;
 }
 
+// The capture thread and the loop each get their own scheduling from the config, as the kernel reports it:
+// the capture thread no longer inherits the loop's CPU pin and priority. Needs root (SCHED_FIFO).
+TEST_F(Cli, TheCaptureThreadAndTheLoopGetTheirOwnScheduling) {
+  if (::geteuid() != 0 || std::system("chrt -f 1 true 2>/dev/null") != 0) GTEST_SKIP() << "needs SCHED_FIFO";
+  const fs::path cfg = dir_ / "rt.toml";
+  std::ofstream(cfg) << "[run]\nfifo_priority = 30\ncpu = 0\ncapture_fifo_priority = 55\n";
+  const std::string env = "FAKENECT_PATH=" + (dir_ / "demo").string() + " LD_LIBRARY_PATH=" KP_FAKENECT_DIR;
+  const Result r = run("run --config " + cfg.string() + " --pose 1500,150,90", env);
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("loop thread: SCHED_FIFO priority 30, CPUs 0\n"), std::string::npos) << r.output;
+  const long cpus = ::sysconf(_SC_NPROCESSORS_ONLN);
+  const std::string all = cpus > 1 ? "0-" + std::to_string(cpus - 1) : "0";
+  EXPECT_NE(r.output.find("capture thread: SCHED_FIFO priority 55, CPUs " + all + "\n"), std::string::npos)
+      << r.output;
+  EXPECT_NE(r.output.find("capture thread: SCHED_FIFO priority 55 is at or above 50"), std::string::npos)
+      << r.output;
+}
+
 TEST_F(Cli, BadArgumentsAndConfigExit2WithTheKeyAndRange) {
   EXPECT_EQ(run("").status, 2);
   EXPECT_EQ(run("replay").status, 2);

@@ -283,6 +283,11 @@ void run_specs(Config& c, std::vector<ParamSpec>& out) {
                   "SCHED_FIFO priority of the loop (0 = leave the scheduler alone)"},
                  {"run.mlock", K::kBool, &c.run.mlock, 0, 1, "-", "lock all memory (mlockall)"},
                  {"run.cpu", K::kInt, &c.run.cpu, -1, 1023, "-", "pin the loop to this CPU (-1 = any)"},
+                 {"run.capture_fifo_priority", K::kInt, &c.run.capture_fifo_priority, 0, 99, "-",
+                  "SCHED_FIFO priority of the capture thread, which handles libfreenect's USB transfers (0 = "
+                  "leave the scheduler alone; keep both below 50, the CAN interrupt thread's)"},
+                 {"run.capture_cpu", K::kInt, &c.run.capture_cpu, -1, 1023, "-",
+                  "pin the capture thread to this CPU (-1 = any)"},
                  {"run.tx_burst", K::kInt, &c.run.tx_burst, 1, 64, "count",
                   "CAN frames handed to the controller per 1 ms tick (an MCP2515 queues 10)"},
                  {"run.stall_reopen_s", K::kDouble, &c.run.stall_reopen_s, 0.2, 10.0, "s",

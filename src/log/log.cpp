@@ -1,12 +1,15 @@
 // Logger set-up: a stderr sink, the terminal or journald pattern, synchronous or asynchronous with drops.
 #include "kp/log.hpp"
 
+#include <pthread.h>
+#include <sched.h>
 #include <spdlog/async.h>
 #include <spdlog/pattern_formatter.h>
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <unistd.h>
 
 #include <array>
+#include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
@@ -94,7 +97,7 @@ void init_logging(const LogOptions& options) {
   const std::string name(o.program);
   spdlog::drop(name);
   if (o.mode == LogMode::kAsync) {
-    spdlog::init_thread_pool(o.queue, 1);
+    spdlog::init_thread_pool(o.queue, 1, [] { become_background_thread(); });
     logger = std::make_shared<spdlog::async_logger>(name, std::move(sink), spdlog::thread_pool(),
                                                     spdlog::async_overflow_policy::overrun_oldest);
   } else {
@@ -142,6 +145,14 @@ void flush_logging() {
   // is queued and joins it, before the queued logger is destroyed here (after the join, no thread uses it)
   spdlog::details::registry::instance().set_tp(nullptr);
   if (dropped) spdlog::warn("the log queue was full: {} messages dropped", dropped);
+}
+
+void become_background_thread() {
+  sigset_t all;
+  sigfillset(&all);
+  pthread_sigmask(SIG_BLOCK, &all, nullptr);
+  const sched_param normal{};
+  pthread_setschedparam(pthread_self(), SCHED_OTHER, &normal);  // (lowering is always allowed)
 }
 
 }  // namespace kp

@@ -3,15 +3,15 @@
 
 #include <fcntl.h>
 #include <fmt/format.h>
-#include <pthread.h>
 #include <sys/stat.h>
 #include <sys/uio.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <cerrno>
-#include <csignal>
 #include <cstring>
+
+#include "kp/log.hpp"
 
 namespace kp {
 
@@ -91,11 +91,10 @@ AsyncLines::~AsyncLines() {
 }
 
 void AsyncLines::start() {
-  sigset_t all, old;
-  sigfillset(&all);
-  pthread_sigmask(SIG_BLOCK, &all, &old);
-  thread_ = std::thread([this] { run(); });
-  pthread_sigmask(SIG_SETMASK, &old, nullptr);
+  thread_ = std::thread([this] {
+    become_background_thread();
+    run();
+  });
 }
 
 bool AsyncLines::line(std::string_view text) {

@@ -5,6 +5,7 @@ kp_component(kp_robot
     can_transport.cpp
     sd_notify.cpp
     status_counters.cpp
+    realtime.cpp
     run_loop.cpp
   DEPS kp_output PkgConfig::FREENECT PkgConfig::LIBUSB Threads::Threads ${CMAKE_DL_LIBS})
 kp_component_tests(kp_robot_tests SOURCES tests/test_can_protocol.cpp tests/test_kinect_usb.cpp

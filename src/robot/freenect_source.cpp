@@ -58,8 +58,8 @@ bool FreenectSource::replaying_dump() {
   return std::getenv("FAKENECT_PATH") != nullptr;
 }
 
-FreenectSource::FreenectSource(std::int64_t stall_reopen_us)
-    : watch_(kKinectFramePeriodUs, stall_reopen_us), stall_reopen_us_(stall_reopen_us) {
+FreenectSource::FreenectSource(std::int64_t stall_reopen_us, ThreadSettings capture)
+    : watch_(kKinectFramePeriodUs, stall_reopen_us), stall_reopen_us_(stall_reopen_us), capture_(capture) {
   for (auto& b : buffers_) b.assign(kPixels, kRawNoReading);
 }
 
@@ -273,6 +273,7 @@ bool FreenectSource::stream(void* ctx, void* dev) {
 }
 
 void FreenectSource::run() {
+  apply_thread_settings(capture_, "capture thread");
   const bool dump = replaying_dump();
   int backoff_ms = 100;
   int failed_opens = 0;

@@ -41,26 +41,10 @@ void on_signal(int) {
   g_stop = 1;
 }
 
-// Optional real-time settings; each one refused by the system is reported and the loop runs without it.
-void apply_realtime(const RunOptions& o) {
-  if (o.cpu >= 0) {
-    cpu_set_t set;
-    CPU_ZERO(&set);
-    CPU_SET(o.cpu, &set);
-    if (sched_setaffinity(0, sizeof set, &set) != 0)
-      spdlog::warn("CPU affinity {} refused: {}", o.cpu, std::strerror(errno));
-  }
+// mlockall (for the whole process); refused, it is reported and the loop runs without it.
+void apply_mlock(const RunOptions& o) {
   if (o.mlock && mlockall(MCL_CURRENT | MCL_FUTURE) != 0)
     spdlog::warn("mlockall refused: {} (raise LimitMEMLOCK= or run with CAP_IPC_LOCK)", std::strerror(errno));
-  if (o.fifo_priority > 0) {
-    sched_param p{};
-    p.sched_priority = o.fifo_priority;
-    if (sched_setscheduler(0, SCHED_FIFO, &p) != 0)
-      spdlog::warn(
-          "SCHED_FIFO priority {} refused: {} (needs CAP_SYS_NICE or "
-          "CPUSchedulingPolicy=fifo in the unit; kernels with RT_GROUP_SCHED need a runtime budget)",
-          o.fifo_priority, std::strerror(errno));
-  }
 }
 
 // The command line over the config's [run] section; false with a message on a conflict or a bad pose.
@@ -144,7 +128,8 @@ class LiveLoop {
         outs_(outs),
         pipeline_(cfg),
         can_in_(pub.base(), {}),
-        source_(static_cast<std::int64_t>(cfg.run.stall_reopen_s * 1e6)) {}
+        source_(static_cast<std::int64_t>(cfg.run.stall_reopen_s * 1e6),
+                {cfg.run.capture_fifo_priority, cfg.run.capture_cpu}) {}
 
   void run();
   bool finish();
@@ -240,7 +225,8 @@ void LiveLoop::status_tick(std::int64_t now) {
 }
 
 void LiveLoop::run() {
-  source_.start();
+  source_.start();  // (before the loop's own settings: the capture thread does not inherit them)
+  apply_thread_settings({o_.fifo_priority, o_.cpu}, "loop thread");
   notify_.send("READY=1");
   period_us_ = static_cast<std::int64_t>(1e6 / o_.rate_hz);
   t_start_ = last_rate_t_ = next_pump_ = FreenectSource::now_us();
@@ -321,7 +307,7 @@ int run_live(const RunOptions& cli) {
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   LiveLoop loop(cfg, o, pose, pub, outs);
-  apply_realtime(o);
+  apply_mlock(o);
   loop.run();
   if (!loop.finish()) {
     // a libfreenect call that never returns (a control transfer has no timeout): exit without the join, the

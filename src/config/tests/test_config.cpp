@@ -57,7 +57,9 @@ TEST(Config, EveryBoardConfigLoads) {
   std::string err;
   ASSERT_TRUE(load_config_file(std::string(KP_SOURCE_DIR) + "/board/rpi4/config.toml", pi, err)) << err;
   EXPECT_EQ(pi.run.can_interface, "can0");
-  EXPECT_EQ(pi.run.fifo_priority, 50);
+  // both real-time threads below the MCP2515's interrupt thread (50), the capture thread above the loop
+  EXPECT_EQ(pi.run.fifo_priority, 40);
+  EXPECT_EQ(pi.run.capture_fifo_priority, 45);
   EXPECT_FALSE(load("[run]\ncan_interface = \"can0; rm -rf /\"\n", pi, err));
   EXPECT_NE(err.find("run.can_interface must be a string"), std::string::npos) << err;
 }

@@ -14,11 +14,14 @@ namespace kp {
 
 /// Parameters of `kinect-perception run` (command-line options override them).
 struct RunConfig {
-  std::string can_interface;    ///< SocketCAN interface ("" = no CAN)
-  double rate_hz = 30.0;        ///< loop and status rate (Hz)
-  int fifo_priority = 0;        ///< SCHED_FIFO priority (0 = leave the scheduler alone)
-  bool mlock = false;           ///< mlockall
-  int cpu = -1;                 ///< CPU to pin the loop to (-1 = any)
+  std::string can_interface;  ///< SocketCAN interface ("" = no CAN)
+  double rate_hz = 30.0;      ///< loop and status rate (Hz)
+  int fifo_priority = 0;      ///< SCHED_FIFO priority (0 = leave the scheduler alone)
+  bool mlock = false;         ///< mlockall
+  int cpu = -1;               ///< CPU to pin the loop to (-1 = any)
+  int capture_fifo_priority =
+      0;                        ///< SCHED_FIFO priority of the capture thread (0 = leave the scheduler alone)
+  int capture_cpu = -1;         ///< CPU to pin the capture thread to (-1 = any)
   int tx_burst = 8;             ///< CAN frames per 1 ms pacing tick
   double stall_reopen_s = 1.0;  ///< no frame for this long with the Kinect open: close and reopen it (s)
   double blind_fraction = 0.8;  ///< more pixels without depth than this: the "blind / too close" flag

@@ -60,4 +60,9 @@ int run_guarded(std::string_view program, int (*body)(int, char**), int argc, ch
 /// Writes out what is queued and stops the logger thread (kAsync); harmless otherwise.
 void flush_logging();
 
+/// Makes the calling thread a background one (a writer, the logger): normal scheduling whatever it inherited
+/// (a unit's SCHED_FIFO must not put disk writes above the loop) and every signal blocked (they go to the
+/// loop's thread).
+void become_background_thread();
+
 }  // namespace kp

@@ -65,7 +65,7 @@ class AsyncLines : public LineSink {
   AsyncLines(const AsyncLines&) = delete;
   AsyncLines& operator=(const AsyncLines&) = delete;
 
-  /// Starts the writer thread (its signals blocked: they go to the loop's thread).
+  /// Starts the writer thread (a background thread: normal scheduling, its signals blocked).
   void start();
   bool line(std::string_view text) override;
   /// Writes what is queued and stops the thread.

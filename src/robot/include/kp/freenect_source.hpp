@@ -9,6 +9,7 @@
 #include <thread>
 #include <vector>
 
+#include "kp/realtime.hpp"
 #include "kp/stall_watch.hpp"
 #include "kp/types.hpp"
 
@@ -70,8 +71,9 @@ inline constexpr std::int64_t kKinectFramePeriodUs = 33333;
 /// Captures on its own thread (every libfreenect call stays on it); the newest frame wins.
 class FreenectSource {
  public:
-  /// stall_reopen_us: with the device open and no frame for this long, it is closed and opened again (us).
-  explicit FreenectSource(std::int64_t stall_reopen_us = 1000000);
+  /// stall_reopen_us: with the device open and no frame for this long, it is closed and opened again (us);
+  /// capture: the capture thread's own scheduling (it does not take the loop's).
+  explicit FreenectSource(std::int64_t stall_reopen_us = 1000000, ThreadSettings capture = {});
   ~FreenectSource();
   FreenectSource(const FreenectSource&) = delete;
   FreenectSource& operator=(const FreenectSource&) = delete;
@@ -136,6 +138,7 @@ class FreenectSource {
   SourceStats stats_;
   StallWatch watch_;
   std::int64_t stall_reopen_us_;
+  ThreadSettings capture_;
   bool late_ = false;  ///< a frame came after the stall time (under mu_)
   bool have_last_ts_ = false;
   std::uint32_t last_ts_ = 0;
