@@ -10,6 +10,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(KP_WERROR "Treat compiler warnings as errors" OFF)
 option(KP_BUILD_TESTS "Build the tests" ON)
+option(KP_FUZZ "Build the libFuzzer targets (clang; the fuzz preset)" OFF)
 option(KP_ROBOT_ONLY "Build the robot's executable alone (the board package): no simulator, bench or tests" OFF)
 set(KP_MARCH "" CACHE STRING "Target CPU for -march (empty: the compiler's default); the bench preset: x86-64-v3")
 
@@ -90,4 +91,7 @@ endif()
 
 if(KP_BUILD_TESTS)
   add_subdirectory(tests)
+endif()
+if(KP_FUZZ)
+  add_subdirectory(tests/fuzz)   # libFuzzer targets of the parsers
 endif()

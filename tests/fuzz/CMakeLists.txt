@@ -1,0 +1,10 @@
+# libFuzzer targets for every parser of outside input (scripts/fuzz; the fuzz preset builds them with clang).
+foreach(target dump config pose_log can)
+  add_executable(fuzz_${target} fuzz_${target}.cpp)
+  target_compile_options(fuzz_${target} PRIVATE ${KP_WARNINGS})
+  target_link_options(fuzz_${target} PRIVATE -fsanitize=fuzzer)
+endforeach()
+target_link_libraries(fuzz_dump PRIVATE kp_record)
+target_link_libraries(fuzz_config PRIVATE kp_config)
+target_link_libraries(fuzz_pose_log PRIVATE kp_record)
+target_link_libraries(fuzz_can PRIVATE kp_output)
