@@ -3,7 +3,6 @@
 
 #include <cstdio>
 #include <fstream>
-#include <regex>
 #include <set>
 #include <string>
 
@@ -15,14 +14,23 @@ namespace {
 TEST(KinectUsb, TheUdevRulesListEveryKnownDeviceOnce) {
   std::ifstream in(std::string(KP_SOURCE_DIR) + "/board/common/60-kinect-perception.rules");
   ASSERT_TRUE(in) << "board/common/60-kinect-perception.rules";
-  const std::regex rule(
-      R"re(ATTR\{idVendor\}=="045e", ATTR\{idProduct\}=="([0-9a-f]{4})".*SYMLINK\+="kinect-(\w+)")re");
+  // ATTR{idProduct}=="02ae" and SYMLINK+="kinect-camera" of every rule (std::regex is avoided: GCC 12 warns
+  // in its own headers under ASan)
+  const auto value_after = [](const std::string& line, const std::string& key) {
+    const std::size_t at = line.find(key);
+    if (at == std::string::npos) return std::string();
+    const std::size_t from = at + key.size(), to = line.find('"', from);
+    return to == std::string::npos ? std::string() : line.substr(from, to - from);
+  };
   std::multiset<std::string> in_rules;
   for (std::string line; std::getline(in, line);) {
-    std::smatch m;
     if (line.empty() || line[0] == '#') continue;
-    ASSERT_TRUE(std::regex_search(line, m, rule)) << line;
-    in_rules.insert(m[1].str() + " " + m[2].str());
+    EXPECT_EQ(value_after(line, "ATTR{idVendor}==\""), "045e") << line;
+    const std::string product = value_after(line, "ATTR{idProduct}==\""),
+                      part = value_after(line, "SYMLINK+=\"kinect-");
+    EXPECT_EQ(product.size(), 4u) << line;
+    EXPECT_FALSE(part.empty()) << line;
+    in_rules.insert(product + " " + part);
   }
   std::multiset<std::string> known;
   for (const KinectUsbId& id : kKinectUsbIds) {
