@@ -274,30 +274,34 @@ void can_specs(Config& c, std::vector<ParamSpec>& out) {
 
 // The [run] keys.
 void run_specs(Config& c, std::vector<ParamSpec>& out) {
-  out.insert(out.end(),
-             {
-                 {"run.can_interface", K::kString, &c.run.can_interface, 0, 15, "-",
-                  "SocketCAN interface to send on and take poses from, e.g. \"can0\" (\"\" = no CAN)"},
-                 {"run.rate_hz", K::kDouble, &c.run.rate_hz, 1, 100, "Hz", "loop and status rate"},
-                 {"run.fifo_priority", K::kInt, &c.run.fifo_priority, 0, 99, "-",
-                  "SCHED_FIFO priority of the loop (0 = leave the scheduler alone)"},
-                 {"run.mlock", K::kBool, &c.run.mlock, 0, 1, "-", "lock all memory (mlockall)"},
-                 {"run.cpu", K::kInt, &c.run.cpu, -1, 1023, "-", "pin the loop to this CPU (-1 = any)"},
-                 {"run.capture_fifo_priority", K::kInt, &c.run.capture_fifo_priority, 0, 99, "-",
-                  "SCHED_FIFO priority of the capture thread, which handles libfreenect's USB transfers (0 = "
-                  "leave the scheduler alone; keep both below 50, the CAN interrupt thread's)"},
-                 {"run.capture_cpu", K::kInt, &c.run.capture_cpu, -1, 1023, "-",
-                  "pin the capture thread to this CPU (-1 = any)"},
-                 {"run.tx_burst", K::kInt, &c.run.tx_burst, 1, 64, "count",
-                  "CAN frames handed to the controller per 1 ms tick (an MCP2515 queues 10)"},
-                 {"run.stall_reopen_s", K::kDouble, &c.run.stall_reopen_s, 0.2, 10.0, "s",
-                  "with the Kinect open and no frame for this long, close it and open it again (STATUS says "
-                  "stalled after two frame periods)"},
-                 {"run.blind_fraction", K::kDouble, &c.run.blind_fraction, 0.1, 1.0, "-",
-                  "share of pixels without depth above which the frame is flagged blind / too close"},
-                 {"run.log_level", K::kChoice, &c.run.log_level, 0, 5, "-",
-                  "messages below this level are not logged (--log-level wins)", log_level_names()},
-             });
+  out.insert(
+      out.end(),
+      {
+          {"run.can_interface", K::kString, &c.run.can_interface, 0, 15, "-",
+           "SocketCAN interface to send on and take poses from, e.g. \"can0\" (\"\" = no CAN)"},
+          {"run.rate_hz", K::kDouble, &c.run.rate_hz, 1, 100, "Hz", "loop and status rate"},
+          {"run.fifo_priority", K::kInt, &c.run.fifo_priority, 0, 99, "-",
+           "SCHED_FIFO priority of the loop (0 = leave the scheduler alone)"},
+          {"run.mlock", K::kBool, &c.run.mlock, 0, 1, "-", "lock all memory (mlockall)"},
+          {"run.cpu", K::kInt, &c.run.cpu, -1, 1023, "-", "pin the loop to this CPU (-1 = any)"},
+          {"run.capture_fifo_priority", K::kInt, &c.run.capture_fifo_priority, 0, 99, "-",
+           "SCHED_FIFO priority of the capture thread, which handles libfreenect's USB transfers (0 = "
+           "leave the scheduler alone; keep both below 50, the CAN interrupt thread's)"},
+          {"run.capture_cpu", K::kInt, &c.run.capture_cpu, -1, 1023, "-",
+           "pin the capture thread to this CPU (-1 = any)"},
+          {"run.tx_burst", K::kInt, &c.run.tx_burst, 1, 64, "count",
+           "CAN frames handed to the controller per 1 ms tick (an MCP2515 queues 10)"},
+          {"run.exposure_to_arrival_ms", K::kDouble, &c.run.exposure_to_arrival_ms, 0.0, 200.0, "ms",
+           "from a depth frame's exposure to its arrival (readout and USB transfer): poses are looked up "
+           "at arrival minus this (docs/robot.md says how to measure it)"},
+          {"run.stall_reopen_s", K::kDouble, &c.run.stall_reopen_s, 0.2, 10.0, "s",
+           "with the Kinect open and no frame for this long, close it and open it again (STATUS says "
+           "stalled after two frame periods)"},
+          {"run.blind_fraction", K::kDouble, &c.run.blind_fraction, 0.1, 1.0, "-",
+           "share of pixels without depth above which the frame is flagged blind / too close"},
+          {"run.log_level", K::kChoice, &c.run.log_level, 0, 5, "-",
+           "messages below this level are not logged (--log-level wins)", log_level_names()},
+      });
 }
 
 bool set_double(const ParamSpec& spec, const toml::node& val, const std::string& key, std::string& error) {

@@ -22,6 +22,7 @@
 #include "kp/can_bus_sink.hpp"
 #include "kp/can_input.hpp"
 #include "kp/can_transport.hpp"
+#include "kp/capture_clock.hpp"
 #include "kp/config.hpp"
 #include "kp/freenect_source.hpp"
 #include "kp/line_output.hpp"
@@ -92,7 +93,8 @@ struct LiveOutputs {
     if (!o.out.empty()) pub.add(json.emplace(out_q.emplace(out_file), o.out));
     if (out_q) out_q->start();
     if (transport)
-      pub.add(bus.emplace(tx.emplace(*transport, o.tx_burst), o.can.empty() ? o.can_log : o.can));
+      pub.add(bus.emplace(tx.emplace(*transport, o.tx_burst, pub.base() + KP_CAN_FRAME),
+                          o.can.empty() ? o.can_log : o.can));
     if (o.summary) pub.add(summary.emplace());
     return true;
   }
@@ -128,6 +130,7 @@ class LiveLoop {
         outs_(outs),
         pipeline_(cfg),
         can_in_(pub.base(), {}),
+        clock_(static_cast<std::int64_t>(cfg.run.exposure_to_arrival_ms * 1000.0)),
         source_(static_cast<std::int64_t>(cfg.run.stall_reopen_s * 1e6),
                 {cfg.run.capture_fifo_priority, cfg.run.capture_cpu}) {}
 
@@ -148,6 +151,7 @@ class LiveLoop {
   LiveOutputs& outs_;
   Pipeline pipeline_;
   CanInput can_in_;
+  CaptureClock clock_;
   SdNotifier notify_;
   FreenectSource source_;
   std::int64_t period_us_ = 0, t_start_ = 0, next_status_ = 0, next_pump_ = 0, last_rate_t_ = 0;
@@ -171,19 +175,21 @@ void LiveLoop::receive() {
 
 // Processes and publishes one frame; false once max_frames are done.
 bool LiveLoop::process(const SourceFrame& f) {
-  const std::optional<Pose2D> frame_pose = pose_ ? pose_ : can_in_.pose_at(f.arrival_us);
+  // the pose of the exposure, not of the arrival (a frame later: 3 cm at 1 m/s, 6 deg at 180 deg/s)
+  const std::int64_t exposure = clock_.exposure_us(f.device_timestamp, f.arrival_us);
+  const std::optional<Pose2D> frame_pose = pose_ ? pose_ : can_in_.pose_at(exposure);
   pose_used_ = frame_pose.has_value();
   const FrameResult& r = pipeline_.process(f.raw, f.device_timestamp, frame_pose);
   const std::int64_t done = FreenectSource::now_us();
-  const std::int64_t latency = done - f.arrival_us;
-  if (latency > period_us_) ++misses_;
+  if (done - f.arrival_us > period_us_) ++misses_;  // the processing budget: from the arrival
+  const std::int64_t latency = done - exposure;     // the bus's: from the exposure (FRAME.latency at send)
   floor_fitted_ = r.floor.fitted;
   blind_ = r.filter.valid_depth < static_cast<std::uint32_t>((1.0 - cfg_.run.blind_fraction) * kPixels);
   last_latency_100us_ = can_u16(static_cast<double>(latency) / 100.0);
   CanFrameInfo info;
   info.sequence = static_cast<std::uint8_t>(processed_);
   info.latency_100us = last_latency_100us_;
-  info.capture_ms = static_cast<std::uint16_t>(((f.arrival_us - t_start_) / 1000) & 0xFFFF);
+  info.capture_ms = static_cast<std::uint16_t>(((exposure - t_start_) / 1000) & 0xFFFF);
   info.enabled = can_in_.enabled();
   info.blind = blind_;
   pub_.frame(r, info, static_cast<double>(done) * 1e-6, latency);

@@ -13,6 +13,7 @@
 
 #include "kp/can_input.hpp"
 #include "kp/can_log.hpp"
+#include "kp/capture_clock.hpp"
 #include "kp/config.hpp"
 #include "kp/dump_reader.hpp"
 #include "kp/pipeline.hpp"
@@ -54,6 +55,7 @@ class ReplayPoses {
  public:
   bool load(const ReplayArgs& a, const Config& cfg, std::string& error) {
     can_input_.emplace(static_cast<std::uint32_t>(cfg.can.base_id), PoseInputConfig{});
+    clock_.emplace(static_cast<std::int64_t>(cfg.run.exposure_to_arrival_ms * 1000.0));
     Pose2D p;
     if (!a.pose.empty() && !parse_pose_arg(a.pose, p, error)) return false;
     if (!a.pose.empty()) fixed_ = p;
@@ -67,12 +69,15 @@ class ReplayPoses {
     return true;
   }
 
-  // The pose at a frame: every CAN frame received up to its host time is fed first.
+  // The pose at a frame's exposure (its host time is the arrival the recorder stamped, less the exposure to
+  // arrival time, smoothed over the device timestamps): every CAN frame received up to the arrival is fed
+  // first.
   std::optional<Pose2D> at(const DumpEntry& e, std::int64_t device_t) {
-    const auto capture_us = static_cast<std::int64_t>(std::llround(e.host_time_s * 1e6));
+    const auto arrival_us = static_cast<std::int64_t>(std::llround(e.host_time_s * 1e6));
+    const std::int64_t exposure_us = clock_->exposure_us(e.device_timestamp, arrival_us);
     for (; next_ < can_.size() && can_[next_].time_s <= e.host_time_s; ++next_)
       can_input_->feed(can_[next_].frame, static_cast<std::int64_t>(std::llround(can_[next_].time_s * 1e6)));
-    if (use_can_) return can_input_->pose_at(capture_us);
+    if (use_can_) return can_input_->pose_at(exposure_us);
     if (use_log_) return log_.at(device_t);
     return fixed_;
   }
@@ -82,6 +87,7 @@ class ReplayPoses {
   PoseLog log_;
   std::vector<CanLogEntry> can_;
   std::optional<CanInput> can_input_;
+  std::optional<CaptureClock> clock_;
   std::size_t next_ = 0;
   bool use_log_ = false, use_can_ = false;
 };

@@ -2,10 +2,12 @@
 // against the encoders, the DBC file against the table, the candump log format.
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "kinect_perception_can.h"
@@ -437,11 +439,13 @@ class FakeBus : public CanTransport {
     ++queued_;
     ++stats_.sent;
     ids.push_back(f.id);
+    sent.push_back(f);
     return SendResult::kSent;
   }
   bool receive(kp_can_frame&, std::int64_t&) override { return false; }
   void drain() { queued_ = 0; }
   std::vector<std::uint32_t> ids;
+  std::vector<kp_can_frame> sent;
 
  private:
   std::size_t room_;
@@ -465,6 +469,26 @@ TEST(TxQueue, PacedBurstsInPriorityOrderNeverOverflowASmallQueue) {
   EXPECT_TRUE(tx.empty());
   EXPECT_EQ(bus.stats().sent, 21u);
   EXPECT_EQ(bus.stats().queue_full, 0u);  // pacing kept the queue from filling
+}
+
+// FRAME.latency is the age of the capture when FRAME actually goes out: a FRAME held by a full controller
+// queue carries the time it waited (lower bounds only: a sleep lasts at least as long as asked).
+TEST(TxQueue, FrameLatencyIsStampedWhenTheFrameIsSent) {
+  FakeBus bus(1);
+  TxQueue tx(bus, 8, KP_CAN_DEFAULT_BASE_ID + KP_CAN_FRAME);
+  kp_can_frame frames[2] = {{0x209, 8, {}}, {0x20A, 8, {}}};  // ENEMY, then FRAME
+  tx.set_frame(frames, 2, 5000);                              // captured 5 ms ago
+  EXPECT_EQ(tx.pump(), 1u);                                   // ENEMY went out; FRAME waits for room
+  std::this_thread::sleep_for(std::chrono::milliseconds(30));
+  bus.drain();
+  EXPECT_EQ(tx.pump(), 0u);
+  ASSERT_EQ(bus.sent.size(), 2u);
+  EXPECT_EQ(bus.sent[1].id, 0x20Au);
+  kp_can_frame_header h{};
+  bus.sent[1].data[0] = KP_CAN_PROTOCOL_VERSION;
+  ASSERT_EQ(kp_can_decode_frame_header(&bus.sent[1], KP_CAN_DEFAULT_BASE_ID, &h), KP_CAN_OK);
+  EXPECT_GE(h.latency_100us, 350);    // 5 ms before the queue and 30 ms in it
+  EXPECT_EQ(bus.sent[0].data[4], 0);  // (only FRAME is stamped)
 }
 
 TEST(TxQueue, AFullQueueKeepsTheFrameAndStaleFramesAreDroppedAndCounted) {

@@ -20,9 +20,10 @@ struct RunConfig {
   bool mlock = false;         ///< mlockall
   int cpu = -1;               ///< CPU to pin the loop to (-1 = any)
   int capture_fifo_priority =
-      0;                        ///< SCHED_FIFO priority of the capture thread (0 = leave the scheduler alone)
-  int capture_cpu = -1;         ///< CPU to pin the capture thread to (-1 = any)
-  int tx_burst = 8;             ///< CAN frames per 1 ms pacing tick
+      0;                 ///< SCHED_FIFO priority of the capture thread (0 = leave the scheduler alone)
+  int capture_cpu = -1;  ///< CPU to pin the capture thread to (-1 = any)
+  int tx_burst = 8;      ///< CAN frames per 1 ms pacing tick
+  double exposure_to_arrival_ms = 33.3;  ///< a frame's exposure to its arrival: readout and transfer (ms)
   double stall_reopen_s = 1.0;  ///< no frame for this long with the Kinect open: close and reopen it (s)
   double blind_fraction = 0.8;  ///< more pixels without depth than this: the "blind / too close" flag
   LogLevel log_level = LogLevel::kInfo;  ///< messages below this level are not logged

@@ -16,7 +16,7 @@ class CanBusSink : public FrameSink {
   /// The previous frame's messages first, as far as the controller takes them, then this frame's.
   bool frame(const PublishedFrame& f) override {
     tx_.flush();
-    tx_.set_frame(f.can.data(), f.can.size());
+    tx_.set_frame(f.can.data(), f.can.size(), f.latency_us);
     tx_.pump();
     return true;
   }

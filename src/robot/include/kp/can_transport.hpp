@@ -110,10 +110,14 @@ class LogCanTransport : public CanTransport {
 class TxQueue {
  public:
   static constexpr std::size_t kCapacity = 2 + 3 * KP_CAN_MAX_DETECTIONS;
-  TxQueue(CanTransport& t, int burst) : t_(t), burst_(burst < 1 ? 1 : static_cast<std::size_t>(burst)) {}
+  /// frame_id: the FRAME message's id (base + KP_CAN_FRAME), whose latency is stamped when it is sent.
+  TxQueue(CanTransport& t, int burst, std::uint32_t frame_id = KP_CAN_DEFAULT_BASE_ID + KP_CAN_FRAME)
+      : t_(t), burst_(burst < 1 ? 1 : static_cast<std::size_t>(burst)), frame_id_(frame_id) {}
 
-  /// Replaces the queued frame messages (older unsent ones are dropped and counted).
-  void set_frame(const kp_can_frame* frames, std::size_t n);
+  /// Replaces the queued frame messages (older unsent ones are dropped and counted). latency_us: the time
+  /// from the frame's capture to now (us); when FRAME actually goes out its latency field is set to that plus
+  /// the time it waited here (frames held by pacing, a full queue or a lost interface do not look fresh).
+  void set_frame(const kp_can_frame* frames, std::size_t n, std::int64_t latency_us = -1);
   /// Queues a status message ahead of everything (replacing an unsent older one).
   void set_status(const kp_can_frame& f);
   /// Sends up to burst frames; returns how many are still waiting.
@@ -133,6 +137,8 @@ class TxQueue {
  private:
   CanTransport& t_;
   std::size_t burst_;
+  std::uint32_t frame_id_;
+  std::int64_t captured_us_ = -1;  ///< the queued frame's capture time (steady clock, us; -1: unknown)
   kp_can_frame frames_[kCapacity]{};
   std::size_t head_ = 0, count_ = 0;
   kp_can_frame status_{};
