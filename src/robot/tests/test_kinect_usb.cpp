@@ -26,11 +26,13 @@ TEST(KinectUsb, TheUdevRulesListEveryKnownDeviceOnce) {
   for (std::string line; std::getline(in, line);) {
     if (line.empty() || line[0] == '#') continue;
     EXPECT_EQ(value_after(line, "ATTR{idVendor}==\""), "045e") << line;
-    const std::string product = value_after(line, "ATTR{idProduct}==\""),
-                      part = value_after(line, "SYMLINK+=\"kinect-");
-    EXPECT_EQ(product.size(), 4u) << line;
+    std::string id = value_after(line, "ATTR{idProduct}==\"");
+    const std::string part = value_after(line, "SYMLINK+=\"kinect-");
+    EXPECT_EQ(id.size(), 4u) << line;
     EXPECT_FALSE(part.empty()) << line;
-    in_rules.insert(product + " " + part);
+    id += ' ';
+    id += part;
+    in_rules.insert(id);
   }
   std::multiset<std::string> known;
   for (const KinectUsbId& id : kKinectUsbIds) {
