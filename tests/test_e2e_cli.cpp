@@ -6,8 +6,10 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cctype>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -21,6 +23,7 @@
 
 #include "kinect_perception_can.h"
 #include "kp/dump_writer.hpp"
+#include "kp/truth.hpp"
 #include "kp/types.hpp"
 
 namespace {
@@ -288,6 +291,84 @@ TEST_F(Cli, RunReportsAStalledKinectAndReopensIt) {
   }
   EXPECT_GE(stalled, 20u);  // 1.2 s at 30 Hz, less the two periods before a stall shows
   EXPECT_GE(ok, 1u);
+}
+
+// Field positions of one replay's detections, frame by frame.
+std::vector<std::vector<std::pair<double, double>>> field_positions(const std::string& jsonl) {
+  std::vector<std::vector<std::pair<double, double>>> out;
+  std::istringstream in(jsonl);
+  for (std::string line; std::getline(in, line);) {
+    const nlohmann::json j = nlohmann::json::parse(line);
+    auto& frame = out.emplace_back();
+    for (const auto& d : j["detections"])
+      if (d.contains("x_mm")) frame.emplace_back(d["x_mm"].get<double>(), d["y_mm"].get<double>());
+  }
+  return out;
+}
+
+// The median distance of each detection from the same element's position in the reference replay (the nearest
+// detection of the same frame within 150 mm); how many were compared in n.
+double median_shift(const std::vector<std::vector<std::pair<double, double>>>& got,
+                    const std::vector<std::vector<std::pair<double, double>>>& ref, std::size_t& n) {
+  std::vector<double> shifts;
+  for (std::size_t f = 0; f < got.size() && f < ref.size(); ++f) {
+    for (const auto& [x, y] : got[f]) {
+      double best = 1e9;
+      for (const auto& [rx, ry] : ref[f]) best = std::min(best, std::hypot(x - rx, y - ry));
+      if (best < 150.0) shifts.push_back(best);
+    }
+  }
+  n = shifts.size();
+  if (shifts.empty()) return 1e9;
+  std::nth_element(shifts.begin(), shifts.begin() + static_cast<std::ptrdiff_t>(shifts.size() / 2),
+                   shifts.end());
+  return shifts[shifts.size() / 2];
+}
+
+// A robot driving at 0.5 m/s and turning at 90 deg/s (kp-dev's turning set: frames exposed at f / 30 s,
+// stamped on arrival 33.3 ms later as a recorder does, poses exact, sent at 100 Hz in a candump log as the
+// bus delivers them). With the capture-time compensation, static elements' field positions stay within 10 mm
+// of those the exact per-frame poses give; looked up at the arrival (run.exposure_to_arrival_ms = 0) they
+// shift by over 30 mm.
+TEST_F(Cli, PosesAtTheExposureKeepStaticElementsInPlaceWhileTurning) {
+  const fs::path set = dir_ / "turning";
+  Result r =
+      run_dev("simulate --scene-set turning --seed 3 --constellations 1 --frames 20 --out " + set.string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  const fs::path dump = set / "c0";
+  kp::Truth truth;
+  std::string err;
+  ASSERT_TRUE(kp::read_truth((dump / "truth.toml").string(), truth, err)) << err;
+  ASSERT_EQ(truth.frames.size(), 20u);
+  {
+    std::ofstream csv(dir_ / "exact.csv");  // the reference: each frame's true pose, by device timestamp
+    for (std::size_t f = 0; f < truth.frames.size(); ++f) {
+      const kp::Pose2D& p = truth.frames[f].true_pose;
+      csv << 2000000u * (f + 1) << ',' << p.x_mm << ',' << p.y_mm << ','
+          << p.heading_rad * 180.0 / 3.14159265358979 << '\n';
+    }
+  }
+  std::ofstream(dir_ / "lag0.toml") << "[run]\nexposure_to_arrival_ms = 0.0\n";
+  const std::string d = dump.string(), can = " --can-in " + (dump / "poses.can").string();
+  ASSERT_EQ(run("replay " + d + " --pose-log " + (dir_ / "exact.csv").string() + " --out " +
+                (dir_ / "exact.jsonl").string())
+                .status,
+            0);
+  ASSERT_EQ(run("replay " + d + can + " --out " + (dir_ / "exposure.jsonl").string()).status, 0);
+  ASSERT_EQ(run("replay " + d + can + " --config " + (dir_ / "lag0.toml").string() + " --out " +
+                (dir_ / "arrival.jsonl").string())
+                .status,
+            0);
+  const auto ref = field_positions(slurp(dir_ / "exact.jsonl"));
+  std::size_t n_exposure = 0, n_arrival = 0;
+  const double at_exposure = median_shift(field_positions(slurp(dir_ / "exposure.jsonl")), ref, n_exposure);
+  const double at_arrival = median_shift(field_positions(slurp(dir_ / "arrival.jsonl")), ref, n_arrival);
+  std::printf(
+      "median shift of static elements: %.1f mm at the exposure (%zu), %.1f mm at the arrival (%zu)\n",
+      at_exposure, n_exposure, at_arrival, n_arrival);
+  EXPECT_GE(n_exposure, 20u);
+  EXPECT_LE(at_exposure, 10.0);
+  EXPECT_GT(at_arrival, 30.0);
 }
 
 // The systemd notify protocol, tested without systemd: a datagram socket as NOTIFY_SOCKET.

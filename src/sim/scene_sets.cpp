@@ -19,8 +19,8 @@ namespace kp {
 namespace {
 constexpr float kDeg = static_cast<float>(std::numbers::pi / 180.0);
 
-const char* const kSets[] = {"paper-pawns", "paper-kings", "paper-stacks", "far",    "walls",
-                             "enemy",       "occlusion",   "moving",       "clutter"};
+const char* const kSets[] = {"paper-pawns", "paper-kings", "paper-stacks", "far",     "walls",
+                             "enemy",       "occlusion",   "moving",       "clutter", "turning"};
 
 std::vector<ElementClass> repeat(ElementClass c, int n) {
   return std::vector<ElementClass>(static_cast<std::size_t>(n), c);
@@ -230,7 +230,7 @@ std::optional<Scene> set_scene(const std::string& name, unsigned s, int k, std::
     return sc;
   }
   if (name == "clutter") return clutter_scene(s, rng);
-  if (name == "moving") {
+  if (name == "moving" || name == "turning") {
     auto c = repeat(C::kPawn, 6);
     c.push_back(C::kKing);
     return place_elements(c, s, 900.0f, 2800.0f, false, true);
@@ -292,7 +292,38 @@ void add_moving_frames(SimScene& sim, const EffectLevels& L, std::mt19937& rng) 
   }
 }
 
+// Driving at 0.5 m/s and turning at 90 deg/s (an arc of 318 mm radius), poses exact (the pose error off), for
+// 30 frames: what the capture-time compensation is for (docs/robot.md). The frames' exposures are at f / 30 s
+// and they arrive one modelled exposure-to-arrival time later.
+void add_turning_frames(SimScene& sim) {
+  sim.arc = Arc{sim.scene.pose, 500.0, std::numbers::pi / 2.0};
+  sim.arrival_lag_s = 0.0333;
+  sim.reported_pose = sim.scene.pose;
+  for (int f = 0; f < 30; ++f) {
+    FrameState st;
+    st.true_pose = sim.arc->at(f / 30.0);
+    st.reported_pose = st.true_pose;
+    st.pitch_deg = sim.scene.mount.pitch_deg;
+    sim.frames.push_back(st);
+  }
+}
+
 }  // namespace
+
+Pose2D Arc::at(double t_s) const {
+  const double h0 = start.heading_rad, h = h0 + turn_rad_s * t_s;
+  Pose2D p = start;
+  if (std::fabs(turn_rad_s) < 1e-9) {
+    p.x_mm += static_cast<float>(speed_mm_s * t_s * std::cos(h0));
+    p.y_mm += static_cast<float>(speed_mm_s * t_s * std::sin(h0));
+  } else {  // the integral of the speed along the heading h0 + w t
+    const double r = speed_mm_s / turn_rad_s;
+    p.x_mm += static_cast<float>(r * (std::sin(h) - std::sin(h0)));
+    p.y_mm += static_cast<float>(-r * (std::cos(h) - std::cos(h0)));
+  }
+  p.heading_rad = static_cast<float>(h);
+  return p;
+}
 
 bool make_scene_set(const std::string& name, unsigned seed, int constellations, std::vector<SimScene>& out,
                     const EffectLevels& levels) {
@@ -306,12 +337,13 @@ bool make_scene_set(const std::string& name, unsigned seed, int constellations, 
     apply_noise(sc, L);
     apply_device_and_mount(sc, L, r);
     compute_visibility(sc);  // as this sensor sees it: true mount, true constants, IR shadows
-    SimScene sim{sc, sc.pose, {}};
+    SimScene sim{sc, sc.pose, {}, 8.0, std::nullopt, 0.0};
     sim.reported_pose.x_mm += static_cast<float>(L.pose) * r.pos_err(r.rng);  // odometry-like pose error
     sim.reported_pose.y_mm += static_cast<float>(L.pose) * r.pos_err(r.rng);
     sim.reported_pose.heading_rad += static_cast<float>(L.pose) * r.heading_err(r.rng);
     sim.accel_noise_counts = 8.0 * L.jitter;
     if (name == "moving") add_moving_frames(sim, L, r.rng);
+    if (name == "turning") add_turning_frames(sim);
     out.push_back(sim);
   }
   return true;
@@ -336,7 +368,7 @@ SimScene calibration_scene(const SimScene& like, unsigned seed) {
   // (placed so that none hides another: visible is left at 1, which saves 13 renders)
   std::mt19937 rng(seed * 31u + 7u);
   std::normal_distribution<float> pos(0.0f, 2.0f), heading(0.0f, 0.15f * kDeg);
-  SimScene sim{sc, sc.pose, {}};
+  SimScene sim{sc, sc.pose, {}, 8.0, std::nullopt, 0.0};
   sim.reported_pose.x_mm += pos(rng);
   sim.reported_pose.y_mm += pos(rng);
   sim.reported_pose.heading_rad += heading(rng);

@@ -14,8 +14,12 @@
 #include <string>
 #include <vector>
 
+#include "kinect_perception_can.h"
 #include "kp/bench.hpp"
+#include "kp/can_encoder.hpp"
+#include "kp/can_log.hpp"
 #include "kp/dump_writer.hpp"
+#include "kp/line_output.hpp"
 #include "kp/log.hpp"
 #include "kp/scene_render.hpp"
 #include "kp/scene_sets.hpp"
@@ -34,6 +38,33 @@ struct SimulateArgs {
   int constellations = 5;
   std::string effects;  ///< effect levels (scene sets only)
 };
+
+// The motion controller's POSE messages of a robot on an arc, every 10 ms from 0.2 s before the first
+// exposure to 0.2 s after the last, as candump -L would log them off the bus (0.2 ms after they are due).
+bool write_pose_log(const std::string& path, const kp::Arc& arc, int frames) {
+  kp::LineFile out;
+  std::string err;
+  if (!out.open(path, err)) {
+    spdlog::error("{}", err);
+    return false;
+  }
+  kp::CanLogWriter log(out, "can0");
+  for (int k = -20; k <= frames * 10 / 3 + 20; ++k) {
+    const double t = 0.01 * k;
+    const kp::Pose2D p = arc.at(t);
+    const double h = std::remainder(static_cast<double>(p.heading_rad), 2.0 * 3.14159265358979);
+    const kp_can_pose m{kp::can_i16(p.x_mm), kp::can_i16(p.y_mm), kp::can_i16(h * 1e4),
+                        static_cast<std::uint16_t>((k + 20) * 10)};
+    kp_can_frame f;
+    kp_can_encode_pose(&m, KP_CAN_DEFAULT_BASE_ID, &f);
+    if (!log.write(f, 1700000000.0 + t + 0.0002)) break;
+  }
+  if (!out.close(err)) {
+    spdlog::error("{}", err);
+    return false;
+  }
+  return true;
+}
 
 // One constellation's dump (depth and accelerometer files) and its truth.toml in dir; false after a message.
 bool write_constellation(const std::string& dir, kp::SimScene& sim, int max_frames,
@@ -57,7 +88,7 @@ bool write_constellation(const std::string& dir, kp::SimScene& sim, int max_fram
       bounce_g = sim.frames[static_cast<std::size_t>(f)].bounce_g;
     }
     kp::render_depth(sc, raw.data(), rng);
-    const double host = 1700000000.0 + f / 30.0;
+    const double host = 1700000000.0 + f / 30.0 + sim.arrival_lag_s;  // (the recorder stamps the arrival)
     const auto ts = 2000000u * static_cast<unsigned>(f + 1);
     kp::AccelSample acc;  // gravity seen by the pitched sensor, plus the bounce's own acceleration and noise
     const double p = sc.mount.pitch_deg * 3.14159265 / 180.0;
@@ -70,6 +101,7 @@ bool write_constellation(const std::string& dir, kp::SimScene& sim, int max_fram
       return false;
     }
   }
+  if (sim.arc && !write_pose_log(dir + "/poses.can", *sim.arc, frames)) return false;
   std::FILE* t = std::fopen((dir + "/truth.toml").c_str(), "w");
   const std::string truth = kp::truth_toml(sim, set_name);
   const bool ok = w.close(err) && t && std::fputs(truth.c_str(), t) >= 0;

@@ -1,6 +1,7 @@
 // Named sets of simulated scenes (the paper's three tests and harder ones) and their ground-truth files.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -10,11 +11,24 @@
 namespace kp {
 
 /// One simulated constellation: the scene and the pose the firmware is told (odometry-like error).
+/// A robot driving on an arc at constant speed and turn rate, from a start pose at time 0.
+struct Arc {
+  Pose2D start;             ///< field frame
+  double speed_mm_s = 0.0;  ///< forward speed (mm/s)
+  double turn_rad_s = 0.0;  ///< counter-clockwise turn rate (rad/s)
+  /// The pose t_s seconds after the start.
+  Pose2D at(double t_s) const;
+};
+
 struct SimScene {
   Scene scene;
   Pose2D reported_pose;             ///< what the firmware gets (field frame)
   std::vector<FrameState> frames;   ///< per frame, for a moving robot (empty: standing still)
   double accel_noise_counts = 8.0;  ///< accelerometer noise (counts, 819 per g)
+  /// A robot on an arc (the turning set): frame f is exposed at f / 30 s, arrives arrival_lag_s later (the
+  /// dump's host time, as a recorder stamps it), and its poses go out on the bus at 100 Hz (poses.can).
+  std::optional<Arc> arc;
+  double arrival_lag_s = 0.0;  ///< exposure to arrival (s)
 };
 
 /// Elements placed in front of a robot at (150, 1050) looking along +x, between min and max range, inside the
