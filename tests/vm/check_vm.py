@@ -87,15 +87,17 @@ def main():
         m = re.match(r"\((\d+\.\d+)\) \S+ ([0-9A-F]{3})#([0-9A-F]*)", line.strip())
         if m:
             msgs.append((float(m.group(1)), int(m.group(2), 16), bytes.fromhex(m.group(3))))
+    starts = [t for t, i, d in msgs if i == 0x7F0]
     marks = [t for t, i, d in msgs if i == 0x7F1]
-    check(len(marks) == 2, "t5: both returns marked on the bus (%d)" % len(marks))
-    for k, mark in enumerate(marks):
+    check(len(marks) == 2 and len(starts) == 2, "t5: both losses and returns marked on the bus (%d, %d)"
+          % (len(starts), len(marks)))
+    for k, (start, mark) in enumerate(zip(starts, marks)):
         after = [t for t, i, d in msgs if i == 0x20A and t > mark]
         delay = after[0] - mark if after else None
         check(delay is not None and delay <= 30 / 30.0,
               "t5: detections on the bus again %s s after return %d (at most 30 STATUS cycles, 1 s)"
               % ("%.3f" % delay if delay is not None else "never", k + 1))
-        before = [d for t, i, d in msgs if i == 0x208 and t < mark]
+        before = [d for t, i, d in msgs if i == 0x208 and t < start]  # (the firmware may be back before the mark)
         later = [d for t, i, d in msgs if i == 0x208 and t > mark]
         if before and later:
             lost = (later[0][6] - before[-1][6]) % 256

@@ -95,16 +95,16 @@ sleep 1
 kill -TERM \$K; wait \$K; echo "VMTEST t4 rc=\$?"
 sleep 0.2; kill \$CD
 # 5: the interface goes down and up, then away and back (a USB adapter unplugged), while frames come; cansend
-# marks each return on the bus (candump -L any keeps capturing across the loss)
+# marks each loss (7F0) and return (7F1) on the bus (candump -L any keeps capturing across the loss)
 /usr/bin/candump -L any > /tmp/t5.can & CD=\$!
 sleep 0.2
 env FAKENECT_PATH=/dump5 LD_LIBRARY_PATH=/usr/lib/$arch/fakenect \$KP run --can vcan0 --pose 1500,150,90 2> /tmp/t5.err & K=\$!
 sleep 1.5
-/usr/sbin/ip link set vcan0 down && echo "VMTEST t5 down"
+/usr/bin/cansend vcan0 7F0#01 && /usr/sbin/ip link set vcan0 down && echo "VMTEST t5 down"
 sleep 0.5
 /usr/sbin/ip link set vcan0 up && /usr/bin/cansend vcan0 7F1#01 && echo "VMTEST t5 up"
 sleep 1.5
-/usr/sbin/ip link del vcan0 && echo "VMTEST t5 deleted"
+/usr/bin/cansend vcan0 7F0#02 && /usr/sbin/ip link del vcan0 && echo "VMTEST t5 deleted"
 sleep 0.5
 /usr/sbin/ip link add dev vcan0 type vcan && /usr/sbin/ip link set up vcan0 && /usr/bin/cansend vcan0 7F1#02 && echo "VMTEST t5 added"
 wait \$K; echo "VMTEST t5 rc=\$?"
