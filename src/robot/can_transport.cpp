@@ -212,7 +212,7 @@ SendResult LogCanTransport::send(const kp_can_frame& f) {
 }
 
 void TxQueue::set_frame(const kp_can_frame* frames, std::size_t n, std::int64_t latency_us) {
-  captured_us_ = latency_us >= 0 ? steady_us() - latency_us : -1;
+  captured_us_ = latency_us >= 0 ? clock_.now_us() - latency_us : -1;
   const std::size_t unsent = count_ - head_;
   stale_dropped_ += static_cast<std::uint32_t>(unsent);
   t_.stats().dropped += static_cast<std::uint32_t>(unsent);
@@ -236,7 +236,7 @@ std::size_t TxQueue::pump() {
   while (sent < burst_ && !empty()) {
     kp_can_frame& f = has_status_ ? status_ : frames_[head_];
     if (!has_status_ && f.id == frame_id_ && captured_us_ >= 0 && f.dlc == 8) {
-      const std::int64_t age = (steady_us() - captured_us_) / 100;  // FRAME.latency (0.1 ms), at the send
+      const std::int64_t age = (clock_.now_us() - captured_us_) / 100;  // FRAME.latency (0.1 ms), at the send
       kp_can_put16(f.data + 4, static_cast<std::uint16_t>(age > 65535 ? 65535 : age));
     }
     const SendResult r = t_.send(f);

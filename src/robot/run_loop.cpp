@@ -1,6 +1,5 @@
-// The fixed-rate loop: frames processed as they arrive (the newest wins), status published on a timer even
-// when frames stop, deadline misses counted; nothing here waits on I/O except the bounded wait for the next
-// frame.
+// `kinect-perception run`: the config and the command line resolved, the outputs opened (files behind writer
+// threads, the CAN bus), the source and the loop wired, and the orderly or the hard exit.
 #include "kp/run_loop.hpp"
 
 #include <fmt/format.h>
@@ -8,30 +7,18 @@
 #include <spdlog/spdlog.h>
 #include <sys/mman.h>
 
-#include <algorithm>
 #include <cerrno>
-#include <chrono>
 #include <csignal>
-#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <memory>
 #include <optional>
-#include <thread>
 
 #include "kp/can_bus_sink.hpp"
-#include "kp/can_input.hpp"
-#include "kp/can_transport.hpp"
-#include "kp/capture_clock.hpp"
-#include "kp/config.hpp"
-#include "kp/freenect_source.hpp"
 #include "kp/line_output.hpp"
-#include "kp/pipeline.hpp"
+#include "kp/live_loop.hpp"
 #include "kp/pose_log.hpp"
-#include "kp/publisher.hpp"
-#include "kp/sd_notify.hpp"
 #include "kp/simd.hpp"
-#include "kp/status_counters.hpp"
 
 namespace kp {
 
@@ -118,178 +105,6 @@ struct LiveOutputs {
   }
 };
 
-// One run of the loop: its clock, counters and the state the next STATUS reports.
-class LiveLoop {
- public:
-  LiveLoop(const Config& cfg, const RunOptions& o, std::optional<Pose2D> pose, FramePublisher& pub,
-           LiveOutputs& outs)
-      : cfg_(cfg),
-        o_(o),
-        pose_(pose),
-        pub_(pub),
-        outs_(outs),
-        pipeline_(cfg),
-        can_in_(pub.base(), {}),
-        clock_(static_cast<std::int64_t>(cfg.run.exposure_to_arrival_ms * 1000.0)),
-        source_(static_cast<std::int64_t>(cfg.run.stall_reopen_s * 1e6),
-                {cfg.run.capture_fifo_priority, cfg.run.capture_cpu}) {}
-
-  void run();
-  bool finish();
-
- private:
-  void receive();
-  bool process(const SourceFrame& f);
-  StatusInputs status_inputs(std::int64_t now);
-  void status_tick(std::int64_t now);
-  void drain();
-
-  const Config& cfg_;
-  const RunOptions& o_;
-  std::optional<Pose2D> pose_;
-  FramePublisher& pub_;
-  LiveOutputs& outs_;
-  Pipeline pipeline_;
-  CanInput can_in_;
-  CaptureClock clock_;
-  SdNotifier notify_;
-  FreenectSource source_;
-  std::int64_t period_us_ = 0, t_start_ = 0, next_status_ = 0, next_pump_ = 0, last_rate_t_ = 0;
-  std::uint64_t processed_ = 0, misses_ = 0, last_processed_ = 0;
-  std::uint16_t last_latency_100us_ = 0;
-  StatusCounters counters_;
-  double rate_hz_ = 0.0;
-  bool floor_fitted_ = false, pose_used_ = false, blind_ = false;
-};
-
-// Poses and commands from the motion controller, stamped by the kernel on receipt.
-void LiveLoop::receive() {
-  if (!outs_.transport) return;
-  kp_can_frame in;
-  std::int64_t t_in = 0;
-  while (outs_.transport->receive(in, t_in)) can_in_.feed(in, t_in);
-  if (can_in_.take_reset_request())
-    counters_.reset(raw_counters(source_.stats(), misses_, outs_.transport->stats()));
-  source_.identify_until(can_in_.identify_until_us());
-}
-
-// Processes and publishes one frame; false once max_frames are done.
-bool LiveLoop::process(const SourceFrame& f) {
-  // the pose of the exposure, not of the arrival (a frame later: 3 cm at 1 m/s, 6 deg at 180 deg/s)
-  const std::int64_t exposure = clock_.exposure_us(f.device_timestamp, f.arrival_us);
-  const std::optional<Pose2D> frame_pose = pose_ ? pose_ : can_in_.pose_at(exposure);
-  pose_used_ = frame_pose.has_value();
-  const FrameResult& r = pipeline_.process(f.raw, f.device_timestamp, frame_pose);
-  const std::int64_t done = FreenectSource::now_us();
-  if (done - f.arrival_us > period_us_) ++misses_;  // the processing budget: from the arrival
-  const std::int64_t latency = done - exposure;     // the bus's: from the exposure (FRAME.latency at send)
-  floor_fitted_ = r.floor.fitted;
-  blind_ = r.filter.valid_depth < static_cast<std::uint32_t>((1.0 - cfg_.run.blind_fraction) * kPixels);
-  last_latency_100us_ = can_u16(static_cast<double>(latency) / 100.0);
-  CanFrameInfo info;
-  info.sequence = static_cast<std::uint8_t>(processed_);
-  info.latency_100us = last_latency_100us_;
-  info.capture_ms = static_cast<std::uint16_t>(((exposure - t_start_) / 1000) & 0xFFFF);
-  info.enabled = can_in_.enabled();
-  info.blind = blind_;
-  pub_.frame(r, info, static_cast<double>(done) * 1e-6, latency);
-  if (outs_.tx) next_pump_ = FreenectSource::now_us() + o_.tx_tick_us;
-  ++processed_;
-  return o_.max_frames <= 0 || processed_ < static_cast<std::uint64_t>(o_.max_frames);
-}
-
-// What STATUS says at now.
-StatusInputs LiveLoop::status_inputs(std::int64_t now) {
-  const SourceStats ss = source_.stats();
-  const CanTransportStats ts = outs_.transport ? outs_.transport->stats() : CanTransportStats{};
-  StatusInputs si;
-  si.enabled = can_in_.enabled();
-  si.pose = pose_used_;
-  si.floor_fitted = floor_fitted_;
-  si.blind = blind_;
-  si.sensor = static_cast<std::uint8_t>(source_.state_at(now));
-  si.rate_hz = rate_hz_;
-  si.latency_us = last_latency_100us_ * 100.0;
-  counters_.fill(raw_counters(ss, misses_, ts), si);
-  si.pitch_deg = ss.accel_valid ? ss.accel_pitch_deg : cfg_.mount.pitch_deg;
-  return si;
-}
-
-// The status goes out every cycle, frames or not; the watchdog is fed as long as the loop cycles.
-void LiveLoop::status_tick(std::int64_t now) {
-  if (now - last_rate_t_ >= 1000000) {
-    rate_hz_ =
-        static_cast<double>(processed_ - last_processed_) * 1e6 / static_cast<double>(now - last_rate_t_);
-    last_processed_ = processed_;
-    last_rate_t_ = now;
-  }
-  pub_.status(status_inputs(now), static_cast<double>(now) * 1e-6);
-  if (outs_.tx) next_pump_ = now + o_.tx_tick_us;
-  notify_.watchdog(now);
-  next_status_ += period_us_;
-  if (next_status_ < now) next_status_ = now + period_us_;
-}
-
-void LiveLoop::run() {
-  source_.start();  // (before the loop's own settings: the capture thread does not inherit them)
-  apply_thread_settings({o_.fifo_priority, o_.cpu}, "loop thread");
-  notify_.send("READY=1");
-  period_us_ = static_cast<std::int64_t>(1e6 / o_.rate_hz);
-  t_start_ = last_rate_t_ = next_pump_ = FreenectSource::now_us();
-  next_status_ = t_start_ + period_us_;
-  TxQueue* tx = outs_.tx ? &*outs_.tx : nullptr;
-  while (!g_stop) {
-    // wake for the next frame, the status tick, or the next pacing tick while frames wait to be sent
-    const std::int64_t deadline = tx && !tx->empty() ? std::min(next_status_, next_pump_) : next_status_;
-    SourceFrame f;
-    const bool got = source_.take(f, deadline);
-    receive();
-    if (got && !process(f)) break;
-    const std::int64_t now = FreenectSource::now_us();
-    if (now >= next_status_) status_tick(now);
-    if (tx && !tx->empty() && now >= next_pump_) {
-      tx->pump();
-      next_pump_ = now + o_.tx_tick_us;
-    }
-    if (source_.state() == SensorState::kEnd && !source_.pending()) break;  // the dump is over and all taken
-  }
-}
-
-// Sends what the queue holds (bounded: at most 50 pacing ticks).
-void LiveLoop::drain() {
-  for (int k = 0; outs_.tx && k < 50 && !outs_.tx->empty(); ++k) {
-    outs_.tx->pump();
-    std::this_thread::sleep_for(std::chrono::microseconds(o_.tx_tick_us));
-  }
-}
-
-// Lets the last frame's messages out, then a last STATUS (enabled 0, sensor stopped: the bus learns of the
-// stop from it, not from silence), stops the capture (within kStopUs) and prints the totals. False if the
-// capture thread did not stop in time.
-bool LiveLoop::finish() {
-  drain();
-  const bool end = source_.state() == SensorState::kEnd;
-  StatusInputs last = status_inputs(FreenectSource::now_us());
-  last.enabled = false;
-  last.sensor = static_cast<std::uint8_t>(SensorState::kStopped);
-  pub_.status(last, static_cast<double>(FreenectSource::now_us()) * 1e-6);
-  drain();
-  notify_.send("STOPPING=1");
-  constexpr std::int64_t kStopUs = 800000;  // with the rest, well within the 1 s an orderly stop may take
-  if (!source_.stop_within(kStopUs)) return false;
-  const SourceStats ss = source_.stats();
-  const CanTransportStats ts = outs_.transport ? outs_.transport->stats() : CanTransportStats{};
-  spdlog::info(
-      "{}: {} frames processed, {} delivered, {} skipped, {} dropped, {} deadline misses, {} reopens ({} "
-      "after "
-      "a stall); CAN: {} sent, {} queue full, {} dropped, {} received, {} malformed, {} error frames, {} "
-      "bus-off",
-      end ? "end of dump" : (g_stop ? "stopped" : "done"), processed_, ss.frames, ss.skipped, ss.dropped,
-      misses_, ss.reopens, ss.stall_reopens, ts.sent, ts.queue_full, ts.dropped, ts.received,
-      can_in_.stats().malformed, ts.error_frames, ts.bus_off);
-  return true;
-}
-
 }  // namespace
 
 int run_live(const RunOptions& cli) {
@@ -312,7 +127,11 @@ int run_live(const RunOptions& cli) {
   }
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
-  LiveLoop loop(cfg, o, pose, pub, outs);
+  FreenectSource source({static_cast<std::int64_t>(cfg.run.stall_reopen_s * 1e6),
+                         {cfg.run.capture_fifo_priority, cfg.run.capture_cpu},
+                         FreenectSource::replaying_dump()});
+  LiveLoop loop(cfg, o, pose, pub,
+                {source, steady_clock(), outs.transport.get(), outs.tx ? &*outs.tx : nullptr, &g_stop});
   apply_mlock(o);
   loop.run();
   if (!loop.finish()) {

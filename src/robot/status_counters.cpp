@@ -6,7 +6,7 @@ namespace kp {
 RawCounters raw_counters(const SourceStats& source, std::uint64_t deadline_misses,
                          const CanTransportStats& transport) {
   RawCounters c;
-  c.dropped_frames = source.dropped + source.skipped;
+  c.dropped_frames = source.dropped + source.skipped + source.duplicates;
   c.deadline_misses = deadline_misses;
   c.can_lost = transport.dropped;
   c.error_frames = transport.error_frames;

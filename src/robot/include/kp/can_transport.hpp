@@ -7,6 +7,7 @@
 
 #include "kinect_perception_can.h"
 #include "kp/can_log.hpp"
+#include "kp/clock.hpp"
 
 namespace kp {
 
@@ -110,9 +111,11 @@ class LogCanTransport : public CanTransport {
 class TxQueue {
  public:
   static constexpr std::size_t kCapacity = 2 + 3 * KP_CAN_MAX_DETECTIONS;
-  /// frame_id: the FRAME message's id (base + KP_CAN_FRAME), whose latency is stamped when it is sent.
-  TxQueue(CanTransport& t, int burst, std::uint32_t frame_id = KP_CAN_DEFAULT_BASE_ID + KP_CAN_FRAME)
-      : t_(t), burst_(burst < 1 ? 1 : static_cast<std::size_t>(burst)), frame_id_(frame_id) {}
+  /// frame_id: the FRAME message's id (base + KP_CAN_FRAME), whose latency is stamped when it is sent, on
+  /// clock (the loop's).
+  TxQueue(CanTransport& t, int burst, std::uint32_t frame_id = KP_CAN_DEFAULT_BASE_ID + KP_CAN_FRAME,
+          Clock& clock = steady_clock())
+      : t_(t), burst_(burst < 1 ? 1 : static_cast<std::size_t>(burst)), frame_id_(frame_id), clock_(clock) {}
 
   /// Replaces the queued frame messages (older unsent ones are dropped and counted). latency_us: the time
   /// from the frame's capture to now (us); when FRAME actually goes out its latency field is set to that plus
@@ -138,6 +141,7 @@ class TxQueue {
   CanTransport& t_;
   std::size_t burst_;
   std::uint32_t frame_id_;
+  Clock& clock_;
   std::int64_t captured_us_ = -1;  ///< the queued frame's capture time (steady clock, us; -1: unknown)
   kp_can_frame frames_[kCapacity]{};
   std::size_t head_ = 0, count_ = 0;

@@ -4,11 +4,14 @@
 #include <atomic>
 #include <condition_variable>
 #include <cstdint>
+#include <memory>
 #include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "kp/clock.hpp"
+#include "kp/depth_driver.hpp"
 #include "kp/realtime.hpp"
 #include "kp/stall_watch.hpp"
 #include "kp/types.hpp"
@@ -60,6 +63,7 @@ struct SourceStats {
   std::uint64_t dropped = 0;        ///< missing frames seen as device-timestamp gaps
   std::uint64_t reopens = 0;        ///< successful reopen after loss of the device
   std::uint64_t stall_reopens = 0;  ///< closed and reopened because no frame came for the stall time
+  std::uint64_t duplicates = 0;     ///< frames with the previous one's device timestamp, not passed on
   float accel_pitch_deg = 0.0f;     ///< pitch from the accelerometer (degrees, + = looking down)
   bool accel_zero = false;   ///< accelerometer reads all zeros (1473 / Kinect for Windows without firmware)
   bool accel_valid = false;  ///< accel_pitch_deg holds a reading
@@ -68,12 +72,26 @@ struct SourceStats {
 /// The Kinect's frame period: 30 Hz (us).
 inline constexpr std::int64_t kKinectFramePeriodUs = 33333;
 
-/// Captures on its own thread (every libfreenect call stays on it); the newest frame wins.
+/// How the capture runs.
+struct SourceOptions {
+  std::int64_t stall_reopen_us = 1000000;  ///< open, and no frame for this long: closed and opened again (us)
+  ThreadSettings capture{};  ///< the capture thread's own scheduling (it does not take the loop's)
+  bool dump =
+      false;  ///< replaying a dump: every frame is taken, and the end of events is the end of the dump
+  /// No capture thread: take() runs the capture itself until a frame comes or its deadline passes. With a
+  /// scripted driver on a virtual clock that is the fault tests' deterministic single-threaded loop.
+  bool inline_capture = false;
+};
+
+/// Captures from a DepthDriver (libfreenect) on its own thread, which makes every driver call; the newest
+/// frame wins. The capture: open with back-off while there is no Kinect, stream, close and reopen when the
+/// device is gone or stops delivering.
 class FreenectSource {
  public:
-  /// stall_reopen_us: with the device open and no frame for this long, it is closed and opened again (us);
-  /// capture: the capture thread's own scheduling (it does not take the loop's).
-  explicit FreenectSource(std::int64_t stall_reopen_us = 1000000, ThreadSettings capture = {});
+  /// libfreenect (or fakenect) on the steady clock.
+  explicit FreenectSource(SourceOptions o = {});
+  /// Any driver and clock (both must outlive the source).
+  FreenectSource(DepthDriver& driver, Clock& clock, SourceOptions o);
   ~FreenectSource();
   FreenectSource(const FreenectSource&) = delete;
   FreenectSource& operator=(const FreenectSource&) = delete;
@@ -86,12 +104,12 @@ class FreenectSource {
   /// call that does not return: the caller then exits without the join).
   bool stop_within(std::int64_t timeout_us);
 
-  /// Waits until a new frame arrives or until deadline_us (steady clock); true with the frame if one did.
+  /// Waits until a new frame arrives or until deadline_us (the clock's); true with the frame if one did.
   bool take(SourceFrame& out, std::int64_t deadline_us);
 
-  /// What the capture thread last set (ok, no sensor, end).
+  /// What the capture last set (ok, no sensor, end).
   SensorState state() const { return state_.load(); }
-  /// What STATUS reports at now (steady clock, us): state(), or stalled when the device is open and no frame
+  /// What STATUS reports at now (the clock's, us): state(), or stalled when the device is open and no frame
   /// came for two frame periods.
   SensorState state_at(std::int64_t now) const {
     const SensorState s = state_.load();
@@ -109,18 +127,26 @@ class FreenectSource {
   /// True when FAKENECT_PATH is set: the end of events is the end of a dump, not an unplug.
   static bool replaying_dump();
 
+  /// The steady clock (us).
   static std::int64_t now_us();
 
  private:
+  enum class Phase { kClosed, kOpen, kEnded };
   void run();
-  bool open(void*& ctx, void*& dev);
-  void close_after_failure(void* ctx, void* dev, bool dump, int& backoff_ms, int& failed_opens);
-  bool stream(void* ctx, void* dev);
-  void poll_accel(void* dev, bool dump, std::int64_t t, bool& blinking);
-  void on_depth(void* buffer, std::uint32_t timestamp);
+  void step(std::int64_t until_us);
+  void try_open(std::int64_t now);
+  void after_events(int result, std::int64_t now);
+  void close_device();
+  void poll_accel(std::int64_t t);
+  static void frame_callback(void* self, std::uint32_t timestamp);
+  void on_depth(std::uint32_t timestamp);
 
+  std::unique_ptr<DepthDriver> own_driver_;
+  DepthDriver& driver_;
+  Clock& clock_;
+  SourceOptions opt_;
   std::vector<std::uint16_t> buffers_[3];
-  int writing_ = 0, ready_ = 1, reading_ = 2;  ///< libfreenect's, the newest complete, the processor's
+  int writing_ = 0, ready_ = 1, reading_ = 2;  ///< the driver's, the newest complete, the processor's
   bool fresh_ = false;
   std::uint32_t ready_ts_ = 0;
   std::int64_t ready_arrival_us_ = 0;
@@ -130,19 +156,22 @@ class FreenectSource {
   std::condition_variable taken_;  ///< replaying a dump: the capture waits until the last frame was taken
   std::condition_variable ended_;  ///< the capture thread is done (ended_flag_)
   bool ended_flag_ = false;
-  bool replay_ = false;
   std::thread thread_;
   std::atomic<bool> running_{false};
   std::atomic<SensorState> state_{SensorState::kNoSensor};
   std::atomic<std::int64_t> identify_until_us_{0};
   SourceStats stats_;
   StallWatch watch_;
-  std::int64_t stall_reopen_us_;
-  ThreadSettings capture_;
   bool late_ = false;  ///< a frame came after the stall time (under mu_)
   bool have_last_ts_ = false;
   std::uint32_t last_ts_ = 0;
-  void* dev_ = nullptr;  ///< freenect_device*, capture thread only
+  // the capture's own state (its thread, or take()'s caller inline)
+  Phase phase_ = Phase::kClosed;
+  std::int64_t retry_at_us_ = 0;    ///< the next open try (clock, us)
+  std::int64_t next_accel_us_ = 0;  ///< the next accelerometer poll (clock, us)
+  int backoff_ms_ = 100;            ///< the wait after the next failed open (ms; doubles to 2 s)
+  int failed_opens_ = 0;            ///< opens refused by a Kinect that is there (two: a USB reset)
+  bool blinking_ = false;
 };
 
 }  // namespace kp

@@ -12,7 +12,7 @@ namespace kp {
 
 /// What the loop and its parts count, from the start (never reset: the exit summary reports these).
 struct RawCounters {
-  std::uint64_t dropped_frames = 0;   ///< the source's device-clock gaps plus frames overwritten unprocessed
+  std::uint64_t dropped_frames = 0;   ///< device-clock gaps, frames overwritten unprocessed, duplicates
   std::uint64_t deadline_misses = 0;  ///< frames processed later than one period after their arrival
   std::uint64_t can_lost = 0;         ///< CAN frames given up: stale at the next cycle, or a send error
   std::uint64_t error_frames = 0;     ///< bus error frames received

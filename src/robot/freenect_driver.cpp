@@ -1,0 +1,109 @@
+// libfreenect 0.5.3 behind DepthDriver: the first Kinect's 11-bit depth stream, its accelerometer and LED.
+#include <dlfcn.h>
+#include <libfreenect.h>
+#include <libusb.h>
+#include <sys/time.h>
+
+#include <cmath>
+#include <numbers>
+#include <string_view>
+
+#include "kp/depth_driver.hpp"
+#include "kp/freenect_source.hpp"
+
+namespace kp {
+
+namespace {
+
+// freenect_update_tilt_state is missing from fakenect: looked up at run time so the binary loads under both.
+using UpdateTiltFn = int (*)(freenect_device*);
+UpdateTiltFn update_tilt_fn() {
+  static const auto fn = reinterpret_cast<UpdateTiltFn>(dlsym(RTLD_DEFAULT, "freenect_update_tilt_state"));
+  return fn;
+}
+
+freenect_context* ctx_of(void* p) {
+  return static_cast<freenect_context*>(p);
+}
+freenect_device* dev_of(void* p) {
+  return static_cast<freenect_device*>(p);
+}
+
+}  // namespace
+
+bool FreenectDriver::open(std::uint16_t* buffer, FrameCallback on_frame, void* user, bool& present) {
+  close();
+  on_frame_ = on_frame;
+  user_ = user;
+  present = false;
+  freenect_context* ctx = nullptr;
+  if (freenect_init(&ctx, nullptr) < 0) return false;
+  ctx_ = ctx;
+  freenect_set_log_level(ctx, FREENECT_LOG_ERROR);
+  freenect_select_subdevices(
+      ctx, static_cast<freenect_device_flags>(FREENECT_DEVICE_MOTOR | FREENECT_DEVICE_CAMERA));
+  present = freenect_num_devices(ctx) > 0;
+  freenect_device* dev = nullptr;
+  if (!present || freenect_open_device(ctx, &dev, 0) < 0) return false;
+  dev_ = dev;
+  freenect_set_user(dev, this);
+  freenect_set_depth_callback(dev, [](freenect_device* d, void* /*buffer*/, std::uint32_t ts) {
+    auto* self = static_cast<FreenectDriver*>(freenect_get_user(d));
+    self->on_frame_(self->user_, ts);
+  });
+  const freenect_frame_mode mode = freenect_find_depth_mode(FREENECT_RESOLUTION_MEDIUM, FREENECT_DEPTH_11BIT);
+  streaming_ = mode.is_valid && freenect_set_depth_mode(dev, mode) >= 0 &&
+               freenect_set_depth_buffer(dev, buffer) >= 0 && freenect_start_depth(dev) >= 0;
+  return streaming_;
+}
+
+void FreenectDriver::set_buffer(std::uint16_t* buffer) {
+  freenect_set_depth_buffer(dev_of(dev_), buffer);
+}
+
+int FreenectDriver::events(std::int64_t timeout_us) {
+  timeval tv{static_cast<time_t>(timeout_us / 1000000), static_cast<suseconds_t>(timeout_us % 1000000)};
+  return freenect_process_events_timeout(ctx_of(ctx_), &tv);
+}
+
+bool FreenectDriver::accel(AccelReading& out) {
+  const UpdateTiltFn fn = update_tilt_fn();
+  const bool updated = fn && fn(dev_of(dev_)) >= 0;
+  freenect_raw_tilt_state* s = freenect_get_tilt_state(dev_of(dev_));
+  if (!s || !(updated || FreenectSource::replaying_dump())) return false;
+  double ax = 0, ay = 0, az = 0;
+  freenect_get_mks_accel(s, &ax, &ay, &az);
+  out.zero = s->accelerometer_x == 0 && s->accelerometer_y == 0 && s->accelerometer_z == 0;
+  out.pitch_deg = std::atan2(az, -ay) * 180.0 / std::numbers::pi;
+  out.polled = updated;
+  return true;
+}
+
+void FreenectDriver::led(bool blink) {
+  freenect_set_led(dev_of(dev_), blink ? LED_BLINK_GREEN : LED_GREEN);
+}
+
+void FreenectDriver::close() {
+  if (streaming_) freenect_stop_depth(dev_of(dev_));
+  if (dev_) freenect_close_device(dev_of(dev_));
+  if (ctx_) freenect_shutdown(ctx_of(ctx_));
+  streaming_ = false;
+  dev_ = ctx_ = nullptr;
+}
+
+bool FreenectDriver::reset_usb() {
+  libusb_context* ctx = nullptr;
+  if (libusb_init(&ctx) != 0) return false;
+  bool done = false;
+  for (const KinectUsbId& id : kKinectUsbIds) {
+    if (std::string_view(id.part) != "camera") continue;
+    if (libusb_device_handle* h = libusb_open_device_with_vid_pid(ctx, 0x045e, id.product)) {
+      done = libusb_reset_device(h) == 0 || done;
+      libusb_close(h);
+    }
+  }
+  libusb_exit(ctx);
+  return done;
+}
+
+}  // namespace kp

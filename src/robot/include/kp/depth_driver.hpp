@@ -1,0 +1,62 @@
+// The calls the capture makes of libfreenect, behind one interface: the library itself (a Kinect, or fakenect
+// replaying a dump), or a scripted device in the fault tests.
+#pragma once
+
+#include <cstdint>
+
+namespace kp {
+
+/// An accelerometer reading.
+struct AccelReading {
+  double pitch_deg = 0.0;  ///< pitch, atan2(az, -ay) (degrees, + = looking down)
+  bool zero = false;    ///< all three axes read 0 (a 1473 or Kinect for Windows without its audio firmware)
+  bool polled = false;  ///< read from the device just now (fakenect's state follows a dump's files instead)
+};
+
+/// One Kinect's depth stream. Every call is made on one thread, the capture's.
+class DepthDriver {
+ public:
+  /// Called from inside events() for each depth frame written into the buffer last given (device clock:
+  /// 60 MHz ticks).
+  using FrameCallback = void (*)(void* user, std::uint32_t device_timestamp);
+
+  virtual ~DepthDriver() = default;
+  /// Opens the first Kinect and starts its 640 x 480 11-bit depth stream into buffer; false if there is none
+  /// or it refuses (close() then releases what was opened). present: whether a Kinect is there at all.
+  virtual bool open(std::uint16_t* buffer, FrameCallback on_frame, void* user, bool& present) = 0;
+  /// The next frame goes into buffer (called from inside the frame callback).
+  virtual void set_buffer(std::uint16_t* buffer) = 0;
+  /// Handles the device's events for up to timeout_us; below 0 once the device is gone (libfreenect returns
+  /// libusb's error, e.g. LIBUSB_ERROR_NO_DEVICE), and at the end of a dump.
+  virtual int events(std::int64_t timeout_us) = 0;
+  /// Reads the accelerometer (a blocking control transfer); false without a reading.
+  virtual bool accel(AccelReading& out) = 0;
+  /// The LED: blinking green (IDENTIFY) or steady green.
+  virtual void led(bool blink) = 0;
+  /// Stops the stream and closes the device and the library's context (also after a failed open).
+  virtual void close() = 0;
+  /// A USB port reset of the camera (it can answer BUSY after a crash until reset); false if none was done.
+  virtual bool reset_usb() = 0;
+};
+
+/// libfreenect 0.5.3 (or fakenect, when LD_LIBRARY_PATH puts it first).
+class FreenectDriver final : public DepthDriver {
+ public:
+  ~FreenectDriver() override { FreenectDriver::close(); }
+  bool open(std::uint16_t* buffer, FrameCallback on_frame, void* user, bool& present) override;
+  void set_buffer(std::uint16_t* buffer) override;
+  int events(std::int64_t timeout_us) override;
+  bool accel(AccelReading& out) override;
+  void led(bool blink) override;
+  void close() override;
+  bool reset_usb() override;
+
+ private:
+  void* ctx_ = nullptr;  ///< freenect_context*
+  void* dev_ = nullptr;  ///< freenect_device*
+  bool streaming_ = false;
+  FrameCallback on_frame_ = nullptr;
+  void* user_ = nullptr;
+};
+
+}  // namespace kp

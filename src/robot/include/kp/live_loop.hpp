@@ -1,0 +1,80 @@
+// The fixed-rate loop of `run`: frames processed as they arrive (the newest wins), STATUS on a timer even
+// when frames stop, deadline misses counted; it waits on nothing but the source's bounded wait for a frame.
+#pragma once
+
+#include <csignal>
+#include <cstdint>
+#include <limits>
+#include <optional>
+
+#include "kp/can_input.hpp"
+#include "kp/can_transport.hpp"
+#include "kp/capture_clock.hpp"
+#include "kp/clock.hpp"
+#include "kp/config.hpp"
+#include "kp/freenect_source.hpp"
+#include "kp/pipeline.hpp"
+#include "kp/publisher.hpp"
+#include "kp/run_loop.hpp"
+#include "kp/sd_notify.hpp"
+#include "kp/status_counters.hpp"
+
+namespace kp {
+
+/// What the loop reads from and writes to besides the publisher's sinks.
+struct LoopIo {
+  FreenectSource& source;
+  Clock& clock;                 ///< the source's clock
+  CanTransport* bus = nullptr;  ///< POSE and COMMAND come from it; its counters go on STATUS (none: no bus)
+  TxQueue* tx = nullptr;        ///< the bus's paced queue (pumped between frames)
+  const volatile std::sig_atomic_t* stop = nullptr;  ///< set by a signal: the loop ends
+};
+
+/// The loop's totals.
+struct LoopTotals {
+  std::uint64_t processed = 0;        ///< frames processed
+  std::uint64_t deadline_misses = 0;  ///< frames processed later than a period after their arrival
+  std::uint64_t statuses = 0;         ///< STATUS messages published
+};
+
+/// One run of the loop: its clock, counters and the state the next STATUS reports.
+class LiveLoop {
+ public:
+  /// o: rate_hz, tx_tick_us, max_frames and the loop thread's fifo_priority and cpu, resolved (no -1s).
+  LiveLoop(const Config& cfg, const RunOptions& o, std::optional<Pose2D> pose, FramePublisher& pub,
+           LoopIo io);
+
+  /// Runs until the stop flag, max_frames, the end of a dump, or the clock passes until_us.
+  void run(std::int64_t until_us = std::numeric_limits<std::int64_t>::max());
+  /// Lets the last frame's messages out, then a last STATUS (enabled 0, sensor stopped: the bus learns of
+  /// the stop from it, not from silence), stops the capture (within 0.8 s) and logs the totals. False if the
+  /// capture thread did not stop in time.
+  bool finish();
+  LoopTotals totals() const { return {processed_, misses_, statuses_}; }
+
+ private:
+  void receive();
+  bool process(const SourceFrame& f);
+  StatusInputs status_inputs(std::int64_t now);
+  void status_tick(std::int64_t now);
+  void drain();
+  bool stopping() const { return io_.stop && *io_.stop; }
+
+  const Config& cfg_;
+  const RunOptions& o_;
+  std::optional<Pose2D> pose_;
+  FramePublisher& pub_;
+  LoopIo io_;
+  Pipeline pipeline_;
+  CanInput can_in_;
+  CaptureClock capture_clock_;
+  SdNotifier notify_;
+  std::int64_t period_us_ = 0, t_start_ = 0, next_status_ = 0, next_pump_ = 0, last_rate_t_ = 0;
+  std::uint64_t processed_ = 0, misses_ = 0, last_processed_ = 0, statuses_ = 0;
+  std::uint16_t last_latency_100us_ = 0;
+  StatusCounters counters_;
+  double rate_hz_ = 0.0;
+  bool floor_fitted_ = false, pose_used_ = false, blind_ = false;
+};
+
+}  // namespace kp
