@@ -83,7 +83,7 @@ for T in a b; do
   kill \$PS 2>/dev/null
 done
 # 3: a throttled bus: the queue fills, frames are dropped and counted, every depth frame is still processed
-/usr/sbin/tc qdisc add dev vcan0 root tbf rate 20kbit burst 200 limit 200 && echo "VMTEST tbf on"
+/usr/sbin/tc qdisc add dev vcan0 root tbf rate 5kbit burst 200 limit 200 && echo "VMTEST tbf on"
 env \$FAKE \$KP run --can vcan0 --pose 1500,150,90 --out /tmp/t3.jsonl 2> /tmp/t3.err; echo "VMTEST t3 rc=\$?"
 /usr/sbin/tc qdisc del dev vcan0 root
 # 4: a bus-off error frame, while the loop runs without a Kinect
