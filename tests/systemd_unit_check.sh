@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Checks the board's systemd unit with systemd-analyze verify (the ExecStart binary pointed at the build) and
-# prints its hardening score; fails on any verify message about the unit.
+# its hardening score with systemd-analyze security; fails on any verify message about the unit, or a score
+# above MAX_EXPOSURE (default 3.7).
 set -euo pipefail
 unit_src=$1
 bin=$2
@@ -15,5 +16,12 @@ if [ -n "$problems" ]; then
   printf '%s\n' "$problems"
   exit 1
 fi
-systemd-analyze security --offline=true "$work/kinect-perception.service" 2>/dev/null | tail -n 1 || true
 echo "systemd-analyze verify: clean"
+max=${MAX_EXPOSURE:-3.7}
+score_line=$(systemd-analyze security --offline=true "$work/kinect-perception.service" 2>/dev/null | tail -n 1 || true)
+score=$(printf '%s\n' "$score_line" | grep -oE '[0-9]+\.[0-9]+' | head -n 1)
+echo "systemd-analyze security: ${score:-none} (at most $max)"
+if [ -z "$score" ] || ! awk -v s="$score" -v m="$max" 'BEGIN { exit !(s <= m) }'; then
+  printf '%s\n' "$score_line"
+  exit 1
+fi
