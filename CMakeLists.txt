@@ -33,6 +33,11 @@ find_package(nlohmann_json 3.10 REQUIRED)
 find_package(CLI11 REQUIRED)
 pkg_check_modules(FREENECT REQUIRED IMPORTED_TARGET libfreenect)
 pkg_check_modules(LIBUSB REQUIRED IMPORTED_TARGET libusb-1.0)
+# libgpiod 1.6 linked statically: Debian 13 has only libgpiod 2 (another soname and API)
+pkg_check_modules(GPIOD REQUIRED libgpiod<2)
+add_library(GPIOD_STATIC STATIC IMPORTED)
+set_target_properties(GPIOD_STATIC PROPERTIES IMPORTED_LOCATION "${GPIOD_LIBDIR}/libgpiod.a"
+  INTERFACE_INCLUDE_DIRECTORIES "${GPIOD_INCLUDEDIR}")
 
 set(KP_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wcast-align -Wunused -Woverloaded-virtual
                 -Wnull-dereference -Wformat=2 -Wimplicit-fallthrough)

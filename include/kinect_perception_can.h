@@ -1,7 +1,8 @@
 /* kinect-perception CAN protocol, version 2: ids, signal layouts, encode and decode (plain C99, no
  * dependencies).
  *
- * Versions: 2 adds the sensor state "stopped" (the last STATUS before the firmware exits); every version 1
+ * Versions: 2 adds the sensor state "stopped" (the last STATUS before the firmware exits) and the MATCH
+ * message (start cord, team colour, match time and phase from the board's GPIO); every version 1
  * message keeps its layout, so version 1 frames decode here (FRAME.version 1 or 2) and version 1 decoders
  * (kinect_perception_can_v1.dbc) still read every version 1 message of version 2.
  *
@@ -33,6 +34,7 @@ extern "C" {
 /* Id offsets from the base id. */
 #define KP_CAN_COMMAND 0x00u  /* in: motion controller -> perception */
 #define KP_CAN_POSE 0x01u     /* in: robot pose in the field frame */
+#define KP_CAN_MATCH 0x02u    /* out (version 2): start cord, colour, match time; every cycle, with [gpio] */
 #define KP_CAN_STATUS 0x08u   /* out: every cycle */
 #define KP_CAN_ENEMY 0x09u    /* out: nearest enemy robot, every cycle */
 #define KP_CAN_FRAME 0x0Au    /* out: header of one processed frame */
@@ -61,6 +63,15 @@ extern "C" {
 #define KP_CAN_SENSOR_END 3u     /* end of a replayed dump */
 #define KP_CAN_SENSOR_STOPPED 4u /* version 2: the firmware is stopping (the last STATUS, enabled 0) */
 
+/* MATCH.phase values (version 2). */
+#define KP_CAN_MATCH_WAITING 0u /* the start cord has not been pulled yet */
+#define KP_CAN_MATCH_RUNNING 1u /* the cord was pulled: match_time counts */
+#define KP_CAN_MATCH_OVER 2u    /* match_length has passed since the pull */
+
+/* MATCH.colour values: the team colour switch (the 2011 rules' two colours). */
+#define KP_CAN_COLOUR_RED 0u
+#define KP_CAN_COLOUR_BLUE 1u
+
 /* FRAME.flags and STATUS.flags bits. */
 #define KP_CAN_FLAG_POSE 0x01u      /* a pose was used: DET_POS holds field coordinates, else robot frame */
 #define KP_CAN_FLAG_FLOOR 0x02u     /* heights from the fitted floor (else the configured mount) */
@@ -84,6 +95,11 @@ typedef struct {
   X(POSE, 8, y, 16, 16, 1, 1, 0, -32768, 32767, "mm")                \
   X(POSE, 8, heading, 32, 16, 1, 0.0001, 0, -3.2768, 3.2767, "rad")  \
   X(POSE, 8, mc_time, 48, 16, 0, 1, 0, 0, 65535, "ms")               \
+  X(MATCH, 4, phase, 0, 2, 0, 1, 0, 0, 2, "")                        \
+  X(MATCH, 4, cord_in, 2, 1, 0, 1, 0, 0, 1, "")                      \
+  X(MATCH, 4, colour, 3, 1, 0, 1, 0, 0, 1, "")                       \
+  X(MATCH, 4, match_time, 8, 16, 0, 0.1, 0, 0, 6553.5, "s")          \
+  X(MATCH, 4, match_length, 24, 8, 0, 1, 0, 0, 255, "s")             \
   X(STATUS, 8, flags, 0, 8, 0, 1, 0, 0, 255, "")                     \
   X(STATUS, 8, sensor, 8, 4, 0, 1, 0, 0, 15, "")                     \
   X(STATUS, 8, rate, 12, 8, 0, 0.5, 0, 0, 127.5, "Hz")               \
@@ -134,6 +150,14 @@ typedef struct {
   int16_t heading_e4rad; /* counter-clockwise from field +x, 1e-4 rad */
   uint16_t mc_time_ms;   /* the motion controller's clock, wraps */
 } kp_can_pose;
+
+typedef struct {
+  uint8_t phase;            /* KP_CAN_MATCH_* */
+  uint8_t cord_in;          /* 1: the start cord is in its socket (debounced) */
+  uint8_t colour;           /* KP_CAN_COLOUR_* */
+  uint16_t match_time_100ms; /* since the pull, 0.1 s (0 while waiting; match_length once over) */
+  uint8_t match_length_s;   /* the configured match length (s) */
+} kp_can_match;
 
 typedef struct {
   uint8_t flags;            /* KP_CAN_FLAG_* */
@@ -254,6 +278,26 @@ static inline int kp_can_decode_pose(const kp_can_frame* f, uint32_t base, kp_ca
   m->y_mm = (int16_t)kp_can_get16(f->data + 2);
   m->heading_e4rad = h;
   m->mc_time_ms = kp_can_get16(f->data + 6);
+  return KP_CAN_OK;
+}
+
+/* ---- MATCH (version 2) ---- */
+
+static inline void kp_can_encode_match(const kp_can_match* m, uint32_t base, kp_can_frame* f) {
+  kp_can_init(f, base, KP_CAN_MATCH, 4);
+  f->data[0] = (uint8_t)((m->phase & 0x03u) | ((m->cord_in & 0x01u) << 2) | ((m->colour & 0x01u) << 3));
+  kp_can_put16(f->data + 1, m->match_time_100ms);
+  f->data[3] = m->match_length_s;
+}
+static inline int kp_can_decode_match(const kp_can_frame* f, uint32_t base, kp_can_match* m) {
+  int r = kp_can_check(f, base, KP_CAN_MATCH, 4);
+  if (r != KP_CAN_OK) return r;
+  if ((f->data[0] & 0x03u) > KP_CAN_MATCH_OVER || (f->data[0] & 0xF0u) != 0) return KP_CAN_ERR_VALUE;
+  m->phase = (uint8_t)(f->data[0] & 0x03u);
+  m->cord_in = (uint8_t)((f->data[0] >> 2) & 0x01u);
+  m->colour = (uint8_t)((f->data[0] >> 3) & 0x01u);
+  m->match_time_100ms = kp_can_get16(f->data + 1);
+  m->match_length_s = f->data[3];
   return KP_CAN_OK;
 }
 

@@ -28,6 +28,7 @@ std::string box_list_toml(const std::vector<Box3>& boxes, const char* name) {
     const float v[6] = {b.x_min, b.x_max, b.y_min, b.y_max, b.z_min, b.z_max};
     toml::table t;
     for (int k = 0; k < 6; ++k) t.insert(kBoxKeys[k], static_cast<double>(v[k]));
+    if (b.team >= 0) t.insert("colour", b.team == 0 ? "red" : "blue");
     list.push_back(std::move(t));
   }
   std::ostringstream ss;
@@ -35,6 +36,21 @@ std::string box_list_toml(const std::vector<Box3>& boxes, const char* name) {
                              toml::format_flags::relaxed_float_precision}
      << "\n\n";
   return ss.str();
+}
+
+// A static-map box's optional colour ("red", "blue": masked only for the robot of that team); -1 without.
+bool box_team(const toml::table& t, const char* name, std::size_t i, std::int8_t& team, std::string& error) {
+  const toml::node* n = t.get("colour");
+  if (!n) return true;
+  const auto v = n->value<std::string>();
+  if (std::string_view(name) == "static_map" && v && (*v == "red" || *v == "blue")) {
+    team = *v == "red" ? 0 : 1;
+    return true;
+  }
+  error = std::string_view(name) == "static_map"
+              ? fmt::format("config: {}[{}].colour must be \"red\" or \"blue\"", name, i)
+              : fmt::format("config: unknown key {}[{}].colour", name, i);
+  return false;
 }
 
 bool load_boxes(const toml::node& node, const char* name, std::vector<Box3>& out, std::string& error) {
@@ -70,8 +86,10 @@ bool load_boxes(const toml::node& node, const char* name, std::vector<Box3>& out
       }
       v[k] = static_cast<float>(d);
     }
+    std::int8_t team = -1;
+    if (!box_team(*t, name, i, team, error)) return false;
     for (const auto& [key, val] : *t) {
-      bool known = false;
+      bool known = team >= 0 && key.str() == "colour";
       for (const char* bk : kBoxKeys) known = known || key.str() == bk;
       if (!known) {
         error = fmt::format("config: unknown key {}[{}].{}", name, i, key.str());
@@ -85,7 +103,7 @@ bool load_boxes(const toml::node& node, const char* name, std::vector<Box3>& out
         return false;
       }
     }
-    out.push_back({v[0], v[1], v[2], v[3], v[4], v[5]});
+    out.push_back({v[0], v[1], v[2], v[3], v[4], v[5], team});
   }
   return true;
 }
@@ -304,6 +322,37 @@ void run_specs(Config& c, std::vector<ParamSpec>& out) {
       });
 }
 
+constexpr std::string_view kBiasNames[] = {"as-is", "disable", "pull-up", "pull-down"};
+
+// The [gpio] and [match] keys.
+void gpio_specs(Config& c, std::vector<ParamSpec>& out) {
+  GpioConfig& g = c.gpio;
+  out.insert(
+      out.end(),
+      {
+          {"gpio.chip", K::kString, &g.chip, 0, 31, "-",
+           "gpiochip whose lines are named below, e.g. \"gpiochip0\" (\"\" = search every chip)"},
+          {"gpio.start_cord", K::kString, &g.start_cord, 0, 31, "-",
+           "input line of the start cord, e.g. \"GPIO17\" (\"\" = none)"},
+          {"gpio.start_cord_active_low", K::kBool, &g.start_cord_active_low, 0, 1, "-",
+           "the cord in its socket pulls the line low"},
+          {"gpio.team_switch", K::kString, &g.team_switch, 0, 31, "-",
+           "input line of the team colour switch: active = blue, inactive = red (\"\" = none)"},
+          {"gpio.team_switch_active_low", K::kBool, &g.team_switch_active_low, 0, 1, "-",
+           "the switch at blue pulls the line low"},
+          {"gpio.status_led", K::kString, &g.status_led, 0, 31, "-",
+           "output line of the status LED (\"\" = none)"},
+          {"gpio.status_led_active_low", K::kBool, &g.status_led_active_low, 0, 1, "-",
+           "the LED lights with the line low"},
+          {"gpio.input_bias", K::kChoice, &g.input_bias, 0, 3, "-",
+           "bias of the two inputs (pull-up for switches to ground)", kBiasNames},
+          {"gpio.debounce_ms", K::kDouble, &g.debounce_ms, 0, 1000, "ms",
+           "an input's new level counts once it was stable this long"},
+          {"match.length_s", K::kDouble, &c.match.length_s, 1, 600, "s",
+           "from the pull of the start cord to the end of the match (MATCH.phase over; 2011 rules: 90)"},
+      });
+}
+
 bool set_double(const ParamSpec& spec, const toml::node& val, const std::string& key, std::string& error) {
   if (!(val.is_floating_point() || val.is_integer())) {
     error = fmt::format("config: {} must be a number ({}, {} to {})", key, spec.unit, spec.min, spec.max);
@@ -465,6 +514,7 @@ std::vector<ParamSpec> param_specs(Config& c) {
   classify_specs(c, out);
   can_specs(c, out);
   run_specs(c, out);
+  gpio_specs(c, out);
   return out;
 }
 
@@ -562,7 +612,9 @@ std::string default_config_toml() {
       "\n# Static map: field-frame boxes (mm) of fixed field parts, grown by field.static_map_inflate_mm, "
       "e.g.\n"
       "# [[static_map]]\n# x_min_mm = 400.0\n# x_max_mm = 422.0\n# y_min_mm = 1700.0\n# y_max_mm = 2100.0\n"
-      "# z_min_mm = 0.0\n# z_max_mm = 100.0\n";
+      "# z_min_mm = 0.0\n# z_max_mm = 100.0\n"
+      "# A box with colour = \"red\" or \"blue\" is masked only for the robot of that colour (the team switch,\n"
+      "# gpio.team_switch): its start area and the elements stacked in it.\n";
   out += box_list_toml(c.field.self_mask, "self_mask");
   out += box_list_toml(c.field.static_map, "static_map");
   return out;

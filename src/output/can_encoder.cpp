@@ -119,6 +119,22 @@ kp_can_status status_message(const StatusInputs& in) {
   return st;
 }
 
+kp_can_match match_message(const MatchInputs& in) {
+  kp_can_match m{};
+  m.phase = in.phase > KP_CAN_MATCH_OVER ? static_cast<std::uint8_t>(KP_CAN_MATCH_OVER) : in.phase;
+  m.cord_in = in.cord_in ? 1 : 0;
+  m.colour = in.colour & 1u;
+  m.match_time_100ms = can_u16(in.time_s * 10.0);
+  m.match_length_s = can_u8(in.length_s);
+  return m;
+}
+
+kp_can_frame CanEncoder::encode_match(const kp_can_match& m) const {
+  kp_can_frame f;
+  kp_can_encode_match(&m, base_, &f);
+  return f;
+}
+
 kp_can_frame CanEncoder::encode_status(const kp_can_status& s) const {
   kp_can_frame f;
   kp_can_encode_status(&s, base_, &f);
@@ -166,14 +182,18 @@ std::string can_dbc_text(std::uint32_t base) {
                      number(r.max), r.unit, in ? "PERCEPTION" : "MOTION_CONTROLLER");
   }
   s += "\nBA_DEF_ BO_ \"GenMsgCycleTime\" INT 0 65535;\nBA_DEF_DEF_ \"GenMsgCycleTime\" 0;\n";
-  s += fmt::format("BA_ \"GenMsgCycleTime\" BO_ {} 33;\nBA_ \"GenMsgCycleTime\" BO_ {} 33;\n",
-                   base + KP_CAN_STATUS, base + KP_CAN_ENEMY);
+  s += fmt::format(
+      "BA_ \"GenMsgCycleTime\" BO_ {} 33;\nBA_ \"GenMsgCycleTime\" BO_ {} 33;\nBA_ \"GenMsgCycleTime\" BO_ {} "
+      "33;\n",
+      base + KP_CAN_MATCH, base + KP_CAN_STATUS, base + KP_CAN_ENEMY);
   s += fmt::format(
       "\nVAL_ {} class 0 \"pawn\" 1 \"two_pawns\" 2 \"king\" 3 \"king_on_pawn\" 4 \"king_on_two_pawns\" "
       "5 \"robot\" ;\n",
       base + KP_CAN_DET_POS);
   s += fmt::format("VAL_ {} command 0 \"disable\" 1 \"enable\" 2 \"reset_counters\" 3 \"identify\" ;\n",
                    base + KP_CAN_COMMAND);
+  s += fmt::format("VAL_ {} phase 0 \"waiting\" 1 \"running\" 2 \"over\" ;\n", base + KP_CAN_MATCH);
+  s += fmt::format("VAL_ {} colour 0 \"red\" 1 \"blue\" ;\n", base + KP_CAN_MATCH);
   s += fmt::format("VAL_ {} sensor 0 \"ok\" 1 \"none\" 2 \"stalled\" 3 \"end_of_dump\" 4 \"stopped\" ;\n",
                    base + KP_CAN_STATUS);
   return s;

@@ -24,10 +24,17 @@ bool FramePublisher::note(bool ok, const FrameSink& s) {
 bool FramePublisher::frame(const FrameResult& r, const CanFrameInfo& info, double time_s,
                            std::int64_t latency_us, std::optional<std::span<const ClusterVerdict>> verdicts) {
   const std::size_t n = encoder_.encode_frame(r, info, can_);
-  const PublishedFrame f{index_, &r, {can_.data(), n}, time_s, latency_us, verdicts};
+  const PublishedFrame f{index_, &r, {can_.data(), n}, time_s, latency_us, verdicts, info.match_time_s};
   bool ok = true;
   for (std::size_t k = 0; k < count_; ++k) ok = note(sinks_[k]->frame(f), *sinks_[k]) && ok;
   ++index_;
+  return ok;
+}
+
+bool FramePublisher::match(const MatchInputs& in, double time_s) {
+  const kp_can_frame m = encoder_.encode_match(match_message(in));
+  bool ok = true;
+  for (std::size_t k = 0; k < count_; ++k) ok = note(sinks_[k]->status(m, time_s), *sinks_[k]) && ok;
   return ok;
 }
 
@@ -62,6 +69,10 @@ bool JsonLinesSink::frame(const PublishedFrame& f) {
     line_.resize(line_.size() - 1);
     append_verdicts_json(line_, *f.verdicts);
     line_.push_back('}');
+  }
+  if (f.match_time_s >= 0.0) {  // the match clock (a board with a start cord)
+    line_.resize(line_.size() - 1);
+    fmt::format_to(std::back_inserter(line_), ",\"match_time_s\":{:.2f}}}", f.match_time_s);
   }
   return write();
 }

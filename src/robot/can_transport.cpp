@@ -223,32 +223,43 @@ void TxQueue::set_frame(const kp_can_frame* frames, std::size_t n, std::int64_t 
 }
 
 void TxQueue::set_status(const kp_can_frame& f) {
-  if (has_status_) {
+  for (std::size_t k = 0; k < cyclic_count_; ++k) {
+    if (cyclic_[k].id != f.id) continue;
+    ++stale_dropped_;  // the older one of this id was not sent in its cycle
+    ++t_.stats().dropped;
+    cyclic_[k] = f;
+    return;
+  }
+  if (cyclic_count_ == kCyclic) {  // (only two cyclic ids exist): the highest id gives way
     ++stale_dropped_;
     ++t_.stats().dropped;
+    --cyclic_count_;
   }
-  status_ = f;
-  has_status_ = true;
+  std::size_t k = cyclic_count_++;
+  for (; k > 0 && cyclic_[k - 1].id > f.id; --k) cyclic_[k] = cyclic_[k - 1];
+  cyclic_[k] = f;
 }
 
 std::size_t TxQueue::pump() {
   std::size_t sent = 0;
   while (sent < burst_ && !empty()) {
-    kp_can_frame& f = has_status_ ? status_ : frames_[head_];
-    if (!has_status_ && f.id == frame_id_ && captured_us_ >= 0 && f.dlc == 8) {
+    const bool cyclic = cyclic_count_ > 0;
+    kp_can_frame& f = cyclic ? cyclic_[0] : frames_[head_];
+    if (!cyclic && f.id == frame_id_ && captured_us_ >= 0 && f.dlc == 8) {
       const std::int64_t age = (clock_.now_us() - captured_us_) / 100;  // FRAME.latency (0.1 ms), at the send
       kp_can_put16(f.data + 4, static_cast<std::uint16_t>(age > 65535 ? 65535 : age));
     }
     const SendResult r = t_.send(f);
     if (r == SendResult::kQueueFull) break;  // keep it; try again at the next pump
-    if (has_status_) {
-      has_status_ = false;
+    if (cyclic) {
+      for (std::size_t k = 1; k < cyclic_count_; ++k) cyclic_[k - 1] = cyclic_[k];
+      --cyclic_count_;
     } else {
       ++head_;
     }
     ++sent;
   }
-  return (count_ - head_) + (has_status_ ? 1u : 0u);
+  return (count_ - head_) + cyclic_count_;
 }
 
 }  // namespace kp

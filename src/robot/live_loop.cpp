@@ -9,6 +9,7 @@
 
 #include "kp/can_encoder.hpp"
 #include "kp/realtime.hpp"
+#include "kp/status_led.hpp"
 
 namespace kp {
 
@@ -21,7 +22,26 @@ LiveLoop::LiveLoop(const Config& cfg, const RunOptions& o, std::optional<Pose2D>
       io_(io),
       pipeline_(cfg),
       can_in_(pub.base(), {}),
-      capture_clock_(static_cast<std::int64_t>(cfg.run.exposure_to_arrival_ms * 1000.0)) {}
+      capture_clock_(static_cast<std::int64_t>(cfg.run.exposure_to_arrival_ms * 1000.0)) {
+  if (io_.gpio && (io_.gpio->has_cord() || io_.gpio->has_team()))
+    match_.emplace(cfg.match.length_s, static_cast<std::int64_t>(cfg.gpio.debounce_ms * 1000.0));
+}
+
+// The board's inputs and LED, once per status cycle: the match clock and the team's boxes of the static map
+// from the inputs, MATCH after STATUS, and the LED's pattern.
+void LiveLoop::board_tick(std::int64_t now, const StatusInputs& si) {
+  if (!io_.gpio) return;
+  if (si.bus_error) last_bus_error_us_ = now;
+  bool cord_in = false, blue = false;
+  const bool read = io_.gpio->read(cord_in, blue);
+  if (match_) {
+    if (read) match_->sample(cord_in, blue, now);
+    if (io_.gpio->has_team()) pipeline_.set_team(match_->team());
+    if (match_->known()) pub_.match(match_->at(now), static_cast<double>(now) * 1e-6);
+  }
+  const bool error = !read || (last_bus_error_us_ >= 0 && now - last_bus_error_us_ < 2000000);
+  io_.gpio->set_led(led_lit(led_pattern(si.sensor, si.pose, error), now));
+}
 
 // Poses and commands from the motion controller, stamped by the kernel on receipt.
 void LiveLoop::receive() {
@@ -53,6 +73,7 @@ bool LiveLoop::process(const SourceFrame& f) {
   info.capture_ms = static_cast<std::uint16_t>(((exposure - t_start_) / 1000) & 0xFFFF);
   info.enabled = can_in_.enabled();
   info.blind = blind_;
+  if (match_ && io_.gpio->has_cord()) info.match_time_s = std::max(match_->time_s(exposure), 0.0);
   pub_.frame(r, info, static_cast<double>(done) * 1e-6, latency);
   if (io_.tx) next_pump_ = io_.clock.now_us() + o_.tx_tick_us;
   ++processed_;
@@ -84,8 +105,10 @@ void LiveLoop::status_tick(std::int64_t now) {
     last_processed_ = processed_;
     last_rate_t_ = now;
   }
-  pub_.status(status_inputs(now), static_cast<double>(now) * 1e-6);
+  const StatusInputs si = status_inputs(now);
+  pub_.status(si, static_cast<double>(now) * 1e-6);
   ++statuses_;
+  board_tick(now, si);
   if (io_.tx) next_pump_ = now + o_.tx_tick_us;
   notify_.watchdog(now);
   next_status_ += period_us_;
@@ -136,6 +159,7 @@ bool LiveLoop::finish() {
   ++statuses_;
   drain();
   notify_.send("STOPPING=1");
+  if (io_.gpio) io_.gpio->set_led(false);
   constexpr std::int64_t kStopUs = 800000;  // with the rest, well within the 1 s an orderly stop may take
   if (!io_.source.stop_within(kStopUs)) return false;
   const SourceStats ss = io_.source.stats();

@@ -130,8 +130,13 @@ int run_live(const RunOptions& cli) {
   FreenectSource source({static_cast<std::int64_t>(cfg.run.stall_reopen_s * 1e6),
                          {cfg.run.capture_fifo_priority, cfg.run.capture_cpu},
                          FreenectSource::replaying_dump()});
+  std::unique_ptr<GpioLines> gpio;
+  if (cfg.gpio.any() && !(gpio = open_gpio(cfg.gpio, err))) {
+    spdlog::error("{}", err);
+    return 2;
+  }
   LiveLoop loop(cfg, o, pose, pub,
-                {source, steady_clock(), outs.transport.get(), outs.tx ? &*outs.tx : nullptr, &g_stop});
+                {source, steady_clock(), outs.transport.get(), outs.tx ? &*outs.tx : nullptr, gpio.get(), &g_stop});
   apply_mlock(o);
   loop.run();
   if (!loop.finish()) {

@@ -165,6 +165,35 @@ class ScriptedBus final : public CanTransport {
   bool lost_ = false;
 };
 
+// The board's lines: the inputs as functions of the virtual time, the LED's writes recorded.
+class ScriptedGpio final : public GpioLines {
+ public:
+  explicit ScriptedGpio(VirtualClock& c) : c_(c) {}
+  std::int64_t pull_at = -1;     // the start cord is in until then (us after kT0; -1: always in)
+  bool blue = false;             // the team switch
+  Window read_fails;             // reads fail here
+  std::vector<std::pair<std::int64_t, bool>> led;  // (us after kT0, lit)
+
+  bool has_cord() const override { return true; }
+  bool has_team() const override { return true; }
+  bool has_led() const override { return true; }
+  bool read(bool& cord_in, bool& b) override {
+    if (read_fails.has(c_.t)) {
+      ++errors_;
+      return false;
+    }
+    cord_in = pull_at < 0 || c_.t < kT0 + pull_at;
+    b = blue;
+    return true;
+  }
+  void set_led(bool on) override { led.emplace_back(c_.t - kT0, on); }
+  unsigned errors() const override { return errors_; }
+
+ private:
+  VirtualClock& c_;
+  unsigned errors_ = 0;
+};
+
 // One STATUS as sent.
 struct SentStatus {
   std::int64_t t;  // virtual time after kT0 (us)
@@ -191,12 +220,15 @@ struct Rig {
   VirtualClock clock;
   ScriptedKinect kinect{clock, scene_frame()};
   ScriptedBus bus{clock};
+  GpioLines* gpio = nullptr;  // none, or a ScriptedGpio
   Config cfg;
   RunOptions o;
   LoopTotals totals;
   SourceStats source;
   std::vector<SentStatus> statuses;
   std::vector<std::int64_t> frames_with_detections;  // when a FRAME with count > 0 went out (after kT0)
+  std::vector<std::pair<std::int64_t, kp_can_match>> matches;  // MATCH as sent (us after kT0)
+  std::vector<std::pair<std::int64_t, kp_can_det_pos>> detections;  // DET_POS as sent (us after kT0)
 
   Rig() {
     cfg.mount = scene().mount;
@@ -214,7 +246,7 @@ struct Rig {
     TxQueue tx(bus, o.tx_burst, pub.base() + KP_CAN_FRAME, clock);
     CanBusSink sink(tx, "scripted");
     pub.add(sink);
-    LiveLoop loop(cfg, o, scene().pose, pub, {src, clock, &bus, &tx, nullptr});
+    LiveLoop loop(cfg, o, scene().pose, pub, {src, clock, &bus, &tx, gpio, nullptr});
     loop.run(kT0 + duration_us);
     ASSERT_TRUE(loop.finish());
     totals = loop.totals();
@@ -223,6 +255,10 @@ struct Rig {
       kp_can_status st;
       kp_can_frame_header fr;
       if (kp_can_decode_status(&f, pub.base(), &st) == 0) statuses.push_back({t - kT0, st});
+      kp_can_match m;
+      if (kp_can_decode_match(&f, pub.base(), &m) == 0) matches.emplace_back(t - kT0, m);
+      kp_can_det_pos d;
+      if (kp_can_decode_det_pos(&f, pub.base(), &d) == 0) detections.emplace_back(t - kT0, d);
       if (kp_can_decode_frame_header(&f, pub.base(), &fr) == 0 && fr.count > 0)
         frames_with_detections.push_back(t - kT0);
     }
@@ -423,6 +459,98 @@ TEST(Faults, AnInterfaceDownAndUpDropsCountsAndRecovers) {
   ASSERT_NE(back, r.frames_with_detections.end());
   EXPECT_LE(*back - (kS + 500'000), 30 * kPeriod);  // within 30 STATUS cycles
   EXPECT_TRUE(r.all(0, 3 * kS, KP_CAN_SENSOR_OK));
+}
+
+// The share of the LED's writes in [from, to) (us after kT0) that lit it.
+double lit_share(const ScriptedGpio& g, std::int64_t from, std::int64_t to) {
+  int lit = 0, all = 0;
+  for (const auto& [t, on] : g.led) {
+    if (t < from || t >= to) continue;
+    ++all;
+    lit += on ? 1 : 0;
+  }
+  return all == 0 ? -1.0 : static_cast<double>(lit) / all;
+}
+
+TEST(BoardIo, PullingTheCordStartsTheMatchAndMatchCountsItsTime) {
+  Rig r;
+  ScriptedGpio g(r.clock);
+  g.pull_at = kS;
+  g.blue = true;
+  r.gpio = &g;
+  r.cfg.match.length_s = 1.5;
+  r.run(3 * kS);
+  r.expect_rate_kept(3 * kS);
+  // one per cycle from the inputs' debounce on (the stop sends a last STATUS only)
+  ASSERT_GE(r.matches.size(), r.statuses.size() - 3);
+  EXPECT_LE(r.matches.front().first, 100'000);
+  for (const auto& [t, m] : r.matches) {
+    EXPECT_EQ(m.colour, KP_CAN_COLOUR_BLUE);
+    EXPECT_EQ(m.match_length_s, 2);  // 1.5 s, rounded to whole seconds
+    if (t > 100'000 && t < kS) {
+      EXPECT_EQ(m.phase, KP_CAN_MATCH_WAITING) << t;
+      EXPECT_EQ(m.cord_in, 1) << t;
+    }
+    if (t > kS + 100'000 && t < 2 * kS + 400'000) {
+      EXPECT_EQ(m.phase, KP_CAN_MATCH_RUNNING) << t;
+      EXPECT_EQ(m.cord_in, 0) << t;
+      // the time from the pull, as the first sample after it saw it (at most a period late), in 0.1 s
+      EXPECT_NEAR(m.match_time_100ms, (t - kS) / 100'000.0, 1.0) << t;
+    }
+    if (t > 2 * kS + 600'000) {
+      EXPECT_EQ(m.phase, KP_CAN_MATCH_OVER) << t;
+      EXPECT_EQ(m.match_time_100ms, 15) << t;
+    }
+  }
+}
+
+TEST(BoardIo, TheTeamSwitchSelectsTheStartAreaBoxesOfItsColour) {
+  for (const bool blue : {false, true}) {
+    Rig r;
+    ScriptedGpio g(r.clock);
+    g.blue = blue;
+    r.gpio = &g;
+    Box3 red{1070, 1230, 970, 1130, 0, 500, 0};    // the pawn at (1150, 1050)
+    Box3 blue_box{1770, 1930, 1320, 1480, 0, 500, 1};  // the pawn at (1850, 1400)
+    r.cfg.field.static_map = {red, blue_box};
+    r.run(kS);
+    int near_red = 0, near_blue = 0;
+    for (const auto& [t, d] : r.detections) {
+      if (t < 200'000) continue;  // from the first frames after the switch's debounce
+      near_red += std::abs(d.x_mm - 1150) < 60 && std::abs(d.y_mm - 1050) < 60 ? 1 : 0;
+      near_blue += std::abs(d.x_mm - 1850) < 60 && std::abs(d.y_mm - 1400) < 60 ? 1 : 0;
+    }
+    // the robot of one colour masks its own start area, and sees the other's
+    EXPECT_EQ(blue ? near_blue : near_red, 0) << (blue ? "blue" : "red");
+    EXPECT_GE(blue ? near_red : near_blue, 20) << (blue ? "blue" : "red");
+  }
+}
+
+TEST(BoardIo, TheLedShowsPoseNoSensorAndErrorApart) {
+  Rig r;
+  ScriptedGpio g(r.clock);
+  r.gpio = &g;
+  r.kinect.dead = {kS, 2 * kS + 500'000};
+  r.bus.bus_off_at = 3 * kS;
+  r.run(6 * kS);
+  EXPECT_DOUBLE_EQ(lit_share(g, 100'000, kS), 1.0);                       // running with a pose: on
+  EXPECT_NEAR(lit_share(g, kS + 100'000, 2 * kS + 100'000), 0.1, 0.04);   // no sensor: a flash a second
+  EXPECT_DOUBLE_EQ(lit_share(g, 2 * kS + 600'000, 3 * kS), 1.0);          // back
+  EXPECT_NEAR(lit_share(g, 3 * kS + 100'000, 5 * kS), 0.5, 0.06);         // a bus error: 5 Hz for 2 s
+  EXPECT_DOUBLE_EQ(lit_share(g, 5 * kS + 100'000, 6 * kS - 100'000), 1.0);
+  EXPECT_FALSE(g.led.back().second);  // out when the firmware stops
+}
+
+TEST(BoardIo, FailedReadsShowAnErrorAndKeepTheMatchAsItWas) {
+  Rig r;
+  ScriptedGpio g(r.clock);
+  r.gpio = &g;
+  g.read_fails = {kS, 2 * kS};
+  r.run(3 * kS);
+  r.expect_rate_kept(3 * kS);
+  EXPECT_NEAR(lit_share(g, kS, 2 * kS), 0.5, 0.06);
+  EXPECT_DOUBLE_EQ(lit_share(g, 2 * kS + 100'000, 3 * kS - 100'000), 1.0);
+  for (const auto& [t, m] : r.matches) EXPECT_EQ(m.phase, KP_CAN_MATCH_WAITING) << t;
 }
 
 }  // namespace

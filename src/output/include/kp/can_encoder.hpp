@@ -18,6 +18,7 @@ struct CanFrameInfo {
   std::uint16_t capture_ms = 0;     ///< capture time on the firmware's clock (ms mod 65536)
   bool blind = false;               ///< most of the view too close or without data
   bool enabled = true;              ///< detections are being sent
+  double match_time_s = -1.0;       ///< the match clock at the capture (s; < 0: no start cord)
 };
 
 /// What a STATUS message reports, in plain units; status_message() packs it.
@@ -32,6 +33,18 @@ struct StatusInputs {
 
 /// The STATUS message of the inputs (rounded, saturated, counters mod 256).
 kp_can_status status_message(const StatusInputs& in);
+
+/// What a MATCH message reports (protocol version 2), in plain units; match_message() packs it.
+struct MatchInputs {
+  std::uint8_t phase = KP_CAN_MATCH_WAITING;  ///< KP_CAN_MATCH_*
+  bool cord_in = false;                       ///< the start cord is in its socket (debounced)
+  std::uint8_t colour = KP_CAN_COLOUR_RED;    ///< KP_CAN_COLOUR_* (the team switch)
+  double time_s = 0.0;                        ///< since the pull (s)
+  double length_s = 90.0;                     ///< the match length (s)
+};
+
+/// The MATCH message of the inputs (rounded, saturated).
+kp_can_match match_message(const MatchInputs& in);
 
 /// Frames one processed frame needs, at most.
 inline constexpr std::size_t kMaxCanFramesPerFrame = 2 + 3 * KP_CAN_MAX_DETECTIONS;
@@ -54,6 +67,7 @@ class CanEncoder {
   kp_can_enemy enemy(const FrameResult& r) const;
 
   kp_can_frame encode_status(const kp_can_status& s) const;
+  kp_can_frame encode_match(const kp_can_match& m) const;
   std::uint32_t base() const { return base_; }
 
  private:

@@ -31,6 +31,7 @@ struct PublishedFrame {
   double time_s = 0.0;                                      ///< when the messages go out (s, the log's clock)
   std::int64_t latency_us = 0;                              ///< capture -> messages composed (us)
   std::optional<std::span<const ClusterVerdict>> verdicts;  ///< every cluster's verdict (--debug)
+  double match_time_s = -1.0;  ///< the match clock at the capture (s; < 0: no start cord)
 };
 
 /// Where published frames go. Each call returns false when the sink could not write.
@@ -38,7 +39,7 @@ class FrameSink {
  public:
   virtual ~FrameSink() = default;
   virtual bool frame(const PublishedFrame& f) = 0;
-  /// A STATUS message, due at time_s (s).
+  /// A cyclic message (STATUS, or MATCH), due at time_s (s).
   virtual bool status(const kp_can_frame& /*status*/, double /*time_s*/) { return true; }
   /// A frame that could not be read.
   virtual bool unreadable(std::uint32_t /*index*/, std::uint32_t /*device_timestamp*/,
@@ -62,6 +63,8 @@ class FramePublisher {
              std::optional<std::span<const ClusterVerdict>> verdicts = std::nullopt);
   /// The STATUS message of in, due at time_s.
   bool status(const StatusInputs& in, double time_s);
+  /// The MATCH message of in, due at time_s (sent after STATUS, every cycle, when the board has GPIO).
+  bool match(const MatchInputs& in, double time_s);
   /// A frame that could not be read (its JSON line says why).
   bool unreadable(std::uint32_t device_timestamp, std::string_view error);
 

@@ -19,6 +19,9 @@ struct Box3 {
   float x_min = 0, x_max = 0;  ///< mm
   float y_min = 0, y_max = 0;  ///< mm
   float z_min = 0, z_max = 0;  ///< mm (heights above the floor)
+  /// A static-map box of one team's start area: masked only for the robot of that colour (0 red, 1 blue,
+  /// the team switch's values); -1: always.
+  std::int8_t team = -1;
   bool contains(float x, float y, float z) const {
     return x >= x_min && x <= x_max && y >= y_min && y <= y_max && z >= z_min && z <= z_max;
   }
@@ -44,6 +47,7 @@ struct FieldFilterConfig {
   int wall_min_points = 60;               ///< a face needs this many samples (every 2nd row and column)
   std::vector<Box3> self_mask;            ///< robot-frame boxes of our own robot (gripper, carried pawn)
   std::vector<Box3> static_map;           ///< field-frame boxes of fixed field parts
+  int team = -1;  ///< the robot's colour (0 red, 1 blue; -1 unknown: boxes of one team are not applied)
 };
 
 /// Where a border wall's face was seen, relative to where the pose puts it.

@@ -60,6 +60,9 @@ class Pipeline {
                              const std::optional<Pose2D>& pose);
 
   const PipelineConfig& config() const { return cfg_; }
+  /// The robot's colour from the team switch (0 red, 1 blue, -1 unknown): which start-area boxes of the
+  /// static map apply from the next frame on.
+  void set_team(int team) { cfg_.field.team = team; }
   const DepthModel& model() const { return model_; }
   const RobotRays& rays() const { return rays_; }
   /// The last frame's mask as bytes 0 / 1, made from the row bitsets on the first call after a frame (the

@@ -121,7 +121,8 @@ class TxQueue {
   /// from the frame's capture to now (us); when FRAME actually goes out its latency field is set to that plus
   /// the time it waited here (frames held by pacing, a full queue or a lost interface do not look fresh).
   void set_frame(const kp_can_frame* frames, std::size_t n, std::int64_t latency_us = -1);
-  /// Queues a status message ahead of everything (replacing an unsent older one).
+  /// Queues a cyclic message (STATUS, MATCH) ahead of the frame's, lowest id first, replacing an unsent
+  /// older one of the same id (counted as dropped).
   void set_status(const kp_can_frame& f);
   /// Sends up to burst frames; returns how many are still waiting.
   std::size_t pump();
@@ -134,7 +135,7 @@ class TxQueue {
       if (left == before) break;  // the queue is full: what is left goes stale
     }
   }
-  bool empty() const { return !has_status_ && head_ == count_; }
+  bool empty() const { return cyclic_count_ == 0 && head_ == count_; }
   std::uint32_t stale_dropped() const { return stale_dropped_; }
 
  private:
@@ -145,8 +146,9 @@ class TxQueue {
   std::int64_t captured_us_ = -1;  ///< the queued frame's capture time (steady clock, us; -1: unknown)
   kp_can_frame frames_[kCapacity]{};
   std::size_t head_ = 0, count_ = 0;
-  kp_can_frame status_{};
-  bool has_status_ = false;
+  static constexpr std::size_t kCyclic = 2;  ///< STATUS and MATCH
+  kp_can_frame cyclic_[kCyclic]{};            ///< waiting cyclic messages, lowest id first
+  std::size_t cyclic_count_ = 0;
   std::uint32_t stale_dropped_ = 0;
 };
 

@@ -13,6 +13,8 @@
 #include "kp/clock.hpp"
 #include "kp/config.hpp"
 #include "kp/freenect_source.hpp"
+#include "kp/gpio_lines.hpp"
+#include "kp/match_clock.hpp"
 #include "kp/pipeline.hpp"
 #include "kp/publisher.hpp"
 #include "kp/run_loop.hpp"
@@ -27,6 +29,7 @@ struct LoopIo {
   Clock& clock;                 ///< the source's clock
   CanTransport* bus = nullptr;  ///< POSE and COMMAND come from it; its counters go on STATUS (none: no bus)
   TxQueue* tx = nullptr;        ///< the bus's paced queue (pumped between frames)
+  GpioLines* gpio = nullptr;    ///< start cord, team switch, status LED (none: no MATCH, no LED)
   const volatile std::sig_atomic_t* stop = nullptr;  ///< set by a signal: the loop ends
 };
 
@@ -58,6 +61,7 @@ class LiveLoop {
   StatusInputs status_inputs(std::int64_t now);
   void status_tick(std::int64_t now);
   void drain();
+  void board_tick(std::int64_t now, const StatusInputs& si);
   bool stopping() const { return io_.stop && *io_.stop; }
 
   const Config& cfg_;
@@ -73,6 +77,8 @@ class LiveLoop {
   std::uint64_t processed_ = 0, misses_ = 0, last_processed_ = 0, statuses_ = 0;
   std::uint16_t last_latency_100us_ = 0;
   StatusCounters counters_;
+  std::optional<MatchClock> match_;        ///< with a start cord or a team switch
+  std::int64_t last_bus_error_us_ = -1;    ///< the last STATUS with the bus-error flag (us; -1: none)
   double rate_hz_ = 0.0;
   bool floor_fitted_ = false, pose_used_ = false, blind_ = false;
 };
