@@ -152,11 +152,11 @@ typedef struct {
 } kp_can_pose;
 
 typedef struct {
-  uint8_t phase;            /* KP_CAN_MATCH_* */
-  uint8_t cord_in;          /* 1: the start cord is in its socket (debounced) */
-  uint8_t colour;           /* KP_CAN_COLOUR_* */
+  uint8_t phase;             /* KP_CAN_MATCH_* */
+  uint8_t cord_in;           /* 1: the start cord is in its socket (debounced) */
+  uint8_t colour;            /* KP_CAN_COLOUR_* */
   uint16_t match_time_100ms; /* since the pull, 0.1 s (0 while waiting; match_length once over) */
-  uint8_t match_length_s;   /* the configured match length (s) */
+  uint8_t match_length_s;    /* the configured match length (s) */
 } kp_can_match;
 
 typedef struct {

@@ -613,7 +613,8 @@ std::string default_config_toml() {
       "e.g.\n"
       "# [[static_map]]\n# x_min_mm = 400.0\n# x_max_mm = 422.0\n# y_min_mm = 1700.0\n# y_max_mm = 2100.0\n"
       "# z_min_mm = 0.0\n# z_max_mm = 100.0\n"
-      "# A box with colour = \"red\" or \"blue\" is masked only for the robot of that colour (the team switch,\n"
+      "# A box with colour = \"red\" or \"blue\" is masked only for the robot of that colour (the team "
+      "switch,\n"
       "# gpio.team_switch): its start area and the elements stacked in it.\n";
   out += box_list_toml(c.field.self_mask, "self_mask");
   out += box_list_toml(c.field.static_map, "static_map");

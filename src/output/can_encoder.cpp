@@ -183,7 +183,8 @@ std::string can_dbc_text(std::uint32_t base) {
   }
   s += "\nBA_DEF_ BO_ \"GenMsgCycleTime\" INT 0 65535;\nBA_DEF_DEF_ \"GenMsgCycleTime\" 0;\n";
   s += fmt::format(
-      "BA_ \"GenMsgCycleTime\" BO_ {} 33;\nBA_ \"GenMsgCycleTime\" BO_ {} 33;\nBA_ \"GenMsgCycleTime\" BO_ {} "
+      "BA_ \"GenMsgCycleTime\" BO_ {} 33;\nBA_ \"GenMsgCycleTime\" BO_ {} 33;\nBA_ \"GenMsgCycleTime\" BO_ "
+      "{} "
       "33;\n",
       base + KP_CAN_MATCH, base + KP_CAN_STATUS, base + KP_CAN_ENEMY);
   s += fmt::format(

@@ -456,8 +456,8 @@ bool field_test(const BorderLimits& b, const FieldFilterConfig& cfg, float fx, f
 // the robot's team.
 bool in_static_map(const FieldFilterConfig& cfg, float inflate, float fx, float fy, float h) {
   for (const Box3& bx : cfg.static_map)
-    if ((bx.team < 0 || bx.team == cfg.team) && fx >= bx.x_min - inflate && fx <= bx.x_max + inflate && fy >= bx.y_min - inflate &&
-        fy <= bx.y_max + inflate && h >= bx.z_min && h <= bx.z_max)
+    if ((bx.team < 0 || bx.team == cfg.team) && fx >= bx.x_min - inflate && fx <= bx.x_max + inflate &&
+        fy >= bx.y_min - inflate && fy <= bx.y_max + inflate && h >= bx.z_min && h <= bx.z_max)
       return true;
   return false;
 }

@@ -135,8 +135,9 @@ int run_live(const RunOptions& cli) {
     spdlog::error("{}", err);
     return 2;
   }
-  LiveLoop loop(cfg, o, pose, pub,
-                {source, steady_clock(), outs.transport.get(), outs.tx ? &*outs.tx : nullptr, gpio.get(), &g_stop});
+  LiveLoop loop(
+      cfg, o, pose, pub,
+      {source, steady_clock(), outs.transport.get(), outs.tx ? &*outs.tx : nullptr, gpio.get(), &g_stop});
   apply_mlock(o);
   loop.run();
   if (!loop.finish()) {

@@ -169,9 +169,9 @@ class ScriptedBus final : public CanTransport {
 class ScriptedGpio final : public GpioLines {
  public:
   explicit ScriptedGpio(VirtualClock& c) : c_(c) {}
-  std::int64_t pull_at = -1;     // the start cord is in until then (us after kT0; -1: always in)
-  bool blue = false;             // the team switch
-  Window read_fails;             // reads fail here
+  std::int64_t pull_at = -1;  // the start cord is in until then (us after kT0; -1: always in)
+  bool blue = false;          // the team switch
+  Window read_fails;          // reads fail here
   std::vector<std::pair<std::int64_t, bool>> led;  // (us after kT0, lit)
 
   bool has_cord() const override { return true; }
@@ -227,7 +227,7 @@ struct Rig {
   SourceStats source;
   std::vector<SentStatus> statuses;
   std::vector<std::int64_t> frames_with_detections;  // when a FRAME with count > 0 went out (after kT0)
-  std::vector<std::pair<std::int64_t, kp_can_match>> matches;  // MATCH as sent (us after kT0)
+  std::vector<std::pair<std::int64_t, kp_can_match>> matches;       // MATCH as sent (us after kT0)
   std::vector<std::pair<std::int64_t, kp_can_det_pos>> detections;  // DET_POS as sent (us after kT0)
 
   Rig() {
@@ -510,7 +510,7 @@ TEST(BoardIo, TheTeamSwitchSelectsTheStartAreaBoxesOfItsColour) {
     ScriptedGpio g(r.clock);
     g.blue = blue;
     r.gpio = &g;
-    Box3 red{1070, 1230, 970, 1130, 0, 500, 0};    // the pawn at (1150, 1050)
+    Box3 red{1070, 1230, 970, 1130, 0, 500, 0};        // the pawn at (1150, 1050)
     Box3 blue_box{1770, 1930, 1320, 1480, 0, 500, 1};  // the pawn at (1850, 1400)
     r.cfg.field.static_map = {red, blue_box};
     r.run(kS);
@@ -533,10 +533,10 @@ TEST(BoardIo, TheLedShowsPoseNoSensorAndErrorApart) {
   r.kinect.dead = {kS, 2 * kS + 500'000};
   r.bus.bus_off_at = 3 * kS;
   r.run(6 * kS);
-  EXPECT_DOUBLE_EQ(lit_share(g, 100'000, kS), 1.0);                       // running with a pose: on
-  EXPECT_NEAR(lit_share(g, kS + 100'000, 2 * kS + 100'000), 0.1, 0.04);   // no sensor: a flash a second
-  EXPECT_DOUBLE_EQ(lit_share(g, 2 * kS + 600'000, 3 * kS), 1.0);          // back
-  EXPECT_NEAR(lit_share(g, 3 * kS + 100'000, 5 * kS), 0.5, 0.06);         // a bus error: 5 Hz for 2 s
+  EXPECT_DOUBLE_EQ(lit_share(g, 100'000, kS), 1.0);                      // running with a pose: on
+  EXPECT_NEAR(lit_share(g, kS + 100'000, 2 * kS + 100'000), 0.1, 0.04);  // no sensor: a flash a second
+  EXPECT_DOUBLE_EQ(lit_share(g, 2 * kS + 600'000, 3 * kS), 1.0);         // back
+  EXPECT_NEAR(lit_share(g, 3 * kS + 100'000, 5 * kS), 0.5, 0.06);        // a bus error: 5 Hz for 2 s
   EXPECT_DOUBLE_EQ(lit_share(g, 5 * kS + 100'000, 6 * kS - 100'000), 1.0);
   EXPECT_FALSE(g.led.back().second);  // out when the firmware stops
 }

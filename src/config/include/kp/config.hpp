@@ -36,15 +36,15 @@ enum class GpioBias : std::uint8_t { kAsIs = 0, kDisable = 1, kPullUp = 2, kPull
 /// The board's GPIO lines, found by name through libgpiod; a line named "" is not used, and with none the
 /// firmware runs without GPIO (and sends no MATCH).
 struct GpioConfig {
-  std::string chip;                        ///< the gpiochip to search ("" = every chip)
-  std::string start_cord;                  ///< input line: active while the start cord is in its socket
-  bool start_cord_active_low = true;       ///< the cord in pulls the line low (a switch to ground)
-  std::string team_switch;                 ///< input line: active = blue, inactive = red
-  bool team_switch_active_low = false;     ///< blue pulls the line low
-  std::string status_led;                  ///< output line: the status LED
-  bool status_led_active_low = false;      ///< the LED lights with the line low
-  GpioBias input_bias = GpioBias::kAsIs;   ///< the inputs' bias (pull-up for switches to ground)
-  double debounce_ms = 30.0;               ///< an input's new level counts once stable this long (ms)
+  std::string chip;                       ///< the gpiochip to search ("" = every chip)
+  std::string start_cord;                 ///< input line: active while the start cord is in its socket
+  bool start_cord_active_low = true;      ///< the cord in pulls the line low (a switch to ground)
+  std::string team_switch;                ///< input line: active = blue, inactive = red
+  bool team_switch_active_low = false;    ///< blue pulls the line low
+  std::string status_led;                 ///< output line: the status LED
+  bool status_led_active_low = false;     ///< the LED lights with the line low
+  GpioBias input_bias = GpioBias::kAsIs;  ///< the inputs' bias (pull-up for switches to ground)
+  double debounce_ms = 30.0;              ///< an input's new level counts once stable this long (ms)
   bool any() const { return !start_cord.empty() || !team_switch.empty() || !status_led.empty(); }
 };
 

@@ -33,7 +33,8 @@ class Debounced {
 class MatchClock {
  public:
   /// length_s: the match (s); debounce_us: of both inputs (us).
-  MatchClock(double length_s, std::int64_t debounce_us) : length_s_(length_s), cord_(debounce_us), team_(debounce_us) {}
+  MatchClock(double length_s, std::int64_t debounce_us)
+      : length_s_(length_s), cord_(debounce_us), team_(debounce_us) {}
   /// The inputs at now (us): cord_in, and blue (the team switch; false = red).
   void sample(bool cord_in, bool blue, std::int64_t now);
   /// MATCH's contents at now (us).

@@ -147,7 +147,7 @@ class TxQueue {
   kp_can_frame frames_[kCapacity]{};
   std::size_t head_ = 0, count_ = 0;
   static constexpr std::size_t kCyclic = 2;  ///< STATUS and MATCH
-  kp_can_frame cyclic_[kCyclic]{};            ///< waiting cyclic messages, lowest id first
+  kp_can_frame cyclic_[kCyclic]{};           ///< waiting cyclic messages, lowest id first
   std::size_t cyclic_count_ = 0;
   std::uint32_t stale_dropped_ = 0;
 };

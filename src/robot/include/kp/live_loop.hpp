@@ -77,8 +77,8 @@ class LiveLoop {
   std::uint64_t processed_ = 0, misses_ = 0, last_processed_ = 0, statuses_ = 0;
   std::uint16_t last_latency_100us_ = 0;
   StatusCounters counters_;
-  std::optional<MatchClock> match_;        ///< with a start cord or a team switch
-  std::int64_t last_bus_error_us_ = -1;    ///< the last STATUS with the bus-error flag (us; -1: none)
+  std::optional<MatchClock> match_;      ///< with a start cord or a team switch
+  std::int64_t last_bus_error_us_ = -1;  ///< the last STATUS with the bus-error flag (us; -1: none)
   double rate_hz_ = 0.0;
   bool floor_fitted_ = false, pose_used_ = false, blind_ = false;
 };
