@@ -28,6 +28,63 @@ def split_files(console, outdir):
     return files
 
 
+def read_can(path):
+    """(time s, id, data bytes) of each classic frame in a candump -L log."""
+    msgs = []
+    for line in open(path):
+        m = re.match(r"\((\d+\.\d+)\) \S+ ([0-9A-F]{3})#([0-9A-F]*)", line.strip())
+        if m:
+            msgs.append((float(m.group(1)), int(m.group(2), 16), bytes.fromhex(m.group(3))))
+    return msgs
+
+
+def lit_share(samples, t0, t1):
+    """The share of the LED samples (uptime s, value) in [t0, t1) that read lit, and how many there were."""
+    inside = [v for t, v in samples if t0 <= t < t1]
+    return (sum(inside) / len(inside) if inside else -1.0), len(inside)
+
+
+def check_gpio(text, files, check):
+    """6: gpio-sim: MATCH waits with the cord in, runs from its pull (marked 7F2) and is over after 3 s; the
+    colour is blue; the JSON Lines carry the match time; the LED flashes without a Kinect, is on with a pose."""
+    marks = {k: float(v) for k, v in re.findall(r"VMTEST t6 (nosensor|dump|end) ([0-9.]+)", text)}
+    check(len(marks) == 3, "t6: the guest marked its phases (%s)" % sorted(marks))
+    check("VMTEST gpio-sim live" in text, "t6: gpio-sim chip live")
+    msgs = read_can(files["t6.can"])
+    pulls = [t for t, i, d in msgs if i == 0x7F2]
+    matches = [(t, d[0] & 3, (d[0] >> 2) & 1, (d[0] >> 3) & 1, d[1] | (d[2] << 8), d[3])
+               for t, i, d in msgs if i == 0x202 and len(d) == 4]
+    check(len(pulls) == 1 and len(matches) >= 100, "t6: %d MATCH messages, the pull marked" % len(matches))
+    if len(pulls) != 1 or not matches:
+        return
+    pull = pulls[0]
+    before = [m for m in matches if m[0] < pull - 0.1]  # (the line changes just before cansend marks it)
+    check(before and all(m[1] == 0 and m[2] == 1 and m[3] == 1 for m in before),
+          "t6: before the pull %d MATCH say waiting, cord in, blue" % len(before))
+    running = [m for m in matches if pull + 0.15 < m[0] < pull + 2.8]
+    # candump's time of the mark and the firmware's of the line differ by the guest's scheduling: 0.2 s
+    ok = running and all(m[1] == 1 and m[2] == 0 and abs(m[4] / 10.0 - (m[0] - pull)) <= 0.2 for m in running)
+    check(ok, "t6: %d MATCH running with the match time counting from the pull" % len(running))
+    over = [m for m in matches if m[0] > pull + 3.2]
+    check(over and all(m[1] == 2 and m[4] == 30 and m[5] == 3 for m in over),
+          "t6: %d MATCH over after the 3 s match, time 3.0 s" % len(over))
+    times = [f.get("match_time_s") for f in (json.loads(l) for l in open(files["t6.jsonl"]))]
+    check(times and all(t is not None for t in times) and max(times) >= 2.9,
+          "t6: every JSON line has match_time_s (up to %s)" % (max(t for t in times if t is not None)
+                                                             if any(t is not None for t in times) else None))
+    samples = []
+    for line in open(files["t6.led"]):
+        p = line.split()
+        if len(p) == 2 and p[1] in ("0", "1"):
+            samples.append((float(p[0]), int(p[1])))
+    if len(marks) == 3:
+        share, n = lit_share(samples, marks["nosensor"] + 0.4, marks["dump"] - 0.1)
+        check(n >= 8 and 0.0 < share <= 0.3, "t6: no Kinect: the LED lit in %.2f of %d samples (a flash a second)"
+              % (share, n))
+        share, n = lit_share(samples, marks["dump"] + 0.6, marks["end"] - 0.6)
+        check(n >= 20 and share >= 0.95, "t6: running with a pose: the LED lit in %.2f of %d samples" % (share, n))
+
+
 def main():
     console, dbc, outdir = sys.argv[1:4]
     files = split_files(console, outdir)
@@ -39,7 +96,7 @@ def main():
         if not ok:
             failures.append(what)
 
-    for t in ("t1", "t2a", "t2b", "t3", "t4", "t5"):
+    for t in ("t1", "t2a", "t2b", "t3", "t4", "t5", "t6a", "t6b"):
         check("VMTEST %s rc=0" % t in text, "%s: the firmware exited 0" % t)
     # 1: every frame processed; the captured bus traffic decodes to the JSON detections
     t1 = [json.loads(l) for l in open(files["t1.jsonl"])]
@@ -104,6 +161,7 @@ def main():
             check(lost > 0, "t5: %d CAN frames lost during outage %d counted on STATUS" % (lost, k + 1))
         else:
             check(False, "t5: STATUS before and after outage %d" % (k + 1))
+    check_gpio(text, files, check)
     print("vm-test: %d failures" % len(failures))
     return 1 if failures else 0
 

@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Boots Debian's own kernel under qemu (software emulation) with vcan, runs the firmware on a dump with SocketCAN
 # output, and checks on the host what candump captured: detections decoded with the DBC, poses sent with cansend
-# moving the field-frame output, a throttled bus (tc tbf) losing frames but no processed frame, a bus-off, and
-# the interface going down and up, then away and back, mid-run.
+# moving the field-frame output, a throttled bus (tc tbf) losing frames but no processed frame, a bus-off, the
+# interface going down and up, then away and back, mid-run, and the board's GPIO on gpio-sim (the start cord
+# and the team switch driven by their pull, the LED's line read): MATCH on the bus, the LED's patterns.
 # usage: tests/vm/vm-test.sh BINARY DEV_BINARY WORKDIR (the developer tool renders the dump)
 set -euo pipefail
 bin=$(realpath "$1")
@@ -47,9 +48,21 @@ copy_with_libs "$bin"
 mkdir -p "$root/usr/bin" && cp "$bin" "$root/usr/bin/kinect-perception"
 fake="/usr/lib/$arch/fakenect/libfreenect.so.0.5"
 copy_with_libs "$fake"
-for m in net/can/can net/can/can-raw drivers/net/can/dev/can-dev drivers/net/can/vcan net/sched/sch_tbf; do
+for m in net/can/can net/can/can-raw drivers/net/can/dev/can-dev drivers/net/can/vcan net/sched/sch_tbf \
+  fs/configfs/configfs; do
   cp "$kdir/lib/modules/$kver/kernel/$m.ko" "$root/modules/"
 done
+cp "$("$src/tests/vm/build-gpio-sim.sh" "$kver" "$cache")" "$root/modules/gpio-sim.ko"
+# test 6's board: the three lines of a gpio-sim chip by name; the cord in pulls its line low
+cat > "$root/t6.toml" <<TOML
+[gpio]
+start_cord = "KP_CORD"
+start_cord_active_low = true
+team_switch = "KP_TEAM"
+status_led = "KP_LED"
+[match]
+length_s = 3.0
+TOML
 "$dev" simulate --scene-set demo --seed 2 --frames 10 --out "$work/dump" >/dev/null 2>&1 || true
 [ -f "$work/dump/INDEX.txt" ] || { rm -rf "$work/dump"; "$dev" simulate --scene-set demo --seed 2 --frames 10 --out "$work/dump"; }
 cp "$work"/dump/* "$root/dump/"
@@ -62,11 +75,21 @@ for i in $(seq 0 179); do
   echo "$name" >> "$root/dump5/INDEX.txt"
 done
 
+# a 6 s dump of frames without a reading for test 6: cheap to process even under emulation, so the sensor stays
+# ok and the LED shows "running with a pose"
+python3 -c "import sys; sys.stdout.buffer.write(b'P5 640 480 65535\\n' + b'\\x07\\xff' * 307200)" > "$root/blank.pgm"
+mkdir -p "$root/dump6"
+for i in $(seq 0 179); do
+  name=$(printf 'd-%d.%06d-%d.pgm' $((1700000000 + i / 30)) $(((i % 30) * 33333)) $((2000000 * (i + 1))))
+  ln -s /blank.pgm "$root/dump6/$name"
+  echo "$name" >> "$root/dump6/INDEX.txt"
+done
+
 cat > "$root/init" <<INIT
 #!/bin/busybox sh
 /bin/busybox --install -s /bin
 mount -t proc proc /proc; mount -t sysfs sys /sys; mount -t devtmpfs dev /dev
-for m in can can-raw can-dev vcan sch_tbf; do insmod /modules/\$m.ko || echo "VMTEST insmod \$m failed"; done
+for m in can can-raw can-dev vcan sch_tbf configfs gpio-sim; do insmod /modules/\$m.ko || echo "VMTEST insmod \$m failed"; done
 /usr/sbin/ip link add dev vcan0 type vcan && /usr/sbin/ip link set up vcan0 && echo "VMTEST vcan0 up"
 KP=/usr/bin/kinect-perception
 FAKE="FAKENECT_PATH=/dump LD_LIBRARY_PATH=/usr/lib/$arch/fakenect"
@@ -109,7 +132,32 @@ sleep 0.5
 /usr/sbin/ip link add dev vcan0 type vcan && /usr/sbin/ip link set up vcan0 && /usr/bin/cansend vcan0 7F1#02 && echo "VMTEST t5 added"
 wait \$K; echo "VMTEST t5 rc=\$?"
 sleep 0.2; kill \$CD
-for f in /tmp/*.can /tmp/*.jsonl /tmp/*.err; do
+# 6: the board's GPIO on gpio-sim: cord in (pulled down), team blue (pulled up); without a Kinect for 1.5 s
+# (the LED flashes), then on a dump with a pose (the LED is on), the cord pulled once MATCH is on the bus
+# (cansend marks it: 7F2) and the match over 3 s later; the LED's line sampled every 20 ms with the uptime
+mount -t configfs none /sys/kernel/config
+G=/sys/kernel/config/gpio-sim/kp
+mkdir \$G \$G/bank0 && echo 3 > \$G/bank0/num_lines
+for L in 0:KP_CORD 1:KP_TEAM 2:KP_LED; do mkdir \$G/bank0/line\${L%%:*}; echo \${L#*:} > \$G/bank0/line\${L%%:*}/name; done
+echo 1 > \$G/live && echo "VMTEST gpio-sim live"
+P=/sys/devices/platform/\$(cat \$G/dev_name)/\$(cat \$G/bank0/chip_name)
+echo pull-down > \$P/sim_gpio0/pull; echo pull-up > \$P/sim_gpio1/pull
+( while :; do read U R < /proc/uptime; read V < \$P/sim_gpio2/value; echo "\$U \$V"; sleep 0.02; done ) > /tmp/t6.led & LS=\$!
+/usr/bin/candump -L vcan0 > /tmp/t6.can & CD=\$!
+sleep 0.2
+echo "VMTEST t6 nosensor \$(cut -d' ' -f1 /proc/uptime)"
+\$KP run --config /t6.toml --can vcan0 2> /tmp/t6a.err & K=\$!
+sleep 1.5
+kill -TERM \$K; wait \$K; echo "VMTEST t6a rc=\$?"
+echo "VMTEST t6 dump \$(cut -d' ' -f1 /proc/uptime)"
+env FAKENECT_PATH=/dump6 LD_LIBRARY_PATH=/usr/lib/$arch/fakenect \$KP run --config /t6.toml --can vcan0 --pose 1500,150,90 --out /tmp/t6.jsonl 2> /tmp/t6b.err & K=\$!
+/usr/bin/candump -n 5 vcan0,202:7FF > /dev/null  # the firmware has seen the cord in (its MATCH is on the bus)
+sleep 0.5
+echo pull-up > \$P/sim_gpio0/pull && /usr/bin/cansend vcan0 7F2#01 && echo "VMTEST t6 pulled"
+wait \$K; echo "VMTEST t6b rc=\$?"
+echo "VMTEST t6 end \$(cut -d' ' -f1 /proc/uptime)"
+sleep 0.2; kill \$CD \$LS
+for f in /tmp/*.can /tmp/*.jsonl /tmp/*.err /tmp/*.led; do
   echo "VMTEST-FILE-BEGIN \$(basename \$f)"; cat \$f; echo "VMTEST-FILE-END"
 done
 echo VMTEST-DONE
