@@ -1,6 +1,6 @@
 # kinect-perception: the firmware's components, the robot's executable, the developer tool and the tests.
 cmake_minimum_required(VERSION 3.25)
-project(kinect_perception VERSION 0.1.0 LANGUAGES C CXX)
+project(kinect_perception VERSION 0.2.0 LANGUAGES C CXX)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -12,6 +12,12 @@ option(KP_WERROR "Treat compiler warnings as errors" OFF)
 option(KP_BUILD_TESTS "Build the tests" ON)
 option(KP_FUZZ "Build the libFuzzer targets (clang; the fuzz preset)" OFF)
 option(KP_ROBOT_ONLY "Build the robot's executable alone (the board package): no simulator, bench or tests" OFF)
+# fmt, spdlog and toml++ header-only: their sonames differ between Debian 12 and 13, so the package does not
+# depend on them (the package builds turn it on; KP_ROBOT_ONLY implies it)
+option(KP_PORTABLE_DEPS "Use fmt, spdlog and toml++ header-only (a package for Debian 12 and 13)" OFF)
+if(KP_ROBOT_ONLY)
+  set(KP_PORTABLE_DEPS ON)
+endif()
 set(KP_MARCH "" CACHE STRING "Target CPU for -march (empty: the compiler's default); the bench preset: x86-64-v3")
 
 # The same float expression gives the same bits wherever it is inlined (no fused multiply-add contraction):
@@ -33,6 +39,27 @@ find_package(nlohmann_json 3.10 REQUIRED)
 find_package(CLI11 REQUIRED)
 pkg_check_modules(FREENECT REQUIRED IMPORTED_TARGET libfreenect)
 pkg_check_modules(LIBUSB REQUIRED IMPORTED_TARGET libusb-1.0)
+# kp_fmt, kp_spdlog, kp_toml: the libraries, or (KP_PORTABLE_DEPS) their headers alone
+add_library(kp_fmt INTERFACE)
+add_library(kp_spdlog INTERFACE)
+add_library(kp_toml INTERFACE)
+if(KP_PORTABLE_DEPS)
+  target_link_libraries(kp_fmt INTERFACE fmt::fmt-header-only)
+  get_target_property(kp_spdlog_inc spdlog::spdlog_header_only INTERFACE_INCLUDE_DIRECTORIES)
+  target_include_directories(kp_spdlog SYSTEM INTERFACE ${kp_spdlog_inc})
+  target_compile_definitions(kp_spdlog INTERFACE SPDLOG_FMT_EXTERNAL)
+  target_link_libraries(kp_spdlog INTERFACE fmt::fmt-header-only Threads::Threads)
+  get_target_property(kp_toml_inc tomlplusplus::tomlplusplus INTERFACE_INCLUDE_DIRECTORIES)
+  target_include_directories(kp_toml SYSTEM INTERFACE ${kp_toml_inc})
+  target_compile_definitions(kp_toml INTERFACE TOML_HEADER_ONLY=1)
+  # GCC 12 sees toml::table::is_inline() inlined on a toml::value<T> and warns of an out-of-bounds read that
+  # the type check before it rules out (header-only toml++ 3.3 only)
+  target_compile_options(kp_toml INTERFACE -Wno-array-bounds)
+else()
+  target_link_libraries(kp_fmt INTERFACE fmt::fmt)
+  target_link_libraries(kp_spdlog INTERFACE spdlog::spdlog)
+  target_link_libraries(kp_toml INTERFACE tomlplusplus::tomlplusplus)
+endif()
 # libgpiod 1.6 linked statically: Debian 13 has only libgpiod 2 (another soname and API)
 pkg_check_modules(GPIOD REQUIRED libgpiod<2)
 add_library(GPIOD_STATIC STATIC IMPORTED)
@@ -88,6 +115,7 @@ add_subdirectory(src/output)     # CAN frames of a processed frame, poses and co
 add_subdirectory(src/calibrate)  # the Kinect's constants from a dump of known pawns
 add_subdirectory(src/robot)      # capture, SocketCAN, sd_notify, the fixed-rate loop
 add_subdirectory(src/apps/kinect-perception)
+add_subdirectory(board)          # the package: unit, udev rules, config, board files (CPack DEB)
 if(NOT KP_ROBOT_ONLY)
   add_subdirectory(src/sim)      # scene rendering and scene sets (developer side)
   add_subdirectory(src/eval)     # scoring and the bench (developer side)

@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <string>
 
+#include "kinect_perception_can.h"
 #include "kp/calibrate_dump.hpp"
 #include "kp/can_encoder.hpp"
 #include "kp/config.hpp"
@@ -185,6 +186,8 @@ namespace {
 
 int run_main(int argc, char** argv) {
   CLI::App app{"kinect-perception: Kinect v1 perception firmware for Eurobot (paper: Greuter et al., 2011)"};
+  app.set_version_flag("--version", std::string("kinect-perception ") + KP_VERSION + ", CAN protocol " +
+                                        std::to_string(KP_CAN_PROTOCOL_VERSION));
   app.require_subcommand(1);
   app.fallthrough();
   std::string level;

@@ -23,8 +23,15 @@ TEST(KinectUsb, TheUdevRulesListEveryKnownDeviceOnce) {
     return to == std::string::npos ? std::string() : line.substr(from, to - from);
   };
   std::multiset<std::string> in_rules;
+  int gpio_rules = 0;
   for (std::string line; std::getline(in, line);) {
     if (line.empty() || line[0] == '#') continue;
+    if (line.rfind("SUBSYSTEM==\"gpio\"", 0) == 0) {  // the GPIO chips, for the same group
+      EXPECT_EQ(value_after(line, "GROUP=\""), "kinect") << line;
+      ++gpio_rules;
+      continue;
+    }
+    EXPECT_EQ(value_after(line, "GROUP=\""), "kinect") << line;
     EXPECT_EQ(value_after(line, "ATTR{idVendor}==\""), "045e") << line;
     std::string id = value_after(line, "ATTR{idProduct}==\"");
     const std::string part = value_after(line, "SYMLINK+=\"kinect-");
@@ -41,6 +48,7 @@ TEST(KinectUsb, TheUdevRulesListEveryKnownDeviceOnce) {
     known.insert(std::string(hex) + " " + id.part);
   }
   EXPECT_EQ(in_rules, known);
+  EXPECT_EQ(gpio_rules, 1);
   EXPECT_EQ(known.size(), 8u);  // libfreenect 0.5.3's two cameras, two motors and four audio ids
 }
 
