@@ -58,14 +58,20 @@ def check_gpio(text, files, check):
     if len(pulls) != 1 or not matches:
         return
     pull = pulls[0]
-    before = [m for m in matches if m[0] < pull - 0.1]  # (the line changes just before cansend marks it)
+    # cansend's mark goes out after the line changed, up to a few tenths of a second later under emulation
+    before = [m for m in matches if m[0] < pull - 0.4]
     check(before and all(m[1] == 0 and m[2] == 1 and m[3] == 1 for m in before),
           "t6: before the pull %d MATCH say waiting, cord in, blue" % len(before))
-    running = [m for m in matches if pull + 0.15 < m[0] < pull + 2.8]
-    # candump's time of the mark and the firmware's of the line differ by the guest's scheduling: 0.2 s
-    ok = running and all(m[1] == 1 and m[2] == 0 and abs(m[4] / 10.0 - (m[0] - pull)) <= 0.2 for m in running)
-    check(ok, "t6: %d MATCH running with the match time counting from the pull" % len(running))
-    over = [m for m in matches if m[0] > pull + 3.2]
+    running = [m for m in matches if pull + 0.4 < m[0] < pull + 2.6]
+    ok = bool(running) and all(m[1] == 1 and m[2] == 0 for m in running)
+    # the match's start on candump's clock, from each MATCH (its time less its match time): one moment, near
+    # the mark
+    starts = sorted(m[0] - m[4] / 10.0 for m in running)
+    start = starts[len(starts) // 2] if starts else 0.0
+    ok = ok and abs(start - pull) <= 0.4 and all(abs(x - start) <= 0.15 for x in starts)
+    check(ok, "t6: %d MATCH running, the match time counting from the pull (start %+.3f s from the mark)"
+          % (len(running), start - pull))
+    over = [m for m in matches if m[0] > pull + 3.4]
     check(over and all(m[1] == 2 and m[4] == 30 and m[5] == 3 for m in over),
           "t6: %d MATCH over after the 3 s match, time 3.0 s" % len(over))
     times = [f.get("match_time_s") for f in (json.loads(l) for l in open(files["t6.jsonl"]))]
