@@ -15,19 +15,12 @@
 #include <unistd.h>
 
 #include <cerrno>
-#include <chrono>
 #include <cstring>
 #include <ctime>
 
 namespace kp {
 
 namespace {
-
-std::int64_t steady_us() {
-  return std::chrono::duration_cast<std::chrono::microseconds>(
-             std::chrono::steady_clock::now().time_since_epoch())
-      .count();
-}
 
 double wall_s() {
   timespec ts{};
@@ -56,7 +49,7 @@ bool SocketCanTransport::open(const std::string& name, std::uint32_t base_id, st
   if (!down) return false;
   // there but down (networkd may bring it up after the firmware starts): run, and open it once it is up
   spdlog::warn("{}: opening it once it is up", error);
-  backoff_.failed(steady_us());
+  backoff_.failed(steady_clock().now_us());
   return true;
 }
 
@@ -66,14 +59,14 @@ void SocketCanTransport::lose(int err) {
   fd_ = -1;
   ++stats_.link_losses;
   backoff_.reset();
-  backoff_.failed(steady_us());
+  backoff_.failed(steady_clock().now_us());
   spdlog::warn("CAN interface {} lost ({}): reopening it with back-off", name_, std::strerror(err));
 }
 
 // Opens the socket again when the back-off allows and the interface is up; true if it is open.
 bool SocketCanTransport::reopen_if_due() {
   if (fd_ >= 0) return true;
-  const std::int64_t now = steady_us();
+  const std::int64_t now = steady_clock().now_us();
   if (!backoff_.due(now)) return false;
   std::string error;
   bool down = false;
@@ -177,7 +170,7 @@ bool SocketCanTransport::receive(kp_can_frame& f, std::int64_t& receive_us) {
       return false;
     }
     if (n < static_cast<ssize_t>(sizeof cf)) return false;  // nothing waiting (or a short read: ignored)
-    receive_us = steady_us();
+    receive_us = steady_clock().now_us();
     for (cmsghdr* c = CMSG_FIRSTHDR(&msg); c; c = CMSG_NXTHDR(&msg, c)) {
       if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SO_TIMESTAMP) {
         timeval tv{};

@@ -18,10 +18,6 @@ constexpr std::int64_t kEventsUs = 50000;       // one events call at most (stop
 constexpr std::int64_t kAccelPollUs = 500000;   // the accelerometer is a blocking control transfer
 }  // namespace
 
-std::int64_t FreenectSource::now_us() {
-  return steady_clock().now_us();
-}
-
 bool FreenectSource::replaying_dump() {
   return std::getenv("FAKENECT_PATH") != nullptr;
 }

@@ -127,9 +127,6 @@ class FreenectSource {
   /// True when FAKENECT_PATH is set: the end of events is the end of a dump, not an unplug.
   static bool replaying_dump();
 
-  /// The steady clock (us).
-  static std::int64_t now_us();
-
  private:
   enum class Phase { kClosed, kOpen, kEnded };
   void run();
