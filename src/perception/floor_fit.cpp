@@ -64,10 +64,10 @@ struct LaneSums {
 
 using simd::NativeF;
 using simd::NativeI;
-constexpr int kGroup = simd::kNativeLanes;
+constexpr int kLaneGroup = simd::kNativeLanes;
 
-// The lanes first to first + kGroup - 1 of the sums over samples [start, end) within the band of the plane
-// (one lane group at a time: see simd::NativeF).
+// The lanes first to first + kLaneGroup - 1 of the sums over samples [start, end) within the band of the
+// plane (one lane group at a time: see simd::NativeF).
 void group_sums(const SampleSpan& smp, std::size_t start, std::size_t end, int first, const BandPlane& p,
                 LaneSums& out) {
   const float* __restrict xs = smp.xs;
@@ -119,7 +119,7 @@ PlaneSums plane_sums(const SampleSpan& smp, const BandPlane& p) {
   for (std::size_t start = 0; start < smp.count; start += kBlock) {
     const std::size_t end = std::min(smp.count, start + kBlock);
     LaneSums s;
-    for (int first = 0; first < kLanes; first += kGroup) group_sums(smp, start, end, first, p, s);
+    for (int first = 0; first < kLanes; first += kLaneGroup) group_sums(smp, start, end, first, p, s);
     for (int k = 0; k < kLanes; ++k) {
       out.n += s.n[k], out.sx += s.sx[k], out.sy += s.sy[k], out.sz += s.sz[k], out.sxx += s.sxx[k];
       out.sxy += s.sxy[k], out.syy += s.syy[k], out.sxz += s.sxz[k], out.syz += s.syz[k];
@@ -154,7 +154,7 @@ struct LaneSpread {
       cnt[kLanes];
 };
 
-// The lanes first to first + kGroup - 1 of the inliers' spread (one lane group at a time, as group_sums).
+// The lanes first to first + kLaneGroup - 1 of the inliers' spread (one lane group at a time, as group_sums).
 void group_spread(const SampleSpan& smp, int first, const BandPlane& p, LaneSpread& out) {
   const NativeF zero = {};
   const NativeF va = zero + p.a, vb = zero + p.b, vc = zero + p.c, last_band = zero + p.band;
@@ -191,7 +191,7 @@ void group_spread(const SampleSpan& smp, int first, const BandPlane& p, LaneSpre
 
 InlierSpread inlier_spread(const SampleSpan& smp, const BandPlane& p) {
   LaneSpread l;
-  for (int first = 0; first < kLanes; first += kGroup) group_spread(smp, first, p, l);
+  for (int first = 0; first < kLanes; first += kLaneGroup) group_spread(smp, first, p, l);
   InlierSpread s;
   double inliers = 0.0;
   for (int k = 0; k < kLanes; ++k) {

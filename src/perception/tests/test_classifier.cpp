@@ -27,7 +27,7 @@ TEST(Classifier, HeightBoundaries) {
   EXPECT_EQ(class_by_height(c, 350.0f), ElementClass::kKingOnTwoPawns);
 }
 
-struct Image {
+struct ClusterImage {
   std::vector<std::uint8_t> mask = std::vector<std::uint8_t>(kPixels, 0);
   VertexImage vtx;
   void set(int u, int v, float x, float y, float h) {
@@ -53,7 +53,7 @@ struct Image {
   }
 };
 
-std::vector<Detection> run(const Image& im, const ClassifyConfig& cc, ClassifyStats& st,
+std::vector<Detection> run(const ClusterImage& im, const ClassifyConfig& cc, ClassifyStats& st,
                            const std::optional<Pose2D>& pose = std::nullopt) {
   Labeler l(LabelConfig{}, 34400.0);
   l.label(im.mask.data(), im.vtx);
@@ -64,7 +64,7 @@ std::vector<Detection> run(const Image& im, const ClassifyConfig& cc, ClassifySt
 }
 
 TEST(Classifier, PawnSocketFitGivesTheCentreBehindTheVisibleArc) {
-  Image im;
+  ClusterImage im;
   im.cylinder(100, 100, {1200, 300, 100, 50}, 60);
   ClassifyStats st;
   const auto d = run(im, ClassifyConfig{}, st, Pose2D{500, 400, static_cast<float>(std::numbers::pi / 2)});
@@ -81,7 +81,7 @@ TEST(Classifier, PawnSocketFitGivesTheCentreBehindTheVisibleArc) {
 }
 
 TEST(Classifier, KingOnTwoPawnsAndTheSmallClusterRule) {
-  Image im;
+  ClusterImage im;
   im.cylinder(118, 50, {1500, 0, 40, 348, 150}, 24);  // the figure: 24 x 99 px
   im.cylinder(100, 149, {1500, 0, 100, 150}, 60);     // two pawns and the king's base: 60 x 75 px
   for (int u = 0; u < 10; ++u)                        // a 10 x 15 = 150 px blob: below the paper's 200
@@ -97,7 +97,7 @@ TEST(Classifier, KingOnTwoPawnsAndTheSmallClusterRule) {
 // on two pawns, but no king's figure is that wide: it is a robot (a round one, or a flat front that fits a
 // circle).
 TEST(Classifier, AFullWidthTallCylinderIsTheRobotNotAKing) {
-  Image im;
+  ClusterImage im;
   im.cylinder(100, 50, {1500, 0, 100, 348}, 60);  // 60 x 174 px
   ClassifyStats st;
   const auto d = run(im, ClassifyConfig{}, st);
@@ -111,7 +111,7 @@ TEST(Classifier, AFullWidthTallCylinderIsTheRobotNotAKing) {
 }
 
 TEST(Classifier, ABoxIsTheEnemyRobotAndALowWallStripIsDropped) {
-  Image im;
+  ClusterImage im;
   // robot: a flat 400 mm face, 300 mm high, 1500 mm ahead
   for (int u = 0; u < 80; ++u)
     for (int v = 0; v < 100; ++v) im.set(200 + u, 100 + v, 1500, 200 - 5.0f * u, 300 - 3.0f * v);
@@ -129,7 +129,7 @@ TEST(Classifier, ABoxIsTheEnemyRobotAndALowWallStripIsDropped) {
 
 // A king whose base is hidden fails the socket fit; its narrow figure must not become the enemy robot.
 TEST(Classifier, ATallNarrowClusterIsNotTheRobot) {
-  Image im;
+  ClusterImage im;
   im.cylinder(100, 50, {1500, 0, 45, 300},
               40);  // a 90 mm wide figure, 300 mm high, no socket slice at 20-45 mm
   for (int v = 0; v < kHeight; ++v)
@@ -143,7 +143,7 @@ TEST(Classifier, ATallNarrowClusterIsNotTheRobot) {
 }
 
 TEST(Classifier, PaperModeUsesTheAlgebraicRadius) {
-  Image im;
+  ClusterImage im;
   im.cylinder(100, 100, {1200, 300, 100, 50}, 60);
   ClassifyConfig cc;
   cc.fit_method = FitMethod::kAlgebraic;
