@@ -623,6 +623,34 @@ TEST_F(Cli, CalibrateFitsTheSimulatedDevicesConstants) {
   EXPECT_NE(bad.output.find("calibration failed"), std::string::npos) << bad.output;
 }
 
+// calibrate --mount on the demo dump (rendered from the paper's mount, 14.5 deg down, 255 mm high): exactly
+// the five JSON keys, within the targets of the true mount; a frame without floor is refused with exit 1.
+TEST_F(Cli, CalibrateMountFindsTheDemosMountAndRefusesAFrameWithoutFloor) {
+  const Result r = run("calibrate " + (dir_ / "demo").string() + " --mount --json --log-level warn");
+  ASSERT_EQ(r.status, 0) << r.output;
+  const nlohmann::json j = nlohmann::json::parse(r.output);
+  std::vector<std::string> keys;
+  for (const auto& [key, value] : j.items()) keys.push_back(key);
+  EXPECT_EQ(keys, (std::vector<std::string>{"frames", "height_mm", "pitch_deg", "plane_rms_mm", "roll_deg"}));
+  EXPECT_NEAR(j["pitch_deg"].get<double>(), 14.5, 0.3);
+  EXPECT_NEAR(j["roll_deg"].get<double>(), 0.0, 0.3);
+  EXPECT_NEAR(j["height_mm"].get<double>(), 255.0, 8.0);
+  const std::string index = slurp(dir_ / "demo" / "INDEX.txt");
+  int depth_lines = 0;
+  for (std::size_t at = index.find("d-"); at != std::string::npos; at = index.find("\nd-", at + 1))
+    ++depth_lines;
+  EXPECT_EQ(j["frames"].get<int>(), depth_lines);
+  const fs::path out = dir_ / "mount.toml";
+  const Result section = run("calibrate " + (dir_ / "demo").string() + " --mount --out " + out.string());
+  ASSERT_EQ(section.status, 0) << section.output;
+  EXPECT_NE(section.output.find("the accelerometer's pitch: 14.5"), std::string::npos) << section.output;
+  EXPECT_EQ(run("config --check " + out.string()).status, 0);
+  const Result ceiling = run("calibrate " + std::string(KP_REAL_KINECT_DIR) + "/goodies-ceiling --mount");
+  EXPECT_EQ(ceiling.status, 1) << ceiling.output;
+  EXPECT_NE(ceiling.output.find("too little floor seen"), std::string::npos) << ceiling.output;
+  EXPECT_EQ(run("calibrate " + (dir_ / "demo").string() + " --json").status, 2);
+}
+
 TEST(CliConfig, PrintsTheDocumentedDefaults) {
   const Result r = run("config");
   EXPECT_EQ(r.status, 0);

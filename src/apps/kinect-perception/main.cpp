@@ -13,6 +13,7 @@
 #include "kp/can_encoder.hpp"
 #include "kp/config.hpp"
 #include "kp/log.hpp"
+#include "kp/mount_fit.hpp"
 #include "kp/pose_log.hpp"
 #include "kp/run_loop.hpp"
 #include "kp/truth.hpp"
@@ -36,10 +37,69 @@ const CLI::Validator kFinite(
 
 struct CalibrateArgs {
   std::string dump_dir, known, pose, config, out;
+  bool mount = false;  ///< --mount: the mount from the floor, not the device constants
+  bool json = false;   ///< --mount --json: one JSON object instead of the [mount] section
 };
+
+// Writes text to out, or to standard output when out is empty.
+int write_text(const std::string& text, const std::string& out) {
+  if (out.empty()) {
+    std::fputs(text.c_str(), stdout);
+    return kExitOk;
+  }
+  std::FILE* f = std::fopen(out.c_str(), "w");
+  const bool ok = f && std::fputs(text.c_str(), f) >= 0;
+  if ((f && std::fclose(f) != 0) || !ok) {
+    spdlog::error("cannot write {}", out);
+    return kExitArgs;
+  }
+  return kExitOk;
+}
+
+// kinect-perception calibrate --mount: pitch, roll and height from the floor the dump sees.
+int run_calibrate_mount(const CalibrateArgs& a) {
+  kp::Config cfg;
+  std::string err;
+  if (!a.config.empty() && !kp::load_config_file(a.config, cfg, err)) {
+    spdlog::error("{}", err);
+    return kExitArgs;
+  }
+  kp::MountEstimate m;
+  if (!kp::estimate_mount_from_dump(a.dump_dir, cfg.device, kp::MountFitConfig{}, m, err)) {
+    spdlog::error("{}", err);
+    return kExitDump;
+  }
+  if (!m.ok) {
+    spdlog::error("calibrate --mount: {}: film more of the floor, with less in front of the sensor", m.error);
+    return kExitDump;
+  }
+  spdlog::info("calibrate --mount: {} frames; the floor: {} of {} samples, RMS {:.1f} mm", m.frames,
+               m.plane.inliers, m.plane.samples, m.plane_rms_mm);
+  spdlog::info(
+      "pitch {:.2f} deg, roll {:.2f} deg, height {:.1f} mm (the config: {:.2f} deg, {:.2f} deg, {:.1f} mm)",
+      m.pitch_deg, m.roll_deg, m.height_mm, cfg.mount.pitch_deg, cfg.mount.roll_deg, cfg.mount.height_mm);
+  if (m.accel_samples > 0)
+    spdlog::info(
+        "the accelerometer's pitch: {:.2f} deg over {} readings (the floor's is {:+.2f} deg from it)",
+        m.accel_pitch_deg, m.accel_samples, m.pitch_deg - m.accel_pitch_deg);
+  else
+    spdlog::info("no accelerometer reading in the dump to compare the pitch with");
+  const std::string text =
+      a.json ? fmt::format(
+                   "{{\"pitch_deg\": {:.3f}, \"roll_deg\": {:.3f}, \"height_mm\": {:.1f}, "
+                   "\"plane_rms_mm\": {:.2f}, \"frames\": {}}}\n",
+                   m.pitch_deg, m.roll_deg, m.height_mm, m.plane_rms_mm, m.frames)
+             : fmt::format(
+                   "# The mount seen from the floor (kinect-perception calibrate --mount {}): put it in the "
+                   "[mount] section\n# of the config; yaw, forward_mm and lateral_mm cannot be seen from "
+                   "the floor.\n[mount]\npitch_deg = {:.2f}\nroll_deg = {:.2f}\nheight_mm = {:.1f}\n",
+                   a.dump_dir, m.pitch_deg, m.roll_deg, m.height_mm);
+  return write_text(text, a.out);
+}
 
 // kinect-perception calibrate: the device constants from a dump of elements at known spots.
 int run_calibrate(const CalibrateArgs& a) {
+  if (a.mount) return run_calibrate_mount(a);
   kp::Config cfg;
   std::string err;
   if (!a.config.empty() && !kp::load_config_file(a.config, cfg, err)) {
@@ -83,17 +143,7 @@ int run_calibrate(const CalibrateArgs& a) {
       "# This Kinect's constants (kinect-perception calibrate {}): put them in the [device] section of the "
       "config.\n{}",
       a.dump_dir, kp::device_toml(d));
-  if (a.out.empty()) {
-    std::fputs(text.c_str(), stdout);
-    return kExitOk;
-  }
-  std::FILE* f = std::fopen(a.out.c_str(), "w");
-  const bool ok = f && std::fputs(text.c_str(), f) >= 0;
-  if ((f && std::fclose(f) != 0) || !ok) {
-    spdlog::error("cannot write {}", a.out);
-    return kExitArgs;
-  }
-  return kExitOk;
+  return write_text(text, a.out);
 }
 
 int run_config(const std::string& check) {
@@ -162,14 +212,24 @@ CLI::App* add_run(CLI::App& app, kp::RunOptions& ro) {
 
 CLI::App* add_calibrate(CLI::App& app, CalibrateArgs& ca) {
   CLI::App* calibrate = app.add_subcommand(
-      "calibrate", "Fit this Kinect's depth constants from a dump of pawns at known spots (prints [device])");
+      "calibrate",
+      "Fit this Kinect's depth constants from a dump of pawns at known spots (prints [device]), or with "
+      "--mount its pitch, roll and height from the floor (prints [mount])");
   calibrate->add_option("DUMP_DIR", ca.dump_dir, "fakenect dump of the calibration scene")->required();
-  calibrate->add_option("--known", ca.known,
-                        "TOML file of the elements' field positions ([[object]] class, x_mm, y_mm) and the "
-                        "robot's [reported_pose] (default: DUMP_DIR/truth.toml)");
-  calibrate->add_option("--pose", ca.pose, "robot pose X_MM,Y_MM,HEADING_DEG (default: the file's)");
-  calibrate->add_option("--config", ca.config, "TOML configuration file (mount, thresholds)");
-  calibrate->add_option("--out", ca.out, "write the [device] section here (default: standard output)");
+  CLI::Option* mount = calibrate->add_flag(
+      "--mount", ca.mount, "estimate the mount from the floor over all frames (RANSAC, then least squares)");
+  calibrate
+      ->add_option("--known", ca.known,
+                   "TOML file of the elements' field positions ([[object]] class, x_mm, y_mm) and the "
+                   "robot's [reported_pose] (default: DUMP_DIR/truth.toml)")
+      ->excludes(mount);
+  calibrate->add_option("--pose", ca.pose, "robot pose X_MM,Y_MM,HEADING_DEG (default: the file's)")
+      ->excludes(mount);
+  calibrate->add_flag("--json", ca.json, "with --mount: print one JSON object instead of [mount]")
+      ->needs(mount);
+  calibrate->add_option("--config", ca.config,
+                        "TOML configuration file (device constants, mount, thresholds)");
+  calibrate->add_option("--out", ca.out, "write the section (or the JSON) here (default: standard output)");
   return calibrate;
 }
 
