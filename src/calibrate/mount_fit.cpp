@@ -9,6 +9,7 @@
 #include <random>
 
 #include "kp/dump_reader.hpp"
+#include "kp/mount.hpp"
 
 namespace kp {
 
@@ -173,13 +174,7 @@ MountEstimate mount_from_plane(const PlaneFit& p) {
   m.pitch_deg = std::asin(std::clamp(p.nz, -1.0, 1.0)) / kDeg;
   m.roll_deg = std::atan2(-p.nx, p.ny) / kDeg;
   m.height_mm = p.distance_mm;
-  m.plane_rms_mm = p.rms_mm;
   return m;
-}
-
-double accel_pitch_deg(double ax, double ay, double az) {
-  (void)ax;  // the pitch is about the camera's X axis
-  return std::atan2(az, -ay) / kDeg;
 }
 
 bool estimate_mount_from_dump(const std::string& dir, const DeviceConstants& d, const MountFitConfig& c,
@@ -199,7 +194,7 @@ bool estimate_mount_from_dump(const std::string& dir, const DeviceConstants& d, 
       AccelSample a;
       if (!DumpReader::read_accel(e, a, error)) return false;
       if (a.all_zero()) continue;
-      accel_sum += accel_pitch_deg(a.accel_x, a.accel_y, a.accel_z);
+      accel_sum += gravity_pitch_deg(a.accel_y, a.accel_z);
       ++accel;
     } else if (e.kind == DumpEntry::Kind::kDepth && depth_index++ % stride == 0) {
       if (!DumpReader::read_depth(e, raw.data(), error)) return false;

@@ -23,6 +23,10 @@ Eigen::Matrix3d mount_rotation(const MountConfig& m) {
   return yaw * pitch * roll * base;
 }
 
+double gravity_pitch_deg(double ay, double az) {
+  return std::atan2(az, -ay) * 180.0 / std::numbers::pi;
+}
+
 Eigen::Vector3d mount_translation(const MountConfig& m) {
   return {m.forward_mm, m.lateral_mm, m.height_mm};
 }

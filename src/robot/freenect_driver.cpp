@@ -4,12 +4,11 @@
 #include <libusb.h>
 #include <sys/time.h>
 
-#include <cmath>
-#include <numbers>
 #include <string_view>
 
 #include "kp/depth_driver.hpp"
 #include "kp/freenect_source.hpp"
+#include "kp/mount.hpp"
 
 namespace kp {
 
@@ -74,7 +73,7 @@ bool FreenectDriver::accel(AccelReading& out) {
   double ax = 0, ay = 0, az = 0;
   freenect_get_mks_accel(s, &ax, &ay, &az);
   out.zero = s->accelerometer_x == 0 && s->accelerometer_y == 0 && s->accelerometer_z == 0;
-  out.pitch_deg = std::atan2(az, -ay) * 180.0 / std::numbers::pi;
+  out.pitch_deg = gravity_pitch_deg(ay, az);
   out.polled = updated;
   return true;
 }

@@ -74,7 +74,7 @@ int run_calibrate_mount(const CalibrateArgs& a) {
     return kExitDump;
   }
   spdlog::info("calibrate --mount: {} frames; the floor: {} of {} samples, RMS {:.1f} mm", m.frames,
-               m.plane.inliers, m.plane.samples, m.plane_rms_mm);
+               m.plane.inliers, m.plane.samples, m.plane.rms_mm);
   spdlog::info(
       "pitch {:.2f} deg, roll {:.2f} deg, height {:.1f} mm (the config: {:.2f} deg, {:.2f} deg, {:.1f} mm)",
       m.pitch_deg, m.roll_deg, m.height_mm, cfg.mount.pitch_deg, cfg.mount.roll_deg, cfg.mount.height_mm);
@@ -88,7 +88,7 @@ int run_calibrate_mount(const CalibrateArgs& a) {
       a.json ? fmt::format(
                    "{{\"pitch_deg\": {:.3f}, \"roll_deg\": {:.3f}, \"height_mm\": {:.1f}, "
                    "\"plane_rms_mm\": {:.2f}, \"frames\": {}}}\n",
-                   m.pitch_deg, m.roll_deg, m.height_mm, m.plane_rms_mm, m.frames)
+                   m.pitch_deg, m.roll_deg, m.height_mm, m.plane.rms_mm, m.frames)
              : fmt::format(
                    "# The mount seen from the floor (kinect-perception calibrate --mount {}): put it in the "
                    "[mount] section\n# of the config; yaw, forward_mm and lateral_mm cannot be seen from "

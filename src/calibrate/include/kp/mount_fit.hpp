@@ -53,7 +53,6 @@ struct MountEstimate {
   double pitch_deg = 0.0;        ///< tilt of the optical axis below horizontal (degrees, + = down)
   double roll_deg = 0.0;         ///< rotation about the optical axis (degrees, + = left side up)
   double height_mm = 0.0;        ///< optical centre above the floor (mm)
-  double plane_rms_mm = 0.0;     ///< the floor points' RMS distance from the plane (mm)
   int frames = 0;                ///< depth frames used (count)
   PlaneFit plane;                ///< the fitted plane itself
   int accel_samples = 0;         ///< accelerometer files that read something (count)
@@ -63,9 +62,6 @@ struct MountEstimate {
 /// Pitch, roll and height of the mount whose camera sees the floor as plane p (the inverse of
 /// mount_rotation: the floor's normal in the camera frame is (-sin r cos p, cos r cos p, sin p)).
 MountEstimate mount_from_plane(const PlaneFit& p);
-
-/// Pitch of an accelerometer reading (degrees, + = looking down), as the firmware reads it live.
-double accel_pitch_deg(double ax, double ay, double az);
 
 /// Every depth frame of the dump with constants d, and the accelerometer files for comparison. False (with
 /// error) only if the dump cannot be read; too little floor gives out.ok false with out.error.

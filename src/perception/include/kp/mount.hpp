@@ -23,6 +23,10 @@ struct MountConfig {
 /// Rotation camera -> robot (paper section 3.3 generalised: rotate by the tilt, add the height, flip z).
 Eigen::Matrix3d mount_rotation(const MountConfig& m);
 
+/// Pitch of the optical axis below horizontal, from gravity (degrees, + = down): ay and az are the
+/// accelerometer's readings along camera Y and Z in any one unit (counts, m/s^2).
+double gravity_pitch_deg(double ay, double az);
+
 /// Translation camera -> robot (mm).
 Eigen::Vector3d mount_translation(const MountConfig& m);
 
