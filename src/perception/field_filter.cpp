@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstring>
 #include <type_traits>
+#include <utility>
 
 #include "kp/simd.hpp"
 
@@ -277,6 +278,7 @@ struct BorderLimits {
   float face[kBorders];
   float lim_lo[kBorders];
   bool any_wall = false;
+  unsigned found = 0;  // bit k: border k's face was found
   float clear_mm, clear_per_mm2;
   BorderLimits(const FilterSetup& s, const FilterStats& st, const FieldFilterConfig& cfg,
                const DepthModel& m) {
@@ -284,6 +286,7 @@ struct BorderLimits {
       face[b] = st.walls[b].found ? st.walls[b].offset_mm : -1e9f;
       lim_lo[b] = st.walls[b].found ? -1e9f : s.lim[b];
       any_wall = any_wall || st.walls[b].found;
+      found |= st.walls[b].found ? 1u << b : 0u;
     }
     clear_mm = static_cast<float>(cfg.wall_clearance_mm);
     clear_per_mm2 = static_cast<float>(cfg.wall_clearance_raw / (10.0 * m.constants().depth_scale_cm));
@@ -399,12 +402,15 @@ template <bool kWindow>
 }
 
 // Pass 3 with a pose and no boxes, eight pixels at a time: inside the field, clear of the walls (the same
-// tests as field_test below, in the same order of operations).
+// tests as field_test below, in the same order of operations). kFound has bit k set when border k's face was
+// found: that border gets the wall test and no margin test, the others the margin test alone. The test
+// left out is false for every point field_test sees (its face or its margin is at -1e9 mm, and a vertex
+// lies within the depth model's range, under 10^6 mm), so the result is field_test's.
+template <unsigned kFound>
 void field_pass(const BorderLimits& b, const FieldFrame8& field8, const VertexImage& vertices, MaskRow* bits,
                 FilterCounts& n) {
   const V8 zero = {};
   const V8 vclear = zero + b.clear_mm, vcpm = zero + b.clear_per_mm2;
-  const I8 any = zero < (b.any_wall ? zero + 1.0f : zero);
   I8 in_height{}, wall_masked{}, kept{};
   rewrite_busy_groups(bits, [&](int, int i, std::uint32_t bits8) {
     V8 x, y, d;
@@ -415,13 +421,20 @@ void field_pass(const BorderLimits& b, const FieldFrame8& field8, const VertexIm
     simd::load(vertices.depth_mm() + i, d);
     V8 fx, fy;
     field8.to_field(x, y, fx, fy);
-    const V8 t = d * d * vcpm;
-    const V8 clear = simd::select(vclear < t, t, vclear);  // std::max(clear_mm, t)
-    I8 wall = (fx < (zero + b.face[0]) + clear) | ((field8.len - fx) < (zero + b.face[1]) + clear) |
-              (fy < (zero + b.face[2]) + clear) | ((field8.wid - fy) < (zero + b.face[3]) + clear);
-    const I8 outside = (fx < zero + b.lim_lo[0]) | (-fx < zero + b.lim_lo[1]) | (fy < zero + b.lim_lo[2]) |
-                       (-fy < zero + b.lim_lo[3]);
-    wall = wall & any & cand;
+    I8 wall = {}, outside = {};
+    if constexpr (kFound != 0) {
+      const V8 t = d * d * vcpm;
+      const V8 clear = simd::max_of(t, vclear);  // std::max(clear_mm, t)
+      if constexpr ((kFound & 1u) != 0) wall = wall | (fx < (zero + b.face[0]) + clear);
+      if constexpr ((kFound & 2u) != 0) wall = wall | ((field8.len - fx) < (zero + b.face[1]) + clear);
+      if constexpr ((kFound & 4u) != 0) wall = wall | (fy < (zero + b.face[2]) + clear);
+      if constexpr ((kFound & 8u) != 0) wall = wall | ((field8.wid - fy) < (zero + b.face[3]) + clear);
+      wall = wall & cand;
+    }
+    if constexpr ((kFound & 1u) == 0) outside = outside | (fx < zero + b.lim_lo[0]);
+    if constexpr ((kFound & 2u) == 0) outside = outside | (-fx < zero + b.lim_lo[1]);
+    if constexpr ((kFound & 4u) == 0) outside = outside | (fy < zero + b.lim_lo[2]);
+    if constexpr ((kFound & 8u) == 0) outside = outside | (-fy < zero + b.lim_lo[3]);
     const I8 keep = cand & ~wall & ~outside;
     in_height -= cand;
     wall_masked -= wall;
@@ -432,6 +445,16 @@ void field_pass(const BorderLimits& b, const FieldFrame8& field8, const VertexIm
   n.lanes_wall_masked += wall_masked;
   n.lanes_kept += kept;
 }
+
+using FieldPass = void (*)(const BorderLimits&, const FieldFrame8&, const VertexImage&, MaskRow*,
+                           FilterCounts&);
+
+// field_pass for each set of found faces (bit k: border k).
+template <unsigned... kFound>
+constexpr std::array<FieldPass, sizeof...(kFound)> field_passes(std::integer_sequence<unsigned, kFound...>) {
+  return {&field_pass<kFound>...};
+}
+constexpr auto kFieldPasses = field_passes(std::make_integer_sequence<unsigned, 1u << kBorders>{});
 
 // One pixel's field test at field point (fx, fy): inside the field and clear of the walls (sets wall when a
 // face drops it).
@@ -535,7 +558,7 @@ FilterStats KP_AVX2_ENTRY(filter_field)(const FilterInput& in, const FieldFilter
   // Branch-free where it can be: which side of a border a pixel falls is data, not a pattern.
   const BorderLimits b(s, st, cfg, in.model);
   if (in.pose && !s.boxes) {
-    field_pass(b, field8, out.vertices, out.bits, n);
+    kFieldPasses[b.found](b, field8, out.vertices, out.bits, n);
   } else if (s.boxes) {
     std::optional<PoseTransform> t;
     if (in.pose) t.emplace(*in.pose);

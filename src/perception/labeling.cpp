@@ -18,7 +18,7 @@ template <bool kMax>
 inline float fold(const simd::V8& v) {
   simd::V8 m = v;
   simd::V8 other;
-  auto step = [&m, &other]() { m = simd::select(kMax ? m > other : m < other, m, other); };
+  auto step = [&m, &other]() { m = kMax ? simd::max_of(m, other) : simd::min_of(m, other); };
   simd::swap_halves(m, other);
   step();
   simd::swap_pairs(m, other);
@@ -91,12 +91,12 @@ class RunAccumulator {
     simd::load(v_.x_mm() + s, x);
     simd::load(v_.y_mm() + s, y);
     simd::load(v_.h_mm() + s, h);
-    lo_h_ = simd::select(h < lo_h_, h, lo_h_);
-    hi_h_ = simd::select(h > hi_h_, h, hi_h_);
-    lo_x_ = simd::select(x < lo_x_, x, lo_x_);
-    hi_x_ = simd::select(x > hi_x_, x, hi_x_);
-    lo_y_ = simd::select(y < lo_y_, y, lo_y_);
-    hi_y_ = simd::select(y > hi_y_, y, hi_y_);
+    lo_h_ = simd::min_of(h, lo_h_);
+    hi_h_ = simd::max_of(h, hi_h_);
+    lo_x_ = simd::min_of(x, lo_x_);
+    hi_x_ = simd::max_of(x, hi_x_);
+    lo_y_ = simd::min_of(y, lo_y_);
+    hi_y_ = simd::max_of(y, hi_y_);
     const V8 d2 = x * x + y * y;
     const I8 better = (d2 < best_) | ((d2 == best_) & (at < best_at_));
     best_ = simd::select(better, d2, best_);
@@ -112,14 +112,14 @@ class RunAccumulator {
     V8 x, y;
     simd::load(v_.x_mm() + s, x);
     simd::load(v_.y_mm() + s, y);
-    ulx_ = simd::select(up & (x < ulx_), x, ulx_);
-    uhx_ = simd::select(up & (x > uhx_), x, uhx_);
-    uly_ = simd::select(up & (y < uly_), y, uly_);
-    uhy_ = simd::select(up & (y > uhy_), y, uhy_);
+    ulx_ = simd::select(up, simd::min_of(x, ulx_), ulx_);
+    uhx_ = simd::select(up, simd::max_of(x, uhx_), uhx_);
+    uly_ = simd::select(up, simd::min_of(y, uly_), uly_);
+    uhy_ = simd::select(up, simd::max_of(y, uhy_), uhy_);
     const I8 ahead = up & (x > one_);
     const V8 t = y / simd::select(ahead, x, one_);
-    ult_ = simd::select(ahead & (t < ult_), t, ult_);
-    uht_ = simd::select(ahead & (t > uht_), t, uht_);
+    ult_ = simd::select(ahead, simd::min_of(t, ult_), ult_);
+    uht_ = simd::select(ahead, simd::max_of(t, uht_), uht_);
   }
 
   const VertexImage& v_;
@@ -240,9 +240,9 @@ std::uint64_t Labeler::links8(const float* x, const float* y, const float* h, co
   simd::load(depth, bd);
   const V8 zero = {};
   // close(), eight at a time in the same order of operations
-  const V8 d = simd::select(ad > bd, ad, bd);
+  const V8 d = simd::max_of(ad, bd);
   const V8 t = d * d * tol_raw_per_mm2_;
-  const V8 tol = simd::select(t < zero + tol_mm_, zero + tol_mm_, t);
+  const V8 tol = simd::max_of(t, zero + tol_mm_);
   const V8 dx = ax - bx, dy = ay - by, dh = ah - bh;
   // |d| as the sign bit cleared (std::fabs): a NaN stays NaN and fails, as in close()
   const V8 abs_x = simd::abs(dx), abs_y = simd::abs(dy), abs_h = simd::abs(dh);

@@ -242,6 +242,27 @@ inline V8 abs(const V8& v) {
 #endif
 }
 
+/// a < b ? a : b and a > b ? a : b, lane by lane: minps / maxps on x86; NEON's fminnm / fmaxnm, where a
+/// select would take a compare and a bit select per half. The two agree on every input except a zero
+/// against a zero of the other sign (NEON gives -0 for the minimum and +0 for the maximum) and a NaN in b
+/// (NEON gives a); a NaN in a gives b on both. The stages apply them to finite vertices and to
+/// accumulators that start finite, where a -0 would need a camera origin of exactly -0 mm, and would
+/// change no comparison and no difference.
+inline V8 min_of(const V8& a, const V8& b) {
+#if defined(__aarch64__)
+  return {vminnmq_f32(a.lo, b.lo), vminnmq_f32(a.hi, b.hi)};
+#else
+  return select(a < b, a, b);
+#endif
+}
+inline V8 max_of(const V8& a, const V8& b) {
+#if defined(__aarch64__)
+  return {vmaxnmq_f32(a.lo, b.lo), vmaxnmq_f32(a.hi, b.hi)};
+#else
+  return select(a > b, a, b);
+#endif
+}
+
 /// The square roots of the lanes (correctly rounded, as std::sqrt).
 inline V8 sqrt(const V8& v) {
 #if defined(__AVX2__)
