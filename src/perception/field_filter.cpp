@@ -117,9 +117,11 @@ struct CandidateTest {
 
   // One row's bitset; counts the row's pixels with a valid raw value in valid (per lane; at most kHeight *
   // kWidth / 16 = 19 200). Blocks of 32 pixels none of whose raw values lies in the row's window are cleared
-  // without the exact test.
+  // without the exact test. The window holds valid raw values only (window() clamps it to [rmin, rmax]) and
+  // every raw value that passes, so a pixel passes when it is in the window and passes the exact test.
   void row(const std::uint16_t* __restrict r, const float* __restrict xu, float bh, MaskRow& bits,
            simd::S16& valid) const {
+    using simd::S16;
     using simd::U16;
     constexpr int kBlock = 32;
     const float sb = scale * bh;
@@ -130,15 +132,16 @@ struct CandidateTest {
               vwin = none + static_cast<std::uint16_t>(qb - qa);
     bits = {};
     const V8 vzero = {};
-    const V8 voff = vzero + off, vsa = vzero + sa, vsb = vzero + sb, vlo = vzero + lo_t, vhi = vzero + hi_t,
-             vrmin = vzero + static_cast<float>(rmin), vrmax = vzero + static_cast<float>(rmax);
+    const V8 voff = vzero + off, vsa = vzero + sa, vsb = vzero + sb, vlo = vzero + lo_t, vhi = vzero + hi_t;
+    S16 row_valid = {};  // (a local sum: valid may alias bits)
     for (int c = 0; c < kWidth; c += kBlock) {
       U16 q0, q1;
       simd::load(r + c, q0);
       simd::load(r + c + 16, q1);
       // unsigned wrap-around: q - a <= b - a is a <= q <= b; a true lane is -1
-      valid -= ((q0 - vmin) <= vspan) + ((q1 - vmin) <= vspan);
-      if (!open || !simd::any(((q0 - va) <= vwin) | ((q1 - va) <= vwin))) continue;
+      row_valid -= ((q0 - vmin) <= vspan) + ((q1 - vmin) <= vspan);
+      const S16 in0 = (q0 - va) <= vwin, in1 = (q1 - va) <= vwin;
+      if (!open || !simd::any(in0 | in1)) continue;
       std::uint32_t block = 0;
       for (int j = 0; j < kBlock; j += 8) {  // the exact test, eight pixels at a time
         V8 q, x8;
@@ -146,11 +149,13 @@ struct CandidateTest {
         simd::load(xu + c + j, x8);
         const V8 t = voff - q;
         const V8 sk = vsa * x8 + vsb;
-        const I8 in = (q >= vrmin) & (q <= vrmax) & (vlo * t < sk) & (sk <= vhi * t);
+        const I8 in = (vlo * t < sk) & (sk <= vhi * t);
         block |= simd::bits_from_lanes(in) << j;
       }
+      block &= simd::bits_from_lanes(in0, in1);
       bits[static_cast<std::size_t>(c / 64)] |= std::uint64_t{block} << (c % 64);
     }
+    valid += row_valid;
   }
 };
 
@@ -295,11 +300,11 @@ struct BorderLimits {
 
 // Pass 2's broadcast constants: the vertex geometry, the height band, the window and the face search.
 struct Pass2Constants {
-  V8 zero{}, ox, oy, h0, ax, ay, ah, lo, hi, doff, dscale, one, range, half, search, w_lo, w_hi;
+  V8 zero{}, ox, oy, h0, ax, ay, ah, lo, hi, doff, dscale, range, half, search, w_lo, w_hi;
   Pass2Constants(const PixelGeometry& g, const DepthModel& model, const FilterSetup& s) {
     ox = zero + g.ox, oy = zero + g.oy, h0 = zero + g.h0, ax = zero + g.ax, ay = zero + g.ay;
     ah = zero + g.ah, lo = zero + s.h_lo, hi = zero + s.h_hi, doff = zero + model.depth_offset_f();
-    dscale = zero + model.depth_scale_f(), one = zero + 1.0f, range = zero + s.range;
+    dscale = zero + model.depth_scale_f(), range = zero + s.range;
     half = zero + s.half_w, search = zero + s.search, w_lo = zero + s.w_lo, w_hi = zero + s.w_hi;
   }
 };
@@ -353,13 +358,14 @@ template <bool kWindow>
   simd::floats_from_raw(p.raw + i, q);
   simd::lanes_from_bits(bits8, was);
   // DepthModel::depth_mm by division, eight at a time (the same floats); a candidate's raw value is valid
-  // (pass 1), the others get depth 0 as from the table
+  // (pass 1), so its depth is positive (DepthModel: every raw value in the valid range has one); the others
+  // get depth 0 as from the table (their quotient, maybe of a zero t, is dropped)
   const V8 t = k.doff - q;
-  const V8 d = simd::select(was, k.dscale / simd::select(was, t, k.one), k.zero);
+  const V8 d = simd::zero_unless(was, k.dscale / t);
   // PixelGeometry::vertex, eight at a time, in the same order of operations (the same floats)
   const V8 x = k.ox + d * (c * k.ax + p.g.bx[r]), y = k.oy + d * (c * k.ay + p.g.by[r]),
            h = k.h0 + d * (c * k.ah + p.g.bh[r]);
-  const I8 cand = was & (d > k.zero);
+  const I8& cand = was;
   const I8 keep = cand & (h > k.lo) & (h <= k.hi);
   // stored also for pixels off the mask (never read there)
   simd::store(p.vertices.x_mm() + i, x);

@@ -48,6 +48,8 @@ class RunAccumulator {
  public:
   using I8 = simd::I8;
   using V8 = simd::V8;
+  using NF = simd::NativeF;
+  using NI = simd::NativeI;
 
   explicit RunAccumulator(const VertexImage& v) : v_(v) {}
 
@@ -77,7 +79,7 @@ class RunAccumulator {
     sum_x_ += lo + hi;
     simd::halves_to_doubles(sy, lo, hi);
     sum_y_ += lo + hi;
-    if (!simd::any(hi_h_ > upper_)) return;
+    if (!simd::any(simd::widen(hi_h_) > upper_)) return;
     for (k = 0; k < n; k += 8) upper_chunk(k + 8 <= n ? i + k : i + n - 8);
   }
 
@@ -85,22 +87,28 @@ class RunAccumulator {
   void fold_into(Cluster& c, int c_nearest_at) const;
 
  private:
-  // The chunk at s (pixel indices at): minimum, maximum and nearest; its x and y for the sums.
+  // The chunk at s (pixel indices at): minimum, maximum and nearest, one native register of lanes at a time
+  // into one register each (see simd::NativeF: their states stay in registers); its x and y for the sums.
   void chunk(int s, const I8& at, V8& x, V8& y) {
     V8 h;
     simd::load(v_.x_mm() + s, x);
     simd::load(v_.y_mm() + s, y);
     simd::load(v_.h_mm() + s, h);
-    lo_h_ = simd::min_of(h, lo_h_);
-    hi_h_ = simd::max_of(h, hi_h_);
-    lo_x_ = simd::min_of(x, lo_x_);
-    hi_x_ = simd::max_of(x, hi_x_);
-    lo_y_ = simd::min_of(y, lo_y_);
-    hi_y_ = simd::max_of(y, hi_y_);
     const V8 d2 = x * x + y * y;
-    const I8 better = (d2 < best_) | ((d2 == best_) & (at < best_at_));
-    best_ = simd::select(better, d2, best_);
-    best_at_ = simd::select(better, at, best_at_);
+    for (int g = 0; g < simd::kNativePerV8; ++g) {
+      const NF hg = simd::native_group(h, g), xg = simd::native_group(x, g), yg = simd::native_group(y, g);
+      const NF dg = simd::native_group(d2, g);
+      const NI ag = simd::native_group(at, g);
+      lo_h_ = simd::min_of(hg, lo_h_);
+      hi_h_ = simd::max_of(hg, hi_h_);
+      lo_x_ = simd::min_of(xg, lo_x_);
+      hi_x_ = simd::max_of(xg, hi_x_);
+      lo_y_ = simd::min_of(yg, lo_y_);
+      hi_y_ = simd::max_of(yg, hi_y_);
+      const NI better = (dg < best_) | ((dg == best_) & (ag < best_at_));
+      best_ = simd::select(better, dg, best_);
+      best_at_ = simd::select(better, ag, best_at_);
+    }
   }
 
   // The extent and bearing span of the lanes above kUpperHeightMm of the chunk at s.
@@ -127,15 +135,17 @@ class RunAccumulator {
   const I8 lane_ = {0, 1, 2, 3, 4, 5, 6, 7};
   std::uint32_t pixels_ = 0;
   D4 sum_x_ = {}, sum_y_ = {};
-  V8 lo_h_ = big_, hi_h_ = -big_, lo_x_ = big_, hi_x_ = -big_, lo_y_ = big_, hi_y_ = -big_;
-  V8 best_ = zero_ + 1e18f, ulx_ = big_, uhx_ = -big_, uly_ = big_, uhy_ = -big_, ult_ = big_, uht_ = -big_;
-  I8 best_at_ = {};  // per lane: the first pixel at the best distance
+  const NF nbig_ = NF{} + 1e9f;
+  NF lo_h_ = nbig_, hi_h_ = -nbig_, lo_x_ = nbig_, hi_x_ = -nbig_, lo_y_ = nbig_, hi_y_ = -nbig_;
+  NF best_ = NF{} + 1e18f;
+  NI best_at_ = {};  // per lane: the first pixel at the best distance
+  V8 ulx_ = big_, uhx_ = -big_, uly_ = big_, uhy_ = -big_, ult_ = big_, uht_ = -big_;
 };
 
 void RunAccumulator::fold_into(Cluster& c, int c_nearest_at) const {
   float nearest = c.nearest_d2;
   int nearest_at = c_nearest_at;
-  for (int j = 0; j < 8; ++j) {
+  for (int j = 0; j < simd::kNativeLanes; ++j) {
     if (best_[j] < nearest || (best_[j] == nearest && best_at_[j] < nearest_at)) {
       nearest = best_[j];
       nearest_at = best_at_[j];
@@ -144,12 +154,12 @@ void RunAccumulator::fold_into(Cluster& c, int c_nearest_at) const {
   c.pixels += pixels_;
   c.sum_x_mm += (sum_x_[0] + sum_x_[1]) + (sum_x_[2] + sum_x_[3]);
   c.sum_y_mm += (sum_y_[0] + sum_y_[1]) + (sum_y_[2] + sum_y_[3]);
-  c.min_h_mm = std::min(c.min_h_mm, fold_min(lo_h_));
-  c.max_h_mm = std::max(c.max_h_mm, fold_max(hi_h_));
-  c.min_x_mm = std::min(c.min_x_mm, fold_min(lo_x_));
-  c.max_x_mm = std::max(c.max_x_mm, fold_max(hi_x_));
-  c.min_y_mm = std::min(c.min_y_mm, fold_min(lo_y_));
-  c.max_y_mm = std::max(c.max_y_mm, fold_max(hi_y_));
+  c.min_h_mm = std::min(c.min_h_mm, fold_min(simd::widen(lo_h_)));
+  c.max_h_mm = std::max(c.max_h_mm, fold_max(simd::widen(hi_h_)));
+  c.min_x_mm = std::min(c.min_x_mm, fold_min(simd::widen(lo_x_)));
+  c.max_x_mm = std::max(c.max_x_mm, fold_max(simd::widen(hi_x_)));
+  c.min_y_mm = std::min(c.min_y_mm, fold_min(simd::widen(lo_y_)));
+  c.max_y_mm = std::max(c.max_y_mm, fold_max(simd::widen(hi_y_)));
   c.up_min_x_mm = std::min(c.up_min_x_mm, fold_min(ulx_));
   c.up_max_x_mm = std::max(c.up_max_x_mm, fold_max(uhx_));
   c.up_min_y_mm = std::min(c.up_min_y_mm, fold_min(uly_));

@@ -55,5 +55,34 @@ TEST(Simd, SelectAndPermuteMoveWholeLanes) {
   EXPECT_FALSE(std::signbit(m[3]));  // |-0| is +0
 }
 
+TEST(Simd, SixteenBitLaneMasksBecomeThirtyTwoBitsInLaneOrder) {
+  for (const std::uint32_t bits : {0u, 1u, 0x80000000u, 0xffffffffu, 0x0001ffffu, 0x12345678u, 0xa5a5005au}) {
+    std::int16_t la[16], lb[16];
+    for (int k = 0; k < 16; ++k) {
+      la[k] = static_cast<std::int16_t>((bits >> k) & 1u ? -1 : 0);
+      lb[k] = static_cast<std::int16_t>((bits >> (16 + k)) & 1u ? -1 : 0);
+    }
+    simd::S16 a, b;
+    std::memcpy(&a, la, sizeof a);
+    std::memcpy(&b, lb, sizeof b);
+    EXPECT_EQ(simd::bits_from_lanes(a, b), bits) << std::hex << bits;
+  }
+}
+
+TEST(Simd, MinAndMaxAreTheSelectsTheyReplace) {
+  const simd::V8 a = {0.5f, -1.0f, 2.0f, 3.0f, 1e9f, -1e9f, 7.0f, 7.0f};
+  const simd::V8 b = {1.0f, -2.0f, 2.0f, -3.0f, 4.0f, 5.5f, std::nanf(""), 8.0f};
+  const simd::V8 lo = simd::min_of(a, b), hi = simd::max_of(a, b);
+  for (int k = 0; k < 6; ++k) {  // (lanes 6: a NaN in b, where NEON differs, as simd.hpp says)
+    EXPECT_EQ(lo[k], a[k] < b[k] ? a[k] : b[k]);
+    EXPECT_EQ(hi[k], a[k] > b[k] ? a[k] : b[k]);
+  }
+  EXPECT_EQ(lo[7], 7.0f);
+  EXPECT_EQ(hi[7], 8.0f);
+  const simd::V8 n = {std::nanf(""), 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f};
+  EXPECT_EQ(simd::min_of(n, b)[0], b[0]);  // a NaN in a gives b on every path
+  EXPECT_EQ(simd::max_of(n, b)[0], b[0]);
+}
+
 }  // namespace
 }  // namespace kp

@@ -164,6 +164,43 @@ using NativeI = I4;
 #endif
 constexpr int kNativeLanes = sizeof(NativeF) / sizeof(float);
 
+/// Lane group k (0 .. kNativePerV8 - 1: lanes k * kNativeLanes onwards) of an eight-lane vector as a native
+/// register, and a native register as an eight-lane vector (its lanes repeated outside AVX2).
+constexpr int kNativePerV8 = 8 / kNativeLanes;
+inline NativeF native_group(const V8& v, int k) {
+#if defined(__AVX2__)
+  (void)k;
+  return v;
+#else
+  return k == 0 ? v.lo : v.hi;
+#endif
+}
+inline NativeI native_group(const I8& v, int k) {
+#if defined(__AVX2__)
+  (void)k;
+  return v;
+#else
+  return k == 0 ? v.lo : v.hi;
+#endif
+}
+inline V8 widen(const NativeF& v) {
+#if defined(__AVX2__)
+  return v;
+#else
+  return {v, v};
+#endif
+}
+
+/// mask ? a : b for native registers outside AVX2 (where they are V8 / I8 and select() above applies).
+#if !defined(__AVX2__)
+inline NativeF select(const NativeI& mask, const NativeF& a, const NativeF& b) {
+  return mask ? a : b;
+}
+inline NativeI select(const NativeI& mask, const NativeI& a, const NativeI& b) {
+  return mask ? a : b;
+}
+#endif
+
 /// Lane counts as floats (exact below 2^24).
 inline NativeF to_floats(const NativeI& v) {
   return __builtin_convertvector(v, NativeF);
@@ -260,6 +297,21 @@ inline V8 max_of(const V8& a, const V8& b) {
   return {vmaxnmq_f32(a.lo, b.lo), vmaxnmq_f32(a.hi, b.hi)};
 #else
   return select(a > b, a, b);
+#endif
+}
+
+inline F4 min_of(const F4& a, const F4& b) {
+#if defined(__aarch64__)
+  return vminnmq_f32(a, b);
+#else
+  return a < b ? a : b;
+#endif
+}
+inline F4 max_of(const F4& a, const F4& b) {
+#if defined(__aarch64__)
+  return vmaxnmq_f32(a, b);
+#else
+  return a > b ? a : b;
 #endif
 }
 
@@ -435,6 +487,31 @@ inline std::uint32_t bits_from_lanes(const I8& lanes) {
 #else
   return static_cast<std::uint32_t>(_mm_movemask_ps(reinterpret_cast<__m128>(lanes.lo)) |
                                     (_mm_movemask_ps(reinterpret_cast<__m128>(lanes.hi)) << 4));
+#endif
+}
+
+/// The 32 lanes of two sixteen-lane masks as bits: a's lanes in bits 0-15, b's in bits 16-31.
+inline std::uint32_t bits_from_lanes(const S16& a, const S16& b) {
+#if defined(__AVX2__)
+  // the byte pack works per 128-bit half: a lo, b lo, a hi, b hi; the 64-bit permute restores the order
+  const __m256i packed = _mm256_packs_epi16(reinterpret_cast<__m256i>(a), reinterpret_cast<__m256i>(b));
+  return static_cast<std::uint32_t>(_mm256_movemask_epi8(_mm256_permute4x64_epi64(packed, 0xd8)));
+#elif defined(__aarch64__)
+  // the masks narrowed to bytes (uzp1), each kept as its bit's weight, summed in pairs three times: byte k
+  // of the result holds lanes 8 k to 8 k + 7
+  const uint8x16_t w = {1, 2, 4, 8, 16, 32, 64, 128, 1, 2, 4, 8, 16, 32, 64, 128};
+  const uint8x16_t ma = vandq_u8(vuzp1q_u8(vreinterpretq_u8_s16(a.lo), vreinterpretq_u8_s16(a.hi)), w);
+  const uint8x16_t mb = vandq_u8(vuzp1q_u8(vreinterpretq_u8_s16(b.lo), vreinterpretq_u8_s16(b.hi)), w);
+  uint8x16_t sum = vpaddq_u8(ma, mb);
+  sum = vpaddq_u8(sum, sum);
+  sum = vpaddq_u8(sum, sum);
+  return vgetq_lane_u32(vreinterpretq_u32_u8(sum), 0);
+#else
+  const auto bytes = [](const S16& m) {
+    return static_cast<std::uint32_t>(
+        _mm_movemask_epi8(_mm_packs_epi16(reinterpret_cast<__m128i>(m.lo), reinterpret_cast<__m128i>(m.hi))));
+  };
+  return bytes(a) | (bytes(b) << 16);
 #endif
 }
 
