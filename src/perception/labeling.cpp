@@ -106,7 +106,7 @@ class RunAccumulator {
       lo_y_ = simd::min_of(yg, lo_y_);
       hi_y_ = simd::max_of(yg, hi_y_);
       const NI better = (dg < best_) | ((dg == best_) & (ag < best_at_));
-      best_ = simd::select(better, dg, best_);
+      best_ = simd::min_of(dg, best_);  // (a tie keeps the same value)
       best_at_ = simd::select(better, ag, best_at_);
     }
   }

@@ -485,8 +485,11 @@ inline std::uint32_t bits_from_lanes(const I8& lanes) {
   const uint16x8_t m = vuzp1q_u16(vreinterpretq_u16_s32(lanes.lo), vreinterpretq_u16_s32(lanes.hi));
   return vaddvq_u16(vandq_u16(m, w));
 #else
-  return static_cast<std::uint32_t>(_mm_movemask_ps(reinterpret_cast<__m128>(lanes.lo)) |
-                                    (_mm_movemask_ps(reinterpret_cast<__m128>(lanes.hi)) << 4));
+  // the two halves' masks packed to eight 16-bit masks (saturating keeps 0 and -1), one byte movemask: every
+  // lane's bit twice
+  const __m128i packed =
+      _mm_packs_epi32(reinterpret_cast<__m128i>(lanes.lo), reinterpret_cast<__m128i>(lanes.hi));
+  return static_cast<std::uint32_t>(_mm_movemask_epi8(_mm_packs_epi16(packed, packed))) & 0xffu;
 #endif
 }
 
@@ -518,7 +521,7 @@ inline std::uint32_t bits_from_lanes(const S16& a, const S16& b) {
 /// Eight bits (bit k = lane k) as lane masks.
 inline void lanes_from_bits(std::uint32_t bits, I8& out) {
   const I8 weight = {1, 2, 4, 8, 16, 32, 64, 128};
-  out = ((weight & static_cast<std::int32_t>(bits)) != 0);
+  out = ((weight & static_cast<std::int32_t>(bits)) == weight);
 }
 
 /// The number of set bits of an eight-bit value (popcount where the CPU has one; a nibble table on the
