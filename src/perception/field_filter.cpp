@@ -127,21 +127,25 @@ struct CandidateTest {
     const float sb = scale * bh;
     std::uint16_t qa = 0, qb = 0;
     const bool open = window(sb, qa, qb);
+    // a <= q <= b as one subtract and one signed compare: with wrap-around it is q - a <= b - a unsigned, and
+    // an unsigned x <= y is the signed x - 0x8000 <= y - 0x8000 (mod 2^16); the tests give the lanes outside
+    const auto biased = [](unsigned a) { return static_cast<std::uint16_t>(a - 0x8000u); };
     const U16 none = {};
-    const U16 vmin = none + rmin, vspan = none + static_cast<std::uint16_t>(rmax - rmin), va = none + qa,
-              vwin = none + static_cast<std::uint16_t>(qb - qa);
+    const U16 vmin = none + biased(rmin), va = none + biased(qa);
+    const S16 snone = {};
+    const S16 vspan = snone + static_cast<std::int16_t>(biased(rmax - rmin)),
+              vwin = snone + static_cast<std::int16_t>(biased(qb - qa));
     bits = {};
     const V8 vzero = {};
     const V8 voff = vzero + off, vsa = vzero + sa, vsb = vzero + sb, vlo = vzero + lo_t, vhi = vzero + hi_t;
-    S16 row_valid = {};  // (a local sum: valid may alias bits)
+    S16 row_out = {};  // (a local sum: valid may alias bits)
     for (int c = 0; c < kWidth; c += kBlock) {
       U16 q0, q1;
       simd::load(r + c, q0);
       simd::load(r + c + 16, q1);
-      // unsigned wrap-around: q - a <= b - a is a <= q <= b; a true lane is -1
-      row_valid -= ((q0 - vmin) <= vspan) + ((q1 - vmin) <= vspan);
-      const S16 in0 = (q0 - va) <= vwin, in1 = (q1 - va) <= vwin;
-      if (!open || !simd::any(in0 | in1)) continue;
+      row_out -= (simd::as_signed(q0 - vmin) > vspan) + (simd::as_signed(q1 - vmin) > vspan);
+      const S16 out0 = simd::as_signed(q0 - va) > vwin, out1 = simd::as_signed(q1 - va) > vwin;
+      if (!open || simd::all(out0 & out1)) continue;
       std::uint32_t block = 0;
       for (int j = 0; j < kBlock; j += 8) {  // the exact test, eight pixels at a time
         V8 q, x8;
@@ -152,10 +156,10 @@ struct CandidateTest {
         const I8 in = (vlo * t < sk) & (sk <= vhi * t);
         block |= simd::bits_from_lanes(in) << j;
       }
-      block &= simd::bits_from_lanes(in0, in1);
+      block &= ~simd::bits_from_lanes(out0, out1);
       bits[static_cast<std::size_t>(c / 64)] |= std::uint64_t{block} << (c % 64);
     }
-    valid += row_valid;
+    valid += (snone + static_cast<std::int16_t>(kWidth / 16)) - row_out;  // each lane sees kWidth / 16 pixels
   }
 };
 

@@ -167,11 +167,11 @@ void group_spread(const SampleSpan& smp, int first, const BandPlane& p, LaneSpre
     simd::load(smp.ys + k, y);
     simd::load(smp.zs + k, z);
     const NativeF r = z - (va * x + vb * y + vc);
-    const NativeI in = (r <= last_band) & (r >= -last_band);
-    lo_x = (in & (x < lo_x)) ? x : lo_x;
-    hi_x = (in & (x > hi_x)) ? x : hi_x;
-    lo_y = (in & (y < lo_y)) ? y : lo_y;
-    hi_y = (in & (y > hi_y)) ? y : hi_y;
+    const NativeI in = simd::abs(r) <= last_band;  // (a NaN fails as in the two-sided test)
+    lo_x = in ? simd::min_of(x, lo_x) : lo_x;
+    hi_x = in ? simd::max_of(x, hi_x) : hi_x;
+    lo_y = in ? simd::min_of(y, lo_y) : lo_y;
+    hi_y = in ? simd::max_of(y, hi_y) : hi_y;
     const NativeF wx = simd::zero_unless(in, x), wy = simd::zero_unless(in, y), wr = simd::zero_unless(in, r);
     sx += wx;
     sy += wy;
@@ -252,7 +252,7 @@ std::size_t FloorFitter::sample(const std::uint16_t* raw, const DepthModel& mode
       V8 c;
       simd::load(xu_s_.data() + j, c);
       const V8 x = vox + d * (c * vcx + vrx), y = voy + d * (c * vcy + vry), z = voz + d * (c * vcz + vrz);
-      const auto keep = (d > zero) & (z <= vband) & (z >= -vband) & (x * x + y * y <= vr2);
+      const auto keep = (d > zero) & (simd::abs(z) <= vband) & (x * x + y * y <= vr2);  // (|z|: a NaN fails)
       if (!simd::any(keep)) continue;
       const V8 xc = x - vx0, yc = y - vy0, zk = simd::select(keep, z, vfar);
       simd::store(xs_.data() + count, xc);

@@ -105,9 +105,11 @@ class RunAccumulator {
       hi_x_ = simd::max_of(xg, hi_x_);
       lo_y_ = simd::min_of(yg, lo_y_);
       hi_y_ = simd::max_of(yg, hi_y_);
-      const NI better = (dg < best_) | ((dg == best_) & (ag < best_at_));
-      best_ = simd::min_of(dg, best_);  // (a tie keeps the same value)
-      best_at_ = simd::select(better, ag, best_at_);
+      // a lane's pixel indices only grow along the walk (the runs in image order, a run's chunks in order,
+      // its moved-back last chunk after them), so on a tie the earlier pixel stays: the first nearer one wins
+      const NI nearer = dg < best_;
+      best_ = simd::min_of(dg, best_);
+      best_at_ = simd::select(nearer, ag, best_at_);
     }
   }
 

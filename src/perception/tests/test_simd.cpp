@@ -34,6 +34,7 @@ TEST(Simd, LaneMasksBecomeBitsAndBack) {
     simd::lanes_from_bits(bits, lanes);
     EXPECT_EQ(simd::bits_from_lanes(lanes), bits);
     EXPECT_EQ(simd::any(lanes), bits != 0);
+    EXPECT_EQ(simd::all(lanes), bits == 255u);
     EXPECT_EQ(simd::count_bits8(bits), __builtin_popcount(bits));
   }
 }
@@ -66,6 +67,7 @@ TEST(Simd, SixteenBitLaneMasksBecomeThirtyTwoBitsInLaneOrder) {
     std::memcpy(&a, la, sizeof a);
     std::memcpy(&b, lb, sizeof b);
     EXPECT_EQ(simd::bits_from_lanes(a, b), bits) << std::hex << bits;
+    EXPECT_EQ(simd::all(a), (bits & 0xffffu) == 0xffffu);
   }
 }
 
@@ -82,6 +84,13 @@ TEST(Simd, MinAndMaxAreTheSelectsTheyReplace) {
   const simd::V8 n = {std::nanf(""), 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f};
   EXPECT_EQ(simd::min_of(n, b)[0], b[0]);  // a NaN in a gives b on every path
   EXPECT_EQ(simd::max_of(n, b)[0], b[0]);
+}
+
+TEST(Simd, RawValuesReadAsSignedKeepTheirBits) {
+  simd::U16 q = {};
+  q = q + static_cast<std::uint16_t>(0x8001u);
+  const simd::S16 s = simd::as_signed(q);
+  for (int k = 0; k < 16; ++k) EXPECT_EQ(s[k], static_cast<std::int16_t>(-32767));
 }
 
 }  // namespace

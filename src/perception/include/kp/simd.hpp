@@ -462,6 +462,28 @@ requires(sizeof(V) == 32) inline bool any(const V& v) {
 #endif
 }
 
+/// Whether every lane of a lane-mask vector (I8, S16) is set (-1).
+template <class V>
+requires(sizeof(V) == 32) inline bool all(const V& v) {
+#if defined(__AVX2__)
+  const auto q = reinterpret_cast<__m256i>(v);
+  return _mm256_testc_si256(q, _mm256_set1_epi32(-1)) != 0;
+#elif defined(__aarch64__)
+  return vminvq_u32(reinterpret_cast<uint32x4_t>(v.lo & v.hi)) == 0xffffffffu;
+#else
+  return _mm_movemask_epi8(reinterpret_cast<__m128i>(v.lo & v.hi)) == 0xffff;
+#endif
+}
+
+/// The lanes of sixteen raw values as signed 16-bit values (the same bits).
+inline S16 as_signed(const U16& v) {
+#if defined(__AVX2__)
+  return reinterpret_cast<S16>(v);
+#else
+  return {reinterpret_cast<M8>(v.lo), reinterpret_cast<M8>(v.hi)};
+#endif
+}
+
 /// Eight raw values from p as floats (exact: integers below 2^24).
 inline void floats_from_raw(const std::uint16_t* p, V8& out) {
 #if defined(__AVX2__)
