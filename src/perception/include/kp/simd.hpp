@@ -167,36 +167,26 @@ constexpr int kNativeLanes = sizeof(NativeF) / sizeof(float);
 /// Lane group k (0 .. kNativePerV8 - 1: lanes k * kNativeLanes onwards) of an eight-lane vector as a native
 /// register, and a native register as an eight-lane vector (its lanes repeated outside AVX2).
 constexpr int kNativePerV8 = 8 / kNativeLanes;
-inline NativeF native_group(const V8& v, int k) {
 #if defined(__AVX2__)
-  (void)k;
+template <class V>
+inline V native_group(const V& v, int /*k*/) {
   return v;
-#else
-  return k == 0 ? v.lo : v.hi;
-#endif
-}
-inline NativeI native_group(const I8& v, int k) {
-#if defined(__AVX2__)
-  (void)k;
-  return v;
-#else
-  return k == 0 ? v.lo : v.hi;
-#endif
 }
 inline V8 widen(const NativeF& v) {
-#if defined(__AVX2__)
   return v;
+}
 #else
+template <class H>
+inline H native_group(const Pair<H>& v, int k) {
+  return k == 0 ? v.lo : v.hi;
+}
+inline V8 widen(const NativeF& v) {
   return {v, v};
-#endif
 }
 
 /// mask ? a : b for native registers outside AVX2 (where they are V8 / I8 and select() above applies).
-#if !defined(__AVX2__)
-inline NativeF select(const NativeI& mask, const NativeF& a, const NativeF& b) {
-  return mask ? a : b;
-}
-inline NativeI select(const NativeI& mask, const NativeI& a, const NativeI& b) {
+template <class V>
+requires(sizeof(V) == 16) inline V select(const NativeI& mask, const V& a, const V& b) {
   return mask ? a : b;
 }
 #endif
@@ -285,21 +275,6 @@ inline V8 abs(const V8& v) {
 /// (NEON gives a); a NaN in a gives b on both. The stages apply them to finite vertices and to
 /// accumulators that start finite, where a -0 would need a camera origin of exactly -0 mm, and would
 /// change no comparison and no difference.
-inline V8 min_of(const V8& a, const V8& b) {
-#if defined(__aarch64__)
-  return {vminnmq_f32(a.lo, b.lo), vminnmq_f32(a.hi, b.hi)};
-#else
-  return select(a < b, a, b);
-#endif
-}
-inline V8 max_of(const V8& a, const V8& b) {
-#if defined(__aarch64__)
-  return {vmaxnmq_f32(a.lo, b.lo), vmaxnmq_f32(a.hi, b.hi)};
-#else
-  return select(a > b, a, b);
-#endif
-}
-
 inline F4 min_of(const F4& a, const F4& b) {
 #if defined(__aarch64__)
   return vminnmq_f32(a, b);
@@ -312,6 +287,20 @@ inline F4 max_of(const F4& a, const F4& b) {
   return vmaxnmq_f32(a, b);
 #else
   return a > b ? a : b;
+#endif
+}
+inline V8 min_of(const V8& a, const V8& b) {
+#if defined(__AVX2__)
+  return select(a < b, a, b);
+#else
+  return {min_of(a.lo, b.lo), min_of(a.hi, b.hi)};
+#endif
+}
+inline V8 max_of(const V8& a, const V8& b) {
+#if defined(__AVX2__)
+  return select(a > b, a, b);
+#else
+  return {max_of(a.lo, b.lo), max_of(a.hi, b.hi)};
 #endif
 }
 
