@@ -245,9 +245,12 @@ void final_labels(const std::vector<int>& comp, const std::vector<int>& final_of
 }  // namespace
 
 ReferenceFrame reference_frame(const std::uint16_t* raw, const Config& cfg, const FloorPlane& floor,
-                               const std::optional<Pose2D>& pose) {
+                               const std::optional<Pose2D>& pose, const Attitude& aimed) {
   const DepthModel model(cfg.device);
-  const RobotRays rays(model, cfg.mount);
+  MountConfig mount = cfg.mount;
+  mount.pitch_deg = aimed.pitch_deg;
+  mount.roll_deg = aimed.roll_deg;
+  const RobotRays rays(model, mount);
   const PixelGeometry g(model, rays, floor);
   const RefContext c{cfg, pose, PoseTransform(pose.value_or(Pose2D{})),
                      static_cast<float>(cfg.field.field_length_mm),

@@ -22,9 +22,10 @@ struct ReferenceFrame {
   WallEstimate walls[kBorders];
 };
 
-/// The reference of filter_field + Labeler::label on the floor the pipeline fitted. It shares only the
-/// model's equations with the fast paths: the depth table, PixelGeometry::vertex and the 3D test's formula.
+/// The reference of filter_field + Labeler::label on the floor the pipeline fitted, with the rays aimed as
+/// the pipeline aimed them. It shares only the model's equations with the fast paths: the depth table,
+/// PixelGeometry::vertex and the 3D test's formula.
 ReferenceFrame reference_frame(const std::uint16_t* raw, const Config& cfg, const FloorPlane& floor,
-                               const std::optional<Pose2D>& pose);
+                               const std::optional<Pose2D>& pose, const Attitude& aimed);
 
 }  // namespace kp

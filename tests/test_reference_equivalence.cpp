@@ -25,7 +25,7 @@ TEST(ReferenceEquivalence, FastPathsMatchTheStraightforwardImplementation) {
     SCOPED_TRACE(f.name);
     Pipeline p(f.cfg);
     const FrameResult& r = p.process(f.raw.data(), 0, f.pose);
-    const ReferenceFrame ref = reference_frame(f.raw.data(), f.cfg, r.floor, f.pose);
+    const ReferenceFrame ref = reference_frame(f.raw.data(), f.cfg, r.floor, f.pose, r.attitude.aimed);
 
     // mask and vertices
     int mask_diff = 0, kept = 0;
@@ -117,7 +117,7 @@ TEST(ReferenceEquivalence, PixelsNearBordersGetTheFullFieldTest) {
       reported.y_mm -= err;
       Pipeline p(cfg);
       const FrameResult& r = p.process(raw.data(), 0, reported);
-      const ReferenceFrame ref = reference_frame(raw.data(), cfg, r.floor, reported);
+      const ReferenceFrame ref = reference_frame(raw.data(), cfg, r.floor, reported, r.attitude.aimed);
       int mask_diff = 0, kept = 0;
       for (int i = 0; i < kPixels; ++i) {
         const auto k = static_cast<std::size_t>(i);
@@ -138,7 +138,7 @@ TEST(ReferenceEquivalence, PixelsNearBordersGetTheFullFieldTest) {
   Config cfg;            // no pose: the robot-frame window alone
   Pipeline p(cfg);
   const FrameResult& r = p.process(raw.data(), 0, std::nullopt);
-  const ReferenceFrame ref = reference_frame(raw.data(), cfg, r.floor, std::nullopt);
+  const ReferenceFrame ref = reference_frame(raw.data(), cfg, r.floor, std::nullopt, r.attitude.aimed);
   int mask_diff = 0;
   for (int i = 0; i < kPixels; ++i)
     mask_diff += (p.mask()[static_cast<std::size_t>(i)] != 0) != (ref.mask[static_cast<std::size_t>(i)] != 0);

@@ -222,9 +222,11 @@ bool bench_constellation(const fs::path& dir, const Config& cfg, const BenchOpti
   con.name = dir.filename().string();
   for (const TrueObject& t : tr.objects) con.elements += t.cls == ElementClass::kRobot ? 0 : 1;
   std::size_t frame = 0;
-  for (const DumpEntry& e : dump.entries()) {
+  for (std::size_t k = 0; k < dump.entries().size(); ++k) {
+    const DumpEntry& e = dump.entries()[k];
     if (e.kind != DumpEntry::Kind::kDepth) continue;
-    if (!DumpReader::read_depth(e, raw.data(), err)) {
+    std::optional<AccelG> accel;
+    if (!DumpReader::read_depth(e, raw.data(), err) || !dump.read_accel_for(k, accel, err)) {
       spdlog::error("{}", err);
       return false;
     }
@@ -233,7 +235,7 @@ bool bench_constellation(const fs::path& dir, const Config& cfg, const BenchOpti
     const Pose2D reported = moving ? tr.frames[frame].reported_pose : tr.reported_pose;
     const Pose2D true_pose = moving ? tr.frames[frame].true_pose : tr.true_pose;
     const auto t0 = std::chrono::steady_clock::now();
-    const FrameResult& r = pipeline.process(raw.data(), e.device_timestamp, reported);
+    const FrameResult& r = pipeline.process(raw.data(), e.device_timestamp, reported, accel);
     encoder.encode_frame(r, CanFrameInfo{}, can_out);
     score.latency_us.push_back(
         std::chrono::duration<float, std::micro>(std::chrono::steady_clock::now() - t0).count());

@@ -4,6 +4,7 @@ kp_component(kp_perception
   SOURCES
     depth_model.cpp
     mount.cpp
+    attitude.cpp
     floor_fit.cpp
     field_filter.cpp
     labeling.cpp
@@ -45,6 +46,7 @@ kp_component_tests(kp_perception_tests
   SOURCES
     tests/test_depth_model.cpp
     tests/test_mount.cpp
+    tests/test_attitude.cpp
     tests/test_floor_fit.cpp
     tests/test_field_filter.cpp
     tests/test_labeling.cpp

@@ -32,14 +32,18 @@ Eigen::Vector3d mount_translation(const MountConfig& m) {
 }
 
 RobotRays::RobotRays(const DepthModel& model, const MountConfig& mount)
-    : xu_(model.ray_x_table()), row_(kHeight), rotation_(mount_rotation(mount)) {
+    : xu_(model.ray_x_table()), yv_(model.ray_y_table()), row_(kHeight) {
+  aim(mount);
+}
+
+void RobotRays::aim(const MountConfig& mount) {
+  rotation_ = mount_rotation(mount);
   const Eigen::Matrix3d& r = rotation_;
   const Eigen::Vector3d t = mount_translation(mount);
   origin_ = {static_cast<float>(t.x()), static_cast<float>(t.y()), static_cast<float>(t.z())};
   col_ = {static_cast<float>(r(0, 0)), static_cast<float>(r(1, 0)), static_cast<float>(r(2, 0))};
-  const float* yv = model.ray_y_table();
   for (std::size_t v = 0; v < row_.size(); ++v) {
-    const Eigen::Vector3d b = yv[v] * r.col(1) - r.col(2);
+    const Eigen::Vector3d b = yv_[v] * r.col(1) - r.col(2);
     row_[v] = {static_cast<float>(b.x()), static_cast<float>(b.y()), static_cast<float>(b.z())};
   }
 }

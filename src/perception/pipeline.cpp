@@ -2,11 +2,16 @@
 #include "kp/pipeline.hpp"
 
 #include <chrono>
+#include <cmath>
+#include <numbers>
 
 namespace kp {
 
 namespace {
 using Clock = std::chrono::steady_clock;
+double tilt_deg(const FloorPlane& p) {
+  return std::atan(std::hypot(double{p.a}, double{p.b})) * 180.0 / std::numbers::pi;
+}
 std::uint32_t us_since(Clock::time_point t0) {
   return static_cast<std::uint32_t>(
       std::chrono::duration_cast<std::chrono::microseconds>(Clock::now() - t0).count());
@@ -17,6 +22,8 @@ Pipeline::Pipeline(const PipelineConfig& cfg)
     : cfg_(cfg),
       model_(cfg.device),
       rays_(model_, cfg.mount),
+      attitude_(cfg.attitude, cfg.mount),
+      aimed_{cfg.mount.pitch_deg, cfg.mount.roll_deg},
       floor_(cfg.floor),
       labeler_(cfg.label, cfg.device.depth_scale_cm),
       classifier_(cfg.classify, cfg.device.depth_scale_cm, cfg.label.max_clusters),
@@ -29,15 +36,50 @@ const std::uint8_t* Pipeline::mask() const {
   return mask_.data();
 }
 
+void Pipeline::aim(const Attitude& a) {
+  if (a.pitch_deg == aimed_.pitch_deg && a.roll_deg == aimed_.roll_deg) return;
+  MountConfig m = cfg_.mount;
+  m.pitch_deg = a.pitch_deg;
+  m.roll_deg = a.roll_deg;
+  rays_.aim(m);
+  aimed_ = a;
+}
+
+// The floor fit around the frame's aim. Where the floor aims the frames (fused, floor), a floor found tilted
+// by more than attitude.refit_tilt_deg against the aim (beyond floor.max_tilt_deg it is not even accepted)
+// says the aim was that far off: the floor is fitted again with the rays aimed at it, up to attitude.refits
+// times.
+void Pipeline::fit_floor(const std::uint16_t* raw, FrameResult& r) {
+  r.floor = floor_.fit(raw, model_, rays_);
+  const AttitudeMode mode = cfg_.attitude.mode;
+  const bool refit = mode == AttitudeMode::kFused || mode == AttitudeMode::kFloor;
+  const Attitude prior = aimed_;
+  for (int k = 0; refit && k < cfg_.attitude.refits; ++k) {
+    const bool tilted = r.floor.fallback == FloorFallback::kTiltedTooFar;
+    const FloorPlane& found = tilted ? floor_.tilted() : r.floor;
+    if (!tilted && !(r.floor.fitted && tilt_deg(found) > cfg_.attitude.refit_tilt_deg)) break;
+    aim(attitude_.bounded(attitude_from_floor(found, rays_.rotation())));
+    ++r.attitude.refits;
+    r.floor = floor_.fit(raw, model_, rays_);
+  }
+  if (!r.floor.fitted) aim(prior);  // no floor confirmed the new aim: the frame keeps the filter's
+  r.attitude.aimed = aimed_;
+  attitude_.correct(r.floor, rays_.rotation(), r.attitude);
+}
+
 const FrameResult& Pipeline::process(const std::uint16_t* raw, std::uint32_t device_timestamp,
-                                     const std::optional<Pose2D>& pose) {
+                                     const std::optional<Pose2D>& pose, const std::optional<AccelG>& accel) {
   FrameResult& r = result_;
   r.device_timestamp = device_timestamp;
   r.pose = pose;
   const auto t0 = Clock::now();
 
-  // 1-3a. Depth and mount are per-pixel tables (depth_model, mount); the floor the sensor sees right now.
-  r.floor = floor_.fit(raw, model_, rays_);
+  // 1-2. Depth and mount are per-pixel tables (depth_model, mount), the rays aimed with the pitch and roll of
+  // this frame: the accelerometer's sample fused with the floor of the frames before (attitude).
+  aim(attitude_.prior(device_timestamp, accel, r.attitude));
+
+  // 3a. The floor the sensor sees right now, searched around that aim; it corrects the attitude.
+  fit_floor(raw, r);
   const auto t1 = Clock::now();
   r.timing.floor_us = us_since(t0);
 

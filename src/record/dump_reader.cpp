@@ -153,7 +153,42 @@ bool DumpReader::open(const std::string& dir, std::string& error) {
     error = fmt::format("dump: {} lists no depth frame", index);
     return false;
   }
+  pair_accel();
   return true;
+}
+
+// Each depth entry's accelerometer entry (accel_for()).
+void DumpReader::pair_accel() {
+  accel_of_.assign(entries_.size(), -1);
+  int before = -1;  // the last accelerometer entry since the previous depth entry
+  for (std::size_t k = 0; k < entries_.size(); ++k) {
+    if (entries_[k].kind == DumpEntry::Kind::kAccel) before = static_cast<int>(k);
+    if (entries_[k].kind != DumpEntry::Kind::kDepth) continue;
+    int pick = before;
+    for (std::size_t j = k + 1; j < entries_.size() && entries_[j].kind != DumpEntry::Kind::kDepth; ++j) {
+      if (entries_[j].kind == DumpEntry::Kind::kAccel) {
+        pick = static_cast<int>(j);
+        break;
+      }
+    }
+    accel_of_[k] = pick;
+    before = -1;
+  }
+}
+
+bool DumpReader::read_accel_for(std::size_t k, std::optional<AccelG>& out, std::string& error) const {
+  out.reset();
+  const DumpEntry* e = accel_for(k);
+  if (!e) return true;
+  AccelSample a;
+  if (!read_accel(*e, a, error)) return false;
+  out = a.in_g();
+  return true;
+}
+
+const DumpEntry* DumpReader::accel_for(std::size_t k) const {
+  if (k >= accel_of_.size() || accel_of_[k] < 0) return nullptr;
+  return &entries_[static_cast<std::size_t>(accel_of_[k])];
 }
 
 bool DumpReader::read_depth(const DumpEntry& e, std::uint16_t* out, std::string& error) {

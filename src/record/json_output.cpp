@@ -76,6 +76,17 @@ void append_frame_json(fmt::memory_buffer& out, std::uint32_t frame_index, const
     append_escaped(out, fallback_text(r.floor.fallback));
     out.push_back('"');
   }
+  const AttitudeEstimate& at = r.attitude;
+  fmt::format_to(
+      it,
+      "}}, \"attitude\": {{\"pitch_deg\": {:.2f}, \"roll_deg\": {:.2f}, \"source\": \"{}\", "
+      "\"fused_pitch_deg\": {:.2f}, \"fused_roll_deg\": {:.2f}, \"floor_used\": {}, \"refits\": {}, "
+      "\"accel\": \"{}\"",
+      jn(at.aimed.pitch_deg), jn(at.aimed.roll_deg), attitude_source_text(at.source), jn(at.fused.pitch_deg),
+      jn(at.fused.roll_deg), at.floor_used ? "true" : "false", at.refits, accel_use_text(at.accel_use));
+  if (at.accel_use == AccelUse::kUsed || at.accel_use == AccelUse::kRejected)
+    fmt::format_to(it, ", \"accel_pitch_deg\": {:.2f}, \"accel_roll_deg\": {:.2f}", jn(at.accel.pitch_deg),
+                   jn(at.accel.roll_deg));
   out.append(std::string_view("}, \"walls\": ["));
   bool first = true;
   for (int b = 0; b < kBorders; ++b) {

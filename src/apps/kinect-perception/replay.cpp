@@ -197,8 +197,9 @@ int run_replay(const ReplayArgs& a) {
   TimestampUnwrapper unwrap;
   ReplayCounters c;
   bool write_failed = false;
-  for (const DumpEntry& e : dump.entries()) {
-    if (e.kind != DumpEntry::Kind::kDepth) continue;  // accelerometer and RGB files: validated, not used yet
+  for (std::size_t k = 0; k < dump.entries().size(); ++k) {
+    const DumpEntry& e = dump.entries()[k];
+    if (e.kind != DumpEntry::Kind::kDepth) continue;  // accelerometer files go with their frame; RGB: unused
     const std::int64_t t = unwrap.unwrap(e.device_timestamp);
     bool ok = true;
     if (!DumpReader::read_depth(e, raw.data(), err)) {
@@ -207,7 +208,10 @@ int run_replay(const ReplayArgs& a) {
       ++c.failed;
     } else {
       const std::optional<Pose2D> pose = poses.at(e, t);
-      const FrameResult& r = pipeline.process(raw.data(), e.device_timestamp, pose);
+      std::optional<AccelG> accel;
+      if (!dump.read_accel_for(k, accel, err))
+        spdlog::warn("{} (frame {} goes on without it)", err, c.frames);
+      const FrameResult& r = pipeline.process(raw.data(), e.device_timestamp, pose, accel);
       note_fallback(r, c);
       std::optional<std::span<const ClusterVerdict>> verdicts;
       if (a.debug) verdicts = pipeline.classifier().verdicts();

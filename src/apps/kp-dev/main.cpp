@@ -90,12 +90,17 @@ bool write_constellation(const std::string& dir, kp::SimScene& sim, int max_fram
     kp::render_depth(sc, raw.data(), rng);
     const double host = 1700000000.0 + f / 30.0 + sim.arrival_lag_s;  // (the recorder stamps the arrival)
     const auto ts = 2000000u * static_cast<unsigned>(f + 1);
-    kp::AccelSample acc;  // gravity seen by the pitched sensor, plus the bounce's own acceleration and noise
-    const double p = sc.mount.pitch_deg * 3.14159265 / 180.0;
-    acc.accel_y = static_cast<std::int16_t>(
-        std::lround(-819.0 * (1.0 + bounce_g) * std::cos(p) + sim.accel_noise_counts * accel_noise(rng)));
-    acc.accel_z = static_cast<std::int16_t>(
-        std::lround(819.0 * (1.0 + bounce_g) * std::sin(p) + sim.accel_noise_counts * accel_noise(rng)));
+    // gravity seen by the pitched and rolled sensor (kp::attitude_from_accel's axes), plus the bounce's own
+    // acceleration and noise
+    const double p = sc.mount.pitch_deg * 3.14159265 / 180.0, rl = sc.mount.roll_deg * 3.14159265 / 180.0;
+    const double g = 819.0 * (1.0 + bounce_g);
+    auto counts = [&](double v) {
+      return static_cast<std::int16_t>(std::lround(v + sim.accel_noise_counts * accel_noise(rng)));
+    };
+    kp::AccelSample acc;
+    acc.accel_x = counts(g * std::sin(rl) * std::cos(p));
+    acc.accel_y = counts(-g * std::cos(rl) * std::cos(p));
+    acc.accel_z = counts(g * std::sin(p));
     if (!w.write_depth(raw.data(), host, ts, err) || !w.write_accel(acc, host + 0.001, ts, err)) {
       spdlog::error("{}", err);
       return false;

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -62,6 +63,30 @@ TEST_F(DumpTest, WrittenDumpReadsBack) {
   EXPECT_EQ(a.accel_z, 150);
   EXPECT_EQ(a.tilt_status, 4);
   EXPECT_FALSE(a.all_zero());
+}
+
+TEST_F(DumpTest, EachDepthFrameGetsTheAccelerometerLineBesideIt) {
+  DumpReader r;
+  std::string err;
+  ASSERT_TRUE(r.open(dir_.string(), err)) << err;  // d a d: the a- line after the first frame is its sample
+  ASSERT_NE(r.accel_for(0), nullptr);
+  EXPECT_EQ(r.accel_for(0), &r.entries()[1]);
+  EXPECT_EQ(r.accel_for(2), &r.entries()[1]);  // none after the last frame: the one since the frame before
+  std::optional<AccelG> g;
+  ASSERT_TRUE(r.read_accel_for(0, g, err)) << err;
+  ASSERT_TRUE(g.has_value());
+  EXPECT_FLOAT_EQ(g->y_g, -800.0f / 819.0f);
+  EXPECT_FLOAT_EQ(g->z_g, 150.0f / 819.0f);
+  EXPECT_FLOAT_EQ(g->x_g, 0.0f);
+  // a d d: the first frame has the sample before it, the second none
+  const std::string accel = r.entries()[1].name, d2 = r.entries()[2].name;
+  write_index(accel + "\n" + first_depth() + "\n" + d2 + "\n");
+  ASSERT_TRUE(r.open(dir_.string(), err)) << err;
+  EXPECT_EQ(r.accel_for(1), &r.entries()[0]);
+  EXPECT_EQ(r.accel_for(2), nullptr);
+  ASSERT_TRUE(r.read_accel_for(2, g, err)) << err;
+  EXPECT_FALSE(g.has_value());
+  EXPECT_EQ(r.accel_for(0), nullptr);  // (not a depth entry)
 }
 
 TEST_F(DumpTest, IndexProblemsNameTheLine) {

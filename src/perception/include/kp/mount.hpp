@@ -36,6 +36,8 @@ Eigen::Vector3d mount_translation(const MountConfig& m);
 class RobotRays {
  public:
   RobotRays(const DepthModel& model, const MountConfig& mount);
+  /// Re-aims the rays at another mount (a frame's own pitch and roll): the same tables, no allocation.
+  void aim(const MountConfig& mount);
   /// Robot-frame ray of pixel index (v * 640 + u), scaled so that its optical depth is 1.
   Vec3f ray(int index) const {
     const int v = index / kWidth, u = index - v * kWidth;
@@ -60,6 +62,7 @@ class RobotRays {
 
  private:
   const float* xu_;
+  const float* yv_;
   Vec3f col_;
   std::vector<Vec3f> row_;
   Vec3f origin_;

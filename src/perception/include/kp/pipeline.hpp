@@ -7,6 +7,7 @@
 #include <span>
 #include <vector>
 
+#include "kp/attitude.hpp"
 #include "kp/classifier.hpp"
 #include "kp/depth_model.hpp"
 #include "kp/field_filter.hpp"
@@ -20,6 +21,7 @@ namespace kp {
 struct PipelineConfig {
   DeviceConstants device;
   MountConfig mount;
+  AttitudeConfig attitude;
   FloorConfig floor;
   FieldFilterConfig field;
   LabelConfig label;
@@ -39,6 +41,7 @@ struct StageTimes {
 struct FrameResult {
   std::uint32_t device_timestamp = 0;  ///< Kinect timestamp of the frame (60 MHz ticks)
   std::optional<Pose2D> pose;          ///< pose used for the field filter, if any
+  AttitudeEstimate attitude;           ///< the pitch and roll this frame was seen with
   std::array<Detection, kMaxDetections> detections{};
   std::size_t count = 0;  ///< valid entries of detections
   FloorPlane floor;
@@ -55,9 +58,11 @@ class Pipeline {
  public:
   explicit Pipeline(const PipelineConfig& cfg);
 
-  /// Runs all stages on one 640x480 raw frame.
+  /// Runs all stages on one 640x480 raw frame, with the accelerometer sample taken with it, if any.
   const FrameResult& process(const std::uint16_t* raw, std::uint32_t device_timestamp,
-                             const std::optional<Pose2D>& pose);
+                             const std::optional<Pose2D>& pose, const std::optional<AccelG>& accel = {});
+  /// Forgets the attitude of earlier frames (a new recording or a reopened device).
+  void restart() { attitude_.reset(); }
 
   const PipelineConfig& config() const { return cfg_; }
   /// The robot's colour from the team switch (0 red, 1 blue, -1 unknown): which start-area boxes of the
@@ -74,9 +79,14 @@ class Pipeline {
   const Classifier& classifier() const { return classifier_; }
 
  private:
+  void aim(const Attitude& a);
+  void fit_floor(const std::uint16_t* raw, FrameResult& r);
+
   PipelineConfig cfg_;
   DepthModel model_;
   RobotRays rays_;
+  AttitudeFilter attitude_;
+  Attitude aimed_;  ///< the attitude rays_ is aimed with
   FloorFitter floor_;
   Labeler labeler_;
   Classifier classifier_;

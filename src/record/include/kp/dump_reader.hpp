@@ -2,8 +2,11 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
+
+#include "kp/attitude.hpp"
 
 namespace kp {
 
@@ -32,6 +35,11 @@ struct AccelSample {
   std::int32_t tilt_status = 0;  ///< 0 stopped, 1 limit, 4 moving
   /// True when all three axes read zero (models 1473 / Kinect for Windows without audio firmware).
   bool all_zero() const { return accel_x == 0 && accel_y == 0 && accel_z == 0; }
+  /// The sample in g (libfreenect's 819 counts per g).
+  AccelG in_g() const {
+    constexpr float kCountsPerG = 819.0f;
+    return {accel_x / kCountsPerG, accel_y / kCountsPerG, accel_z / kCountsPerG};
+  }
 };
 
 /// A validated dump: open() checks the index and every file's name, presence and size.
@@ -51,9 +59,21 @@ class DumpReader {
   /// Reads one 12-byte accelerometer file.
   static bool read_accel(const DumpEntry& e, AccelSample& out, std::string& error);
 
+  /// The accelerometer file taken with the depth frame of entry index k: the first `a-` line after its `d-`
+  /// line and before the next depth line (fakenect-record samples the accelerometer after each events call,
+  /// stamped with the frame's timestamp), else the last one before it since the previous depth line; null if
+  /// neither exists.
+  const DumpEntry* accel_for(std::size_t k) const;
+  /// That file's sample in g, or nothing when there is none; false with a message when it cannot be read
+  /// (out then stays empty: the frame goes on without it).
+  bool read_accel_for(std::size_t k, std::optional<AccelG>& out, std::string& error) const;
+
  private:
+  void pair_accel();
+
   std::string dir_;
   std::vector<DumpEntry> entries_;
+  std::vector<int> accel_of_;  ///< per entry: the index of its depth frame's accelerometer entry, or -1
   std::size_t depth_count_ = 0;
 };
 
