@@ -79,6 +79,9 @@ extern "C" {
 #define KP_CAN_FLAG_BLIND 0x08u     /* most of the view too close or without data */
 #define KP_CAN_FLAG_ENABLED 0x10u   /* detections are being sent */
 #define KP_CAN_FLAG_BUS_ERROR 0x20u /* a CAN error frame (bus-off, error passive) since the last status */
+/* version 2, STATUS only: the accelerometer reads and aims the frames (clear: none, one that reads zeros such
+ * as a Kinect 1473's, or attitude.mode floor or fixed; the floor fit alone then aims them) */
+#define KP_CAN_FLAG_ACCEL 0x40u
 
 /* One classic CAN frame. */
 typedef struct {

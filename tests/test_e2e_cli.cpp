@@ -17,6 +17,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <random>
+#include <set>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -188,6 +189,61 @@ TEST_F(Cli, RunReplaysADumpThroughFakenectToTheEnd) {
   const std::string c = slurp(can);
   EXPECT_EQ(count(c, " can0 20A#02"), 4u);  // one FRAME header (version 2) per frame
   EXPECT_GE(count(c, " can0 208#"), 1u);    // and status messages
+}
+
+// The accelerometer under fakenect: each frame gets the `a-` line beside its `d-` line, as replay pairs them.
+// On a bouncing robot every frame's sample differs, so a frame paired with its neighbour's would show.
+TEST_F(Cli, RunPairsEachFrameWithItsOwnAccelerometerSample) {
+  const fs::path dump = dir_ / "moving";
+  ASSERT_EQ(
+      run_dev("simulate --scene-set moving --seed 2 --constellations 1 --frames 5 --out " + dump.string())
+          .status,
+      0);
+  const fs::path replayed = dir_ / "replay.jsonl", ran = dir_ / "run.jsonl", can = dir_ / "run.log";
+  ASSERT_EQ(run("replay " + (dump / "c0").string() + " --out " + replayed.string()).status, 0);
+  const std::string env = "FAKENECT_PATH=" + (dump / "c0").string() + " LD_LIBRARY_PATH=" KP_FAKENECT_DIR;
+  const Result r = run("run --out " + ran.string() + " --can-log " + can.string(), env);
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_EQ(r.output.find("reads zero"), std::string::npos) << r.output;
+  std::ifstream a(replayed), b(ran);
+  std::string la, lb;
+  std::set<double> pitches;
+  int frames = 0;
+  while (std::getline(a, la) && std::getline(b, lb)) {
+    const auto ja = nlohmann::json::parse(la)["attitude"], jb = nlohmann::json::parse(lb)["attitude"];
+    EXPECT_EQ(jb["accel"], "used") << lb;
+    EXPECT_EQ(ja["accel_pitch_deg"], jb["accel_pitch_deg"]) << frames;
+    EXPECT_EQ(ja["pitch_deg"], jb["pitch_deg"]) << frames;
+    pitches.insert(jb["accel_pitch_deg"].get<double>());
+    ++frames;
+  }
+  EXPECT_EQ(frames, 5);
+  EXPECT_EQ(pitches.size(), 5u);  // (the bounce: five different samples)
+  const auto st = statuses(slurp(can));
+  ASSERT_FALSE(st.empty());
+  EXPECT_TRUE(st.back().flags & KP_CAN_FLAG_ACCEL);
+}
+
+// A Kinect whose accelerometer reads zeros (a 1473): said once, the floor fit alone aims the frames, STATUS
+// has the accelerometer flag clear and the floor flag set.
+TEST_F(Cli, RunOnAZeroAccelerometerSaysSoAndUsesTheFloorAlone) {
+  for (const auto& e : fs::directory_iterator(dir_ / "demo"))
+    if (e.path().filename().string().rfind("a-", 0) == 0)
+      std::ofstream(e.path(), std::ios::binary) << std::string(12, '\0');
+  const fs::path ran = dir_ / "run.jsonl", can = dir_ / "run.log";
+  const std::string env = "FAKENECT_PATH=" + (dir_ / "demo").string() + " LD_LIBRARY_PATH=" KP_FAKENECT_DIR;
+  const Result r = run("run --pose 1500,150,90 --out " + ran.string() + " --can-log " + can.string(), env);
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_EQ(count(r.output, "the accelerometer reads zero"), 1u) << r.output;
+  const std::string j = slurp(ran);
+  EXPECT_EQ(count(j, "\"accel\": \"zero\""), 4u) << j;
+  EXPECT_EQ(count(j, "\"floor_used\": true"), 4u) << j;
+  EXPECT_EQ(count(j, "\"class\": \"pawn\""), 4u * 3u);  // the same elements
+  const auto st = statuses(slurp(can));
+  ASSERT_FALSE(st.empty());
+  EXPECT_FALSE(st.back().flags & KP_CAN_FLAG_ACCEL);
+  EXPECT_TRUE(st.back().flags & KP_CAN_FLAG_FLOOR);
+  EXPECT_NEAR(st.back().pitch_quarter_deg * 0.25, 14.5, 0.5);  // the floor's pitch, not 0
 }
 
 // No Kinect on this machine: the loop keeps publishing its status (sensor = none) at 30 Hz and stops cleanly.

@@ -108,7 +108,7 @@ kp_can_status status_message(const StatusInputs& in) {
   st.flags = static_cast<std::uint8_t>(
       (in.enabled ? KP_CAN_FLAG_ENABLED : 0u) | (in.pose ? KP_CAN_FLAG_POSE : 0u) |
       (in.floor_fitted ? KP_CAN_FLAG_FLOOR : 0u) | (in.blind ? KP_CAN_FLAG_BLIND : 0u) |
-      (in.bus_error ? KP_CAN_FLAG_BUS_ERROR : 0u));
+      (in.accel ? KP_CAN_FLAG_ACCEL : 0u) | (in.bus_error ? KP_CAN_FLAG_BUS_ERROR : 0u));
   st.sensor = in.sensor;
   st.rate_half_hz = can_u8(2.0 * in.rate_hz);
   st.latency_100us = can_u16(in.latency_us / 100.0);

@@ -74,6 +74,9 @@ bool FreenectDriver::accel(AccelReading& out) {
   freenect_get_mks_accel(s, &ax, &ay, &az);
   out.zero = s->accelerometer_x == 0 && s->accelerometer_y == 0 && s->accelerometer_z == 0;
   out.pitch_deg = gravity_pitch_deg(ay, az);
+  constexpr float kCountsPerG = 819.0f;  // FREENECT_COUNTS_PER_G
+  out.g = {s->accelerometer_x / kCountsPerG, s->accelerometer_y / kCountsPerG,
+           s->accelerometer_z / kCountsPerG};
   out.polled = updated;
   return true;
 }

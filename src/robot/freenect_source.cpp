@@ -15,7 +15,8 @@ namespace kp {
 namespace {
 constexpr std::uint32_t kFrameTicks = 2000000;  // 60 MHz ticks per 30 Hz frame
 constexpr std::int64_t kEventsUs = 50000;       // one events call at most (stop() is seen this often)
-constexpr std::int64_t kAccelPollUs = 500000;   // the accelerometer is a blocking control transfer
+constexpr std::int64_t kAccelPollUs = 33333;    // the accelerometer: 30 Hz, one sample per frame
+constexpr std::int64_t kAccelMaxAgeUs = 2 * kAccelPollUs;  // an older sample does not go with a frame
 }  // namespace
 
 bool FreenectSource::replaying_dump() {
@@ -104,6 +105,7 @@ bool FreenectSource::take(SourceFrame& out, std::int64_t deadline_us) {
   out.device_timestamp = ready_ts_;
   out.arrival_us = ready_arrival_us_;
   out.skipped = pending_skips_;
+  out.accel = ready_accel_;
   pending_skips_ = 0;
   if (opt_.dump)
     watch_.frame(clock_.now_us());  // the capture waited for this take: the next is owed from now
@@ -127,6 +129,7 @@ void FreenectSource::on_depth(std::uint32_t timestamp) {
     // ends in a reopen, as the silence would have without the frame
     if (watch_.reopen_due(t)) late_ = true;
     watch_.frame(t);
+    if (held_) publish_held();  // no events call came between two frames (a dump without `a-` lines)
     // A dump is a bench run: every frame is processed, so the capture waits for the processor (here, on the
     // capture thread; fakenect then shortens its next pause). Live, the newest frame wins.
     if (opt_.dump && !opt_.inline_capture) taken_.wait(lock, [this] { return !fresh_ || !running_.load(); });
@@ -143,9 +146,16 @@ void FreenectSource::on_depth(std::uint32_t timestamp) {
       ++stats_.skipped;
     }
     std::swap(writing_, ready_);
-    fresh_ = true;
     ready_ts_ = timestamp;
     ready_arrival_us_ = t;
+    if (opt_.dump) {
+      held_ = true;
+      held_call_ = events_calls_;
+    } else {
+      fresh_ = true;
+      ready_accel_.reset();
+      if (accel_latest_ && t - accel_latest_us_ <= kAccelMaxAgeUs) ready_accel_ = accel_latest_;
+    }
   }
   driver_.set_buffer(buffers_[writing_].data());
   cv_.notify_one();
@@ -187,6 +197,11 @@ void FreenectSource::try_open(std::int64_t now) {
 // (libfreenect 0.5.3 marks a transfer dead when a resubmit fails with anything but NO_DEVICE; its events then
 // return 0 and no frame comes), or the slow accelerometer poll.
 void FreenectSource::after_events(int result, std::int64_t now) {
+  if (held_ && (result < 0 || events_calls_ > held_call_)) {  // (held_: the capture's own, as is poll)
+    poll_accel(now);  // fakenect's state: the `a-` line after the frame's (no USB transfer)
+    std::lock_guard<std::mutex> lock(mu_);
+    publish_held();
+  }
   if (result < 0) {
     close_device();
     if (opt_.dump) {
@@ -217,10 +232,18 @@ void FreenectSource::after_events(int result, std::int64_t now) {
     retry_at_us_ = now;
     return;
   }
-  if (now >= next_accel_us_) {
+  if (!opt_.dump && now >= next_accel_us_) {
     next_accel_us_ = now + kAccelPollUs;
     poll_accel(now);
   }
+}
+
+// The held frame of a dump goes out with the accelerometer's last reading (under mu_).
+void FreenectSource::publish_held() {
+  held_ = false;
+  fresh_ = true;
+  ready_accel_ = accel_latest_;
+  cv_.notify_one();
 }
 
 // One step of the capture: an open try once the back-off is over, or one events call of at most 50 ms
@@ -236,6 +259,7 @@ void FreenectSource::step(std::int64_t until_us) {
     return;
   }
   if (phase_ != Phase::kOpen) return;
+  ++events_calls_;
   const int r = driver_.events(std::clamp<std::int64_t>(until_us - now, 1, kEventsUs));
   after_events(r, clock_.now_us());
 }
@@ -258,6 +282,8 @@ void FreenectSource::poll_accel(std::int64_t t) {
     stats_.accel_zero = a.zero;
     stats_.accel_valid = !a.zero;
     if (stats_.accel_valid) stats_.accel_pitch_deg = static_cast<float>(a.pitch_deg);
+    accel_latest_ = a.zero ? AccelG{} : a.g;  // (zeros: the pipeline says so and aims by the floor alone)
+    accel_latest_us_ = t;
   }
   const bool want_blink = identify_until_us_.load() > t;
   if (want_blink != blinking_) {

@@ -60,11 +60,15 @@ bool LiveLoop::process(const SourceFrame& f) {
   const std::int64_t exposure = capture_clock_.exposure_us(f.device_timestamp, f.arrival_us);
   const std::optional<Pose2D> frame_pose = pose_ ? pose_ : can_in_.pose_at(exposure);
   pose_used_ = frame_pose.has_value();
-  const FrameResult& r = pipeline_.process(f.raw, f.device_timestamp, frame_pose);
+  const FrameResult& r = pipeline_.process(f.raw, f.device_timestamp, frame_pose, f.accel);
   const std::int64_t done = io_.clock.now_us();
   if (done - f.arrival_us > period_us_) ++misses_;  // the processing budget: from the arrival
   const std::int64_t latency = done - exposure;     // the bus's: from the exposure (FRAME.latency at send)
   floor_fitted_ = r.floor.fitted;
+  pitch_in_use_ = r.attitude.aimed.pitch_deg;
+  const AttitudeMode mode = cfg_.attitude.mode;
+  accel_in_use_ = (mode == AttitudeMode::kFused || mode == AttitudeMode::kAccel) &&
+                  (r.attitude.accel_use == AccelUse::kUsed || r.attitude.accel_use == AccelUse::kRejected);
   blind_ = r.filter.valid_depth < static_cast<std::uint32_t>((1.0 - cfg_.run.blind_fraction) * kPixels);
   last_latency_100us_ = can_u16(static_cast<double>(latency) / 100.0);
   CanFrameInfo info;
@@ -93,7 +97,8 @@ StatusInputs LiveLoop::status_inputs(std::int64_t now) {
   si.rate_hz = rate_hz_;
   si.latency_us = last_latency_100us_ * 100.0;
   counters_.fill(raw_counters(ss, misses_, ts), si);
-  si.pitch_deg = ss.accel_valid ? ss.accel_pitch_deg : cfg_.mount.pitch_deg;
+  si.pitch_deg = processed_ > 0 ? pitch_in_use_ : cfg_.mount.pitch_deg;
+  si.accel = accel_in_use_;
   return si;
 }
 

@@ -24,6 +24,7 @@ struct CanFrameInfo {
 /// What a STATUS message reports, in plain units; status_message() packs it.
 struct StatusInputs {
   bool enabled = true, pose = false, floor_fitted = false, blind = false, bus_error = false;
+  bool accel = false;  ///< the accelerometer reads and aims the frames (KP_CAN_FLAG_ACCEL, version 2)
   std::uint8_t sensor = KP_CAN_SENSOR_OK;                                 ///< KP_CAN_SENSOR_*
   double rate_hz = 0.0;                                                   ///< processed frames per second
   double latency_us = 0.0;                                                ///< capture -> last frame sent (us)

@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -54,6 +55,7 @@ struct SourceFrame {
   std::uint32_t device_timestamp = 0;  ///< Kinect timestamp (60 MHz ticks)
   std::int64_t arrival_us = 0;         ///< steady clock when the frame arrived (us)
   std::uint32_t skipped = 0;           ///< frames that arrived since the last take() and were overwritten
+  std::optional<AccelG> accel;         ///< the accelerometer sample taken with the frame, if any (g)
 };
 
 /// Counters of the capture side.
@@ -135,6 +137,7 @@ class FreenectSource {
   void after_events(int result, std::int64_t now);
   void close_device();
   void poll_accel(std::int64_t t);
+  void publish_held();
   static void frame_callback(void* self, std::uint32_t timestamp);
   void on_depth(std::uint32_t timestamp);
 
@@ -147,6 +150,14 @@ class FreenectSource {
   bool fresh_ = false;
   std::uint32_t ready_ts_ = 0;
   std::int64_t ready_arrival_us_ = 0;
+  std::optional<AccelG> ready_accel_;  ///< the ready frame's accelerometer sample
+  // Replaying a dump, a frame is held until the events call after its own has read the `a-` line that
+  // follows its `d-` line (fakenect reads one line per call), then published with that sample.
+  bool held_ = false;
+  std::uint64_t events_calls_ = 0;      ///< events calls made (the capture's)
+  std::uint64_t held_call_ = 0;         ///< the call that delivered the held frame
+  std::optional<AccelG> accel_latest_;  ///< the last accelerometer reading (under mu_)
+  std::int64_t accel_latest_us_ = 0;    ///< when it was read (clock, us)
   std::uint32_t pending_skips_ = 0;
   mutable std::mutex mu_;
   std::condition_variable cv_;

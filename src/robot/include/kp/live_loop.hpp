@@ -81,6 +81,8 @@ class LiveLoop {
   std::int64_t last_bus_error_us_ = -1;  ///< the last STATUS with the bus-error flag (us; -1: none)
   double rate_hz_ = 0.0;
   bool floor_fitted_ = false, pose_used_ = false, blind_ = false;
+  bool accel_in_use_ = false;  ///< the last frame's accelerometer read (not zero) and the mode uses it
+  double pitch_in_use_ = 0.0;  ///< the pitch the last frame was aimed with (degrees)
 };
 
 }  // namespace kp
