@@ -152,35 +152,41 @@ void mount_specs(Config& c, std::vector<ParamSpec>& out) {
 // The [attitude] keys: the filter of the mount's pitch and roll over frames (docs/pipeline.md).
 void attitude_specs(Config& c, std::vector<ParamSpec>& out) {
   AttitudeConfig& a = c.attitude;
-  out.insert(out.end(),
-             {
-                 {"attitude.mode", K::kChoice, &a.mode, 0, 3, "-",
-                  "what aims each frame: \"fused\" (accelerometer and floor fit), \"floor\", \"accel\" or "
-                  "\"fixed\" (the configured mount)",
-                  kAttitudeModes},
-                 {"attitude.accel_noise_deg", K::kDouble, &a.accel_noise_deg, 0.01, 20, "deg",
-                  "sigma of one accelerometer sample's pitch and roll, at least (the floor fits measure it)"},
-                 {"attitude.accel_noise_window", K::kDouble, &a.accel_noise_window, 1, 10000, "frames",
-                  "frames over which the samples' noise is measured against the floor fits"},
-                 {"attitude.accel_gate_sigma", K::kDouble, &a.accel_gate_sigma, 1, 100, "count",
-                  "a sample this many sigma off the prediction is not used"},
-                 {"attitude.accel_max_dev_g", K::kDouble, &a.accel_max_dev_g, 0.01, 1, "g",
-                  "a sample whose magnitude is this far from 1 g (a shock) is not used"},
-                 {"attitude.floor_noise_deg", K::kDouble, &a.floor_noise_deg, 0.01, 10, "deg",
-                  "sigma of one floor fit's pitch and roll"},
-                 {"attitude.angle_noise_deg", K::kDouble, &a.angle_noise_deg, 0, 10, "deg",
-                  "sigma of the mount's own random change of angle per frame"},
-                 {"attitude.accel_process_deg_s2", K::kDouble, &a.accel_process_deg_s2, 0, 100000, "deg/s^2",
-                  "sigma of the mount's angular acceleration (a 3 Hz bounce of 0.6 degree: 213)"},
-                 {"attitude.max_deviation_deg", K::kDouble, &a.max_deviation_deg, 0, 30, "deg",
-                  "the estimate stays this close to the configured mount"},
-                 {"attitude.refit_tilt_deg", K::kDouble, &a.refit_tilt_deg, 0.05, 20, "deg",
-                  "a floor fitted this tilted against the frame's aim is fitted again, aimed at it"},
-                 {"attitude.refits", K::kInt, &a.refits, 0, 5, "count",
-                  "at most this many such fits again per frame (0: the aim is never corrected)"},
-                 {"attitude.max_gap_s", K::kDouble, &a.max_gap_s, 0.05, 60, "s",
-                  "a longer gap between frames starts the filter again from the configured mount"},
-             });
+  out.insert(
+      out.end(),
+      {
+          {"attitude.mode", K::kChoice, &a.mode, 0, 3, "-",
+           "what aims each frame: \"fused\" (accelerometer and floor fit), \"floor\", \"accel\" or "
+           "\"fixed\" (the configured mount)",
+           kAttitudeModes},
+          {"attitude.accel_noise_deg", K::kDouble, &a.accel_noise_deg, 0.01, 20, "deg",
+           "sigma of one accelerometer sample's pitch and roll, at least (the floor fits measure it)"},
+          {"attitude.accel_noise_window", K::kDouble, &a.accel_noise_window, 1, 10000, "frames",
+           "frames over which the samples' noise is measured against the floor fits"},
+          {"attitude.accel_gate_sigma", K::kDouble, &a.accel_gate_sigma, 1, 100, "count",
+           "a sample this many sigma off the prediction is not used"},
+          {"attitude.accel_max_dev_g", K::kDouble, &a.accel_max_dev_g, 0.01, 1, "g",
+           "a sample whose magnitude is this far from 1 g (a shock) is not used"},
+          {"attitude.floor_noise_deg", K::kDouble, &a.floor_noise_deg, 0.01, 10, "deg",
+           "sigma of one floor fit's pitch and roll"},
+          {"attitude.angle_noise_deg", K::kDouble, &a.angle_noise_deg, 0, 10, "deg",
+           "sigma of the mount's own random change of angle per frame"},
+          {"attitude.accel_process_deg_s2", K::kDouble, &a.accel_process_deg_s2, 0, 100000, "deg/s^2",
+           "sigma of the mount's angular acceleration (a 3 Hz bounce of 0.6 degree: 213)"},
+          {"attitude.start_sigma_deg", K::kDouble, &a.start_sigma_deg, 0.01, 30, "deg",
+           "sigma of the configured mount when the filter starts"},
+          {"attitude.max_deviation_deg", K::kDouble, &a.max_deviation_deg, 0, 30, "deg",
+           "the estimate stays this close to the configured mount"},
+          {"attitude.aim_step_deg", K::kDouble, &a.aim_step_deg, 0, 10, "deg",
+           "the rays are aimed anew when the estimate moves this far from their aim (the floor fit takes "
+           "out less)"},
+          {"attitude.refit_tilt_deg", K::kDouble, &a.refit_tilt_deg, 0.05, 20, "deg",
+           "a floor fitted this tilted against the frame's aim is fitted again, aimed at it"},
+          {"attitude.refits", K::kInt, &a.refits, 0, 5, "count",
+           "at most this many such fits again per frame (0: the aim is never corrected)"},
+          {"attitude.max_gap_s", K::kDouble, &a.max_gap_s, 0.05, 60, "s",
+           "a longer gap between frames starts the filter again from the configured mount"},
+      });
 }
 
 // The [floor] keys.

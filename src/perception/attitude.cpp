@@ -65,9 +65,9 @@ void AttitudeFilter::reset() {
   start();
 }
 
-// The configured mount, as uncertain as the filter's bounds allow.
+// The configured mount, as uncertain as attitude.start_sigma_deg says.
 void AttitudeFilter::start() {
-  const double s0 = cfg_.max_deviation_deg / 2.0;
+  const double s0 = cfg_.start_sigma_deg;
   for (Axis* a : {&pitch_, &roll_}) *a = Axis{0.0, 0.0, s0 * s0, 0.0, kStartRateDegS * kStartRateDegS};
   pitch_.angle = configured_.pitch_deg;
   roll_.angle = configured_.roll_deg;

@@ -332,13 +332,11 @@ FloorPlane FloorFitter::KP_AVX2_ENTRY(fit)(const std::uint16_t* raw, const Depth
   if (s.max_x - s.min_x < cfg_.min_spread_mm || s.max_y - s.min_y < cfg_.min_spread_mm)
     return fallback_plane(FloorFallback::kConcentrated, n);
   const double tilt_deg = std::atan(std::sqrt(a * a + b * b)) * 180.0 / std::numbers::pi;
-  if (tilt_deg > cfg_.max_tilt_deg) {
-    FloorPlane tilted = fallback_plane(FloorFallback::kTiltedTooFar, n);
-    tilted_ = {static_cast<float>(a), static_cast<float>(b), static_cast<float>(c), true, n, 0.0f};
-    return tilted;
+  const bool tilted = tilt_deg > cfg_.max_tilt_deg;
+  if (tilted || std::fabs(a * s.mean_x + b * s.mean_y + c) > cfg_.max_offset_mm) {
+    found_ = {static_cast<float>(a), static_cast<float>(b), static_cast<float>(c), true, n, 0.0f};
+    return fallback_plane(tilted ? FloorFallback::kTiltedTooFar : FloorFallback::kOffsetTooFar, n);
   }
-  if (std::fabs(a * s.mean_x + b * s.mean_y + c) > cfg_.max_offset_mm)
-    return fallback_plane(FloorFallback::kOffsetTooFar, n);
   FloorPlane plane;
   plane.a = static_cast<float>(a);
   plane.b = static_cast<float>(b);

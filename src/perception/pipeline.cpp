@@ -45,24 +45,34 @@ void Pipeline::aim(const Attitude& a) {
   aimed_ = a;
 }
 
-// The floor fit around the frame's aim. Where the floor aims the frames (fused, floor), a floor found tilted
-// by more than attitude.refit_tilt_deg against the aim (beyond floor.max_tilt_deg it is not even accepted)
-// says the aim was that far off: the floor is fitted again with the rays aimed at it, up to attitude.refits
-// times.
+// The floor fit around the frame's aim. Where the floor aims the frames (fused, floor), a floor fitted more
+// than attitude.refit_tilt_deg from the aim, or found beyond floor.max_tilt_deg or floor.max_offset_mm of it
+// (and so not accepted), says the aim was that far off: the floor is fitted again with the rays aimed at it,
+// up to attitude.refits times; failing that, once at the configured mount.
 void Pipeline::fit_floor(const std::uint16_t* raw, FrameResult& r) {
   r.floor = floor_.fit(raw, model_, rays_);
   const AttitudeMode mode = cfg_.attitude.mode;
-  const bool refit = mode == AttitudeMode::kFused || mode == AttitudeMode::kFloor;
+  if (mode != AttitudeMode::kFused && mode != AttitudeMode::kFloor) {
+    attitude_.correct(r.floor, rays_.rotation(), r.attitude);
+    return;
+  }
   const Attitude prior = aimed_;
-  for (int k = 0; refit && k < cfg_.attitude.refits; ++k) {
-    const bool tilted = r.floor.fallback == FloorFallback::kTiltedTooFar;
-    const FloorPlane& found = tilted ? floor_.tilted() : r.floor;
-    if (!tilted && !(r.floor.fitted && tilt_deg(found) > cfg_.attitude.refit_tilt_deg)) break;
+  for (int k = 0; k < cfg_.attitude.refits; ++k) {
+    const bool rejected =
+        r.floor.fallback == FloorFallback::kTiltedTooFar || r.floor.fallback == FloorFallback::kOffsetTooFar;
+    const FloorPlane& found = rejected ? floor_.found() : r.floor;
+    if (!rejected && !(r.floor.fitted && tilt_deg(found) > cfg_.attitude.refit_tilt_deg)) break;
     aim(attitude_.bounded(attitude_from_floor(found, rays_.rotation())));
     ++r.attitude.refits;
     r.floor = floor_.fit(raw, model_, rays_);
   }
-  if (!r.floor.fitted) aim(prior);  // no floor confirmed the new aim: the frame keeps the filter's
+  const Attitude configured{cfg_.mount.pitch_deg, cfg_.mount.roll_deg};
+  if (!r.floor.fitted && (prior.pitch_deg != configured.pitch_deg || prior.roll_deg != configured.roll_deg)) {
+    aim(configured);
+    ++r.attitude.refits;
+    r.floor = floor_.fit(raw, model_, rays_);
+  }
+  if (!r.floor.fitted) aim(prior);  // no floor confirmed another aim: the frame keeps the filter's
   r.attitude.aimed = aimed_;
   attitude_.correct(r.floor, rays_.rotation(), r.attitude);
 }
@@ -75,8 +85,13 @@ const FrameResult& Pipeline::process(const std::uint16_t* raw, std::uint32_t dev
   const auto t0 = Clock::now();
 
   // 1-2. Depth and mount are per-pixel tables (depth_model, mount), the rays aimed with the pitch and roll of
-  // this frame: the accelerometer's sample fused with the floor of the frames before (attitude).
-  aim(attitude_.prior(device_timestamp, accel, r.attitude));
+  // this frame: the accelerometer's sample fused with the floor of the frames before (attitude). The floor
+  // fit takes out small errors itself, so the rays move only by more than attitude.aim_step_deg.
+  const Attitude want = attitude_.prior(device_timestamp, accel, r.attitude);
+  if (std::fabs(want.pitch_deg - aimed_.pitch_deg) > cfg_.attitude.aim_step_deg ||
+      std::fabs(want.roll_deg - aimed_.roll_deg) > cfg_.attitude.aim_step_deg)
+    aim(want);
+  r.attitude.aimed = aimed_;
 
   // 3a. The floor the sensor sees right now, searched around that aim; it corrects the attitude.
   fit_floor(raw, r);

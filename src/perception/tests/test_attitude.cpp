@@ -181,6 +181,20 @@ TEST(AttitudeFilter, StaysWithinItsBoundsAndStartsAgainAfterAGap) {
   EXPECT_DOUBLE_EQ(a.pitch_deg, 14.5);
 }
 
+// A rendered field with two pawns, the mount as configured.
+class AttitudePipeline : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    scene_.pose = {1500, 300, 1.5707963f};
+    add_element(scene_, ElementClass::kPawn, 1500, 1300);
+    add_element(scene_, ElementClass::kPawn, 1300, 2000);
+    std::mt19937 rng(4);
+    render_depth(scene_, raw_.data(), rng);
+  }
+  Scene scene_;
+  std::vector<std::uint16_t> raw_ = std::vector<std::uint16_t>(kPixels);
+};
+
 // The whole pipeline on a frame pitched 2.4 degrees beyond its configured mount: the configured mount's floor
 // fit falls back, the accelerometer's sample lets it fit.
 TEST(AttitudeFilter, TheAccelerometerLetsTheFloorFitPastItsTiltLimit) {
@@ -203,6 +217,42 @@ TEST(AttitudeFilter, TheAccelerometerLetsTheFloorFitPastItsTiltLimit) {
   EXPECT_EQ(r.attitude.accel_use, AccelUse::kUsed);
   EXPECT_NEAR(r.attitude.fused.pitch_deg, 16.9, 0.1);
   EXPECT_NEAR(r.attitude.fused.roll_deg, 0.0, 0.1);
+}
+
+// A mount where it is configured, a noisy accelerometer: the rays are aimed once, at the floor's attitude,
+// and then stay (the floor fit takes out what is left), so a standing robot sees what the fixed mount sees.
+TEST_F(AttitudePipeline, ASteadyMountKeepsOneAim) {
+  PipelineConfig fixed_cfg;
+  fixed_cfg.attitude.mode = AttitudeMode::kFixed;
+  Pipeline fixed(fixed_cfg), fused{PipelineConfig{}};
+  std::mt19937 rng(9);
+  std::normal_distribution<float> noise(0.0f, 8.0f / 819.0f);
+  Attitude first;
+  for (int k = 0; k < 10; ++k) {
+    AccelG a = accel_of(scene_.mount);
+    a.x_g += noise(rng);
+    a.y_g += noise(rng);
+    a.z_g += noise(rng);
+    const auto ts = kFrameTicks * static_cast<std::uint32_t>(k + 1);
+    const FrameResult& rf = fixed.process(raw_.data(), ts, std::nullopt, a);
+    const FrameResult& r =
+        fused.process(raw_.data(), ts, std::nullopt, a);  // (each pipeline owns its result)
+    if (k == 0) first = r.attitude.aimed;
+    EXPECT_EQ(r.attitude.aimed.pitch_deg, first.pitch_deg) << k;
+    EXPECT_EQ(r.attitude.aimed.roll_deg, first.roll_deg) << k;
+    EXPECT_NEAR(r.attitude.aimed.pitch_deg, 14.5, 0.1) << k;
+    EXPECT_NEAR(r.attitude.aimed.roll_deg, 0.0, 0.1) << k;
+    EXPECT_EQ(r.attitude.accel_use, AccelUse::kUsed) << k;
+    EXPECT_TRUE(r.floor.fitted);
+    ASSERT_EQ(r.count, 2u) << k;
+    ASSERT_EQ(rf.count, 2u) << k;
+    for (std::size_t i = 0; i < r.count; ++i) {
+      EXPECT_EQ(r.detections[i].cls, rf.detections[i].cls);
+      EXPECT_NEAR(r.detections[i].robot_x_mm, rf.detections[i].robot_x_mm, 1.0);
+      EXPECT_NEAR(r.detections[i].robot_y_mm, rf.detections[i].robot_y_mm, 1.0);
+      EXPECT_NEAR(r.detections[i].height_mm, rf.detections[i].height_mm, 1.0);
+    }
+  }
 }
 
 }  // namespace

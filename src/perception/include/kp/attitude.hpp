@@ -30,8 +30,10 @@ struct AttitudeConfig {
   double floor_noise_deg = 0.1;       ///< sigma of the pitch and roll of one frame's floor fit (degrees)
   double angle_noise_deg = 0.15;      ///< sigma of the angle's own random change per frame (degrees)
   double accel_process_deg_s2 = 400;  ///< sigma of the angular acceleration (degrees / s^2)
+  double start_sigma_deg = 1.0;       ///< sigma of the configured mount when the filter starts (degrees)
   double max_deviation_deg = 6.0;     ///< the estimate stays this close to the configured mount (degrees)
   double max_gap_s = 0.5;             ///< a longer gap between frames starts the filter again (s)
+  double aim_step_deg = 0.5;          ///< the rays are aimed anew when the estimate moves this far (degrees)
   double refit_tilt_deg = 0.5;  ///< a floor fitted this tilted against the aim is fitted again (degrees)
   int refits = 2;               ///< at most this many such fits again per frame (count)
 };

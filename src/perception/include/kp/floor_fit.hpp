@@ -33,8 +33,8 @@ class FloorFitter {
   FloorPlane fit(const std::uint16_t* raw, const DepthModel& model, const RobotRays& rays);
   /// fit() as built for x86-64-v3 (the default x86 build's AVX2 copy; simd::avx2_active() picks it).
   FloorPlane fit_avx2(const std::uint16_t* raw, const DepthModel& model, const RobotRays& rays);
-  /// The plane the last fit that fell back with kTiltedTooFar found (a, b, c and its inliers).
-  const FloorPlane& tilted() const { return tilted_; }
+  /// The plane the last fit that fell back with kTiltedTooFar or kOffsetTooFar found (a, b, c, inliers).
+  const FloorPlane& found() const { return found_; }
 
  private:
   std::size_t sample(const std::uint16_t* raw, const DepthModel& model, const RobotRays& rays, float x0,
@@ -42,7 +42,7 @@ class FloorFitter {
   bool solve(std::size_t padded, double& a, double& b, double& cc, double& band, FloorPlane& why);
 
   FloorConfig cfg_;
-  FloorPlane tilted_;  // the last plane rejected as tilted too far
+  FloorPlane found_;  // the last plane rejected as tilted or offset too far
   // samples near the configured floor, structure of arrays, x and y relative to where the optical axis meets
   // the floor (mm); padded to a multiple of kLanes with samples that never pass the band test
   std::vector<float> xs_, ys_, zs_;
