@@ -541,6 +541,24 @@ TEST_F(Cli, UnreadableDumpExits1AndACorruptFrameLosesNothingElse) {
 
 // A recording cut short (recorder killed, card full): its last depth file is truncated. Every complete frame
 // is replayed, the short one is an "error" line naming the file, and the exit status is 1.
+// An accelerometer file cut short: a warning naming it, and its frame replayed without the sample.
+TEST_F(Cli, AReplayWithABadAccelerometerFileWarnsAndLosesNoFrame) {
+  std::vector<fs::path> accel;
+  for (const auto& e : fs::directory_iterator(dir_ / "demo"))
+    if (e.path().filename().string().rfind("a-", 0) == 0) accel.push_back(e.path());
+  ASSERT_EQ(accel.size(), 4u);
+  std::sort(accel.begin(), accel.end());
+  fs::resize_file(accel[1], 5);
+  const Result r = run("replay " + (dir_ / "demo").string() + " --pose 1500,150,90");
+  EXPECT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find(accel[1].filename().string() + ": not the 12 bytes of an accelerometer file"),
+            std::string::npos)
+      << r.output;
+  EXPECT_EQ(count(r.output, "\"accel\": \"used\""), 3u);
+  EXPECT_EQ(count(r.output, "\"accel\": \"none\""), 1u);
+  EXPECT_EQ(count(r.output, "\"class\": \"king_on_pawn\""), 4u);  // every frame still there
+}
+
 TEST_F(Cli, AReplayOfADumpCutShortKeepsEveryCompleteFrame) {
   const fs::path cut = dir_ / "cut";
   fs::copy(dir_ / "demo", cut);
