@@ -7,8 +7,8 @@
 #include <string_view>
 
 #include "kp/depth_driver.hpp"
+#include "kp/dump_reader.hpp"
 #include "kp/freenect_source.hpp"
-#include "kp/mount.hpp"
 
 namespace kp {
 
@@ -70,13 +70,12 @@ bool FreenectDriver::accel(AccelReading& out) {
   const bool updated = fn && fn(dev_of(dev_)) >= 0;
   freenect_raw_tilt_state* s = freenect_get_tilt_state(dev_of(dev_));
   if (!s || !(updated || FreenectSource::replaying_dump())) return false;
-  double ax = 0, ay = 0, az = 0;
-  freenect_get_mks_accel(s, &ax, &ay, &az);
-  out.zero = s->accelerometer_x == 0 && s->accelerometer_y == 0 && s->accelerometer_z == 0;
-  out.pitch_deg = gravity_pitch_deg(ay, az);
-  constexpr float kCountsPerG = 819.0f;  // FREENECT_COUNTS_PER_G
-  out.g = {s->accelerometer_x / kCountsPerG, s->accelerometer_y / kCountsPerG,
-           s->accelerometer_z / kCountsPerG};
+  AccelSample counts;  // (a dump's sample: the same raw counts)
+  counts.accel_x = s->accelerometer_x;
+  counts.accel_y = s->accelerometer_y;
+  counts.accel_z = s->accelerometer_z;
+  out.zero = counts.all_zero();
+  out.g = counts.in_g();
   out.polled = updated;
   return true;
 }

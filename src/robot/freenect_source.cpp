@@ -280,9 +280,7 @@ void FreenectSource::poll_accel(std::int64_t t) {
           "the accelerometer reads zero (Kinect 1473 or for Windows without its audio firmware): the floor "
           "fit carries the pitch");
     stats_.accel_zero = a.zero;
-    stats_.accel_valid = !a.zero;
-    if (stats_.accel_valid) stats_.accel_pitch_deg = static_cast<float>(a.pitch_deg);
-    accel_latest_ = a.zero ? AccelG{} : a.g;  // (zeros: the pipeline says so and aims by the floor alone)
+    accel_latest_ = a.g;  // (zeros too: the pipeline says so and aims by the floor alone)
     accel_latest_us_ = t;
   }
   const bool want_blink = identify_until_us_.load() > t;

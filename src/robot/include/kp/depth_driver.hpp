@@ -10,8 +10,7 @@ namespace kp {
 
 /// An accelerometer reading.
 struct AccelReading {
-  double pitch_deg = 0.0;  ///< pitch, atan2(az, -ay) (degrees, + = looking down)
-  AccelG g;                ///< the three axes (g, libfreenect's 819 counts per g)
+  AccelG g;             ///< the three axes (g, libfreenect's 819 counts per g)
   bool zero = false;    ///< all three axes read 0 (a 1473 or Kinect for Windows without its audio firmware)
   bool polled = false;  ///< read from the device just now (fakenect's state follows a dump's files instead)
 };

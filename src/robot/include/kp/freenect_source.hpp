@@ -66,9 +66,7 @@ struct SourceStats {
   std::uint64_t reopens = 0;        ///< successful reopen after loss of the device
   std::uint64_t stall_reopens = 0;  ///< closed and reopened because no frame came for the stall time
   std::uint64_t duplicates = 0;     ///< frames with the previous one's device timestamp, not passed on
-  float accel_pitch_deg = 0.0f;     ///< pitch from the accelerometer (degrees, + = looking down)
-  bool accel_zero = false;   ///< accelerometer reads all zeros (1473 / Kinect for Windows without firmware)
-  bool accel_valid = false;  ///< accel_pitch_deg holds a reading
+  bool accel_zero = false;  ///< accelerometer reads all zeros (1473 / Kinect for Windows without firmware)
 };
 
 /// The Kinect's frame period: 30 Hz (us).
