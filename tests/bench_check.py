@@ -15,6 +15,10 @@ import sys
 MIN = {"paper-pawns": (0.95, 0.97), "paper-kings": (0.95, 0.97), "paper-stacks": (0.90, 0.90), "walls": (0.90, 0.95),
        "moving": (0.90, 0.97), "occlusion": (0.60, 0.97), "enemy": (0.90, 0.97), "clutter": (0.90, 0.97)}
 MIN_CLASS_ACCURACY = {"occlusion": 0.97, "moving": 0.97, "enemy": 0.97, "clutter": 0.97}
+# the bench's own occlusion set (seed 1, 5 constellations; 2 frames each: its misses are per constellation):
+# recall of elements at least half visible, with no misclassification (measured: 97.5 %, 100 %; 91.9 % without
+# the occlusion test)
+OCCLUSION_MIN_RECALL = 0.96
 # calibrated: median position error (mm) at most
 MAX_MEDIAN_CALIBRATED = {"paper-pawns": 10.0, "paper-kings": 10.0, "paper-stacks": 10.0}
 
@@ -38,7 +42,7 @@ def main():
     print(subprocess.run(run + ["bench", "--calibrate"] + [os.path.join(work, n) for n in MAX_MEDIAN_CALIBRATED] +
                          ["--json", cal_out], check=True, capture_output=True, text=True).stdout)
     calibrated = {s["set"]: s for s in json.load(open(cal_out))["sets"]}
-    bad = 0
+    bad = occlusion_check(run, work)
     for name, limit in MAX_MEDIAN_CALIBRATED.items():
         s = calibrated.get(name)
         ok = s is not None and s["calibrated"] > 0 and s["position_error"]["median_mm"] <= limit
@@ -56,6 +60,28 @@ def main():
                min_precision, s["class_accuracy"] if s else 0, MIN_CLASS_ACCURACY.get(name, 0.0)))
         bad += 0 if ok else 1
     return 1 if bad else 0
+
+
+def occlusion_check(run, work):
+    """The occlusion target on the bench's own set, and the same set with the occlusion test off."""
+    dump = os.path.join(work, "occlusion-seed1")
+    subprocess.run(run + ["simulate", "--scene-set", "occlusion", "--seed", "1", "--constellations", "5", "--frames",
+                          "2", "--out", dump], check=True, stderr=subprocess.DEVNULL)
+    off_cfg = os.path.join(work, "occlusion-off.toml")
+    with open(off_cfg, "w") as f:
+        f.write("[classify]\nocclusion = false\n")
+    scores = []
+    for extra in ([], ["--config", off_cfg]):
+        out = os.path.join(work, "occlusion-seed1.json")
+        subprocess.run(run + ["bench", dump, "--json", out] + extra, check=True, capture_output=True)
+        scores.append(json.load(open(out))["sets"][0])
+    on, off = scores
+    ok = on["recall"] >= OCCLUSION_MIN_RECALL and on["class_accuracy"] >= 1.0 and on["precision"] >= 0.99
+    ok = ok and off["recall"] < on["recall"]
+    print("%s occlusion seed 1: recall %.3f (>= %.2f; %.3f without the occlusion test), class accuracy %.3f "
+          "(= 1), precision %.3f (>= 0.99)" % ("ok  " if ok else "FAIL", on["recall"], OCCLUSION_MIN_RECALL,
+                                                off["recall"], on["class_accuracy"], on["precision"]))
+    return 0 if ok else 1
 
 
 if __name__ == "__main__":

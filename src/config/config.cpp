@@ -320,6 +320,35 @@ void classify_specs(Config& c, std::vector<ParamSpec>& out) {
       });
 }
 
+// The [classify] keys of partly hidden elements.
+void occlusion_specs(Config& c, std::vector<ParamSpec>& out) {
+  auto& k = c.classify;
+  out.insert(out.end(),
+             {
+                 {"classify.occlusion", K::kBool, &k.occlusion, 0, 1, "-",
+                  "test an element whose silhouette a nearer object cuts on its visible side, a stack on a "
+                  "second slice, and give an element the height of a cluster split off above it"},
+                 {"classify.occluder_margin_mm", K::kDouble, &k.occluder_margin_mm, 1, 1000, "mm",
+                  "an edge is cut when the pixel beside it is at least this much nearer"},
+                 {"classify.occluder_gap_px", K::kInt, &k.occluder_gap_px, 0, 64, "px",
+                  "... past at most this many pixels without depth (the projector's shadow)"},
+                 {"classify.occluder_border_px", K::kInt, &k.occluder_border_px, 0, 16, "px",
+                  "slice pixels this close to a cut edge are left out of the fit"},
+                 {"classify.upper_slice_min_mm", K::kDouble, &k.upper_slice_min_mm, 0, 300, "mm",
+                  "a stack's second slice when its socket slice is cut or hidden, from"},
+                 {"classify.upper_slice_max_mm", K::kDouble, &k.upper_slice_max_mm, 0, 300, "mm", "... to"},
+                 {"classify.split_top_overlap_mm", K::kDouble, &k.split_top_overlap_mm, 0, 300, "mm",
+                  "a dropped cluster over an element's footprint, reaching down to this much below its top, "
+                  "is its upper part"},
+                 {"classify.figure_min_half_width_mm", K::kDouble, &k.figure_min_half_width_mm, 0, 200, "mm",
+                  "a cut element must show this much beyond its centre (a figure standing there would be "
+                  "seen), or it is dropped"},
+                 {"classify.figure_inset_mm", K::kDouble, &k.figure_inset_mm, 0, 200, "mm",
+                  "on a cut king, what rises above 150 mm stays this far inside the base's visible edge (a "
+                  "robot's body reaches it)"},
+             });
+}
+
 // The [can] keys.
 void can_specs(Config& c, std::vector<ParamSpec>& out) {
   out.insert(out.end(),
@@ -554,6 +583,7 @@ std::vector<ParamSpec> param_specs(Config& c) {
   field_specs(c, out);
   label_specs(c, out);
   classify_specs(c, out);
+  occlusion_specs(c, out);
   can_specs(c, out);
   run_specs(c, out);
   gpio_specs(c, out);
@@ -573,6 +603,10 @@ bool validate_config(const Config& c, std::string& error) {
   }
   if (k.slice_min_mm >= k.slice_max_mm) {
     error = "config: classify.slice_min_mm must be below classify.slice_max_mm";
+    return false;
+  }
+  if (k.upper_slice_min_mm >= k.upper_slice_max_mm) {
+    error = "config: classify.upper_slice_min_mm must be below classify.upper_slice_max_mm";
     return false;
   }
   if (c.device.min_depth_mm >= c.device.max_depth_mm) {

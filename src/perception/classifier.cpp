@@ -82,6 +82,24 @@ std::string_view verdict_name(Verdict v) {
       return "between_classes";
     case Verdict::kWideAbove:
       return "wide_above";
+    case Verdict::kCutBothSides:
+      return "cut_both_sides";
+    case Verdict::kCentreHidden:
+      return "centre_hidden";
+  }
+  return "unknown";
+}
+
+std::string_view cut_name(Cut c) {
+  switch (c) {
+    case Cut::kNone:
+      return "none";
+    case Cut::kLeft:
+      return "left";
+    case Cut::kRight:
+      return "right";
+    case Cut::kBoth:
+      return "both";
   }
   return "unknown";
 }
@@ -106,26 +124,29 @@ Classifier::Classifier(const ClassifyConfig& cfg, double depth_scale_cm, int max
       cursor_(static_cast<std::size_t>(std::max(1, max_clusters))),
       slice_begin_(static_cast<std::size_t>(std::max(1, max_clusters)) + 1),
       fitted_(static_cast<std::size_t>(std::max(1, max_clusters))),
+      cut_(static_cast<std::size_t>(std::max(1, max_clusters))),
+      det_verdict_(static_cast<std::size_t>(std::max(1, max_clusters))),
       thinned_(static_cast<std::size_t>(std::max(3, cfg.max_fit_points))) {
   verdicts_.reserve(static_cast<std::size_t>(std::max(1, max_clusters)));
 }
 
-// Socket-slice vertices of one run, packed as points from sorted_[ns]: eight heights at a time, the last
-// eight masked to the run (the pixels past it exist: the next row or plane); most of a cluster is above the
-// slice. Returns the new end.
-std::size_t Classifier::gather_run(const Run& run, const VertexImage& vertices, std::size_t ns) {
-  const int row = run.row * kWidth;
-  const float* px = vertices.x_mm() + row;
-  const float* py = vertices.y_mm() + row;
-  const float* ph = vertices.h_mm() + row;
+// Slice vertices (heights in the band) of columns [begin, end) of one row, packed as points from
+// sorted_[ns]: eight heights at a time, the last eight masked to the run (the pixels past it exist: the next
+// row or plane); most of a cluster is above the slice. Returns the new end.
+std::size_t Classifier::gather_run(const RowSpan& span, const VertexImage& vertices, std::size_t ns,
+                                   Band band) {
+  const int row = span.row, begin = span.begin, end = span.end;
+  const float* px = vertices.x_mm() + row * kWidth;
+  const float* py = vertices.y_mm() + row * kWidth;
+  const float* ph = vertices.h_mm() + row * kWidth;
   const simd::V8 zero = {};
-  const simd::V8 s_lo = zero + static_cast<float>(cfg_.slice_min_mm);
-  const simd::V8 s_hi = zero + static_cast<float>(cfg_.slice_max_mm);
-  for (int u = run.begin; u < run.end; u += 8) {
+  const simd::V8 s_lo = zero + band.lo_mm;
+  const simd::V8 s_hi = zero + band.hi_mm;
+  for (int u = begin; u < end; u += 8) {
     simd::V8 h;
     simd::load(ph + u, h);
     std::uint32_t in = simd::bits_from_lanes((h >= s_lo) & (h <= s_hi));
-    if (run.end - u < 8) in &= (1u << (run.end - u)) - 1u;
+    if (end - u < 8) in &= (1u << (end - u)) - 1u;
     if (!in) continue;
     // the slice lanes' x and y packed to the front, interleaved as points, stored as eight (the ones past
     // the slice are overwritten next)
@@ -145,9 +166,69 @@ std::size_t Classifier::gather_run(const Run& run, const VertexImage& vertices, 
   return ns;
 }
 
+// Whether run r's edge on the side step (-1: its first pixel, +1: its last) borders a nearer object: the
+// next run of the frame on that side and row (another cluster's: a cluster's first and last runs of a row
+// are its outer ones) begins at most occluder_gap_px pixels away (the projector's shadow) and its nearest
+// pixel is occluder_margin_mm nearer. Mask pixels only: the vertices elsewhere are not this frame's.
+bool Classifier::cut_beside(std::span<const Run> runs, const VertexImage& vertices, std::uint32_t r,
+                            int step) const {
+  if (step < 0 ? r == 0 : r + 1 >= runs.size()) return false;
+  const Run& run = runs[r];
+  const Run& next = runs[step < 0 ? r - 1 : r + 1];
+  if (next.row != run.row || next.label == run.label) return false;
+  const int edge = step < 0 ? run.begin : run.end - 1;
+  const int beside = step < 0 ? next.end - 1 : next.begin;
+  if (std::abs(edge - beside) - 1 > cfg_.occluder_gap_px) return false;
+  const float* depth = vertices.depth_mm() + run.row * kWidth;
+  return depth[beside] < depth[edge] - static_cast<float>(cfg_.occluder_margin_mm);
+}
+
+// Cluster c's slice vertices from sorted_[ns], row by row (its runs come grouped by row, left to right).
+// A row whose outer edge borders a nearer object loses its occluder_border_px pixels there (mixed depths);
+// cut says which sides are cut on at least a quarter of the rows with slice vertices. Returns the new end.
+std::size_t Classifier::gather_cluster(const FrameView& f, const Cluster& cl, std::size_t c, std::size_t ns,
+                                       Band band, Cut& cut) {
+  const std::span<const Run> runs = f.runs;
+  const VertexImage& vertices = f.vertices;
+  const double bx = cl.mean_x(), by = cl.mean_y();
+  const float* px = vertices.x_mm();
+  const float* py = vertices.y_mm();
+  int rows = 0, cut_left = 0, cut_right = 0;
+  for (std::uint32_t k = offset_[c]; k < offset_[c + 1];) {
+    const Run& first = runs[run_order_[k]];
+    std::uint32_t last = k;
+    while (last + 1 < offset_[c + 1] && runs[run_order_[last + 1]].row == first.row) ++last;
+    const int row0 = first.row * kWidth;
+    const int b = first.begin, e = runs[run_order_[last]].end;
+    const bool cut_b = cfg_.occlusion && cut_beside(runs, vertices, run_order_[k], -1);
+    const bool cut_e = cfg_.occlusion && cut_beside(runs, vertices, run_order_[last], +1);
+    const std::size_t before = ns;
+    const int border = cfg_.occluder_border_px;
+    for (std::uint32_t j = k; j <= last; ++j) {
+      const Run& run = runs[run_order_[j]];
+      const int rb = (j == k && cut_b) ? run.begin + border : run.begin;
+      const int re = (j == last && cut_e) ? run.end - border : run.end;
+      if (rb < re) ns = gather_run({run.row, rb, re}, vertices, ns, band);
+    }
+    if (ns > before) {
+      ++rows;
+      // which edge is the left one: the run's first or last pixel (the image may be mirrored)
+      const double lat_b = -by * px[row0 + b] + bx * py[row0 + b];
+      const double lat_e = -by * px[row0 + e - 1] + bx * py[row0 + e - 1];
+      const bool b_left = lat_b >= lat_e;
+      cut_left += (b_left ? cut_b : cut_e) ? 1 : 0;
+      cut_right += (b_left ? cut_e : cut_b) ? 1 : 0;
+    }
+    k = last + 1;
+  }
+  const auto side = [&](int n) { return n >= 2 && 4 * n >= rows; };
+  cut = static_cast<Cut>((side(cut_left) ? 1 : 0) | (side(cut_right) ? 2 : 0));
+  return ns;
+}
+
 // Gathers the socket-slice vertices of the clusters worth fitting (big and high enough), grouped by
 // cluster: their runs first sorted by cluster (counting sort, in run order within each), then each
-// cluster's slice vertices read run by run. Cluster c's slice points are then
+// cluster's slice vertices read row by row. Cluster c's slice points are then
 // sorted_[slice_begin_[c], slice_begin_[c + 1]).
 void Classifier::gather_slices(std::span<const Run> runs, std::span<const Cluster> clusters,
                                const VertexImage& vertices, std::size_t nc) {
@@ -156,19 +237,21 @@ void Classifier::gather_slices(std::span<const Run> runs, std::span<const Cluste
     fitted_[c] = clusters[c].pixels >= min_px && clusters[c].max_h_mm >= cfg_.min_element_height_mm;
   const auto fits = [&](std::uint32_t label) { return label < nc && fitted_[label]; };
   group_runs_by_cluster(runs, nc, fits, offset_.data(), cursor_.data(), run_order_.data());
+  const Band band{static_cast<float>(cfg_.slice_min_mm), static_cast<float>(cfg_.slice_max_mm)};
   std::size_t ns = 0;
   for (std::size_t c = 0; c < nc; ++c) {
     slice_begin_[c] = static_cast<std::uint32_t>(ns);
-    for (std::uint32_t k = offset_[c]; k < offset_[c + 1]; ++k)
-      ns = gather_run(runs[run_order_[k]], vertices, ns);
+    cut_[c] = Cut::kNone;
+    if (fitted_[c]) ns = gather_cluster({runs, vertices}, clusters[c], c, ns, band, cut_[c]);
   }
   slice_begin_[nc] = static_cast<std::uint32_t>(ns);
+  slices_end_ = ns;
 }
 
-// Cluster c's slice points, thinned evenly to max_fit_points (the fits' cost grows with the points, their
-// accuracy hardly).
-std::span<const Point2f> Classifier::fit_points(std::size_t c) {
-  std::span<const Point2f> pts(sorted_.data() + slice_begin_[c], slice_begin_[c + 1] - slice_begin_[c]);
+// The slice points sorted_[begin, end), thinned evenly to max_fit_points (the fits' cost grows with the
+// points, their accuracy hardly).
+std::span<const Point2f> Classifier::fit_points(std::size_t begin, std::size_t end) {
+  std::span<const Point2f> pts(sorted_.data() + begin, end - begin);
   if (pts.size() <= thinned_.size()) return pts;
   const double step = static_cast<double>(pts.size()) / static_cast<double>(thinned_.size());
   for (std::size_t k = 0; k < thinned_.size(); ++k) thinned_[k] = pts[static_cast<std::size_t>(k * step)];
@@ -187,6 +270,7 @@ void Classifier::fit_element(const Cluster& cl, ElementClass hc, std::span<const
                                                   my + cfg_.radius_mm * 0.6 * my / dist);
   CircleFit chosen = known;
   double radius = 0.0;
+  bool centre_hidden = false;
   if (cfg_.fit_method == FitMethod::kAlgebraic) {
     chosen = fit_circle_algebraic(pts);  // the paper's normal equations, section 4.3
     radius = chosen.r;
@@ -197,9 +281,21 @@ void Classifier::fit_element(const Cluster& cl, ElementClass hc, std::span<const
     // Centre from the known radius; the radius check on the silhouette: the slice's extent across the line
     // of sight is 2 r, measured from pixel directions, which depth noise hardly moves (a fitted radius from
     // a front arc does not survive 2-3 cm of depth noise at 2.5 m).
+    // A side hidden by a nearer object leaves the other edge, one radius from the centre.
     float lo = 1e9f, hi = -1e9f;
-    silhouette_extent(pts, mx / dist, my / dist, lo, hi);
+    const double ux = mx / dist, uy = my / dist;
+    silhouette_extent(pts, ux, uy, lo, hi);
+    const double centre = -uy * known.cx + ux * known.cy;  // across the line of sight, left positive
     radius = 0.5 * (hi - lo);
+    if (cv.cut == Cut::kLeft) radius = centre - lo;
+    if (cv.cut == Cut::kRight) radius = hi - centre;
+    // A cut silhouette that stops short of the centre by more than a figure's half width may hide a
+    // figure standing there.
+    const double w = cfg_.figure_min_half_width_mm;
+    centre_hidden = (cv.cut == Cut::kLeft && hi < centre - w) || (cv.cut == Cut::kRight && lo > centre + w);
+    // Hidden on both sides: an arc wide enough to show its curvature, which the fit's residual checks.
+    if (cv.cut == Cut::kBoth && hi - lo >= cfg_.both_cut_min_width_mm) radius = cfg_.radius_mm;
+    if (cv.cut != Cut::kNone && hi - lo > 2.0 * (cfg_.radius_mm + cfg_.radius_tolerance_mm)) radius = hi - lo;
   }
   const double range = std::hypot(chosen.cx, chosen.cy);
   const double max_rms =
@@ -212,10 +308,13 @@ void Classifier::fit_element(const Cluster& cl, ElementClass hc, std::span<const
   if (!chosen.ok) {
     cv.verdict = Verdict::kFitFailed;
   } else if (std::fabs(radius - cfg_.radius_mm) > cfg_.radius_tolerance_mm) {
-    cv.verdict = Verdict::kRadius;
+    cv.verdict = cv.cut == Cut::kBoth ? Verdict::kCutBothSides : Verdict::kRadius;
   } else if (chosen.rms > max_rms) {
     cv.verdict = Verdict::kResidual;
-  } else if (king && cl.upper_width_mm() > cfg_.king_max_upper_width_mm) {
+  } else if (centre_hidden) {
+    cv.verdict = Verdict::kCentreHidden;
+  } else if (king &&
+             (cl.upper_width_mm() > cfg_.king_max_upper_width_mm || !figure_inside(cl, pts, cv.cut))) {
     cv.verdict = Verdict::kWideAbove;  // a round robot base, or a robot whose flat front fits a circle
   } else {
     cv.verdict = Verdict::kElement;
@@ -226,6 +325,26 @@ void Classifier::fit_element(const Cluster& cl, ElementClass hc, std::span<const
     d.fit_rms_mm = static_cast<float>(chosen.rms);
     d.fit_points = cv.fit_points;
   }
+}
+
+// Whether, on a cut cluster, what rises above 150 mm stays clear of the slice's visible edges by
+// figure_inset_mm (a king's figure is narrower than its base; a robot's body reaches its edge). Bearings
+// as tangents y / x of the points ahead, which grow to the left.
+bool Classifier::figure_inside(const Cluster& cl, std::span<const Point2f> pts, Cut cut) const {
+  if (cut == Cut::kNone || cl.up_max_t < cl.up_min_t) return true;
+  float lo = 1e9f, hi = -1e9f;
+  for (const Point2f& p : pts) {
+    if (p.x <= 1.0f) continue;
+    lo = std::min(lo, p.y / p.x);
+    hi = std::max(hi, p.y / p.x);
+  }
+  if (hi < lo) return true;
+  const float range = std::hypot(cl.mean_x(), cl.mean_y());
+  const float t = 0.5f * (lo + hi);
+  const auto inset = static_cast<float>(cfg_.figure_inset_mm / std::max(1.0f, range) * (1.0 + t * t));
+  const bool right_clear = cl.up_min_t >= lo + inset, left_clear = cl.up_max_t <= hi - inset;
+  if (cut == Cut::kBoth) return right_clear && left_clear;
+  return cut == Cut::kLeft ? right_clear : left_clear;
 }
 
 // The element test of a cluster high enough for one: a height class, enough slice points, a footprint no
@@ -243,6 +362,71 @@ void Classifier::judge(const Cluster& cl, std::optional<ElementClass> hc, std::s
   } else {
     fit_element(cl, *hc, pts, cv, d);
   }
+}
+
+// A stack (two pawns, a king on pawns) whose socket slice is cut or hidden: the same test on a second slice
+// higher in its lower 100 mm cylinder, gathered past every cluster's socket slice.
+void Classifier::judge_upper_slice(const FrameView& f, const Cluster& cl, ElementClass hc, std::size_t c,
+                                   ClusterVerdict& cv, Detection& d) {
+  const bool stack =
+      hc == ElementClass::kTwoPawns || hc == ElementClass::kKingOnPawn || hc == ElementClass::kKingOnTwoPawns;
+  if (!cfg_.occlusion || !stack || cv.verdict == Verdict::kElement ||
+      (cv.cut == Cut::kNone && cv.verdict != Verdict::kFewFitPoints))
+    return;
+  ClusterVerdict up = cv;
+  const Band band{static_cast<float>(cfg_.upper_slice_min_mm), static_cast<float>(cfg_.upper_slice_max_mm)};
+  const std::size_t end = gather_cluster(f, cl, c, slices_end_, band, up.cut);
+  up.fit_points = static_cast<std::uint32_t>(end - slices_end_);
+  Detection ud;
+  judge(cl, hc, fit_points(slices_end_, end), up, ud);
+  if (up.verdict != Verdict::kElement) return;
+  up.upper_slice = true;
+  cv = up;
+  d = ud;
+}
+
+// An element whose upper part a nearer object split off as a cluster of its own (a king's figure above a
+// lower occluder): a dropped cluster standing over the element's footprint, from its top up, gives the
+// element its height and so its class. (Nothing of the game floats, so it is the element's.)
+void Classifier::raise_split_tops(std::span<Detection> dets) {
+  for (std::size_t i = 0; i < dets.size(); ++i) {
+    Detection& d = dets[i];
+    if (d.cls == ElementClass::kRobot || !cfg_.occlusion) continue;
+    float top = d.height_mm;
+    for (const ClusterVerdict& v : verdicts_) {
+      if (v.verdict == Verdict::kElement || v.robot || v.max_h_mm <= top) continue;
+      const bool above = v.min_h_mm >= d.height_mm - static_cast<float>(cfg_.split_top_overlap_mm);
+      if (above && std::hypot(v.x_mm - d.robot_x_mm, v.y_mm - d.robot_y_mm) <= cfg_.radius_mm)
+        top = v.max_h_mm;
+    }
+    if (top == d.height_mm) continue;
+    if (const auto hc = class_by_height(cfg_, top)) {
+      d.cls = *hc;
+      d.height_mm = top;
+      verdicts_[det_verdict_[i]].split_top = true;
+    }
+  }
+}
+
+// Elements whose centres lie within one radius are one element a nearer object splits in two (two
+// elements' centres are at least two radii apart): the one with more slice points stays, with the higher
+// class. Returns the detections left.
+std::size_t Classifier::merge_split_elements(std::span<Detection> dets) const {
+  std::size_t n = dets.size();
+  for (std::size_t i = 0; i < n; ++i) {
+    for (std::size_t j = i + 1; j < n; ++j) {
+      Detection &a = dets[i], &b = dets[j];
+      if (!cfg_.occlusion || a.cls == ElementClass::kRobot || b.cls == ElementClass::kRobot) continue;
+      if (std::hypot(a.robot_x_mm - b.robot_x_mm, a.robot_y_mm - b.robot_y_mm) > cfg_.radius_mm) continue;
+      if (b.fit_points > a.fit_points) std::swap(a, b);
+      a.cls = std::max(a.cls, b.cls);
+      a.height_mm = std::max(a.height_mm, b.height_mm);
+      a.pixels += b.pixels;
+      dets[j] = dets[--n];
+      --j;
+    }
+  }
+  return n;
 }
 
 // A cluster that is no element: the enemy robot if it is tall enough and, above a king's base stack, wide
@@ -322,11 +506,14 @@ std::size_t Classifier::KP_AVX2_ENTRY(classify)(std::span<const Run> runs, std::
       verdicts_.push_back(cv);
       continue;
     }
-    const std::span<const Point2f> pts = fit_points(c);
     cv.fit_points = static_cast<std::uint32_t>(slice_begin_[c + 1] - slice_begin_[c]);
+    cv.cut = cut_[c];
     Detection d;
-    judge(cl, hc, pts, cv, d);
-    const bool kept = cv.verdict == Verdict::kElement || as_robot(cl, cv, d);
+    judge(cl, hc, fit_points(slice_begin_[c], slice_begin_[c + 1]), cv, d);
+    if (hc) judge_upper_slice({runs, vertices}, cl, *hc, c, cv, d);
+    // (a round cluster whose centre is hidden is an element of unknown class, not the robot)
+    const bool kept =
+        cv.verdict == Verdict::kElement || (cv.verdict != Verdict::kCentreHidden && as_robot(cl, cv, d));
     verdicts_.push_back(cv);
     if (!kept) {
       ++stats.rejected;
@@ -334,11 +521,14 @@ std::size_t Classifier::KP_AVX2_ENTRY(classify)(std::span<const Run> runs, std::
     }
     complete(cl, tf, d);
     if (n < out.size()) {
+      det_verdict_[n] = static_cast<std::uint32_t>(verdicts_.size() - 1);
       out[n++] = d;
     } else {
       ++stats.truncated;
     }
   }
+  raise_split_tops(out.first(n));
+  n = merge_split_elements(out.first(n));
   std::sort(out.begin(), out.begin() + static_cast<std::ptrdiff_t>(n),
             [](const Detection& a, const Detection& b) { return a.range_mm < b.range_mm; });
   return n;

@@ -39,11 +39,13 @@ struct ClusterImage {
   struct Cylinder {
     float cx, cy, r, top, bottom = 0.0f;
   };
-  // The visible front half of a cylinder at (cx, cy) seen from the origin: columns = angle, rows = height.
-  void cylinder(int u0, int v0, const Cylinder& c, int cols) {
+  // The visible front half of a cylinder at (cx, cy) seen from the origin: columns = angle (the first one
+  // on the left, +y), rows = height; columns [hide_from, hide_to) are left out (hidden).
+  void cylinder(int u0, int v0, const Cylinder& c, int cols, int hide_from = 0, int hide_to = 0) {
     const auto [cx, cy, r, top, bottom] = c;
     const int rows = static_cast<int>((top - bottom) / 2.0f);
     for (int k = 0; k < cols; ++k) {
+      if (k >= hide_from && k < hide_to) continue;
       // the half facing the origin: from 90 to 270 degrees around the direction away from the sensor
       const double a = std::atan2(cy, cx) + std::numbers::pi * (0.5 + static_cast<double>(k) / (cols - 1));
       for (int j = 0; j < rows; ++j)
@@ -154,6 +156,106 @@ TEST(Classifier, PaperModeUsesTheAlgebraicRadius) {
   ASSERT_EQ(d.size(), 1u);
   EXPECT_EQ(d[0].cls, ElementClass::kPawn);
   EXPECT_NEAR(d[0].radius_mm, 100, 0.5);
+}
+
+// A nearer flat face (mm ahead) over columns [u0, u1) and rows [v0, v1), up to 200 mm high.
+void occluder(ClusterImage& im, int u0, int u1, int v0, int v1, float x_mm) {
+  for (int u = u0; u < u1; ++u)
+    for (int v = v0; v < v1; ++v)
+      im.set(u, v, x_mm, 150.0f - 3.0f * static_cast<float>(u - u0),
+             200.0f - 1.0f * static_cast<float>(v - v0));
+}
+
+std::vector<Detection> of_class(const std::vector<Detection>& d, ElementClass c) {
+  std::vector<Detection> out;
+  for (const Detection& x : d)
+    if (x.cls == c) out.push_back(x);
+  return out;
+}
+
+// A pawn whose left 40 % a nearer object hides: its silhouette is too narrow for the width test, but its
+// visible edge lies one radius from the centre the arc gives, so it is a pawn at its place; without the
+// occlusion test it is lost.
+TEST(Classifier, APawnCutByANearerObjectIsTestedOnItsVisibleSide) {
+  ClusterImage im;
+  im.cylinder(100, 100, {1500, 0, 100, 50}, 60, 0, 24);  // columns 100..123 hidden
+  occluder(im, 80, 124, 20, 126, 900.0f);                // ends where the pawn's visible part begins
+  ClassifyStats st;
+  Labeler l(LabelConfig{}, 34400.0);
+  l.label(im.mask.data(), im.vtx);
+  Classifier c(ClassifyConfig{}, 34400.0, 4096);
+  std::vector<Detection> out(kMaxDetections);
+  out.resize(c.classify(l.runs(), l.clusters(), im.vtx, std::nullopt, out, st));
+  const auto pawns = of_class(out, ElementClass::kPawn);
+  ASSERT_EQ(pawns.size(), 1u);
+  EXPECT_NEAR(pawns[0].robot_x_mm, 1500, 2.0);
+  EXPECT_NEAR(pawns[0].robot_y_mm, 0, 2.0);
+  bool seen = false;
+  for (const ClusterVerdict& v : c.verdicts()) {
+    if (v.verdict != Verdict::kElement) continue;
+    EXPECT_EQ(v.cut, Cut::kLeft);
+    seen = true;
+  }
+  EXPECT_TRUE(seen);
+  ClassifyConfig off;
+  off.occlusion = false;
+  EXPECT_TRUE(of_class(run(im, off, st), ElementClass::kPawn).empty());
+}
+
+// The same pawn with the occluder 30 px away across the floor: nothing hides it there, so its narrow
+// silhouette fails the width test.
+TEST(Classifier, ANearerObjectAcrossTheFloorCutsNothing) {
+  ClusterImage im;
+  im.cylinder(100, 100, {1500, 0, 100, 50}, 60, 0, 24);
+  occluder(im, 60, 94, 20, 126, 900.0f);
+  ClassifyStats st;
+  EXPECT_TRUE(of_class(run(im, ClassifyConfig{}, st), ElementClass::kPawn).empty());
+}
+
+// A pawn of which only the left third shows: a figure could stand on its hidden centre, so no class is
+// given, and it is not the robot either.
+TEST(Classifier, AnElementWhoseCentreIsHiddenIsNotReported) {
+  ClusterImage im;
+  im.cylinder(100, 60, {1500, 0, 100, 100}, 60, 20, 60);  // two pawns' height; columns 120..159 hidden
+  occluder(im, 120, 170, 0, 120, 900.0f);
+  ClassifyStats st;
+  for (const Detection& d : run(im, ClassifyConfig{}, st)) {
+    EXPECT_GT(std::hypot(d.robot_x_mm - 1500, d.robot_y_mm), 150.0f) << class_name(d.cls);
+  }
+}
+
+// Two pawns with a narrow nearer post in front of their middle: two clusters, each cut, each fitting the
+// same circle: one element.
+TEST(Classifier, AnElementSplitByANearerPostIsOneElement) {
+  ClusterImage im;
+  im.cylinder(100, 60, {1500, 0, 100, 100}, 60, 29, 31);
+  occluder(im, 129, 131, 0, 120, 900.0f);
+  ClassifyStats st;
+  Labeler l(LabelConfig{}, 34400.0);
+  l.label(im.mask.data(), im.vtx);
+  Classifier c(ClassifyConfig{}, 34400.0, 4096);
+  std::vector<Detection> out(kMaxDetections);
+  out.resize(c.classify(l.runs(), l.clusters(), im.vtx, std::nullopt, out, st));
+  int parts = 0;
+  for (const ClusterVerdict& v : c.verdicts()) parts += v.verdict == Verdict::kElement ? 1 : 0;
+  EXPECT_EQ(parts, 2);  // each half passes on its own
+  const auto two = of_class(out, ElementClass::kTwoPawns);
+  ASSERT_EQ(two.size(), 1u);
+  EXPECT_NEAR(two[0].robot_x_mm, 1500, 3.0);
+  EXPECT_NEAR(two[0].robot_y_mm, 0, 3.0);
+}
+
+// A round robot as tall as a king on two pawns, its left part hidden: its body reaches the visible edge of
+// its base, so it is no king.
+TEST(Classifier, ACutTallCylinderWhoseBodyReachesItsEdgeIsNoKing) {
+  ClusterImage im;
+  im.cylinder(100, 50, {1500, 0, 100, 348}, 60, 0, 20);
+  occluder(im, 80, 120, 0, 240, 900.0f);
+  ClassifyStats st;
+  for (const Detection& d : run(im, ClassifyConfig{}, st)) {
+    EXPECT_TRUE(d.cls == ElementClass::kRobot || std::hypot(d.robot_x_mm - 1500, d.robot_y_mm) > 150.0f)
+        << class_name(d.cls);
+  }
 }
 
 }  // namespace

@@ -45,8 +45,28 @@ struct ClassifyConfig {
   double robot_min_height_mm = 120.0;      ///< a non-element cluster this tall is the enemy robot (mm)
   double king_max_upper_width_mm = 190.0;  ///< a king's figure is at most this wide across the line of sight
                                            ///< above 150 mm (mm; a 120 mm block turned 45 degrees: 170)
-  double robot_min_width_mm = 160.0;  ///< ... and, if taller than two_pawns_max, this wide above 150 mm (mm)
+  double robot_min_width_mm = 160.0;   ///< ... and, if taller than two_pawns_max, this wide above 150 mm (mm)
+  bool occlusion = true;               ///< a silhouette cut by a nearer object is tested on its visible side
+  double occluder_margin_mm = 50.0;    ///< a cut: the pixel beside the edge is this much nearer (mm)
+  int occluder_gap_px = 24;            ///< ... past at most this many pixels without depth (px; shadow)
+  int occluder_border_px = 3;          ///< slice pixels this close to a cut edge are left out (px)
+  double upper_slice_min_mm = 60.0;    ///< a stack's second slice, in its lower 100 mm cylinder (mm)
+  double upper_slice_max_mm = 95.0;    ///< ... upper bound (mm)
+  double split_top_overlap_mm = 40.0;  ///< a cluster over an element from this far below its top (mm)
+  double figure_min_half_width_mm = 30.0;  ///< a cut element must show this much past its centre (mm)
+  double both_cut_min_width_mm = 120.0;    ///< an element cut on both sides shows at least this width (mm)
+  double figure_inset_mm = 10.0;  ///< a cut king's figure stays this far inside its base's visible edge (mm)
 };
+
+/// Which sides of a cluster's slice silhouette, across the line of sight, a nearer object hides.
+enum class Cut : std::uint8_t {
+  kNone = 0,   ///< both edges are the element's own
+  kLeft = 1,   ///< the left edge (robot +y side) borders a nearer object
+  kRight = 2,  ///< the right edge borders a nearer object
+  kBoth = 3,
+};
+
+std::string_view cut_name(Cut c);
 
 /// Counters of one classification pass.
 struct ClassifyStats {
@@ -68,6 +88,8 @@ enum class Verdict : std::uint8_t {
   kResidual = 6,        ///< fit residual above the limit
   kBetweenClasses = 7,  ///< highest point between a pawn's and two pawns' (a wall's top, 70 mm)
   kWideAbove = 8,       ///< a king by height and socket, but wider above 150 mm than any figure (a robot)
+  kCutBothSides = 9,    ///< a nearer object hides both edges: the width cannot be checked
+  kCentreHidden = 10,   ///< a nearer object hides one edge and the centre: a figure there would not show
 };
 
 /// The classifier's record of one cluster.
@@ -85,6 +107,9 @@ struct ClusterVerdict {
   float radius_mm = 0;                  ///< fitted radius (mm)
   float rms_mm = 0;                     ///< fit residual (mm)
   float max_rms_mm = 0;                 ///< the residual limit at its range (mm)
+  Cut cut = Cut::kNone;                 ///< edges of the slice silhouette hidden by a nearer object
+  bool upper_slice = false;             ///< the verdict comes from the stack's second slice
+  bool split_top = false;               ///< its height came from a cluster split off above it
 };
 
 std::string_view verdict_name(Verdict v);
@@ -112,13 +137,34 @@ class Classifier {
  private:
   void gather_slices(std::span<const Run> runs, std::span<const Cluster> clusters,
                      const VertexImage& vertices, std::size_t nc);
-  std::size_t gather_run(const Run& run, const VertexImage& vertices, std::size_t ns);
-  std::span<const Point2f> fit_points(std::size_t c);
+  /// A height band of slice vertices (mm).
+  struct Band {
+    float lo_mm = 0.0f, hi_mm = 0.0f;
+  };
+  /// Columns [begin, end) of one image row (px).
+  struct RowSpan {
+    int row = 0, begin = 0, end = 0;
+  };
+  /// The labeller's runs and the frame's vertices.
+  struct FrameView {
+    std::span<const Run> runs;
+    const VertexImage& vertices;
+  };
+  std::size_t gather_cluster(const FrameView& f, const Cluster& cl, std::size_t c, std::size_t ns, Band band,
+                             Cut& cut);
+  std::size_t gather_run(const RowSpan& span, const VertexImage& vertices, std::size_t ns, Band band);
+  bool cut_beside(std::span<const Run> runs, const VertexImage& vertices, std::uint32_t r, int step) const;
+  std::span<const Point2f> fit_points(std::size_t begin, std::size_t end);
   void judge(const Cluster& cl, std::optional<ElementClass> hc, std::span<const Point2f> pts,
              ClusterVerdict& cv, Detection& d) const;
   void fit_element(const Cluster& cl, ElementClass hc, std::span<const Point2f> pts, ClusterVerdict& cv,
                    Detection& d) const;
+  void judge_upper_slice(const FrameView& f, const Cluster& cl, ElementClass hc, std::size_t c,
+                         ClusterVerdict& cv, Detection& d);
   bool as_robot(const Cluster& cl, ClusterVerdict& cv, Detection& d) const;
+  void raise_split_tops(std::span<Detection> dets);
+  std::size_t merge_split_elements(std::span<Detection> dets) const;
+  bool figure_inside(const Cluster& cl, std::span<const Point2f> pts, Cut cut) const;
 
   ClassifyConfig cfg_;
   double raw_step_per_mm2_;
@@ -127,7 +173,10 @@ class Classifier {
   std::vector<std::uint32_t> offset_;       ///< cluster c's runs: run_order_[offset_[c], offset_[c + 1])
   std::vector<std::uint32_t> cursor_;       ///< (counting sort)
   std::vector<std::uint32_t> slice_begin_;  ///< cluster c's slice: sorted_[slice_begin_[c], ...[c + 1])
+  std::size_t slices_end_ = 0;              ///< end of the frame's socket slices in sorted_
   std::vector<std::uint8_t> fitted_;        ///< 1: cluster c is big and high enough to be fitted
+  std::vector<Cut> cut_;                    ///< cluster c's slice edges hidden by nearer objects
+  std::vector<std::uint32_t> det_verdict_;  ///< detection i's record in verdicts_
   std::vector<Point2f> thinned_;
   std::vector<ClusterVerdict> verdicts_;
 };
