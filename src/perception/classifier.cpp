@@ -233,8 +233,11 @@ std::size_t Classifier::gather_cluster(const FrameView& f, const Cluster& cl, st
 void Classifier::gather_slices(std::span<const Run> runs, std::span<const Cluster> clusters,
                                const VertexImage& vertices, std::size_t nc) {
   const auto min_px = static_cast<std::uint32_t>(std::max(0, cfg_.min_pixels));
-  for (std::size_t c = 0; c < nc; ++c)  // (a byte per cluster: the sort reads it twice per run)
-    fitted_[c] = clusters[c].pixels >= min_px && clusters[c].max_h_mm >= cfg_.min_element_height_mm;
+  // (a byte per cluster: the sort reads it twice per run; a cluster entirely above both slices has none)
+  const double lowest = std::max(cfg_.slice_max_mm, cfg_.occlusion ? cfg_.upper_slice_max_mm : 0.0);
+  for (std::size_t c = 0; c < nc; ++c)
+    fitted_[c] = clusters[c].pixels >= min_px && clusters[c].max_h_mm >= cfg_.min_element_height_mm &&
+                 clusters[c].min_h_mm <= lowest;
   const auto fits = [&](std::uint32_t label) { return label < nc && fitted_[label]; };
   group_runs_by_cluster(runs, nc, fits, offset_.data(), cursor_.data(), run_order_.data());
   const Band band{static_cast<float>(cfg_.slice_min_mm), static_cast<float>(cfg_.slice_max_mm)};
@@ -370,8 +373,15 @@ void Classifier::judge_upper_slice(const FrameView& f, const Cluster& cl, Elemen
                                    ClusterVerdict& cv, Detection& d) {
   const bool stack =
       hc == ElementClass::kTwoPawns || hc == ElementClass::kKingOnPawn || hc == ElementClass::kKingOnTwoPawns;
-  if (!cfg_.occlusion || !stack || cv.verdict == Verdict::kElement ||
-      (cv.cut == Cut::kNone && cv.verdict != Verdict::kFewFitPoints))
+  // (only where the socket slice failed: the footprint and height tests would fail the same way)
+  const Verdict v = cv.verdict;
+  const bool slice_failed = v == Verdict::kFewFitPoints ||
+                            (cv.cut != Cut::kNone &&
+                             (v == Verdict::kRadius || v == Verdict::kResidual || v == Verdict::kFitFailed ||
+                              v == Verdict::kCutBothSides || v == Verdict::kCentreHidden));
+  // (nor on what is wider above 150 mm than any figure: a robot)
+  if (!cfg_.occlusion || !stack || !slice_failed || !fitted_[c] ||
+      cl.upper_width_mm() > cfg_.king_max_upper_width_mm)
     return;
   ClusterVerdict up = cv;
   const Band band{static_cast<float>(cfg_.upper_slice_min_mm), static_cast<float>(cfg_.upper_slice_max_mm)};
