@@ -49,7 +49,9 @@ struct SetScore {
   std::array<long, kClasses> truths{}, found{};
   std::array<std::array<long, kClasses + 1>, kClasses> confusion{};
   long detections = 0, false_positives = 0, matched = 0, class_correct = 0;
-  long hidden_missed = 0;  ///< mostly hidden elements not detected (allowed)
+  long hidden_missed = 0;                           ///< mostly hidden elements not detected (allowed)
+  long element_detections = 0, false_elements = 0;  ///< game-element detections, those matching no element
+  std::array<long, 4> debris{}, debris_as_element{}, debris_as_obstacle{};  ///< per Debris kind
   std::array<std::vector<float>, 3> errors;
   std::vector<float> latency_us;              ///< raw frame in -> CAN frames built, per frame (us)
   int calibration_tried = 0, calibrated = 0;  ///< constellations (with --calibrate)
@@ -59,7 +61,8 @@ struct SetScore {
 // One frame's detections and truth, both in the robot frame of the true pose.
 struct FrameMatch {
   std::vector<Detection> detections;
-  std::vector<TrueObject> truth;
+  std::vector<TrueObject> truth;   ///< game elements and robots
+  std::vector<TrueObject> debris;  ///< debris (scored apart)
   FrameScore score;
 };
 
@@ -116,7 +119,7 @@ Config constellation_config(const fs::path& dir, const Config& cfg, const BenchO
 
 // Matches a frame's detections to the truth in the robot frame of the true pose; robots within their size.
 FrameMatch match_frame(const FrameResult& r, const std::vector<TrueObject>& truth, const Pose2D& true_pose) {
-  FrameMatch m{{r.view().begin(), r.view().end()}, truth, {}};
+  FrameMatch m{{r.view().begin(), r.view().end()}, truth, {}, {}};
   const PoseTransform tf(true_pose);
   for (TrueObject& t : m.truth) tf.to_robot(t.x_mm, t.y_mm, t.x_mm, t.y_mm);
   for (Detection& d : m.detections) {
@@ -124,6 +127,11 @@ FrameMatch match_frame(const FrameResult& r, const std::vector<TrueObject>& trut
     d.field_x_mm = d.robot_x_mm;
     d.field_y_mm = d.robot_y_mm;
   }
+  // debris is scored apart: it is not to be found, and nothing of the game may be reported on it
+  const auto debris_begin = std::stable_partition(
+      m.truth.begin(), m.truth.end(), [](const TrueObject& t) { return t.debris == Debris::kNone; });
+  m.debris.assign(debris_begin, m.truth.end());
+  m.truth.erase(debris_begin, m.truth.end());
   FrameScore& f = m.score = score_frame(m.detections, m.truth, kMatchMm);
   for (std::size_t i = 0; i < m.truth.size(); ++i) {
     if (m.truth[i].cls != ElementClass::kRobot || f.match_of_truth[i] >= 0) continue;
@@ -185,18 +193,45 @@ int tally_truth(SetScore& score, const FrameMatch& m, std::size_t i, const Place
   return element ? 1 : 0;
 }
 
-// Counts a frame: every truth, the false detections (printed with --misses), the constellation's row.
+// The debris whose footprint (grown by 50 mm) holds a detection's centre, or nullptr.
+const TrueObject* debris_under(const FrameMatch& m, const Detection& d) {
+  for (const TrueObject& t : m.debris)
+    if (std::hypot(d.robot_x_mm - t.x_mm, d.robot_y_mm - t.y_mm) <= t.reach_mm + 50.0f) return &t;
+  return nullptr;
+}
+
+// Counts the detections matching no element or robot: on debris, an obstacle (a robot detection) is right
+// and a game element is false; elsewhere every one is false (printed with --misses).
+long tally_unmatched(SetScore& score, const FrameMatch& m, const Place& at) {
+  long obstacles = 0;
+  for (std::size_t d = 0; d < m.detections.size(); ++d) {
+    const auto& mt = m.score.match_of_truth;
+    if (std::find(mt.begin(), mt.end(), static_cast<int>(d)) != mt.end()) continue;
+    const Detection& det = m.detections[d];
+    const bool element = det.cls != ElementClass::kRobot;
+    score.false_elements += element ? 1 : 0;
+    const TrueObject* t = debris_under(m, det);
+    if (t) {
+      auto& count = element ? score.debris_as_element : score.debris_as_obstacle;
+      ++count[static_cast<std::size_t>(t->debris)];
+      obstacles += element ? 0 : 1;
+    }
+    if (at.print && (element || !t))
+      fmt::print("  {} frame {}: false {} at ({:.0f}, {:.0f}) mm{}\n", at.dir, at.frame, class_name(det.cls),
+                 det.robot_x_mm, det.robot_y_mm, t ? fmt::format(" (on a {})", debris_name(t->debris)) : "");
+  }
+  for (const TrueObject& t : m.debris) ++score.debris[static_cast<std::size_t>(t.debris)];
+  return obstacles;
+}
+
+// Counts a frame: every truth, the false detections, the constellation's row.
 void tally_frame(SetScore& score, Constellation& con, const FrameMatch& m, const Place& at) {
   int detected = 0;
   for (std::size_t i = 0; i < m.truth.size(); ++i) detected += tally_truth(score, m, i, at);
-  for (std::size_t d = 0; at.print && d < m.detections.size(); ++d) {
-    const auto& mt = m.score.match_of_truth;
-    if (std::find(mt.begin(), mt.end(), static_cast<int>(d)) != mt.end()) continue;
-    fmt::print("  {} frame {}: false {} at ({:.0f}, {:.0f}) mm\n", at.dir, at.frame,
-               class_name(m.detections[d].cls), m.detections[d].robot_x_mm, m.detections[d].robot_y_mm);
-  }
+  const long obstacles = tally_unmatched(score, m, at);
+  for (const Detection& d : m.detections) score.element_detections += d.cls != ElementClass::kRobot ? 1 : 0;
   score.detections += static_cast<long>(m.detections.size());
-  score.false_positives += m.score.false_positives;
+  score.false_positives += m.score.false_positives - obstacles;
   con.min = std::min(con.min, detected);
   con.max = std::max(con.max, detected);
   con.sum += detected;
@@ -220,7 +255,8 @@ bool bench_constellation(const fs::path& dir, const Config& cfg, const BenchOpti
   std::vector<std::uint16_t> raw(kPixels);
   Constellation con;
   con.name = dir.filename().string();
-  for (const TrueObject& t : tr.objects) con.elements += t.cls == ElementClass::kRobot ? 0 : 1;
+  for (const TrueObject& t : tr.objects)
+    con.elements += t.cls == ElementClass::kRobot ? 0 : 1;  // (not debris)
   std::size_t frame = 0;
   for (std::size_t k = 0; k < dump.entries().size(); ++k) {
     const DumpEntry& e = dump.entries()[k];
@@ -276,6 +312,25 @@ void print_constellations(const std::string& name, const SetScore& s) {
              elements / n, elements ? 100.0 * avg_sum / elements : 0.0, min_sum / n);
 }
 
+double element_precision(const SetScore& s) {
+  return s.element_detections ? 1.0 - static_cast<double>(s.false_elements) / s.element_detections : 1.0;
+}
+
+// What became of the debris, and the precision of the game-element detections (sets with debris).
+void print_debris(const SetScore& s) {
+  long any = 0;
+  for (const long n : s.debris) any += n;
+  if (!any) return;
+  fmt::print("  game-element precision {:.1f} % ({} false of {} element detections)\n",
+             100 * element_precision(s), s.false_elements, s.element_detections);
+  for (const Debris d : {Debris::kBox, Debris::kBag, Debris::kFigure}) {
+    const auto k = static_cast<std::size_t>(d);
+    if (s.debris[k])
+      fmt::print("  debris {:<13} {:>5} seen, {} reported as a game element, {} as an obstacle (robot)\n",
+                 debris_name(d), s.debris[k], s.debris_as_element[k], s.debris_as_obstacle[k]);
+  }
+}
+
 // Recall per class and the confusion matrix.
 void print_classes(const SetScore& s) {
   const Rates r = rates(s);
@@ -285,6 +340,7 @@ void print_classes(const SetScore& s) {
     if (s.truths[k])
       fmt::print("  recall {:<18} {:5.1f} % ({} / {})\n", class_name(static_cast<ElementClass>(k)),
                  100.0 * s.found[k] / s.truths[k], s.found[k], s.truths[k]);
+  print_debris(s);
   fmt::print("  confusion (rows: truth; columns: pawn two king k+p k+2p robot missed)\n");
   for (int k = 0; k < kClasses; ++k) {
     if (!s.truths[k]) continue;
@@ -308,6 +364,19 @@ void print_errors(const SetScore& s) {
         percentile(s.calibration_after_mm, 0.5));
   fmt::print("  latency (raw frame in to CAN frames built, this machine): median {:.0f} us, p99 {:.0f} us\n",
              percentile(s.latency_us, 0.5), percentile(s.latency_us, 0.99));
+}
+
+// Per debris kind: frames seen, reported as a game element, as an obstacle.
+Json debris_json(const SetScore& s) {
+  Json out = Json::object();
+  for (const Debris d : {Debris::kBox, Debris::kBag, Debris::kFigure}) {
+    const auto k = static_cast<std::size_t>(d);
+    if (s.debris[k])
+      out[std::string(debris_name(d))] = {{"seen", s.debris[k]},
+                                          {"as_element", s.debris_as_element[k]},
+                                          {"as_obstacle", s.debris_as_obstacle[k]}};
+  }
+  return out;
 }
 
 // A set's results as JSON (the bench's --json file, read by the bench check and the sweep).
@@ -345,6 +414,10 @@ Json set_json(const std::string& name, const SetScore& s) {
       {"hidden_missed", s.hidden_missed},
       {"false_positives", s.false_positives},
       {"detections", s.detections},
+      {"element_precision", element_precision(s)},
+      {"false_elements", s.false_elements},
+      {"element_detections", s.element_detections},
+      {"debris", debris_json(s)},
       {"recall_by_class", by_class},
       {"position_error_by_range", by_range},
       {"position_error", {{"median_mm", percentile(all, 0.5)}, {"p90_mm", percentile(all, 0.9)}}},

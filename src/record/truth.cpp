@@ -20,6 +20,13 @@ std::optional<ElementClass> class_of(const std::string& name) {
   return std::nullopt;
 }
 
+// The debris kind of a name; none for "" or an unknown name (reported by the caller).
+std::optional<Debris> debris_of(const std::string& name) {
+  for (const Debris d : {Debris::kNone, Debris::kBox, Debris::kBag, Debris::kFigure})
+    if (debris_name(d) == name) return d;
+  return std::nullopt;
+}
+
 // The [[object]] tables; false with a message on an unknown class.
 bool read_objects(const toml::table& t, const std::string& path, Truth& out, std::string& error) {
   const toml::array* arr = t["object"].as_array();
@@ -33,8 +40,15 @@ bool read_objects(const toml::table& t, const std::string& path, Truth& out, std
       error = fmt::format("{}: unknown class '{}'", path, cls);
       return false;
     }
+    const std::string kind = (*o)["debris"].value_or(std::string());
+    const std::optional<Debris> debris = debris_of(kind);
+    if (!debris) {
+      error = fmt::format("{}: unknown debris '{}'", path, kind);
+      return false;
+    }
     out.objects.push_back({*c, (*o)["x_mm"].value_or(0.0f), (*o)["y_mm"].value_or(0.0f),
-                           (*o)["height_mm"].value_or(0.0f), (*o)["visible"].value_or(1.0f)});
+                           (*o)["height_mm"].value_or(0.0f), (*o)["visible"].value_or(1.0f), *debris,
+                           (*o)["reach_mm"].value_or(0.0f)});
   }
   return true;
 }
@@ -57,6 +71,20 @@ void read_frames(const toml::table& t, Truth& out) {
 }
 
 }  // namespace
+
+std::string_view debris_name(Debris d) {
+  switch (d) {
+    case Debris::kNone:
+      return "";
+    case Debris::kBox:
+      return "box";
+    case Debris::kBag:
+      return "bag";
+    case Debris::kFigure:
+      return "lying_figure";
+  }
+  return "";
+}
 
 bool read_truth(const std::string& path, Truth& out, std::string& error) {
   toml::table t;

@@ -19,8 +19,8 @@ namespace kp {
 namespace {
 constexpr float kDeg = static_cast<float>(std::numbers::pi / 180.0);
 
-const char* const kSets[] = {"paper-pawns", "paper-kings", "paper-stacks", "far",     "walls",
-                             "enemy",       "occlusion",   "moving",       "clutter", "turning"};
+const char* const kSets[] = {"paper-pawns", "paper-kings", "paper-stacks", "far",     "walls", "enemy",
+                             "occlusion",   "moving",      "clutter",      "turning", "debris"};
 
 std::vector<ElementClass> repeat(ElementClass c, int n) {
   return std::vector<ElementClass>(static_cast<std::size_t>(n), c);
@@ -200,6 +200,108 @@ Scene clutter_scene(unsigned s, std::mt19937& rng) {
   return sc;
 }
 
+// Debris: what a team finds on a real field that is no game element. Each kind is one truth object (class
+// robot: reported, if at all, as an obstacle) made of boxes and vertical cylinders.
+struct DebrisPart {
+  bool box;
+  float dx, dy, half_x, half_y_or_radius, z1;  // offset from the object's centre, size, top (mm)
+};
+
+void add_debris(Scene& sc, Debris kind, float x, float y, float yaw, const std::vector<DebrisPart>& parts) {
+  const int id = static_cast<int>(sc.truth.size());
+  const float c = std::cos(yaw), sn = std::sin(yaw);
+  float reach = 0.0f, top = 0.0f;
+  for (const DebrisPart& p : parts) {
+    const float px = x + c * p.dx - sn * p.dy, py = y + sn * p.dx + c * p.dy;
+    if (p.box) {
+      sc.boxes.push_back({px, py, p.half_x, p.half_y_or_radius, 0.0f, p.z1, yaw, id});
+      reach = std::max(reach, std::hypot(p.dx, p.dy) + std::hypot(p.half_x, p.half_y_or_radius));
+    } else {
+      sc.cylinders.push_back({px, py, p.half_y_or_radius, 0.0f, p.z1, id});
+      reach = std::max(reach, std::hypot(p.dx, p.dy) + p.half_y_or_radius);
+    }
+    top = std::max(top, p.z1);
+  }
+  TrueObject t{ElementClass::kRobot, x, y, top};
+  t.debris = kind;
+  t.reach_mm = reach;
+  sc.truth.push_back(t);
+}
+
+// The parts of one piece of debris of the given kind, drawn from rng.
+std::vector<DebrisPart> debris_parts(Debris kind, std::mt19937& rng) {
+  using U = std::uniform_real_distribution<float>;
+  if (kind == Debris::kBox) {  // 100-400 mm across, 40-200 mm high
+    U side(50.0f, 200.0f), high(40.0f, 200.0f);
+    return {{true, 0.0f, 0.0f, side(rng), side(rng), high(rng)}};
+  }
+  if (kind == Debris::kBag) {  // three to five overlapping lumps, 30-120 mm high
+    U off(-90.0f, 90.0f), size(40.0f, 110.0f), high(30.0f, 120.0f);
+    std::vector<DebrisPart> parts;
+    const int n = 3 + static_cast<int>(rng() % 3);
+    parts.reserve(static_cast<std::size_t>(n));
+    for (int k = 0; k < n; ++k)  // (a braced list: drawn left to right)
+      parts.push_back({k % 2 == 0, off(rng), off(rng), size(rng), size(rng), high(rng)});
+    return parts;
+  }
+  // a figure on its side: a body 200-260 mm long, 60-130 mm thick, and a wider head or foot at one end
+  U length(100.0f, 130.0f), thick(30.0f, 65.0f), head(50.0f, 70.0f);
+  const float l = length(rng), t = thick(rng), h = head(rng);
+  return {{true, 0.0f, 0.0f, l, t, 2.0f * t}, {true, l - 0.5f * h, 0.0f, 0.5f * h, h, 2.0f * h}};
+}
+
+// Where debris of the given reach fits in view, clear of every truth object by gap_mm; nullopt if nowhere.
+std::optional<std::pair<float, float>> debris_spot(const Scene& sc, float reach, float gap_mm,
+                                                   std::mt19937& rng) {
+  std::uniform_real_distribution<float> range(800.0f, 2600.0f), bearing(-22.0f * kDeg, 22.0f * kDeg);
+  for (int attempt = 0; attempt < 1000; ++attempt) {
+    const float r = range(rng), b = bearing(rng);
+    const float x = sc.pose.x_mm + r * std::cos(b), y = sc.pose.y_mm + r * std::sin(b);
+    if (x < 200 + reach || x > 2900 - reach || y < 200 + reach || y > 1900 - reach) continue;
+    bool clear = true;
+    for (const TrueObject& t : sc.truth) {
+      const float other = t.debris == Debris::kNone ? 100.0f : t.reach_mm;
+      clear = clear && std::hypot(x - t.x_mm, y - t.y_mm) > reach + other + gap_mm;
+    }
+    if (clear) return std::make_pair(x, y);
+  }
+  return std::nullopt;
+}
+
+// The debris set: five game elements, two boxes, a bag and a lying figure clear of them, and a pawn touching
+// the first box on the side facing the robot.
+Scene debris_scene(unsigned s, std::mt19937& rng) {
+  using C = ElementClass;
+  Scene sc = place_elements({C::kPawn, C::kPawn, C::kTwoPawns, C::kKing, C::kKingOnPawn}, s, 700.0f, 2500.0f,
+                            false, true);
+  std::mt19937 drng(s * 7919u + 17u);
+  std::uniform_real_distribution<float> yaw(0.0f, 3.14159f);
+  for (const Debris kind : {Debris::kBox, Debris::kBox, Debris::kBag, Debris::kFigure}) {
+    const std::vector<DebrisPart> parts = debris_parts(kind, drng);
+    float reach = 0.0f;
+    for (const DebrisPart& p : parts)
+      reach = std::max(reach, std::hypot(p.dx, p.dy) + std::hypot(p.half_x, p.half_y_or_radius));
+    if (const auto at = debris_spot(sc, reach, kind == Debris::kBox ? 260.0f : 60.0f, drng))
+      add_debris(sc, kind, at->first, at->second, yaw(drng), parts);
+  }
+  (void)rng;
+  for (const TrueObject& t : sc.truth) {  // a pawn against the first box, between it and the robot
+    if (t.debris != Debris::kBox) continue;
+    const SceneBox& b = *std::find_if(sc.boxes.begin(), sc.boxes.end(), [&](const SceneBox& x) {
+      return x.truth == static_cast<int>(&t - sc.truth.data());
+    });
+    const float dx = sc.pose.x_mm - t.x_mm, dy = sc.pose.y_mm - t.y_mm, n = std::hypot(dx, dy);
+    // distance from the box's centre to its side along (dx, dy), in the box's own axes
+    const float lx = std::fabs((dx * std::cos(b.yaw_rad) + dy * std::sin(b.yaw_rad)) / n);
+    const float ly = std::fabs((-dx * std::sin(b.yaw_rad) + dy * std::cos(b.yaw_rad)) / n);
+    const float side = std::min(lx > 1e-6f ? b.half_x_mm / lx : 1e9f, ly > 1e-6f ? b.half_y_mm / ly : 1e9f);
+    const float d = side + 102.0f;
+    add_element(sc, C::kPawn, t.x_mm + d * dx / n, t.y_mm + d * dy / n);
+    break;
+  }
+  return sc;
+}
+
 // The k-th constellation of a named set (seed s for the placement); none for an unknown name.
 std::optional<Scene> set_scene(const std::string& name, unsigned s, int k, std::mt19937& rng) {
   using C = ElementClass;
@@ -230,6 +332,7 @@ std::optional<Scene> set_scene(const std::string& name, unsigned s, int k, std::
     return sc;
   }
   if (name == "clutter") return clutter_scene(s, rng);
+  if (name == "debris") return debris_scene(s, rng);
   if (name == "moving" || name == "turning") {
     auto c = repeat(C::kPawn, 6);
     c.push_back(C::kKing);
@@ -410,13 +513,18 @@ toml::array object_tables(const Scene& sc) {
   for (const TrueObject& o : sc.truth) {
     float rx, ry;
     tf.to_robot(o.x_mm, o.y_mm, rx, ry);
-    objects.push_back(toml::table{{"class", std::string(class_name(o.cls))},
-                                  {"x_mm", decimals(o.x_mm, 1)},
-                                  {"y_mm", decimals(o.y_mm, 1)},
-                                  {"robot_x_mm", decimals(rx, 1)},
-                                  {"robot_y_mm", decimals(ry, 1)},
-                                  {"height_mm", decimals(o.height_mm, 1)},
-                                  {"visible", decimals(o.visible, 3)}});
+    toml::table t{{"class", std::string(class_name(o.cls))},
+                  {"x_mm", decimals(o.x_mm, 1)},
+                  {"y_mm", decimals(o.y_mm, 1)},
+                  {"robot_x_mm", decimals(rx, 1)},
+                  {"robot_y_mm", decimals(ry, 1)},
+                  {"height_mm", decimals(o.height_mm, 1)},
+                  {"visible", decimals(o.visible, 3)}};
+    if (o.debris != Debris::kNone) {
+      t.insert("debris", std::string(debris_name(o.debris)));
+      t.insert("reach_mm", decimals(o.reach_mm, 1));
+    }
+    objects.push_back(std::move(t));
   }
   return objects;
 }

@@ -210,7 +210,7 @@ int run_main(int argc, char** argv) {
   CLI::App* simulate = app.add_subcommand("simulate", "Render a synthetic scene set into a fakenect dump");
   simulate->add_option(
       "--scene-set", sa.scene_set,
-      "scene set: demo, paper-pawns, paper-kings, paper-stacks, far, walls, enemy, occlusion, "
+      "scene set: demo, paper-pawns, paper-kings, paper-stacks, far, walls, enemy, occlusion, debris, "
       "moving, clutter");
   simulate->add_option("--seed", sa.seed, "random seed");
   simulate->add_option("--frames", sa.frames, "frames to render")->check(CLI::Range(1, 10000));

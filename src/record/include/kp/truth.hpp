@@ -1,19 +1,34 @@
 // Ground truth as plain records: the objects on the field and the robot's poses, read from truth.toml.
 #pragma once
 
+#include <cstdint>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "kp/types.hpp"
 
 namespace kp {
 
+/// Objects on the field that are no game element and no robot (the `debris` bench set).
+enum class Debris : std::uint8_t {
+  kNone = 0,    ///< a game element or a robot
+  kBox = 1,     ///< a box, 100-400 mm across, 40-200 mm high
+  kBag = 2,     ///< an irregular low heap
+  kFigure = 3,  ///< a king's figure lying on its side
+};
+
+/// The truth file's name of a kind ("box", ...; "" for none).
+std::string_view debris_name(Debris d);
+
 /// What is really on the field, for scoring.
 struct TrueObject {
   ElementClass cls;
-  float x_mm, y_mm;      ///< field frame centre (mm)
-  float height_mm;       ///< top (mm)
-  float visible = 1.0f;  ///< share of its pixels in view, against it alone on the field
+  float x_mm, y_mm;               ///< field frame centre (mm)
+  float height_mm;                ///< top (mm)
+  float visible = 1.0f;           ///< share of its pixels in view, against it alone on the field
+  Debris debris = Debris::kNone;  ///< debris: must not become an element (cls is kRobot)
+  float reach_mm = 0.0f;          ///< debris: centre to its farthest point on the floor (mm)
 };
 
 /// The robot's state in one frame of a moving constellation.
