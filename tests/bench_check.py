@@ -19,6 +19,9 @@ MIN_CLASS_ACCURACY = {"occlusion": 0.97, "moving": 0.97, "enemy": 0.97, "clutter
 # recall of elements at least half visible, with no misclassification (measured: 97.5 %, 100 %; 91.9 % without
 # the occlusion test)
 OCCLUSION_MIN_RECALL = 0.96
+# the debris set (tuning seed 1, 5 constellations x 2 frames): precision of game-element detections (measured
+# 97.6 % on 10 frames; 91.0 % without the straight-faces test)
+DEBRIS_MIN_ELEMENT_PRECISION = 0.95
 # calibrated: median position error (mm) at most
 MAX_MEDIAN_CALIBRATED = {"paper-pawns": 10.0, "paper-kings": 10.0, "paper-stacks": 10.0}
 
@@ -42,7 +45,7 @@ def main():
     print(subprocess.run(run + ["bench", "--calibrate"] + [os.path.join(work, n) for n in MAX_MEDIAN_CALIBRATED] +
                          ["--json", cal_out], check=True, capture_output=True, text=True).stdout)
     calibrated = {s["set"]: s for s in json.load(open(cal_out))["sets"]}
-    bad = occlusion_check(run, work)
+    bad = occlusion_check(run, work) + debris_check(run, work)
     for name, limit in MAX_MEDIAN_CALIBRATED.items():
         s = calibrated.get(name)
         ok = s is not None and s["calibrated"] > 0 and s["position_error"]["median_mm"] <= limit
@@ -81,6 +84,26 @@ def occlusion_check(run, work):
     print("%s occlusion seed 1: recall %.3f (>= %.2f; %.3f without the occlusion test), class accuracy %.3f "
           "(= 1), precision %.3f (>= 0.99)" % ("ok  " if ok else "FAIL", on["recall"], OCCLUSION_MIN_RECALL,
                                                 off["recall"], on["class_accuracy"], on["precision"]))
+    return 0 if ok else 1
+
+
+def debris_check(run, work):
+    """Boxes, bags and lying figures: the game-element precision, and lower without the straight-faces test."""
+    dump = os.path.join(work, "debris-seed1")
+    subprocess.run(run + ["simulate", "--scene-set", "debris", "--seed", "1", "--constellations", "5", "--frames",
+                          "2", "--out", dump], check=True, stderr=subprocess.DEVNULL)
+    off_cfg = os.path.join(work, "faces-off.toml")
+    with open(off_cfg, "w") as f:
+        f.write("[classify]\nmin_faces_ratio = 0.0\nmin_faces_ratio_cut = 0.0\n")
+    scores = []
+    for extra in ([], ["--config", off_cfg]):
+        out = os.path.join(work, "debris-seed1.json")
+        subprocess.run(run + ["bench", dump, "--json", out] + extra, check=True, capture_output=True)
+        scores.append(json.load(open(out))["sets"][0])
+    on, off = scores
+    ok = on["element_precision"] >= DEBRIS_MIN_ELEMENT_PRECISION and off["element_precision"] < on["element_precision"]
+    print("%s debris seed 1: game-element precision %.3f (>= %.2f; %.3f without the straight-faces test)" %
+          ("ok  " if ok else "FAIL", on["element_precision"], DEBRIS_MIN_ELEMENT_PRECISION, off["element_precision"]))
     return 0 if ok else 1
 
 

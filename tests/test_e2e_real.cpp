@@ -87,6 +87,18 @@ TEST(E2EReal, GoodiesBlock1TheBlockIsOneObjectOnTheTableAndNothingElse) {
   EXPECT_GT(block.max_h_mm, 60.0f);
 }
 
+// The Duplo block on the table, in both frames, is 140-150 mm tall and square: an obstacle at most, never a
+// game element (issue: debris).
+TEST(E2EReal, TheDuploBlockIsNoGameElement) {
+  for (const char* dump : {"goodies-block1", "goodies-block2"}) {
+    const auto raw = frame(dump);
+    Pipeline p{load("goodies-block1.toml")};
+    const FrameResult& r = p.process(raw.data(), 0, std::nullopt);
+    EXPECT_GE(r.count, 1u) << dump;
+    for (const Detection& d : r.view()) EXPECT_EQ(d.cls, ElementClass::kRobot) << dump;
+  }
+}
+
 struct Bug {
   const char* dump;
   std::vector<std::pair<int, int>> objects;  // one pixel on each upright object in the middle of the image

@@ -343,6 +343,11 @@ void occlusion_specs(Config& c, std::vector<ParamSpec>& out) {
                  {"classify.figure_min_half_width_mm", K::kDouble, &k.figure_min_half_width_mm, 0, 200, "mm",
                   "a cut element must show this much beyond its centre (a figure standing there would be "
                   "seen), or it is dropped"},
+                 {"classify.min_faces_ratio", K::kDouble, &k.min_faces_ratio, 0, 5, "ratio",
+                  "one or two straight faces must fit the socket slice at least this much worse than the "
+                  "circle, or it is a box's (0: no test)"},
+                 {"classify.min_faces_ratio_cut", K::kDouble, &k.min_faces_ratio_cut, 0, 5, "ratio",
+                  "... on a slice cut by a nearer object"},
                  {"classify.figure_inset_mm", K::kDouble, &k.figure_inset_mm, 0, 200, "mm",
                   "on a cut king, what rises above 150 mm stays this far inside the base's visible edge (a "
                   "robot's body reaches it)"},

@@ -2,6 +2,8 @@
 #include "kp/circle_fit.hpp"
 
 #include <Eigen/Dense>
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
 
@@ -196,6 +198,70 @@ CircleFit fit_circle_known_radius(std::span<const Point2f> pts, double radius, d
   f.rms = circle_rms(pts, f.cx, f.cy, f.r);
   f.ok = true;
   return f;
+}
+
+namespace {
+
+// Sums of one segment's points in the frame across / along the line of sight, for a total least squares
+// line: its squared residuals are n times the smaller eigenvalue of the points' covariance.
+struct LineSums {
+  double n = 0, l = 0, a = 0, ll = 0, aa = 0, la = 0;
+  void add(double pl, double pa, double sign) {
+    n += sign;
+    l += sign * pl;
+    a += sign * pa;
+    ll += sign * pl * pl;
+    aa += sign * pa * pa;
+    la += sign * pl * pa;
+  }
+  void merge(const LineSums& o) { n += o.n, l += o.l, a += o.a, ll += o.ll, aa += o.aa, la += o.la; }
+  void subtract(const LineSums& o) { n -= o.n, l -= o.l, a -= o.a, ll -= o.ll, aa -= o.aa, la -= o.la; }
+  double squared_residuals() const {
+    if (n < 2) return 0.0;
+    const double ml = l / n, ma = a / n;
+    const double cll = ll / n - ml * ml, caa = aa / n - ma * ma, cla = la / n - ml * ma;
+    const double half = 0.5 * (cll + caa), d = std::sqrt(0.25 * (cll - caa) * (cll - caa) + cla * cla);
+    return std::max(0.0, n * (half - d));
+  }
+};
+
+}  // namespace
+
+double two_faces_rms(std::span<const Point2f> pts, double ux, double uy, int min_side) {
+  constexpr int kBins = 32;  // candidate corners: the bin boundaries across
+  constexpr std::size_t kMaxPoints = 96;
+  const std::size_t n = pts.size();
+  const auto side = static_cast<double>(std::max(2, min_side));
+  if (static_cast<double>(n) < 2.0 * side) return 0.0;
+  // every stride-th point (the fit's cost, not its accuracy, grows with them)
+  const std::size_t stride = std::max<std::size_t>(1, n / kMaxPoints);
+  double lo = 1e300, hi = -1e300;
+  for (std::size_t k = 0; k < n; k += stride) {
+    const double l = -uy * pts[k].x + ux * pts[k].y;
+    lo = std::min(lo, l);
+    hi = std::max(hi, l);
+  }
+  // each point's (across, along) the line of sight summed into its bin
+  std::array<LineSums, kBins> bins{};
+  const double scale = hi > lo ? kBins / (hi - lo) : 0.0;
+  LineSums all;
+  for (std::size_t k = 0; k < n; k += stride) {
+    const Point2f& p = pts[k];
+    const double l = -uy * p.x + ux * p.y, a = ux * p.x + uy * p.y;
+    const int b = std::min(kBins - 1, static_cast<int>((l - lo) * scale));
+    bins[static_cast<std::size_t>(b)].add(l - lo, a, 1.0);
+    all.add(l - lo, a, 1.0);
+  }
+  double best = all.squared_residuals();  // one face
+  LineSums left;
+  for (std::size_t b = 0; b + 1 < bins.size(); ++b) {
+    left.merge(bins[b]);
+    LineSums right = all;
+    right.subtract(left);
+    if (left.n >= side && right.n >= side)
+      best = std::min(best, left.squared_residuals() + right.squared_residuals());
+  }
+  return std::sqrt(best / all.n);
 }
 
 }  // namespace kp

@@ -86,6 +86,8 @@ std::string_view verdict_name(Verdict v) {
       return "cut_both_sides";
     case Verdict::kCentreHidden:
       return "centre_hidden";
+    case Verdict::kStraightFaces:
+      return "straight_faces";
   }
   return "unknown";
 }
@@ -264,7 +266,7 @@ std::span<const Point2f> Classifier::fit_points(std::size_t begin, std::size_t e
 // The circle fit of an element candidate of height class hc and its verdict (paper section 4.3); an element
 // fills d's class, centre and fit.
 void Classifier::fit_element(const Cluster& cl, ElementClass hc, std::span<const Point2f> pts,
-                             ClusterVerdict& cv, Detection& d) const {
+                             ClusterVerdict& cv, Detection& d) {
   // Start the known-radius fit one radius behind the visible arc (its centroid lies ~0.6 r in front).
   double mx = 0.0, my = 0.0;
   centroid(pts, mx, my);
@@ -314,6 +316,8 @@ void Classifier::fit_element(const Cluster& cl, ElementClass hc, std::span<const
     cv.verdict = cv.cut == Cut::kBoth ? Verdict::kCutBothSides : Verdict::kRadius;
   } else if (chosen.rms > max_rms) {
     cv.verdict = Verdict::kResidual;
+  } else if (straight_faces(pts, mx / dist, my / dist, chosen.rms, cv)) {
+    cv.verdict = Verdict::kStraightFaces;
   } else if (centre_hidden) {
     cv.verdict = Verdict::kCentreHidden;
   } else if (king &&
@@ -350,10 +354,19 @@ bool Classifier::figure_inside(const Cluster& cl, std::span<const Point2f> pts, 
   return cut == Cut::kLeft ? right_clear : left_clear;
 }
 
+// Whether one or two straight faces (a box's) fit the slice nearly as well as the circle (rms, mm) or
+// better; writes their residual into cv. (u: the direction of the line of sight.)
+bool Classifier::straight_faces(std::span<const Point2f> pts, double ux, double uy, double rms,
+                                ClusterVerdict& cv) const {
+  cv.faces_rms_mm = static_cast<float>(two_faces_rms(pts, ux, uy));
+  const double ratio = cv.cut == Cut::kNone ? cfg_.min_faces_ratio : cfg_.min_faces_ratio_cut;
+  return cv.faces_rms_mm < ratio * rms;
+}
+
 // The element test of a cluster high enough for one: a height class, enough slice points, a footprint no
 // wider than an element's (grown with range), then the circle fit.
 void Classifier::judge(const Cluster& cl, std::optional<ElementClass> hc, std::span<const Point2f> pts,
-                       ClusterVerdict& cv, Detection& d) const {
+                       ClusterVerdict& cv, Detection& d) {
   const double range2 = static_cast<double>(cl.mean_x()) * cl.mean_x() + cl.mean_y() * cl.mean_y();
   const double limit = cfg_.max_element_extent_mm + cfg_.max_element_extent_raw * range2 * raw_step_per_mm2_;
   if (!hc) {

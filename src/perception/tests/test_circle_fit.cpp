@@ -96,4 +96,25 @@ TEST(CircleFit, DegenerateInputsAreRejected) {
 }
 
 }  // namespace
+// A box's corner seen from the front (two faces at right angles, 140 mm each, 1500 mm ahead) lies on two
+// straight lines; a pawn's front half does not: its residual to two faces is a good part of its 100 mm
+// radius, far above its circle's.
+TEST(TwoFaces, ABoxCornerIsTwoLinesAPawnsFrontIsNot) {
+  std::vector<Point2f> corner, arc;
+  for (int k = 0; k <= 100; ++k) {
+    const float t = 140.0f * static_cast<float>(k) / 100.0f;
+    corner.push_back({1400.0f + t * 0.7071f, t * 0.7071f});   // the left face
+    corner.push_back({1400.0f + t * 0.7071f, -t * 0.7071f});  // the right face
+    const double a = std::numbers::pi * (0.5 + static_cast<double>(k) / 100.0);
+    arc.push_back(
+        {1500.0f + 100.0f * static_cast<float>(std::cos(a)), 100.0f * static_cast<float>(std::sin(a))});
+  }
+  EXPECT_LT(two_faces_rms(corner, 1.0, 0.0), 0.01);
+  const double arc_faces = two_faces_rms(arc, 1.0, 0.0);
+  EXPECT_GT(arc_faces, 5.0);
+  EXPECT_LT(circle_rms(arc, 1500.0, 0.0, 100.0), 0.01);
+  // too few points for two faces of six: no answer (0)
+  EXPECT_EQ(two_faces_rms(std::span<const Point2f>(arc.data(), 11), 1.0, 0.0), 0.0);
+}
+
 }  // namespace kp

@@ -34,6 +34,13 @@ CircleFit fit_circle_known_radius(std::span<const Point2f> pts, double radius, d
 /// The points' mean (mm), summed in double lanes; (0, 0) without points.
 void centroid(std::span<const Point2f> pts, double& mx, double& my);
 
+/// RMS distance (mm) of the points to the best pair of straight lines that split them at one place along
+/// the direction across (-uy, ux) (a box's two faces meeting at a corner; one face if that fits better),
+/// each line by total least squares over at least min_side points; the split is tried at 31 places evenly
+/// across the points' width (no sort, no allocation), on at most about 96 of them taken evenly. 0 for fewer
+/// than 2 min_side points.
+double two_faces_rms(std::span<const Point2f> pts, double ux, double uy, int min_side = 6);
+
 /// RMS geometric residual of a circle over the points (mm).
 double circle_rms(std::span<const Point2f> pts, double cx, double cy, double r);
 

@@ -56,6 +56,9 @@ struct ClassifyConfig {
   double figure_min_half_width_mm = 30.0;  ///< a cut element must show this much past its centre (mm)
   double both_cut_min_width_mm = 120.0;    ///< an element cut on both sides shows at least this width (mm)
   double figure_inset_mm = 10.0;  ///< a cut king's figure stays this far inside its base's visible edge (mm)
+  double min_faces_ratio = 0.75;  ///< one or two straight faces must fit at least this much worse than the
+                                  ///< circle, or the slice is a box's (ratio of residuals)
+  double min_faces_ratio_cut = 0.7;  ///< ... on a cut slice (a shorter arc is straighter)
 };
 
 /// Which sides of a cluster's slice silhouette, across the line of sight, a nearer object hides.
@@ -90,6 +93,7 @@ enum class Verdict : std::uint8_t {
   kWideAbove = 8,       ///< a king by height and socket, but wider above 150 mm than any figure (a robot)
   kCutBothSides = 9,    ///< a nearer object hides both edges: the width cannot be checked
   kCentreHidden = 10,   ///< a nearer object hides one edge and the centre: a figure there would not show
+  kStraightFaces = 11,  ///< the slice is closer to one or two straight lines than to the circle (a box)
 };
 
 /// The classifier's record of one cluster.
@@ -107,6 +111,7 @@ struct ClusterVerdict {
   float radius_mm = 0;                  ///< fitted radius (mm)
   float rms_mm = 0;                     ///< fit residual (mm)
   float max_rms_mm = 0;                 ///< the residual limit at its range (mm)
+  float faces_rms_mm = 0;               ///< residual of the best one or two straight faces (mm; 0: not tried)
   Cut cut = Cut::kNone;                 ///< edges of the slice silhouette hidden by a nearer object
   bool upper_slice = false;             ///< the verdict comes from the stack's second slice
   bool split_top = false;               ///< its height came from a cluster split off above it
@@ -156,15 +161,17 @@ class Classifier {
   bool cut_beside(std::span<const Run> runs, const VertexImage& vertices, std::uint32_t r, int step) const;
   std::span<const Point2f> fit_points(std::size_t begin, std::size_t end);
   void judge(const Cluster& cl, std::optional<ElementClass> hc, std::span<const Point2f> pts,
-             ClusterVerdict& cv, Detection& d) const;
+             ClusterVerdict& cv, Detection& d);
   void fit_element(const Cluster& cl, ElementClass hc, std::span<const Point2f> pts, ClusterVerdict& cv,
-                   Detection& d) const;
+                   Detection& d);
   void judge_upper_slice(const FrameView& f, const Cluster& cl, ElementClass hc, std::size_t c,
                          ClusterVerdict& cv, Detection& d);
   bool as_robot(const Cluster& cl, ClusterVerdict& cv, Detection& d) const;
   void raise_split_tops(std::span<Detection> dets);
   std::size_t merge_split_elements(std::span<Detection> dets) const;
   bool figure_inside(const Cluster& cl, std::span<const Point2f> pts, Cut cut) const;
+  bool straight_faces(std::span<const Point2f> pts, double ux, double uy, double rms,
+                      ClusterVerdict& cv) const;
 
   ClassifyConfig cfg_;
   double raw_step_per_mm2_;
