@@ -316,10 +316,10 @@ void Classifier::fit_element(const Cluster& cl, ElementClass hc, std::span<const
     cv.verdict = cv.cut == Cut::kBoth ? Verdict::kCutBothSides : Verdict::kRadius;
   } else if (chosen.rms > max_rms) {
     cv.verdict = Verdict::kResidual;
-  } else if (straight_faces(pts, mx / dist, my / dist, chosen.rms, cv)) {
-    cv.verdict = Verdict::kStraightFaces;
   } else if (centre_hidden) {
     cv.verdict = Verdict::kCentreHidden;
+  } else if (straight_faces(pts, mx / dist, my / dist, chosen.rms, cv)) {
+    cv.verdict = Verdict::kStraightFaces;
   } else if (king &&
              (cl.upper_width_mm() > cfg_.king_max_upper_width_mm || !figure_inside(cl, pts, cv.cut))) {
     cv.verdict = Verdict::kWideAbove;  // a round robot base, or a robot whose flat front fits a circle
