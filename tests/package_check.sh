@@ -20,6 +20,8 @@ check_in() {  # ROOT ("" = this machine)
 }
 
 echo "== Debian 12 (this machine): apt-get install ./$(basename "$deb")"
+# a fresh install: a package left here by an earlier run (tests/flash_check.sh changes its conffile) goes first
+if dpkg -s kinect-perception >/dev/null 2>&1; then apt-get purge -y -q kinect-perception >/dev/null; fi
 apt-get install -y -q "$deb" >/dev/null
 check_in ""
 

@@ -10,6 +10,6 @@ kp_component(kp_record
     line_output.cpp
   DEPS kp_perception kp_protocol kp_log kp_toml kp_fmt Threads::Threads)
 kp_component_tests(kp_record_tests
-  SOURCES tests/test_dump_reader.cpp tests/test_pose_log.cpp tests/test_json_output.cpp
+  SOURCES tests/test_dump_reader.cpp tests/test_pose_log.cpp tests/test_json_output.cpp tests/test_truth.cpp
     tests/test_line_output.cpp
   DEPS kp_record nlohmann_json::nlohmann_json)
