@@ -65,20 +65,26 @@ def main():
     return 1 if bad else 0
 
 
-def occlusion_check(run, work):
-    """The occlusion target on the bench's own set, and the same set with the occlusion test off."""
-    dump = os.path.join(work, "occlusion-seed1")
-    subprocess.run(run + ["simulate", "--scene-set", "occlusion", "--seed", "1", "--constellations", "5", "--frames",
+def bench_with_and_without(run, work, scene_set, off_toml):
+    """Renders scene_set (seed 1, 5 constellations x 2 frames) and benches it with the defaults and with the
+    configuration text off_toml; returns the two set results."""
+    dump = os.path.join(work, scene_set + "-seed1")
+    subprocess.run(run + ["simulate", "--scene-set", scene_set, "--seed", "1", "--constellations", "5", "--frames",
                           "2", "--out", dump], check=True, stderr=subprocess.DEVNULL)
-    off_cfg = os.path.join(work, "occlusion-off.toml")
+    off_cfg = os.path.join(work, scene_set + "-off.toml")
     with open(off_cfg, "w") as f:
-        f.write("[classify]\nocclusion = false\n")
+        f.write(off_toml)
     scores = []
     for extra in ([], ["--config", off_cfg]):
-        out = os.path.join(work, "occlusion-seed1.json")
+        out = os.path.join(work, scene_set + "-seed1.json")
         subprocess.run(run + ["bench", dump, "--json", out] + extra, check=True, capture_output=True)
         scores.append(json.load(open(out))["sets"][0])
-    on, off = scores
+    return scores
+
+
+def occlusion_check(run, work):
+    """The occlusion target on the bench's own set, and the same set with the occlusion test off."""
+    on, off = bench_with_and_without(run, work, "occlusion", "[classify]\nocclusion = false\n")
     ok = on["recall"] >= OCCLUSION_MIN_RECALL and on["class_accuracy"] >= 1.0 and on["precision"] >= 0.99
     ok = ok and off["recall"] < on["recall"]
     print("%s occlusion seed 1: recall %.3f (>= %.2f; %.3f without the occlusion test), class accuracy %.3f "
@@ -89,18 +95,8 @@ def occlusion_check(run, work):
 
 def debris_check(run, work):
     """Boxes, bags and lying figures: the game-element precision, and lower without the straight-faces test."""
-    dump = os.path.join(work, "debris-seed1")
-    subprocess.run(run + ["simulate", "--scene-set", "debris", "--seed", "1", "--constellations", "5", "--frames",
-                          "2", "--out", dump], check=True, stderr=subprocess.DEVNULL)
-    off_cfg = os.path.join(work, "faces-off.toml")
-    with open(off_cfg, "w") as f:
-        f.write("[classify]\nmin_faces_ratio = 0.0\nmin_faces_ratio_cut = 0.0\n")
-    scores = []
-    for extra in ([], ["--config", off_cfg]):
-        out = os.path.join(work, "debris-seed1.json")
-        subprocess.run(run + ["bench", dump, "--json", out] + extra, check=True, capture_output=True)
-        scores.append(json.load(open(out))["sets"][0])
-    on, off = scores
+    on, off = bench_with_and_without(run, work, "debris",
+                                     "[classify]\nmin_faces_ratio = 0.0\nmin_faces_ratio_cut = 0.0\n")
     ok = on["element_precision"] >= DEBRIS_MIN_ELEMENT_PRECISION and off["element_precision"] < on["element_precision"]
     print("%s debris seed 1: game-element precision %.3f (>= %.2f; %.3f without the straight-faces test)" %
           ("ok  " if ok else "FAIL", on["element_precision"], DEBRIS_MIN_ELEMENT_PRECISION, off["element_precision"]))

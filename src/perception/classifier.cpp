@@ -196,9 +196,9 @@ std::size_t Classifier::gather_cluster(const FrameView& f, const Cluster& cl, st
   const float* px = vertices.x_mm();
   const float* py = vertices.y_mm();
   int rows = 0, cut_left = 0, cut_right = 0;
-  for (std::uint32_t k = offset_[c]; k < offset_[c + 1];) {
+  for (std::uint32_t k = offset_[c], last = k; k < offset_[c + 1]; k = last + 1) {
     const Run& first = runs[run_order_[k]];
-    std::uint32_t last = k;
+    last = k;
     while (last + 1 < offset_[c + 1] && runs[run_order_[last + 1]].row == first.row) ++last;
     const int row0 = first.row * kWidth;
     const int b = first.begin, e = runs[run_order_[last]].end;
@@ -212,8 +212,9 @@ std::size_t Classifier::gather_cluster(const FrameView& f, const Cluster& cl, st
       const int re = (j == last && cut_e) ? run.end - border : run.end;
       if (rb < re) ns = gather_run({run.row, rb, re}, vertices, ns, band);
     }
-    if (ns > before) {
-      ++rows;
+    if (ns == before) continue;
+    ++rows;
+    if (cut_b || cut_e) {
       // which edge is the left one: the run's first or last pixel (the image may be mirrored)
       const double lat_b = -by * px[row0 + b] + bx * py[row0 + b];
       const double lat_e = -by * px[row0 + e - 1] + bx * py[row0 + e - 1];
@@ -221,7 +222,6 @@ std::size_t Classifier::gather_cluster(const FrameView& f, const Cluster& cl, st
       cut_left += (b_left ? cut_b : cut_e) ? 1 : 0;
       cut_right += (b_left ? cut_e : cut_b) ? 1 : 0;
     }
-    k = last + 1;
   }
   const auto side = [&](int n) { return n >= 2 && 4 * n >= rows; };
   cut = static_cast<Cut>((side(cut_left) ? 1 : 0) | (side(cut_right) ? 2 : 0));
@@ -271,6 +271,7 @@ void Classifier::fit_element(const Cluster& cl, ElementClass hc, std::span<const
   double mx = 0.0, my = 0.0;
   centroid(pts, mx, my);
   const double dist = std::max(1.0, std::hypot(mx, my));
+  const double ux = mx / dist, uy = my / dist;  // the line of sight
   const CircleFit known = fit_circle_known_radius(pts, cfg_.radius_mm, mx + cfg_.radius_mm * 0.6 * mx / dist,
                                                   my + cfg_.radius_mm * 0.6 * my / dist);
   CircleFit chosen = known;
@@ -288,7 +289,6 @@ void Classifier::fit_element(const Cluster& cl, ElementClass hc, std::span<const
     // a front arc does not survive 2-3 cm of depth noise at 2.5 m).
     // A side hidden by a nearer object leaves the other edge, one radius from the centre.
     float lo = 1e9f, hi = -1e9f;
-    const double ux = mx / dist, uy = my / dist;
     silhouette_extent(pts, ux, uy, lo, hi);
     const double centre = -uy * known.cx + ux * known.cy;  // across the line of sight, left positive
     radius = 0.5 * (hi - lo);
@@ -318,7 +318,7 @@ void Classifier::fit_element(const Cluster& cl, ElementClass hc, std::span<const
     cv.verdict = Verdict::kResidual;
   } else if (centre_hidden) {
     cv.verdict = Verdict::kCentreHidden;
-  } else if (straight_faces(pts, mx / dist, my / dist, chosen.rms, cv)) {
+  } else if (straight_faces(pts, ux, uy, chosen.rms, cv)) {
     cv.verdict = Verdict::kStraightFaces;
   } else if (king &&
              (cl.upper_width_mm() > cfg_.king_max_upper_width_mm || !figure_inside(cl, pts, cv.cut))) {
@@ -412,9 +412,10 @@ void Classifier::judge_upper_slice(const FrameView& f, const Cluster& cl, Elemen
 // lower occluder): a dropped cluster standing over the element's footprint, from its top up, gives the
 // element its height and so its class. (Nothing of the game floats, so it is the element's.)
 void Classifier::raise_split_tops(std::span<Detection> dets) {
+  if (!cfg_.occlusion) return;
   for (std::size_t i = 0; i < dets.size(); ++i) {
     Detection& d = dets[i];
-    if (d.cls == ElementClass::kRobot || !cfg_.occlusion) continue;
+    if (d.cls == ElementClass::kRobot) continue;
     float top = d.height_mm;
     for (const ClusterVerdict& v : verdicts_) {
       if (v.verdict == Verdict::kElement || v.robot || v.max_h_mm <= top) continue;
@@ -436,10 +437,11 @@ void Classifier::raise_split_tops(std::span<Detection> dets) {
 // class. Returns the detections left.
 std::size_t Classifier::merge_split_elements(std::span<Detection> dets) const {
   std::size_t n = dets.size();
+  if (!cfg_.occlusion) return n;
   for (std::size_t i = 0; i < n; ++i) {
     for (std::size_t j = i + 1; j < n; ++j) {
       Detection &a = dets[i], &b = dets[j];
-      if (!cfg_.occlusion || a.cls == ElementClass::kRobot || b.cls == ElementClass::kRobot) continue;
+      if (a.cls == ElementClass::kRobot || b.cls == ElementClass::kRobot) continue;
       if (std::hypot(a.robot_x_mm - b.robot_x_mm, a.robot_y_mm - b.robot_y_mm) > cfg_.radius_mm) continue;
       if (b.fit_points > a.fit_points) std::swap(a, b);
       a.cls = std::max(a.cls, b.cls);

@@ -270,7 +270,7 @@ std::optional<std::pair<float, float>> debris_spot(const Scene& sc, float reach,
 
 // The debris set: five game elements, two boxes, a bag and a lying figure clear of them, and a pawn touching
 // the first box on the side facing the robot.
-Scene debris_scene(unsigned s, std::mt19937& rng) {
+Scene debris_scene(unsigned s) {
   using C = ElementClass;
   Scene sc = place_elements({C::kPawn, C::kPawn, C::kTwoPawns, C::kKing, C::kKingOnPawn}, s, 700.0f, 2500.0f,
                             false, true);
@@ -284,7 +284,6 @@ Scene debris_scene(unsigned s, std::mt19937& rng) {
     if (const auto at = debris_spot(sc, reach, kind == Debris::kBox ? 260.0f : 60.0f, drng))
       add_debris(sc, kind, at->first, at->second, yaw(drng), parts);
   }
-  (void)rng;
   for (const TrueObject& t : sc.truth) {  // a pawn against the first box, between it and the robot
     if (t.debris != Debris::kBox) continue;
     const SceneBox& b = *std::find_if(sc.boxes.begin(), sc.boxes.end(), [&](const SceneBox& x) {
@@ -332,7 +331,7 @@ std::optional<Scene> set_scene(const std::string& name, unsigned s, int k, std::
     return sc;
   }
   if (name == "clutter") return clutter_scene(s, rng);
-  if (name == "debris") return debris_scene(s, rng);
+  if (name == "debris") return debris_scene(s);
   if (name == "moving" || name == "turning") {
     auto c = repeat(C::kPawn, 6);
     c.push_back(C::kKing);

@@ -55,14 +55,20 @@ struct ClusterImage {
   }
 };
 
-std::vector<Detection> run(const ClusterImage& im, const ClassifyConfig& cc, ClassifyStats& st,
-                           const std::optional<Pose2D>& pose = std::nullopt) {
+// The image labelled and classified by c (whose verdicts then tell why).
+std::vector<Detection> classify_with(Classifier& c, const ClusterImage& im, ClassifyStats& st,
+                                     const std::optional<Pose2D>& pose = std::nullopt) {
   Labeler l(LabelConfig{}, 34400.0);
   l.label(im.mask.data(), im.vtx);
-  Classifier c(cc, 34400.0, 4096);
   std::vector<Detection> out(kMaxDetections);
   out.resize(c.classify(l.runs(), l.clusters(), im.vtx, pose, out, st));
   return out;
+}
+
+std::vector<Detection> run(const ClusterImage& im, const ClassifyConfig& cc, ClassifyStats& st,
+                           const std::optional<Pose2D>& pose = std::nullopt) {
+  Classifier c(cc, 34400.0, 4096);
+  return classify_with(c, im, st, pose);
 }
 
 TEST(Classifier, PawnSocketFitGivesTheCentreBehindTheVisibleArc) {
@@ -181,11 +187,8 @@ TEST(Classifier, APawnCutByANearerObjectIsTestedOnItsVisibleSide) {
   im.cylinder(100, 100, {1500, 0, 100, 50}, 60, 0, 24);  // columns 100..123 hidden
   occluder(im, 80, 124, 20, 126, 900.0f);                // ends where the pawn's visible part begins
   ClassifyStats st;
-  Labeler l(LabelConfig{}, 34400.0);
-  l.label(im.mask.data(), im.vtx);
   Classifier c(ClassifyConfig{}, 34400.0, 4096);
-  std::vector<Detection> out(kMaxDetections);
-  out.resize(c.classify(l.runs(), l.clusters(), im.vtx, std::nullopt, out, st));
+  const std::vector<Detection> out = classify_with(c, im, st);
   const auto pawns = of_class(out, ElementClass::kPawn);
   ASSERT_EQ(pawns.size(), 1u);
   EXPECT_NEAR(pawns[0].robot_x_mm, 1500, 2.0);
@@ -231,11 +234,8 @@ TEST(Classifier, AnElementSplitByANearerPostIsOneElement) {
   im.cylinder(100, 60, {1500, 0, 100, 100}, 60, 29, 31);
   occluder(im, 129, 131, 0, 120, 900.0f);
   ClassifyStats st;
-  Labeler l(LabelConfig{}, 34400.0);
-  l.label(im.mask.data(), im.vtx);
   Classifier c(ClassifyConfig{}, 34400.0, 4096);
-  std::vector<Detection> out(kMaxDetections);
-  out.resize(c.classify(l.runs(), l.clusters(), im.vtx, std::nullopt, out, st));
+  const std::vector<Detection> out = classify_with(c, im, st);
   int parts = 0;
   for (const ClusterVerdict& v : c.verdicts()) parts += v.verdict == Verdict::kElement ? 1 : 0;
   EXPECT_EQ(parts, 2);  // each half passes on its own
