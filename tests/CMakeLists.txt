@@ -53,11 +53,15 @@ add_test(NAME CanLog.DecodedWithTheDbcMatchesTheJson
     ${CMAKE_CROSSCOMPILING_EMULATOR})
 set_tests_properties(CanLog.DecodedWithTheDbcMatchesTheJson PROPERTIES LABELS e2e)
 
-# Real SocketCAN on Debian's own kernel under qemu (vcan, candump, cansend/canplayer, tc tbf, a bus-off frame).
+# Real SocketCAN on Debian's own kernel under qemu (vcan, candump, cansend/canplayer, tc tbf, a bus-off frame),
+# gpio-sim, and the Kinect's motor device emulated on dummy_hcd (the probe drives kp::KinectMotor against it).
 if(NOT CMAKE_CROSSCOMPILING AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+  add_executable(kp_motor_probe vm/motor_probe.cpp)
+  target_compile_options(kp_motor_probe PRIVATE ${KP_WARNINGS})
+  target_link_libraries(kp_motor_probe PRIVATE kp_robot)
   add_test(NAME Vm.SocketCanOnDebiansKernel
     COMMAND ${PROJECT_SOURCE_DIR}/tests/vm/vm-test.sh $<TARGET_FILE:kinect-perception> $<TARGET_FILE:kp-dev>
-      ${CMAKE_CURRENT_BINARY_DIR}/vm)
+      ${CMAKE_CURRENT_BINARY_DIR}/vm $<TARGET_FILE:kp_motor_probe>)
   set_tests_properties(Vm.SocketCanOnDebiansKernel PROPERTIES LABELS vm TIMEOUT 400)
 endif()
 

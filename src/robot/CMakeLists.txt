@@ -4,6 +4,7 @@ kp_component(kp_robot
     clock.cpp
     freenect_driver.cpp
     freenect_source.cpp
+    kinect_motor.cpp
     gpio_lines.cpp
     status_led.cpp
     can_transport.cpp

@@ -1,5 +1,5 @@
-// libfreenect 0.5.3 behind DepthDriver: the first Kinect's 11-bit depth stream, its accelerometer and LED.
-#include <dlfcn.h>
+// libfreenect 0.5.3 behind DepthDriver: the first Kinect's 11-bit depth stream; its accelerometer and LED on
+// our own motor transfers, on the libusb context libfreenect runs.
 #include <libfreenect.h>
 #include <libusb.h>
 #include <sys/time.h>
@@ -13,13 +13,6 @@
 namespace kp {
 
 namespace {
-
-// freenect_update_tilt_state is missing from fakenect: looked up at run time so the binary loads under both.
-using UpdateTiltFn = int (*)(freenect_device*);
-UpdateTiltFn update_tilt_fn() {
-  static const auto fn = reinterpret_cast<UpdateTiltFn>(dlsym(RTLD_DEFAULT, "freenect_update_tilt_state"));
-  return fn;
-}
 
 freenect_context* ctx_of(void* p) {
   return static_cast<freenect_context*>(p);
@@ -35,15 +28,19 @@ bool FreenectDriver::open(std::uint16_t* buffer, FrameCallback on_frame, void* u
   on_frame_ = on_frame;
   user_ = user;
   present = false;
+  // Live, the libusb context is ours and libfreenect runs its events: the motor's transfers complete inside
+  // events(). libfreenect gets the camera only (its motor calls block without a timeout).
+  libusb_context* usb = nullptr;
+  if (!FreenectSource::replaying_dump() && libusb_init(&usb) == 0) usb_ = usb;
   freenect_context* ctx = nullptr;
-  if (freenect_init(&ctx, nullptr) < 0) return false;
+  if (freenect_init(&ctx, static_cast<freenect_usb_context*>(usb_)) < 0) return false;
   ctx_ = ctx;
   freenect_set_log_level(ctx, FREENECT_LOG_ERROR);
-  freenect_select_subdevices(
-      ctx, static_cast<freenect_device_flags>(FREENECT_DEVICE_MOTOR | FREENECT_DEVICE_CAMERA));
+  freenect_select_subdevices(ctx, FREENECT_DEVICE_CAMERA);
   present = freenect_num_devices(ctx) > 0;
   freenect_device* dev = nullptr;
   if (!present || freenect_open_device(ctx, &dev, 0) < 0) return false;
+  if (usb_) motor_.open(usb);  // none on a 1473 or a Kinect for Windows: no accelerometer
   dev_ = dev;
   freenect_set_user(dev, this);
   freenect_set_depth_callback(dev, [](freenect_device* d, void* /*buffer*/, std::uint32_t ts) {
@@ -65,31 +62,39 @@ int FreenectDriver::events(std::int64_t timeout_us) {
   return freenect_process_events_timeout(ctx_of(ctx_), &tv);
 }
 
+void FreenectDriver::request_accel() {
+  motor_.request_accel();
+}
+
 bool FreenectDriver::accel(AccelReading& out) {
-  const UpdateTiltFn fn = update_tilt_fn();
-  const bool updated = fn && fn(dev_of(dev_)) >= 0;
-  freenect_raw_tilt_state* s = freenect_get_tilt_state(dev_of(dev_));
-  if (!s || !(updated || FreenectSource::replaying_dump())) return false;
-  AccelSample counts;  // (a dump's sample: the same raw counts)
-  counts.accel_x = s->accelerometer_x;
-  counts.accel_y = s->accelerometer_y;
-  counts.accel_z = s->accelerometer_z;
+  AccelSample counts;
+  if (motor_.is_open()) {
+    if (!motor_.take_accel(counts)) return false;
+  } else {
+    // fakenect's state: the dump's last `a-` file, as its events call read it
+    const freenect_raw_tilt_state* s = dev_ && !usb_ ? freenect_get_tilt_state(dev_of(dev_)) : nullptr;
+    if (!s) return false;
+    counts.accel_x = s->accelerometer_x;
+    counts.accel_y = s->accelerometer_y;
+    counts.accel_z = s->accelerometer_z;
+  }
   out.zero = counts.all_zero();
   out.g = counts.in_g();
-  out.polled = updated;
   return true;
 }
 
 void FreenectDriver::led(bool blink) {
-  freenect_set_led(dev_of(dev_), blink ? LED_BLINK_GREEN : LED_GREEN);
+  motor_.set_led(blink ? LED_BLINK_GREEN : LED_GREEN);
 }
 
 void FreenectDriver::close() {
   if (streaming_) freenect_stop_depth(dev_of(dev_));
+  motor_.close();  // (its last transfers complete in the context's events, before libfreenect lets go of it)
   if (dev_) freenect_close_device(dev_of(dev_));
   if (ctx_) freenect_shutdown(ctx_of(ctx_));
+  if (usb_) libusb_exit(static_cast<libusb_context*>(usb_));
   streaming_ = false;
-  dev_ = ctx_ = nullptr;
+  dev_ = ctx_ = usb_ = nullptr;
 }
 
 bool FreenectDriver::reset_usb() {

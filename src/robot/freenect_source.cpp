@@ -15,7 +15,7 @@ namespace kp {
 namespace {
 constexpr std::uint32_t kFrameTicks = 2000000;  // 60 MHz ticks per 30 Hz frame
 constexpr std::int64_t kEventsUs = 50000;       // one events call at most (stop() is seen this often)
-constexpr std::int64_t kAccelPollUs = 33333;    // the accelerometer: 30 Hz, one sample per frame
+constexpr std::int64_t kAccelPollUs = 33333;    // the accelerometer: 30 Hz, one sample per frame (live)
 constexpr std::int64_t kAccelMaxAgeUs = 2 * kAccelPollUs;  // an older sample does not go with a frame
 }  // namespace
 
@@ -191,11 +191,17 @@ void FreenectSource::try_open(std::int64_t now) {
   next_accel_us_ = now;
   blinking_ = false;
   driver_.led(false);
+  if (!opt_.dump && !driver_.has_accel() && !said_no_accel_) {
+    spdlog::info(
+        "no accelerometer (no motor device 045e:02b0: a Kinect 1473 or for Windows): the floor fit carries "
+        "the pitch");
+    said_no_accel_ = true;
+  }
 }
 
 // After an events call: the device gone (libfreenect's dead device, or the end of a dump), a stall
 // (libfreenect 0.5.3 marks a transfer dead when a resubmit fails with anything but NO_DEVICE; its events then
-// return 0 and no frame comes), or the slow accelerometer poll.
+// return 0 and no frame comes), or the accelerometer's reading and poll.
 void FreenectSource::after_events(int result, std::int64_t now) {
   if (held_ && (result < 0 || events_calls_ > held_call_)) {  // (held_: the capture's own, as is poll)
     poll_accel(now);  // fakenect's state: the `a-` line after the frame's (no USB transfer)
@@ -232,10 +238,7 @@ void FreenectSource::after_events(int result, std::int64_t now) {
     retry_at_us_ = now;
     return;
   }
-  if (!opt_.dump && now >= next_accel_us_) {
-    next_accel_us_ = now + kAccelPollUs;
-    poll_accel(now);
-  }
+  if (!opt_.dump) poll_accel(now);
 }
 
 // The held frame of a dump goes out with the accelerometer's last reading (under mu_).
@@ -266,16 +269,26 @@ void FreenectSource::step(std::int64_t until_us) {
 
 void FreenectSource::close_device() {
   if (phase_ != Phase::kOpen) return;
+  if (!opt_.dump) {  // a reopened device counts from zero: what this one did is kept
+    note_accel_transfers();
+    std::lock_guard<std::mutex> lock(mu_);
+    accel_readings_base_ = stats_.accel_readings;
+    accel_timeouts_base_ = stats_.accel_timeouts;
+    accel_failures_base_ = stats_.accel_failures;
+  }
   driver_.close();
   phase_ = Phase::kClosed;
 }
 
-// The accelerometer's pitch, and the LED for IDENTIFY.
+// The accelerometer's reading (live: completed in the events call just made), its next poll, and the LED for
+// IDENTIFY. The poll is a transfer started here and answered in a later events call: the capture never waits
+// for it, and one the device leaves unanswered times out (KinectMotor::kTimeoutMs).
 void FreenectSource::poll_accel(std::int64_t t) {
   AccelReading a;
-  if (driver_.accel(a)) {
+  const bool got = driver_.accel(a);
+  if (got) {
     std::lock_guard<std::mutex> lock(mu_);
-    if (a.zero && !stats_.accel_zero && a.polled)
+    if (a.zero && !stats_.accel_zero)
       spdlog::info(
           "the accelerometer reads zero (Kinect 1473 or for Windows without its audio firmware): the floor "
           "fit carries the pitch");
@@ -288,6 +301,29 @@ void FreenectSource::poll_accel(std::int64_t t) {
     driver_.led(want_blink);
     blinking_ = want_blink;
   }
+  if (opt_.dump) return;
+  if (t >= next_accel_us_) {
+    next_accel_us_ += kAccelPollUs;
+    if (next_accel_us_ <= t) next_accel_us_ = t + kAccelPollUs;  // (after a long events call: no burst)
+    driver_.request_accel();
+    note_accel_transfers();
+  } else if (got) {
+    note_accel_transfers();
+  }
+}
+
+// The motor's transfer counts into the stats, and a timeout or a failure said when it first happens.
+void FreenectSource::note_accel_transfers() {
+  const MotorCounters c = driver_.accel_counters();
+  std::lock_guard<std::mutex> lock(mu_);
+  if (c.timeouts > stats_.accel_timeouts && stats_.accel_timeouts == 0)
+    spdlog::warn("the accelerometer did not answer within {} ms; frames go on without its reading",
+                 KinectMotor::kTimeoutMs);
+  if (c.failures > stats_.accel_failures && stats_.accel_failures == 0)
+    spdlog::warn("an accelerometer transfer failed; frames go on without its reading");
+  stats_.accel_readings = accel_readings_base_ + c.readings;
+  stats_.accel_timeouts = accel_timeouts_base_ + c.timeouts;
+  stats_.accel_failures = accel_failures_base_ + c.failures;
 }
 
 void FreenectSource::run() {

@@ -44,6 +44,33 @@ def lit_share(samples, t0, t1):
     return (sum(inside) / len(inside) if inside else -1.0), len(inside)
 
 
+def check_motor(text, files, check):
+    """7: the emulated motor: readings at 30 Hz with the counts it sends, none while it does not answer (those
+    transfers time out, and the 10 ms events calls still return: a blocking transfer would hold them 100 ms),
+    readings again after; the LED requests reach it."""
+    check("VMTEST t7 motor enumerated" in text, "t7: the emulated motor 045e:02b0 enumerated")
+    check("VMTEST t7 rc=0" in text, "t7: the probe ran (%s)" % open(files.get("t7.err", os.devnull)).read()[-300:])
+    try:
+        r = json.loads(open(files["t7.json"]).read())
+        before, hung, after = r["phases"]
+    except (KeyError, ValueError) as e:
+        check(False, "t7: the probe's JSON (%s)" % e)
+        return
+    print("vm-test: t7 motor %s" % json.dumps(r))
+    check(before["readings"] >= 0.9 * before["requests"] - 1 and before["readings"] >= 30 and
+          before["timeouts"] == 0, "t7: %d readings of %d requests before the hang, no timeout"
+          % (before["readings"], before["requests"]))
+    check(r["last"] == [0, -793, 205, 30], "t7: the reading is the device's counts and tilt (%s)" % r["last"])
+    check(hung["readings"] <= 1 and hung["timeouts"] >= 3,
+          "t7: unanswered, %d readings and %d timeouts (%d failures)"
+          % (hung["readings"], hung["timeouts"], hung["failures"]))
+    check(0 <= hung["events_p90_ms"] < 50, "t7: the events calls returned while it hung (p90 %.1f ms, max %.1f ms)"
+          % (hung["events_p90_ms"], hung["events_max_ms"]))
+    check(after["readings"] >= 10, "t7: %d readings once it answers again" % after["readings"])
+    gadget = open(files.get("t7.gadget", os.devnull)).read()
+    check("led 4" in gadget and "led 1" in gadget, "t7: the LED requests reached the device (blink, green)")
+
+
 def check_gpio(text, files, check):
     """6: gpio-sim: MATCH waits with the cord in, runs from its pull (marked 7F2) and is over after 3 s; the
     colour is blue; the JSON Lines carry the match time; the LED flashes without a Kinect, is on with a pose."""
@@ -168,6 +195,7 @@ def main():
         else:
             check(False, "t5: STATUS before and after outage %d" % (k + 1))
     check_gpio(text, files, check)
+    check_motor(text, files, check)
     print("vm-test: %d failures" % len(failures))
     return 1 if failures else 0
 

@@ -3,12 +3,14 @@
 # output, and checks on the host what candump captured: detections decoded with the DBC, poses sent with cansend
 # moving the field-frame output, a throttled bus (tc tbf) losing frames but no processed frame, a bus-off, the
 # interface going down and up, then away and back, mid-run, and the board's GPIO on gpio-sim (the start cord
-# and the team switch driven by their pull, the LED's line read): MATCH on the bus, the LED's patterns.
-# usage: tests/vm/vm-test.sh BINARY DEV_BINARY WORKDIR (the developer tool renders the dump)
+# and the team switch driven by their pull, the LED's line read): MATCH on the bus, the LED's patterns; and the
+# Kinect's motor device emulated by gadgetfs on dummy_hcd, its accelerometer polled by kp::KinectMotor.
+# usage: tests/vm/vm-test.sh BINARY DEV_BINARY WORKDIR MOTOR_PROBE (the developer tool renders the dump)
 set -euo pipefail
 bin=$(realpath "$1")
 dev=$(realpath "$2")
 work=$(realpath -m "$3")
+probe=$(realpath "$4")
 src=$(cd "$(dirname "$0")/../.." && pwd)
 arch=$(dpkg-architecture -qDEB_HOST_MULTIARCH 2>/dev/null || echo x86_64-linux-gnu)
 
@@ -53,6 +55,13 @@ for m in net/can/can net/can/can-raw drivers/net/can/dev/can-dev drivers/net/can
   cp "$kdir/lib/modules/$kver/kernel/$m.ko" "$root/modules/"
 done
 cp "$("$src/tests/vm/build-gpio-sim.sh" "$kver" "$cache")" "$root/modules/gpio-sim.ko"
+for m in drivers/usb/common/usb-common drivers/usb/core/usbcore drivers/usb/gadget/udc/udc-core \
+  drivers/usb/gadget/udc/dummy_hcd drivers/usb/gadget/legacy/gadgetfs; do
+  cp "$kdir/lib/modules/$kver/kernel/$m.ko" "$root/modules/"
+done
+gcc -std=c99 -O2 -Wall -Wextra -Werror -static -o "$root/usr/bin/kinect_motor_gadget" "$src/tests/vm/kinect_motor_gadget.c"
+copy_with_libs "$probe"
+cp "$probe" "$root/usr/bin/kp_motor_probe"
 # test 6's board: the three lines of a gpio-sim chip by name; the cord in pulls its line low
 cat > "$root/t6.toml" <<TOML
 [gpio]
@@ -157,7 +166,16 @@ echo pull-up > \$P/sim_gpio0/pull && /usr/bin/cansend vcan0 7F2#01 && echo "VMTE
 wait \$K; echo "VMTEST t6b rc=\$?"
 echo "VMTEST t6 end \$(cut -d' ' -f1 /proc/uptime)"
 sleep 0.2; kill \$CD \$LS
-for f in /tmp/*.can /tmp/*.jsonl /tmp/*.err /tmp/*.led; do
+# 7: the Kinect's motor device (045e:02b0) by gadgetfs on dummy_hcd: the accelerometer read every 33 ms by
+# asynchronous transfers for 4 s, unanswered from 1.5 to 2.5 s (timeouts; the events calls go on), the LED set
+for m in usb-common usbcore udc-core dummy_hcd gadgetfs; do insmod /modules/\$m.ko || echo "VMTEST insmod \$m failed"; done
+mkdir -p /dev/gadget && mount -t gadgetfs gadgetfs /dev/gadget && echo "VMTEST gadgetfs mounted"
+/usr/bin/kinect_motor_gadget 0 -793 205 30 /tmp/motor-hang > /tmp/t7.gadget 2>&1 & GD=\$!
+for i in \$(seq 1 100); do grep -qs 02b0 /sys/bus/usb/devices/*/idProduct && break; sleep 0.1; done
+grep -qs 02b0 /sys/bus/usb/devices/*/idProduct && echo "VMTEST t7 motor enumerated"
+/usr/bin/kp_motor_probe 4 1.5 2.5 /tmp/motor-hang > /tmp/t7.json 2> /tmp/t7.err; echo "VMTEST t7 rc=\$?"
+kill \$GD
+for f in /tmp/*.can /tmp/*.jsonl /tmp/*.err /tmp/*.led /tmp/t7.json /tmp/t7.gadget; do
   echo "VMTEST-FILE-BEGIN \$(basename \$f)"; cat \$f; echo "VMTEST-FILE-END"
 done
 echo VMTEST-DONE

@@ -5,6 +5,7 @@
 #include <libusb.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <random>
 #include <utility>
@@ -49,6 +50,14 @@ class ScriptedKinect final : public DepthDriver {
   std::int64_t late_at = -1, late_by = 0;  // the first frame exposed after late_at arrives late_by late
   Window dead;                 // from .from events return LIBUSB_ERROR_NO_DEVICE; no Kinect to open until .to
   std::int64_t stall_at = -1;  // the transfers die: events return 0 and no frame comes, until a reopen
+  // The motor's accelerometer: a reading requested is answered this long after (-1: no motor device), inside
+  // the events call spanning that time, as libusb completes a transfer; one requested in accel_hang is never
+  // answered and times out after KinectMotor::kTimeoutMs.
+  std::int64_t accel_latency = -1;
+  Window accel_hang;
+  AccelSample accel_counts;               // what it reads
+  std::vector<std::int64_t> arrivals;     // each frame's callback time (us after kT0)
+  std::vector<std::int64_t> accel_asked;  // each request sent (us after kT0)
   int opens = 0, closes = 0;
 
   bool open(std::uint16_t* buffer, FrameCallback cb, void* user, bool& present) override {
@@ -77,6 +86,11 @@ class ScriptedKinect final : public DepthDriver {
       if (stall_at >= 0 && exposure >= kT0 + stall_at && !stall_done_) stalled_ = stall_done_ = true;
       const std::int64_t arrival =
           exposure + (late_at >= 0 && exposure >= kT0 + late_at && !late_done_ ? late_by : 0);
+      if (accel_pending_ && accel_done_at_ <= end && (stalled_ || accel_done_at_ < arrival)) {
+        c_.t = std::max(c_.t, accel_done_at_);
+        complete_accel();
+        return 0;
+      }
       if (stalled_ || arrival > end) {
         c_.t = end;
         return 0;
@@ -91,11 +105,32 @@ class ScriptedKinect final : public DepthDriver {
       return 0;
     }
   }
-  bool accel(AccelReading&) override { return false; }
+  void request_accel() override {
+    if (!open_ || accel_latency < 0) return;
+    if (accel_pending_) {
+      ++counters_.busy;
+      return;
+    }
+    accel_asked.push_back(c_.t - kT0);
+    accel_pending_ = true;
+    accel_hung_ = accel_hang.has(c_.t);
+    accel_done_at_ = c_.t + (accel_hung_ ? std::int64_t{KinectMotor::kTimeoutMs} * 1000 : accel_latency);
+  }
+  bool accel(AccelReading& out) override {
+    if (!accel_fresh_) return false;
+    accel_fresh_ = false;
+    out.g = accel_counts.in_g();
+    out.zero = accel_counts.all_zero();
+    return true;
+  }
+  bool has_accel() const override { return accel_latency >= 0; }
+  MotorCounters accel_counters() const override { return counters_; }
   void led(bool) override {}
   void close() override {
     if (open_) ++closes;
     open_ = false;
+    accel_pending_ = accel_fresh_ = false;
+    counters_ = {};
   }
   bool reset_usb() override { return false; }
 
@@ -111,7 +146,17 @@ class ScriptedKinect final : public DepthDriver {
     } else {
       std::memcpy(buf_, scene_.data(), scene_.size() * sizeof(std::uint16_t));
     }
+    arrivals.push_back(c_.t - kT0);
     cb_(user_, ts);
+  }
+  void complete_accel() {
+    accel_pending_ = false;
+    if (accel_hung_) {
+      ++counters_.timeouts;
+    } else {
+      ++counters_.readings;
+      accel_fresh_ = true;
+    }
   }
 
   VirtualClock& c_;
@@ -122,6 +167,9 @@ class ScriptedKinect final : public DepthDriver {
   std::int64_t k_ = 0, opened_at_ = 0;
   std::uint32_t ts_base_ = 0;
   bool open_ = false, stalled_ = false, stall_done_ = false, late_done_ = false;
+  bool accel_pending_ = false, accel_hung_ = false, accel_fresh_ = false;
+  std::int64_t accel_done_at_ = 0;
+  MotorCounters counters_;
   std::mt19937 rng_{7};
 };
 
@@ -311,6 +359,85 @@ TEST(Faults, WithoutAFaultEveryFrameIsProcessedAndStatusSaysOk) {
   EXPECT_EQ(r.last_status().dropped_frames, 0);
   EXPECT_EQ(r.last_status().can_errors, 0);
   EXPECT_GE(r.detection_frames(0, 2 * kS), 55u);
+}
+
+// What the motor's accelerometer reads at the scene's mount, at rest (819 counts per g).
+AccelSample counts_at_mount() {
+  const double p = scene().mount.pitch_deg * M_PI / 180.0, r = scene().mount.roll_deg * M_PI / 180.0;
+  AccelSample a;
+  a.accel_x = static_cast<std::int16_t>(std::lround(819.0 * std::sin(r) * std::cos(p)));
+  a.accel_y = static_cast<std::int16_t>(std::lround(-819.0 * std::cos(r) * std::cos(p)));
+  a.accel_z = static_cast<std::int16_t>(std::lround(819.0 * std::sin(p)));
+  return a;
+}
+
+// The STATUS messages in [from, to) (us after kT0) with the accelerometer flag, and without.
+std::pair<int, int> accel_flags(const Rig& r, std::int64_t from, std::int64_t to) {
+  int with = 0, without = 0;
+  for (const SentStatus& s : r.statuses) {
+    if (s.t < from || s.t >= to || s.m.sensor == KP_CAN_SENSOR_STOPPED) continue;
+    ++((s.m.flags & KP_CAN_FLAG_ACCEL) ? with : without);
+  }
+  return {with, without};
+}
+
+TEST(Faults, TheAccelerometerIsPolledAt30HzAndDelaysNoFrame) {
+  Rig plain;
+  plain.run(2 * kS);
+  Rig r;
+  r.kinect.accel_latency = 1500;  // a control transfer's round trip
+  r.kinect.accel_counts = counts_at_mount();
+  r.run(2 * kS);
+  r.expect_rate_kept(2 * kS);
+  EXPECT_EQ(r.kinect.arrivals, plain.kinect.arrivals) << "every frame arrives when it would without polls";
+  EXPECT_EQ(r.totals.processed, r.source.frames);
+  ASSERT_GE(r.kinect.accel_asked.size(), 59u);
+  EXPECT_LE(r.kinect.accel_asked.size(), 61u);
+  for (std::size_t i = 1; i < r.kinect.accel_asked.size();
+       ++i) {  // (asked after the events call that is due)
+    const std::int64_t gap = r.kinect.accel_asked[i] - r.kinect.accel_asked[i - 1];
+    EXPECT_GE(gap, kPeriod - 5000) << i;
+    EXPECT_LE(gap, kPeriod + 5000) << i;
+  }
+  EXPECT_GE(r.source.accel_readings + 1, r.kinect.accel_asked.size())
+      << "(the last may be in flight at the stop)";
+  EXPECT_EQ(r.source.accel_timeouts, 0u);
+  const auto [with, without] = accel_flags(r, 100'000, 2 * kS);
+  EXPECT_EQ(without, 0) << "every frame carried a reading";
+  EXPECT_GT(with, 50);
+  EXPECT_EQ(accel_flags(plain, 0, 2 * kS).first, 0) << "no motor, no accelerometer flag";
+}
+
+TEST(Faults, AnAccelerometerThatStopsAnsweringTimesOutAndFramesGoOn) {
+  Rig plain;
+  plain.run(3 * kS);
+  Rig r;
+  r.kinect.accel_latency = 1500;
+  r.kinect.accel_counts = counts_at_mount();
+  r.kinect.accel_hang = {kS, 2 * kS};
+  r.run(3 * kS);
+  r.expect_rate_kept(3 * kS);
+  EXPECT_EQ(r.kinect.arrivals, plain.kinect.arrivals) << "no frame waits for the unanswered transfers";
+  EXPECT_EQ(r.totals.processed, r.source.frames);
+  // while hung, a transfer times out after 100 ms, the polls meanwhile are skipped, and the next goes out at
+  // the next 33 ms poll: one every 133 ms
+  EXPECT_GE(r.source.accel_timeouts, 7u);
+  EXPECT_LE(r.source.accel_timeouts, 8u);
+  EXPECT_GE(r.source.accel_readings, 55u);
+  EXPECT_EQ(accel_flags(r, 1'200'000, 2 * kS).first, 0) << "no reading, no accelerometer flag";
+  EXPECT_EQ(accel_flags(r, 2'300'000, 3 * kS).second, 0) << "readings again once it answers";
+  EXPECT_EQ(accel_flags(r, 100'000, kS).second, 0);
+}
+
+TEST(Faults, AnAccelerometerReadingZeroIsSaidAndLeftOut) {
+  Rig r;
+  r.kinect.accel_latency = 1500;  // accel_counts stay zero: a 1473's motor
+  r.run(kS);
+  r.expect_rate_kept(kS);
+  EXPECT_TRUE(r.source.accel_zero);
+  EXPECT_GE(r.source.accel_readings, 29u);
+  EXPECT_EQ(accel_flags(r, 0, kS).first, 0);
+  EXPECT_TRUE(r.all(100'000, kS, KP_CAN_SENSOR_OK));
 }
 
 TEST(Faults, DroppedFramesAreCountedFromTheDeviceClock) {

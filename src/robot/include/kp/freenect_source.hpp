@@ -67,6 +67,9 @@ struct SourceStats {
   std::uint64_t stall_reopens = 0;  ///< closed and reopened because no frame came for the stall time
   std::uint64_t duplicates = 0;     ///< frames with the previous one's device timestamp, not passed on
   bool accel_zero = false;  ///< accelerometer reads all zeros (1473 / Kinect for Windows without firmware)
+  std::uint64_t accel_readings = 0;  ///< live accelerometer readings (the motor's control transfers)
+  std::uint64_t accel_timeouts = 0;  ///< live accelerometer transfers the device did not answer in time
+  std::uint64_t accel_failures = 0;  ///< live accelerometer transfers that failed otherwise
 };
 
 /// The Kinect's frame period: 30 Hz (us).
@@ -135,6 +138,7 @@ class FreenectSource {
   void after_events(int result, std::int64_t now);
   void close_device();
   void poll_accel(std::int64_t t);
+  void note_accel_transfers();
   void publish_held();
   static void frame_callback(void* self, std::uint32_t timestamp);
   void on_depth(std::uint32_t timestamp);
@@ -178,6 +182,9 @@ class FreenectSource {
   int backoff_ms_ = 100;            ///< the wait after the next failed open (ms; doubles to 2 s)
   int failed_opens_ = 0;            ///< opens refused by a Kinect that is there (two: a USB reset)
   bool blinking_ = false;
+  bool said_no_accel_ = false;  ///< "no accelerometer" was logged
+  // the accelerometer counts of the devices closed before (a reopened motor counts from zero)
+  std::uint64_t accel_readings_base_ = 0, accel_timeouts_base_ = 0, accel_failures_base_ = 0;
 };
 
 }  // namespace kp
