@@ -20,8 +20,10 @@ MIN_CLASS_ACCURACY = {"occlusion": 0.97, "moving": 0.97, "enemy": 0.97, "clutter
 # the occlusion test)
 OCCLUSION_MIN_RECALL = 0.96
 # the debris set (tuning seed 1, 5 constellations x 2 frames): precision of game-element detections (measured
-# 97.6 % on 10 frames; 91.0 % without the straight-faces test)
+# 96.6 %; 91.0 % without the straight-faces test) and recall (measured 94.8 %; 86.0 % without the split of
+# touching elements)
 DEBRIS_MIN_ELEMENT_PRECISION = 0.95
+DEBRIS_MIN_RECALL = 0.92
 # calibrated: median position error (mm) at most
 MAX_MEDIAN_CALIBRATED = {"paper-pawns": 10.0, "paper-kings": 10.0, "paper-stacks": 10.0}
 
@@ -65,17 +67,20 @@ def main():
     return 1 if bad else 0
 
 
-def bench_with_and_without(run, work, scene_set, off_toml):
-    """Renders scene_set (seed 1, 5 constellations x 2 frames) and benches it with the defaults and with the
-    configuration text off_toml; returns the two set results."""
+def bench_with_and_without(run, work, scene_set, *off_tomls):
+    """Renders scene_set (seed 1, 5 constellations x 2 frames) and benches it with the defaults and with each
+    configuration text of off_tomls; returns the set results, the defaults' first."""
     dump = os.path.join(work, scene_set + "-seed1")
     subprocess.run(run + ["simulate", "--scene-set", scene_set, "--seed", "1", "--constellations", "5", "--frames",
                           "2", "--out", dump], check=True, stderr=subprocess.DEVNULL)
-    off_cfg = os.path.join(work, scene_set + "-off.toml")
-    with open(off_cfg, "w") as f:
-        f.write(off_toml)
+    configs = [[]]
+    for k, off_toml in enumerate(off_tomls):
+        off_cfg = os.path.join(work, "%s-off%d.toml" % (scene_set, k))
+        with open(off_cfg, "w") as f:
+            f.write(off_toml)
+        configs.append(["--config", off_cfg])
     scores = []
-    for extra in ([], ["--config", off_cfg]):
+    for extra in configs:
         out = os.path.join(work, scene_set + "-seed1.json")
         subprocess.run(run + ["bench", dump, "--json", out] + extra, check=True, capture_output=True)
         scores.append(json.load(open(out))["sets"][0])
@@ -94,13 +99,20 @@ def occlusion_check(run, work):
 
 
 def debris_check(run, work):
-    """Boxes, bags and lying figures: the game-element precision, and lower without the straight-faces test."""
-    on, off = bench_with_and_without(run, work, "debris",
-                                     "[classify]\nmin_faces_ratio = 0.0\nmin_faces_ratio_cut = 0.0\n")
-    ok = on["element_precision"] >= DEBRIS_MIN_ELEMENT_PRECISION and off["element_precision"] < on["element_precision"]
+    """Boxes, bags and lying figures: the game-element precision, lower without the straight-faces test; the
+    recall (a pawn touches a box in each constellation), lower without the split along the socket slice."""
+    on, no_faces, no_split = bench_with_and_without(
+        run, work, "debris", "[classify]\nmin_faces_ratio = 0.0\nmin_faces_ratio_cut = 0.0\n",
+        "[classify]\ntouching = false\n")
+    ok = on["element_precision"] >= DEBRIS_MIN_ELEMENT_PRECISION
+    ok = ok and no_faces["element_precision"] < on["element_precision"]
     print("%s debris seed 1: game-element precision %.3f (>= %.2f; %.3f without the straight-faces test)" %
-          ("ok  " if ok else "FAIL", on["element_precision"], DEBRIS_MIN_ELEMENT_PRECISION, off["element_precision"]))
-    return 0 if ok else 1
+          ("ok  " if ok else "FAIL", on["element_precision"], DEBRIS_MIN_ELEMENT_PRECISION,
+           no_faces["element_precision"]))
+    ok_recall = on["recall"] >= DEBRIS_MIN_RECALL and no_split["recall"] < on["recall"]
+    print("%s debris seed 1: recall %.3f (>= %.2f; %.3f without the split of touching elements)" %
+          ("ok  " if ok_recall else "FAIL", on["recall"], DEBRIS_MIN_RECALL, no_split["recall"]))
+    return 0 if ok and ok_recall else 1
 
 
 if __name__ == "__main__":

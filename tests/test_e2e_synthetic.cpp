@@ -327,6 +327,49 @@ TEST(E2ESynthetic, EnemyRobotIsOneDetectionNextToElements) {
   EXPECT_EQ(f.false_positives, 0u);
 }
 
+// A pawn against the face of a box 300 mm wide and 150 mm high, square on or turned, between the box and the
+// robot, rendered.
+Scene pawn_against_a_box(float range_mm, float yaw_rad, std::vector<std::uint16_t>& raw) {
+  Scene s;
+  s.pose = {150.0f, 1050.0f, 0.0f};
+  s.noise_sigma_raw = 0.5;
+  const float bx = 150.0f + range_mm + 200.0f, by = 1050.0f;
+  s.boxes.push_back({bx, by, 75.0f, 150.0f, 0.0f, 150.0f, yaw_rad});
+  // the face towards the robot, on the line to the box's centre: 75 / cos(yaw) in front of it
+  add_element(s, ElementClass::kPawn, bx - 75.0f / std::cos(yaw_rad) - 102.0f, by);
+  raw.resize(kPixels);
+  std::mt19937 rng(5);
+  render_depth(s, raw.data(), rng);
+  return s;
+}
+
+// A pawn standing against a box's face at 1.2 and 2 m, the box square on or turned 20 degrees: joined to the
+// box above its socket slice, it is found as a part of the slice, and not without that split. Nothing else
+// is an element there (the box, 150 mm high, is an obstacle).
+TEST(E2ESynthetic, APawnTouchingABoxIsFoundAsAPartOfItsSlice) {
+  for (const float range : {1200.0f, 2000.0f}) {
+    for (const float yaw : {0.0f, 0.35f}) {
+      std::vector<std::uint16_t> raw;
+      const Scene s = pawn_against_a_box(range, yaw, raw);
+      const std::string at = "range " + std::to_string(range) + " yaw " + std::to_string(yaw);
+      Config off;
+      off.classify.touching = false;
+      Pipeline without{off};
+      EXPECT_EQ(score_frame(without.process(raw.data(), 0, s.pose).view(), s.truth, 60.0f).class_correct, 0u)
+          << at << ": without the split it is lost";
+      Pipeline p{Config{}};
+      const FrameResult& r = p.process(raw.data(), 0, s.pose);
+      const FrameScore f = score_frame(r.view(), s.truth, 60.0f);
+      EXPECT_EQ(f.class_correct, 1u) << at;
+      const auto elements = std::count_if(r.view().begin(), r.view().end(),
+                                          [](const Detection& d) { return d.cls != ElementClass::kRobot; });
+      EXPECT_EQ(elements, 1) << at;
+      if (::testing::Test::HasFailure())
+        for (const ClusterVerdict& v : p.classifier().verdicts()) print_verdict(v);
+    }
+  }
+}
+
 // Every king figure shape, alone and on one or two pawns, at near, middle and far range, turned, with the
 // measured sensor model: the right class, within 20 mm (the socket decides, whatever stands on it).
 TEST(E2ESynthetic, EveryKingFigureIsItsClassAtEveryRange) {

@@ -323,35 +323,53 @@ void classify_specs(Config& c, std::vector<ParamSpec>& out) {
 // The [classify] keys of partly hidden elements.
 void occlusion_specs(Config& c, std::vector<ParamSpec>& out) {
   auto& k = c.classify;
-  out.insert(out.end(),
-             {
-                 {"classify.occlusion", K::kBool, &k.occlusion, 0, 1, "-",
-                  "test an element whose silhouette a nearer object cuts on its visible side, a stack on a "
-                  "second slice, and give an element the height of a cluster split off above it"},
-                 {"classify.occluder_margin_mm", K::kDouble, &k.occluder_margin_mm, 1, 1000, "mm",
-                  "an edge is cut when the pixel beside it is at least this much nearer"},
-                 {"classify.occluder_gap_px", K::kInt, &k.occluder_gap_px, 0, 64, "px",
-                  "... past at most this many pixels without depth (the projector's shadow)"},
-                 {"classify.occluder_border_px", K::kInt, &k.occluder_border_px, 0, 16, "px",
-                  "slice pixels this close to a cut edge are left out of the fit"},
-                 {"classify.upper_slice_min_mm", K::kDouble, &k.upper_slice_min_mm, 0, 300, "mm",
-                  "a stack's second slice when its socket slice is cut or hidden, from"},
-                 {"classify.upper_slice_max_mm", K::kDouble, &k.upper_slice_max_mm, 0, 300, "mm", "... to"},
-                 {"classify.split_top_overlap_mm", K::kDouble, &k.split_top_overlap_mm, 0, 300, "mm",
-                  "a dropped cluster over an element's footprint, reaching down to this much below its top, "
-                  "is its upper part"},
-                 {"classify.figure_min_half_width_mm", K::kDouble, &k.figure_min_half_width_mm, 0, 200, "mm",
-                  "a cut element must show this much beyond its centre (a figure standing there would be "
-                  "seen), or it is dropped"},
-                 {"classify.min_faces_ratio", K::kDouble, &k.min_faces_ratio, 0, 5, "ratio",
-                  "one or two straight faces must fit the socket slice at least this much worse than the "
-                  "circle, or it is a box's (0: no test)"},
-                 {"classify.min_faces_ratio_cut", K::kDouble, &k.min_faces_ratio_cut, 0, 5, "ratio",
-                  "... on a slice cut by a nearer object"},
-                 {"classify.figure_inset_mm", K::kDouble, &k.figure_inset_mm, 0, 200, "mm",
-                  "on a cut king, what rises above 150 mm stays this far inside the base's visible edge (a "
-                  "robot's body reaches it)"},
-             });
+  out.insert(
+      out.end(),
+      {
+          {"classify.occlusion", K::kBool, &k.occlusion, 0, 1, "-",
+           "test an element whose silhouette a nearer object cuts on its visible side, a stack on a "
+           "second slice, and give an element the height of a cluster split off above it"},
+          {"classify.occluder_margin_mm", K::kDouble, &k.occluder_margin_mm, 1, 1000, "mm",
+           "an edge is cut when the pixel beside it is at least this much nearer"},
+          {"classify.occluder_gap_px", K::kInt, &k.occluder_gap_px, 0, 64, "px",
+           "... past at most this many pixels without depth (the projector's shadow)"},
+          {"classify.occluder_border_px", K::kInt, &k.occluder_border_px, 0, 16, "px",
+           "slice pixels this close to a cut edge are left out of the fit"},
+          {"classify.upper_slice_min_mm", K::kDouble, &k.upper_slice_min_mm, 0, 300, "mm",
+           "a stack's second slice when its socket slice is cut or hidden, from"},
+          {"classify.upper_slice_max_mm", K::kDouble, &k.upper_slice_max_mm, 0, 300, "mm", "... to"},
+          {"classify.split_top_overlap_mm", K::kDouble, &k.split_top_overlap_mm, 0, 300, "mm",
+           "a dropped cluster over an element's footprint, reaching down to this much below its top, "
+           "is its upper part"},
+          {"classify.figure_min_half_width_mm", K::kDouble, &k.figure_min_half_width_mm, 0, 200, "mm",
+           "a cut element must show this much beyond its centre (a figure standing there would be "
+           "seen), or it is dropped"},
+          {"classify.min_faces_ratio", K::kDouble, &k.min_faces_ratio, 0, 5, "ratio",
+           "one or two straight faces must fit the socket slice at least this much worse than the "
+           "circle, or it is a box's (0: no test)"},
+          {"classify.min_faces_ratio_cut", K::kDouble, &k.min_faces_ratio_cut, 0, 5, "ratio",
+           "... on a slice cut by a nearer object"},
+          {"classify.figure_inset_mm", K::kDouble, &k.figure_inset_mm, 0, 200, "mm",
+           "on a cut king, what rises above 150 mm stays this far inside the base's visible edge (a "
+           "robot's body reaches it)"},
+          {"classify.touching", K::kBool, &k.touching, 0, 1, "-",
+           "a cluster that is no element is split along its socket slice, and each part is tested as "
+           "a pawn (a pawn touching a box is joined to it only above the slice)"},
+          {"classify.touching_join_mm", K::kDouble, &k.touching_join_mm, 0, 200, "mm",
+           "slice runs of adjacent rows are one part if their depths differ by at most this"},
+          {"classify.touching_join_raw", K::kDouble, &k.touching_join_raw, 0, 20, "raw",
+           "... or by this many raw depth steps at their depth, if more"},
+          {"classify.touching_top_inset_mm", K::kDouble, &k.touching_top_inset_mm, 0, 100, "mm",
+           "a part's height is its highest point this far inside its radius, on its near half"},
+          {"classify.touching_height_tolerance_mm", K::kDouble, &k.touching_height_tolerance_mm, 0, 50, "mm",
+           "... and must be within this of a pawn's (50 mm) or two pawns' (100 mm)"},
+          {"classify.touching_min_top_share", K::kDouble, &k.touching_min_top_share, 0, 1, "ratio",
+           "... with at least this share of the points there within 10 mm of it (a flat top)"},
+          {"classify.touching_radius_tolerance_mm", K::kDouble, &k.touching_radius_tolerance_mm, 0, 100, "mm",
+           "a part's radius is within this of classify.radius_mm"},
+          {"classify.touching_radius_tolerance_mm_per_m", K::kDouble, &k.touching_radius_tolerance_mm_per_m,
+           0, 100, "mm/m", "... grown by this per metre of range"},
+      });
 }
 
 // The [can] keys.

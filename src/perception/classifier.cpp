@@ -15,6 +15,9 @@ namespace kp {
 
 namespace {
 
+constexpr std::size_t kMaxSplitRuns = 4096;  // a cluster with more runs in its socket slice is not split
+constexpr std::size_t kMaxParts = 4;         // parts of one cluster tested as elements, the largest first
+
 // For each 8-bit mask, the indices of its set lanes in order, then zeros: a shuffle by it packs those lanes
 // to the front. Made at compile time (no static initialiser: the AVX2 copy of this file must run no code
 // before the CPU is known to have AVX2).
@@ -88,6 +91,10 @@ std::string_view verdict_name(Verdict v) {
       return "centre_hidden";
     case Verdict::kStraightFaces:
       return "straight_faces";
+    case Verdict::kTouchingTop:
+      return "touching_top";
+    case Verdict::kTouchingRadius:
+      return "touching_radius";
   }
   return "unknown";
 }
@@ -128,7 +135,9 @@ Classifier::Classifier(const ClassifyConfig& cfg, double depth_scale_cm, int max
       fitted_(static_cast<std::size_t>(std::max(1, max_clusters))),
       cut_(static_cast<std::size_t>(std::max(1, max_clusters))),
       det_verdict_(static_cast<std::size_t>(std::max(1, max_clusters))),
-      thinned_(static_cast<std::size_t>(std::max(3, cfg.max_fit_points))) {
+      thinned_(static_cast<std::size_t>(std::max(3, cfg.max_fit_points))),
+      run_end_(kPixels),
+      slice_runs_(kMaxSplitRuns) {
   verdicts_.reserve(static_cast<std::size_t>(std::max(1, max_clusters)));
 }
 
@@ -211,6 +220,7 @@ std::size_t Classifier::gather_cluster(const FrameView& f, const Cluster& cl, st
       const int rb = (j == k && cut_b) ? run.begin + border : run.begin;
       const int re = (j == last && cut_e) ? run.end - border : run.end;
       if (rb < re) ns = gather_run({run.row, rb, re}, vertices, ns, band);
+      if (recording_) run_end_[j] = static_cast<std::uint32_t>(ns);
     }
     if (ns == before) continue;
     ++rows;
@@ -244,11 +254,13 @@ void Classifier::gather_slices(std::span<const Run> runs, std::span<const Cluste
   group_runs_by_cluster(runs, nc, fits, offset_.data(), cursor_.data(), run_order_.data());
   const Band band{static_cast<float>(cfg_.slice_min_mm), static_cast<float>(cfg_.slice_max_mm)};
   std::size_t ns = 0;
+  recording_ = true;  // (each run's slice end, for the split of a cluster that is no element)
   for (std::size_t c = 0; c < nc; ++c) {
     slice_begin_[c] = static_cast<std::uint32_t>(ns);
     cut_[c] = Cut::kNone;
     if (fitted_[c]) ns = gather_cluster({runs, vertices}, clusters[c], c, ns, band, cut_[c]);
   }
+  recording_ = false;
   slice_begin_[nc] = static_cast<std::uint32_t>(ns);
   slices_end_ = ns;
 }
@@ -410,12 +422,14 @@ void Classifier::judge_upper_slice(const FrameView& f, const Cluster& cl, Elemen
 
 // An element whose upper part a nearer object split off as a cluster of its own (a king's figure above a
 // lower occluder): a dropped cluster standing over the element's footprint, from its top up, gives the
-// element its height and so its class. (Nothing of the game floats, so it is the element's.)
+// element its height and so its class. (Nothing of the game floats, so it is the element's.) Not an element
+// split off a cluster's slice: that cluster, what it touches, stands over it by construction, and its top
+// was measured on its own.
 void Classifier::raise_split_tops(std::span<Detection> dets) {
   if (!cfg_.occlusion) return;
   for (std::size_t i = 0; i < dets.size(); ++i) {
     Detection& d = dets[i];
-    if (d.cls == ElementClass::kRobot) continue;
+    if (d.cls == ElementClass::kRobot || verdicts_[det_verdict_[i]].touching) continue;
     float top = d.height_mm;
     for (const ClusterVerdict& v : verdicts_) {
       if (v.verdict == Verdict::kElement || v.robot || v.max_h_mm <= top) continue;
@@ -467,6 +481,187 @@ bool Classifier::as_robot(const Cluster& cl, ClusterVerdict& cv, Detection& d) c
   return true;
 }
 
+// The runs of cluster c with socket-slice points and where gather_slices put them; returns how many, 0 if
+// there are more than kMaxSplitRuns.
+std::size_t Classifier::split_slice_runs(std::size_t c) {
+  std::size_t count = 0;
+  std::uint32_t begin = slice_begin_[c];
+  for (std::uint32_t k = offset_[c]; k < offset_[c + 1]; begin = run_end_[k++]) {
+    if (run_end_[k] == begin) continue;
+    if (count == slice_runs_.size()) return 0;
+    const auto i = static_cast<std::uint32_t>(count++);
+    slice_runs_[i] = {run_order_[k], begin, run_end_[k], i, run_end_[k] - begin};
+  }
+  return count;
+}
+
+// The part slice run i belongs to (its smallest run index), halving the path on the way.
+std::uint32_t Classifier::root_of(std::uint32_t i) {
+  while (slice_runs_[i].parent != i) {
+    slice_runs_[i].parent = slice_runs_[slice_runs_[i].parent].parent;
+    i = slice_runs_[i].parent;
+  }
+  return i;
+}
+
+// Joins the slice runs of adjacent rows that overlap in columns and whose depths in the middle of the
+// overlap differ by at most the join tolerance: the parts of the slice as the labelling would find them
+// without what lies above the slice (a pawn touching a box is joined to it at its top only).
+void Classifier::join_slice_parts(const FrameView& f, std::size_t count) {
+  const float* depth = f.vertices.depth_mm();
+  for (std::size_t a0 = 0, a1 = 0; a0 < count; a0 = a1) {
+    const int row = f.runs[slice_runs_[a0].run].row;
+    a1 = a0;
+    while (a1 < count && f.runs[slice_runs_[a1].run].row == row) ++a1;
+    std::size_t b1 = a1;
+    while (b1 < count && f.runs[slice_runs_[b1].run].row == row + 1) ++b1;
+    for (std::size_t i = a0; i < a1; ++i) {
+      for (std::size_t j = a1; j < b1; ++j) {
+        const Run& p = f.runs[slice_runs_[i].run];
+        const Run& q = f.runs[slice_runs_[j].run];
+        const int lo = std::max(p.begin, q.begin), hi = std::min(p.end, q.end);
+        if (lo >= hi) continue;
+        const int mid = (lo + hi - 1) / 2;
+        const double dp = depth[p.row * kWidth + mid], dq = depth[q.row * kWidth + mid];
+        const double tol =
+            std::max(cfg_.touching_join_mm, cfg_.touching_join_raw * dp * dp * raw_step_per_mm2_);
+        if (std::fabs(dp - dq) > tol) continue;
+        const std::uint32_t ri = root_of(static_cast<std::uint32_t>(i));
+        const std::uint32_t rj = root_of(static_cast<std::uint32_t>(j));
+        slice_runs_[std::max(ri, rj)].parent = std::min(ri, rj);
+      }
+    }
+  }
+}
+
+// Which sides of a part of a split slice border a nearer object (as gather_cluster counts them): the outer
+// runs of each of its rows, on a quarter of its rows at least. (Its edges beside the rest of its own cluster
+// are not cut: that lies behind.)
+Cut Classifier::part_cut(const FrameView& f, std::size_t count, std::uint32_t root, double bx, double by) {
+  const float* px = f.vertices.x_mm();
+  const float* py = f.vertices.y_mm();
+  int rows = 0, cut_left = 0, cut_right = 0;
+  for (std::size_t a = root; a < count;) {
+    const int row = f.runs[slice_runs_[a].run].row;
+    std::size_t first = count, last = count;
+    for (; a < count && f.runs[slice_runs_[a].run].row == row; ++a) {
+      if (root_of(static_cast<std::uint32_t>(a)) != root) continue;
+      if (first == count) first = a;
+      last = a;
+    }
+    if (first == count) continue;
+    ++rows;
+    const std::uint32_t rb = slice_runs_[first].run, re = slice_runs_[last].run;
+    const bool cut_b = cut_beside(f.runs, f.vertices, rb, -1), cut_e = cut_beside(f.runs, f.vertices, re, +1);
+    if (!cut_b && !cut_e) continue;
+    const int b = row * kWidth + f.runs[rb].begin, e = row * kWidth + f.runs[re].end - 1;
+    const bool b_left = -by * px[b] + bx * py[b] >= -by * px[e] + bx * py[e];
+    cut_left += (b_left ? cut_b : cut_e) ? 1 : 0;
+    cut_right += (b_left ? cut_e : cut_b) ? 1 : 0;
+  }
+  const auto side = [&](int n) { return n >= 2 && 4 * n >= rows; };
+  return static_cast<Cut>((side(cut_left) ? 1 : 0) | (side(cut_right) ? 2 : 0));
+}
+
+// A split-off element's top: the highest point of cluster c within its radius less the inset around the
+// detection's centre, on the near half (what it touches stands behind it), and the share of the points there
+// within 10 mm of it (a pawn's top is a flat disc); also its pixels there and the nearest of them.
+Classifier::PartTop Classifier::part_top(const FrameView& f, std::size_t c, Detection& d) const {
+  const auto r = static_cast<float>(cfg_.radius_mm - cfg_.touching_top_inset_mm);
+  const float r2 = r * r, cx = d.robot_x_mm, cy = d.robot_y_mm;
+  const float range = std::max(1.0f, std::hypot(cx, cy)), ux = cx / range, uy = cy / range;
+  const float* px = f.vertices.x_mm();
+  const float* py = f.vertices.y_mm();
+  const float* ph = f.vertices.h_mm();
+  float top = 0.0f, nearest = 1e18f;
+  std::uint32_t pixels = 0;
+  const auto inside = [&](int i) {
+    const float dx = px[i] - cx, dy = py[i] - cy;
+    return dx * dx + dy * dy <= r2 && dx * ux + dy * uy <= 0.0f;
+  };
+  for (std::uint32_t k = offset_[c]; k < offset_[c + 1]; ++k) {
+    const Run& run = f.runs[run_order_[k]];
+    for (int i = run.row * kWidth + run.begin; i < run.row * kWidth + run.end; ++i) {
+      if (!inside(i)) continue;
+      ++pixels;
+      top = std::max(top, ph[i]);
+      const float d2 = px[i] * px[i] + py[i] * py[i];
+      if (d2 < nearest) {
+        nearest = d2;
+        d.nearest_x_mm = px[i];
+        d.nearest_y_mm = py[i];
+      }
+    }
+  }
+  std::uint32_t flat = 0;
+  for (std::uint32_t k = offset_[c]; k < offset_[c + 1]; ++k) {
+    const Run& run = f.runs[run_order_[k]];
+    for (int i = run.row * kWidth + run.begin; i < run.row * kWidth + run.end; ++i)
+      flat += inside(i) && ph[i] >= top - 10.0f ? 1 : 0;
+  }
+  d.pixels = pixels;
+  return {top, pixels ? static_cast<float>(flat) / static_cast<float>(pixels) : 0.0f};
+}
+
+// Cluster c, no element itself, split along its socket slice: each part big enough (the largest kMaxParts)
+// is tested as a pawn on its own points (judge_part), and one that passes becomes a detection of its own.
+void Classifier::split_touching(const FrameView& f, std::size_t c, std::span<Detection> out, std::size_t& n) {
+  const std::size_t count = split_slice_runs(c);
+  if (count < 2) return;
+  join_slice_parts(f, count);
+  std::size_t roots = 0;
+  for (std::size_t i = 0; i < count; ++i) {
+    const std::uint32_t r = root_of(static_cast<std::uint32_t>(i));
+    if (r == i)
+      ++roots;
+    else
+      slice_runs_[r].points += slice_runs_[i].points;
+  }
+  if (roots < 2) return;
+  const std::size_t gathered = slices_end_;
+  for (std::size_t part = 0; part < kMaxParts; ++part) {
+    std::uint32_t best = 0, best_points = 0;  // the largest part not tried yet
+    for (std::size_t i = 0; i < count; ++i)
+      if (slice_runs_[i].parent == i && slice_runs_[i].points > best_points) {
+        best = static_cast<std::uint32_t>(i);
+        best_points = slice_runs_[i].points;
+      }
+    if (best_points < static_cast<std::uint32_t>(cfg_.min_fit_points) ||
+        gathered + best_points > sorted_.size())
+      return;
+    slice_runs_[best].points = 0;  // (tried)
+    std::size_t ns = gathered;
+    for (std::size_t i = best; i < count; ++i) {
+      if (root_of(static_cast<std::uint32_t>(i)) != best) continue;
+      for (std::uint32_t k = slice_runs_[i].begin; k < slice_runs_[i].end; ++k) sorted_[ns++] = sorted_[k];
+    }
+    PartOf po{c, Cut::kNone, gathered, ns};
+    if (cfg_.occlusion) {
+      const Cluster pc = points_cluster(po);
+      po.cut = part_cut(f, count, best, pc.mean_x(), pc.mean_y());
+    }
+    judge_part(f, po, out, n);
+  }
+}
+
+// Points sorted_[begin, end) of a part as a cluster of their own: a pawn's slice, nothing above 150 mm.
+Cluster Classifier::points_cluster(const PartOf& part) const {
+  Cluster pc;
+  for (std::size_t k = part.begin; k < part.end; ++k) {
+    const Point2f p = sorted_[k];
+    pc.sum_x_mm += p.x;
+    pc.sum_y_mm += p.y;
+    pc.min_x_mm = std::min(pc.min_x_mm, p.x);
+    pc.max_x_mm = std::max(pc.max_x_mm, p.x);
+    pc.min_y_mm = std::min(pc.min_y_mm, p.y);
+    pc.max_y_mm = std::max(pc.max_y_mm, p.y);
+  }
+  pc.pixels = static_cast<std::uint32_t>(part.end - part.begin);
+  pc.min_h_mm = static_cast<float>(cfg_.slice_min_mm);
+  pc.max_h_mm = static_cast<float>(cfg_.slice_max_mm);
+  return pc;
+}
+
 namespace {
 
 // A cluster's verdict record, before the element test.
@@ -501,7 +696,74 @@ void complete(const Cluster& cl, const std::optional<PoseTransform>& tf, Detecti
   }
 }
 
+bool splittable(Verdict v) {  // the slice is not one element's: it may hold one beside something else
+  return v == Verdict::kTooWide || v == Verdict::kBetweenClasses || v == Verdict::kRadius ||
+         v == Verdict::kResidual || v == Verdict::kFitFailed || v == Verdict::kStraightFaces;
+}
+
 }  // namespace
+
+// One part of a split cluster's slice tested as a pawn on its own points; it is recorded after the
+// cluster's own verdict whether it passes or not.
+void Classifier::judge_part(const FrameView& f, PartOf part, std::span<Detection> out, std::size_t& n) {
+  const Cluster pc = points_cluster(part);
+  ClusterVerdict cv = verdict_of(pc, part.cluster);
+  cv.fit_points = pc.pixels;
+  cv.cut = part.cut;
+  cv.touching = true;
+  Detection d;
+  const std::span<const Point2f> pts = fit_points(part.begin, part.end);
+  const double dist = std::max(1.0f, std::hypot(pc.mean_x(), pc.mean_y()));
+  float lo = 1e9f, hi = -1e9f;  // (narrower than the visible edge to the centre of a cut pawn: no fit)
+  silhouette_extent(pts, pc.mean_x() / dist, pc.mean_y() / dist, lo, hi);
+  if (hi - lo < cfg_.radius_mm - cfg_.radius_tolerance_mm) {
+    cv.verdict = Verdict::kRadius;
+    cv.radius_mm = 0.5f * (hi - lo);
+  } else {
+    judge(pc, ElementClass::kPawn, pts, cv, d);
+  }
+  if (cv.verdict == Verdict::kElement) {
+    accept_part(f, part.cluster, cv, d, out, n);
+  } else if (verdicts_.size() < verdicts_.capacity()) {
+    verdicts_.push_back(cv);
+  }
+}
+
+// A part that passed the element test becomes a detection if its top inside its radius is a flat disc at a
+// pawn's or two pawns' height (a king's figure there would be the other object's as likely as its own) and
+// its radius is within the tighter tolerance; otherwise it is recorded with the verdict `touching_top` or
+// `touching_radius`.
+void Classifier::accept_part(const FrameView& f, std::size_t c, ClusterVerdict& cv, Detection& d,
+                             std::span<Detection> out, std::size_t& n) {
+  const PartTop pt = part_top(f, c, d);
+  const float top = pt.top_mm;
+  d.range_mm = std::hypot(d.robot_x_mm, d.robot_y_mm);
+  const std::optional<ElementClass> hc = class_by_height(cfg_, top);
+  const double tol = cfg_.touching_height_tolerance_mm;
+  const bool pawn_high = std::fabs(top - 50.0) <= tol || std::fabs(top - 100.0) <= tol;
+  const double radius_tol =
+      cfg_.touching_radius_tolerance_mm + cfg_.touching_radius_tolerance_mm_per_m * d.range_mm / 1000.0;
+  cv.max_h_mm = top;
+  if (!hc || (*hc != ElementClass::kPawn && *hc != ElementClass::kTwoPawns) || !pawn_high ||
+      pt.flat_share < cfg_.touching_min_top_share)
+    cv.verdict = Verdict::kTouchingTop;
+  else if (std::fabs(d.radius_mm - cfg_.radius_mm) > radius_tol)
+    cv.verdict = Verdict::kTouchingRadius;
+  if (verdicts_.size() == verdicts_.capacity()) return;
+  if (cv.verdict != Verdict::kElement || n >= out.size()) {
+    verdicts_.push_back(cv);
+    return;
+  }
+  d.cls = *hc;
+  d.height_mm = top;
+  d.bearing_deg = static_cast<float>(std::atan2(d.robot_y_mm, d.robot_x_mm) * 180.0 / std::numbers::pi);
+  d.width_mm = 2.0f * d.radius_mm;
+  cv.x_mm = d.robot_x_mm;
+  cv.y_mm = d.robot_y_mm;
+  verdicts_.push_back(cv);
+  det_verdict_[n] = static_cast<std::uint32_t>(verdicts_.size() - 1);
+  out[n++] = d;
+}
 
 std::size_t Classifier::KP_AVX2_ENTRY(classify)(std::span<const Run> runs, std::span<const Cluster> clusters,
                                                 const VertexImage& vertices,
@@ -542,14 +804,21 @@ std::size_t Classifier::KP_AVX2_ENTRY(classify)(std::span<const Run> runs, std::
     verdicts_.push_back(cv);
     if (!kept) {
       ++stats.rejected;
-      continue;
-    }
-    complete(cl, tf, d);
-    if (n < out.size()) {
+    } else if (n < out.size()) {
+      complete(cl, tf, d);
       det_verdict_[n] = static_cast<std::uint32_t>(verdicts_.size() - 1);
       out[n++] = d;
     } else {
       ++stats.truncated;
+    }
+    if (cfg_.touching && fitted_[c] && splittable(cv.verdict)) {
+      const std::size_t from = n;
+      split_touching({runs, vertices}, c, out, n);
+      for (std::size_t i = from; i < n; ++i)
+        if (tf) {
+          out[i].has_field = true;
+          tf->to_field(out[i].robot_x_mm, out[i].robot_y_mm, out[i].field_x_mm, out[i].field_y_mm);
+        }
     }
   }
   raise_split_tops(out.first(n));

@@ -16,8 +16,8 @@ TEST(Classifier, HeightBoundaries) {
   EXPECT_EQ(class_by_height(c, 30.0f), ElementClass::kPawn);
   EXPECT_EQ(class_by_height(c, 64.9f), ElementClass::kPawn);
   EXPECT_FALSE(class_by_height(c, 65.0f).has_value());  // a wall's top (70 mm) is neither
-  EXPECT_FALSE(class_by_height(c, 79.9f).has_value());
-  EXPECT_EQ(class_by_height(c, 80.0f), ElementClass::kTwoPawns);
+  EXPECT_FALSE(class_by_height(c, 87.9f).has_value());  // nor a 75 mm box measured high
+  EXPECT_EQ(class_by_height(c, 88.0f), ElementClass::kTwoPawns);
   EXPECT_EQ(class_by_height(c, 174.9f), ElementClass::kTwoPawns);
   EXPECT_EQ(class_by_height(c, 175.0f), ElementClass::kKing);
   EXPECT_EQ(class_by_height(c, 274.9f), ElementClass::kKing);

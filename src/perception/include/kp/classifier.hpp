@@ -26,7 +26,8 @@ struct ClassifyConfig {
   int min_pixels = 200;                 ///< smaller clusters are dismissed (px; paper: 200)
   double min_element_height_mm = 30.0;  ///< lower clusters are floor noise (mm)
   double pawn_max_mm = 65.0;            ///< a pawn (~50) is lower than this (mm)
-  double two_pawns_min_mm = 80.0;       ///< two pawns (~100) are at least this high; between: no element (mm)
+  double two_pawns_min_mm = 88.0;       ///< two pawns (~100) are at least this high; between: no element (mm;
+                                        ///< a wall is 70, a box may be anything)
   double two_pawns_max_mm = 175.0;      ///< two pawns below, king (~250) above (mm)
   double king_max_mm = 275.0;           ///< king below, king on one pawn (~300) above (mm)
   double king_on_pawn_max_mm = 325.0;   ///< king on one pawn below, king on two pawns (~350) above (mm)
@@ -59,6 +60,19 @@ struct ClassifyConfig {
   double min_faces_ratio = 0.75;  ///< one or two straight faces must fit at least this much worse than the
                                   ///< circle, or the slice is a box's (ratio of residuals)
   double min_faces_ratio_cut = 0.7;  ///< ... on a cut slice (a shorter arc is straighter)
+  bool touching = true;  ///< a cluster that is no element is split along its socket slice: a pawn or two
+                         ///< pawns touching another object (joined to it only above the slice) is one part
+  double touching_join_mm = 20.0;  ///< slice runs of adjacent rows are one part if they differ this little in
+                                   ///< depth (mm) ...
+  double touching_join_raw = 2.0;  ///< ... or by this many raw depth steps at their depth, if more (raw)
+  double touching_top_inset_mm =
+      30.0;  ///< a part's height: its highest point this far inside its radius (mm)
+  double touching_height_tolerance_mm = 12.0;  ///< ... within this of a pawn's (50) or two pawns' (100) (mm)
+  double touching_min_top_share = 0.75;  ///< ... and at least this share of the points there within 10 mm of
+                                         ///< it (a flat top; ratio)
+  double touching_radius_tolerance_mm = 10.0;  ///< a part's radius is within this of the radius (mm) ...
+  double touching_radius_tolerance_mm_per_m =
+      2.5;  ///< ... grown by this per metre of range (a pixel's width)
 };
 
 /// Which sides of a cluster's slice silhouette, across the line of sight, a nearer object hides.
@@ -82,18 +96,20 @@ struct ClassifyStats {
 
 /// Why a cluster of at least min_pixels became what it became (for debugging a setup).
 enum class Verdict : std::uint8_t {
-  kElement = 0,         ///< a game element
-  kTooLow = 1,          ///< highest point below min_element_height: dropped
-  kFewFitPoints = 2,    ///< too few socket-slice vertices for a fit
-  kTooWide = 3,         ///< footprint wider than max_element_extent
-  kFitFailed = 4,       ///< the circle fit did not converge
-  kRadius = 5,          ///< fitted radius outside radius +- tolerance
-  kResidual = 6,        ///< fit residual above the limit
-  kBetweenClasses = 7,  ///< highest point between a pawn's and two pawns' (a wall's top, 70 mm)
-  kWideAbove = 8,       ///< a king by height and socket, but wider above 150 mm than any figure (a robot)
-  kCutBothSides = 9,    ///< a nearer object hides both edges: the width cannot be checked
-  kCentreHidden = 10,   ///< a nearer object hides one edge and the centre: a figure there would not show
-  kStraightFaces = 11,  ///< the slice is closer to one or two straight lines than to the circle (a box)
+  kElement = 0,          ///< a game element
+  kTooLow = 1,           ///< highest point below min_element_height: dropped
+  kFewFitPoints = 2,     ///< too few socket-slice vertices for a fit
+  kTooWide = 3,          ///< footprint wider than max_element_extent
+  kFitFailed = 4,        ///< the circle fit did not converge
+  kRadius = 5,           ///< fitted radius outside radius +- tolerance
+  kResidual = 6,         ///< fit residual above the limit
+  kBetweenClasses = 7,   ///< highest point between a pawn's and two pawns' (a wall's top, 70 mm)
+  kWideAbove = 8,        ///< a king by height and socket, but wider above 150 mm than any figure (a robot)
+  kCutBothSides = 9,     ///< a nearer object hides both edges: the width cannot be checked
+  kCentreHidden = 10,    ///< a nearer object hides one edge and the centre: a figure there would not show
+  kStraightFaces = 11,   ///< the slice is closer to one or two straight lines than to the circle (a box)
+  kTouchingTop = 12,     ///< a part of a split slice, round, but no flat top at a pawn's or two pawns' height
+  kTouchingRadius = 13,  ///< ... of that height, but its radius outside the split parts' tolerance
 };
 
 /// The classifier's record of one cluster.
@@ -115,6 +131,8 @@ struct ClusterVerdict {
   Cut cut = Cut::kNone;                 ///< edges of the slice silhouette hidden by a nearer object
   bool upper_slice = false;             ///< the verdict comes from the stack's second slice
   bool split_top = false;               ///< its height came from a cluster split off above it
+  bool touching = false;  ///< an element found as one part of the socket slice of cluster `cluster`, which
+                          ///< touches it (the record of the cluster itself comes first)
 };
 
 std::string_view verdict_name(Verdict v);
@@ -172,6 +190,32 @@ class Classifier {
   bool figure_inside(const Cluster& cl, std::span<const Point2f> pts, Cut cut) const;
   bool straight_faces(std::span<const Point2f> pts, double ux, double uy, double rms,
                       ClusterVerdict& cv) const;
+  /// One run's socket-slice points, sorted_[begin, end), and its part (union-find parent, then root).
+  struct SliceRun {
+    std::uint32_t run = 0, begin = 0, end = 0, parent = 0, points = 0;
+  };
+  std::size_t split_slice_runs(std::size_t c);
+  void join_slice_parts(const FrameView& f, std::size_t count);
+  std::uint32_t root_of(std::uint32_t i);
+  Cut part_cut(const FrameView& f, std::size_t count, std::uint32_t root, double bx, double by);
+  /// A split-off element's top (mm) and the share of its top region's points within 10 mm of it.
+  struct PartTop {
+    float top_mm = 0.0f;
+    float flat_share = 0.0f;
+  };
+  PartTop part_top(const FrameView& f, std::size_t c, Detection& d) const;
+  void split_touching(const FrameView& f, std::size_t c, std::span<Detection> out, std::size_t& n);
+  /// A part of cluster `cluster`'s slice: its points sorted_[begin, end), and its edges hidden by nearer
+  /// objects.
+  struct PartOf {
+    std::size_t cluster = 0;
+    Cut cut = Cut::kNone;
+    std::size_t begin = 0, end = 0;
+  };
+  Cluster points_cluster(const PartOf& part) const;
+  void judge_part(const FrameView& f, PartOf part, std::span<Detection> out, std::size_t& n);
+  void accept_part(const FrameView& f, std::size_t c, ClusterVerdict& cv, Detection& d,
+                   std::span<Detection> out, std::size_t& n);
 
   ClassifyConfig cfg_;
   double raw_step_per_mm2_;
@@ -185,6 +229,9 @@ class Classifier {
   std::vector<Cut> cut_;                    ///< cluster c's slice edges hidden by nearer objects
   std::vector<std::uint32_t> det_verdict_;  ///< detection i's record in verdicts_
   std::vector<Point2f> thinned_;
+  std::vector<std::uint32_t> run_end_;  ///< end in sorted_ of run run_order_[k]'s socket-slice points
+  bool recording_ = false;              ///< gather_cluster is filling run_end_ (the socket slices)
+  std::vector<SliceRun> slice_runs_;    ///< the runs of the cluster being split that have slice points
   std::vector<ClusterVerdict> verdicts_;
 };
 
