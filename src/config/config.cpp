@@ -17,6 +17,7 @@ using K = ParamSpec::Kind;
 
 // The names of the choice keys' values, in the order of their enums.
 constexpr std::string_view kFitMethods[] = {"algebraic", "geometric", "known_radius"};
+constexpr std::string_view kTrackCentres[] = {"centroid", "nearest_plus_half_width"};
 constexpr std::string_view kAttitudeModes[] = {"fused", "floor", "accel", "fixed"};
 
 constexpr const char* kBoxKeys[6] = {"x_min_mm", "x_max_mm", "y_min_mm", "y_max_mm", "z_min_mm", "z_max_mm"};
@@ -597,6 +598,33 @@ std::string range_text(const ParamSpec& s) {
 
 }  // namespace
 
+// The [track] keys: the robots' tracks over frames (docs/tracking.md).
+void track_specs(Config& c, std::vector<ParamSpec>& out) {
+  TrackConfig& t = c.track;
+  out.insert(out.end(), {
+                            {"track.enabled", K::kBool, &t.enabled, 0, 1, "-",
+                             "track robot detections over frames: an id, a velocity and an age each"},
+                            {"track.centre", K::kChoice, &t.centre, 0, 1, "-",
+                             "a robot's measured centre: \"centroid\" (of its visible face) or "
+                             "\"nearest_plus_half_width\" (its nearest point, half its width further)",
+                             kTrackCentres},
+                            {"track.accel_sigma_mm_s2", K::kDouble, &t.accel_sigma_mm_s2, 1, 100000, "mm/s^2",
+                             "the filter's process noise: a white acceleration"},
+                            {"track.measurement_sigma_mm", K::kDouble, &t.measurement_sigma_mm, 1, 1000, "mm",
+                             "the measured centre's noise"},
+                            {"track.gate_mm", K::kDouble, &t.gate_mm, 10, 5000, "mm",
+                             "a detection joins a track within this of its prediction"},
+                            {"track.gate_sigmas", K::kDouble, &t.gate_sigmas, 0, 100, "count",
+                             "... or this many of the prediction's sigmas, if more"},
+                            {"track.max_missed", K::kInt, &t.max_missed, 0, 300, "frames",
+                             "a track not seen for more frames than this is dropped"},
+                            {"track.max_gap_s", K::kDouble, &t.max_gap_s, 0.01, 10, "s",
+                             "a longer gap between frames starts every track again"},
+                            {"track.initial_speed_sigma_mm_s", K::kDouble, &t.initial_speed_sigma_mm_s, 1,
+                             10000, "mm/s", "a new track's velocity uncertainty"},
+                        });
+}
+
 std::vector<ParamSpec> param_specs(Config& c) {
   std::vector<ParamSpec> out;
   device_specs(c, out);
@@ -607,6 +635,7 @@ std::vector<ParamSpec> param_specs(Config& c) {
   label_specs(c, out);
   classify_specs(c, out);
   occlusion_specs(c, out);
+  track_specs(c, out);
   can_specs(c, out);
   run_specs(c, out);
   gpio_specs(c, out);

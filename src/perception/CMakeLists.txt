@@ -10,6 +10,7 @@ kp_component(kp_perception
     labeling.cpp
     circle_fit.cpp
     classifier.cpp
+    tracker.cpp
     calibration.cpp
     pipeline.cpp
     simd_dispatch.cpp
@@ -52,6 +53,7 @@ kp_component_tests(kp_perception_tests
     tests/test_labeling.cpp
     tests/test_circle_fit.cpp
     tests/test_classifier.cpp
+    tests/test_tracker.cpp
     tests/test_calibration.cpp
     tests/test_simd.cpp
   DEPS kp_perception kp_sim)

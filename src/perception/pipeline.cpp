@@ -27,6 +27,7 @@ Pipeline::Pipeline(const PipelineConfig& cfg)
       floor_(cfg.floor),
       labeler_(cfg.label, cfg.device.depth_scale_cm),
       classifier_(cfg.classify, cfg.device.depth_scale_cm, cfg.label.max_clusters),
+      tracker_(cfg.track),
       mask_(kPixels),
       bits_(kHeight) {}
 
@@ -114,6 +115,8 @@ const FrameResult& Pipeline::process(const std::uint16_t* raw, std::uint32_t dev
   // 5. Height classes and socket circle fit (paper 4.3).
   r.count =
       classifier_.classify(labeler_.runs(), labeler_.clusters(), vertices_, pose, r.detections, r.classify);
+  // 6. Robots tracked over frames, on the device clock (the exposure's time).
+  tracker_.update(device_timestamp, {r.detections.data(), r.count}, pose);
   r.timing.classify_us = us_since(t3);
   r.timing.total_us = us_since(t0);
   return r;

@@ -64,6 +64,9 @@ void append_frame_json(fmt::memory_buffer& out, std::uint32_t frame_index, const
     if (d.cls == ElementClass::kRobot)
       fmt::format_to(it, ", \"nearest_x_mm\": {:.1f}, \"nearest_y_mm\": {:.1f}", jn(d.nearest_x_mm),
                      jn(d.nearest_y_mm));
+    if (d.track_id != 0)
+      fmt::format_to(it, ", \"track_id\": {}, \"vx_mm_s\": {:.1f}, \"vy_mm_s\": {:.1f}, \"track_age\": {}",
+                     d.track_id, jn(d.vx_mm_s), jn(d.vy_mm_s), d.track_age);
     out.push_back('}');
   }
   fmt::format_to(it,

@@ -14,6 +14,7 @@
 #include "kp/floor_fit.hpp"
 #include "kp/labeling.hpp"
 #include "kp/mount.hpp"
+#include "kp/tracker.hpp"
 
 namespace kp {
 
@@ -26,6 +27,7 @@ struct PipelineConfig {
   FieldFilterConfig field;
   LabelConfig label;
   ClassifyConfig classify;
+  TrackConfig track;
 };
 
 /// Time spent per stage in one frame (us).
@@ -62,7 +64,10 @@ class Pipeline {
   const FrameResult& process(const std::uint16_t* raw, std::uint32_t device_timestamp,
                              const std::optional<Pose2D>& pose, const std::optional<AccelG>& accel = {});
   /// Forgets the attitude of earlier frames (a new recording or a reopened device).
-  void restart() { attitude_.reset(); }
+  void restart() {
+    attitude_.reset();
+    tracker_.reset();
+  }
 
   const PipelineConfig& config() const { return cfg_; }
   /// The robot's colour from the team switch (0 red, 1 blue, -1 unknown): which start-area boxes of the
@@ -77,6 +82,7 @@ class Pipeline {
   const VertexImage& vertices() const { return vertices_; }
   const Labeler& labeler() const { return labeler_; }
   const Classifier& classifier() const { return classifier_; }
+  const Tracker& tracker() const { return tracker_; }
 
  private:
   void aim(const Attitude& a);
@@ -90,6 +96,7 @@ class Pipeline {
   FloorFitter floor_;
   Labeler labeler_;
   Classifier classifier_;
+  Tracker tracker_;
   mutable std::vector<std::uint8_t> mask_;  ///< mask(): bytes of bits_
   mutable bool mask_current_ = false;       ///< mask_ holds the last frame's bits_
   std::vector<MaskRow> bits_;               ///< the mask as row bitsets
