@@ -1,8 +1,10 @@
 /* kinect-perception CAN protocol, version 2: ids, signal layouts, encode and decode (plain C99, no
  * dependencies).
  *
- * Versions: 2 adds the sensor state "stopped" (the last STATUS before the firmware exits) and the MATCH
- * message (start cord, team colour, match time and phase from the board's GPIO); every version 1
+ * Versions: 2 adds the sensor state "stopped" (the last STATUS before the firmware exits), the MATCH
+ * message (start cord, team colour, match time and phase from the board's GPIO), and the tracks of enemy
+ * robots: ENEMY_TRACK (the nearest track's centre, velocity and id) and DET_TRACK (per tracked robot
+ * detection: its track id, velocity and age); every version 1
  * message keeps its layout, so version 1 frames decode here (FRAME.version 1 or 2) and version 1 decoders
  * (kinect_perception_can_v1.dbc) still read every version 1 message of version 2.
  *
@@ -32,15 +34,17 @@ extern "C" {
 #define KP_CAN_MAX_DETECTIONS 63u /* detection index range 0..62 in 6 bits; 63 = none */
 
 /* Id offsets from the base id. */
-#define KP_CAN_COMMAND 0x00u  /* in: motion controller -> perception */
-#define KP_CAN_POSE 0x01u     /* in: robot pose in the field frame */
-#define KP_CAN_MATCH 0x02u    /* out (version 2): start cord, colour, match time; every cycle, with [gpio] */
-#define KP_CAN_STATUS 0x08u   /* out: every cycle */
-#define KP_CAN_ENEMY 0x09u    /* out: nearest enemy robot, every cycle */
-#define KP_CAN_FRAME 0x0Au    /* out: header of one processed frame */
-#define KP_CAN_DET_POS 0x0Bu  /* out: per detection: class, field position, height */
-#define KP_CAN_DET_REL 0x0Cu  /* out: per detection: range, bearing, radius, fit quality */
-#define KP_CAN_DET_NEAR 0x0Du /* out: per enemy-robot detection: its nearest point */
+#define KP_CAN_COMMAND 0x00u /* in: motion controller -> perception */
+#define KP_CAN_POSE 0x01u    /* in: robot pose in the field frame */
+#define KP_CAN_MATCH 0x02u   /* out (version 2): start cord, colour, match time; every cycle, with [gpio] */
+#define KP_CAN_ENEMY_TRACK 0x03u /* out (version 2): the nearest tracked enemy robot, per frame */
+#define KP_CAN_STATUS 0x08u      /* out: every cycle */
+#define KP_CAN_ENEMY 0x09u       /* out: nearest enemy robot, every cycle */
+#define KP_CAN_FRAME 0x0Au       /* out: header of one processed frame */
+#define KP_CAN_DET_POS 0x0Bu     /* out: per detection: class, field position, height */
+#define KP_CAN_DET_REL 0x0Cu     /* out: per detection: range, bearing, radius, fit quality */
+#define KP_CAN_DET_NEAR 0x0Du    /* out: per enemy-robot detection: its nearest point */
+#define KP_CAN_DET_TRACK 0x0Eu   /* out (version 2): per tracked enemy-robot detection: track id, velocity */
 
 /* Classes (DET_POS.class). */
 #define KP_CAN_CLASS_PAWN 0u
@@ -138,7 +142,18 @@ typedef struct {
   X(DET_NEAR, 7, sequence, 6, 2, 0, 1, 0, 0, 3, "")                  \
   X(DET_NEAR, 7, nearest_x, 8, 16, 1, 1, 0, -32768, 32767, "mm")     \
   X(DET_NEAR, 7, nearest_y, 24, 16, 1, 1, 0, -32768, 32767, "mm")    \
-  X(DET_NEAR, 7, width, 40, 16, 0, 1, 0, 0, 65535, "mm")
+  X(DET_NEAR, 7, width, 40, 16, 0, 1, 0, 0, 65535, "mm")             \
+  X(ENEMY_TRACK, 8, x, 0, 16, 1, 1, 0, -32768, 32767, "mm")          \
+  X(ENEMY_TRACK, 8, y, 16, 16, 1, 1, 0, -32768, 32767, "mm")         \
+  X(ENEMY_TRACK, 8, vx, 32, 12, 1, 1, 0, -2048, 2047, "mm/s")        \
+  X(ENEMY_TRACK, 8, vy, 44, 12, 1, 1, 0, -2048, 2047, "mm/s")        \
+  X(ENEMY_TRACK, 8, track_id, 56, 8, 0, 1, 0, 0, 255, "")            \
+  X(DET_TRACK, 7, index, 0, 6, 0, 1, 0, 0, 63, "")                   \
+  X(DET_TRACK, 7, sequence, 6, 2, 0, 1, 0, 0, 3, "")                 \
+  X(DET_TRACK, 7, track_id, 8, 8, 0, 1, 0, 0, 255, "")               \
+  X(DET_TRACK, 7, vx, 16, 16, 1, 1, 0, -32768, 32767, "mm/s")        \
+  X(DET_TRACK, 7, vy, 32, 16, 1, 1, 0, -32768, 32767, "mm/s")        \
+  X(DET_TRACK, 7, track_age, 48, 8, 0, 1, 0, 0, 255, "frames")
 
 /* ---- decoded messages (integer fields in the units of their names) ---- */
 
@@ -215,6 +230,23 @@ typedef struct {
   int16_t nearest_y_mm;
   uint16_t width_mm; /* footprint extent across the line of sight */
 } kp_can_det_near;
+
+typedef struct {
+  int16_t x_mm; /* the track's centre: field frame with KP_CAN_FLAG_POSE, else robot frame */
+  int16_t y_mm;
+  int16_t vx_mm_s; /* its velocity in the same frame; 12 bits on the bus: -2048..2047 (saturated) */
+  int16_t vy_mm_s;
+  uint8_t track_id; /* 1-255; 0: no tracked robot */
+} kp_can_enemy_track;
+
+typedef struct {
+  uint8_t index; /* the detection's index, as in its DET_POS */
+  uint8_t sequence;
+  uint8_t track_id; /* 1-255 */
+  int16_t vx_mm_s;  /* field frame with KP_CAN_FLAG_POSE, else robot frame */
+  int16_t vy_mm_s;
+  uint8_t track_age; /* frames since the track began (saturates) */
+} kp_can_det_track;
 
 /* Decode results. */
 #define KP_CAN_OK 0
@@ -446,6 +478,61 @@ static inline int kp_can_decode_det_near(const kp_can_frame* f, uint32_t base, k
   m->nearest_x_mm = (int16_t)kp_can_get16(f->data + 1);
   m->nearest_y_mm = (int16_t)kp_can_get16(f->data + 3);
   m->width_mm = kp_can_get16(f->data + 5);
+  return KP_CAN_OK;
+}
+
+/* ---- ENEMY_TRACK / DET_TRACK (version 2) ---- */
+
+static inline uint16_t kp_can_sat12(int16_t v) { /* -2048..2047 as 12 bits */
+  if (v < -2048) v = -2048;
+  if (v > 2047) v = 2047;
+  return (uint16_t)((uint16_t)v & 0x0FFFu);
+}
+static inline int16_t kp_can_signed12(uint16_t raw) {
+  return (int16_t)((raw & 0x800u) ? (int32_t)raw - 4096 : (int32_t)raw);
+}
+
+static inline void kp_can_encode_enemy_track(const kp_can_enemy_track* m, uint32_t base, kp_can_frame* f) {
+  uint16_t vx, vy;
+  kp_can_init(f, base, KP_CAN_ENEMY_TRACK, 8);
+  kp_can_put16(f->data + 0, (uint16_t)m->x_mm);
+  kp_can_put16(f->data + 2, (uint16_t)m->y_mm);
+  vx = kp_can_sat12(m->vx_mm_s);
+  vy = kp_can_sat12(m->vy_mm_s);
+  f->data[4] = (uint8_t)(vx & 0xFFu);
+  f->data[5] = (uint8_t)((vx >> 8) | ((vy & 0x0Fu) << 4));
+  f->data[6] = (uint8_t)(vy >> 4);
+  f->data[7] = m->track_id;
+}
+static inline int kp_can_decode_enemy_track(const kp_can_frame* f, uint32_t base, kp_can_enemy_track* m) {
+  int r = kp_can_check(f, base, KP_CAN_ENEMY_TRACK, 8);
+  if (r != KP_CAN_OK) return r;
+  m->x_mm = (int16_t)kp_can_get16(f->data + 0);
+  m->y_mm = (int16_t)kp_can_get16(f->data + 2);
+  m->vx_mm_s = kp_can_signed12((uint16_t)(f->data[4] | ((uint16_t)(f->data[5] & 0x0Fu) << 8)));
+  m->vy_mm_s = kp_can_signed12((uint16_t)((f->data[5] >> 4) | ((uint16_t)f->data[6] << 4)));
+  m->track_id = f->data[7];
+  return KP_CAN_OK;
+}
+
+static inline void kp_can_encode_det_track(const kp_can_det_track* m, uint32_t base, kp_can_frame* f) {
+  kp_can_init(f, base, KP_CAN_DET_TRACK, 7);
+  f->data[0] = kp_can_index_byte(m->index, m->sequence);
+  f->data[1] = m->track_id;
+  kp_can_put16(f->data + 2, (uint16_t)m->vx_mm_s);
+  kp_can_put16(f->data + 4, (uint16_t)m->vy_mm_s);
+  f->data[6] = m->track_age;
+}
+static inline int kp_can_decode_det_track(const kp_can_frame* f, uint32_t base, kp_can_det_track* m) {
+  int r = kp_can_check(f, base, KP_CAN_DET_TRACK, 7);
+  if (r != KP_CAN_OK) return r;
+  if ((f->data[0] & 0x3Fu) >= KP_CAN_MAX_DETECTIONS || f->data[1] == 0u) return KP_CAN_ERR_VALUE;
+  m->index = (uint8_t)(f->data[0] & 0x3Fu);
+  m->sequence = (uint8_t)(f->data[0] >> 6);
+  m->track_id = f->data[1];
+  m->vx_mm_s = (int16_t)kp_can_get16(f->data + 2);
+  m->vy_mm_s = (int16_t)kp_can_get16(f->data + 4);
+  m->track_age = f->data[6];
   return KP_CAN_OK;
 }
 

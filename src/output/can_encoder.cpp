@@ -51,12 +51,29 @@ kp_can_enemy CanEncoder::enemy(const FrameResult& r) const {
   return e;
 }
 
+kp_can_enemy_track CanEncoder::enemy_track(const FrameResult& r) const {
+  kp_can_enemy_track t{0, 0, 0, 0, 0};
+  float best = 1e30f;
+  for (const Detection& d : r.view()) {
+    if (d.cls != ElementClass::kRobot || d.track_id == 0 || d.range_mm >= best) continue;
+    best = d.range_mm;
+    t.x_mm = can_i16(d.track_x_mm);
+    t.y_mm = can_i16(d.track_y_mm);
+    t.vx_mm_s = can_i16(d.vx_mm_s);  // (saturated to 12 bits by the header's encoder)
+    t.vy_mm_s = can_i16(d.vy_mm_s);
+    t.track_id = d.track_id;
+  }
+  return t;
+}
+
 std::size_t CanEncoder::encode_frame(const FrameResult& r, const CanFrameInfo& info,
                                      std::span<kp_can_frame> out) const {
   if (out.size() < kMaxCanFramesPerFrame) return 0;
   std::size_t n = 0;
   const kp_can_enemy e = enemy(r);
   kp_can_encode_enemy(&e, base_, &out[n++]);
+  const kp_can_enemy_track et = enemy_track(r);
+  kp_can_encode_enemy_track(&et, base_, &out[n++]);
   const std::size_t count = info.enabled ? std::min(r.count, max_det_) : 0;
   kp_can_frame_header h{};
   h.version = KP_CAN_PROTOCOL_VERSION;
@@ -98,6 +115,11 @@ std::size_t CanEncoder::encode_frame(const FrameResult& r, const CanFrameInfo& i
       m.nearest_y_mm = can_i16(d.nearest_y_mm);
       m.width_mm = can_u16(d.width_mm);
       kp_can_encode_det_near(&m, base_, &out[n++]);
+    }
+    if (d.cls == ElementClass::kRobot && d.track_id != 0) {
+      const kp_can_det_track t{
+          idx, seq, d.track_id, can_i16(d.vx_mm_s), can_i16(d.vy_mm_s), can_u8(d.track_age)};
+      kp_can_encode_det_track(&t, base_, &out[n++]);
     }
   }
   return n;

@@ -141,6 +141,8 @@ void Tracker::update(std::uint32_t device_timestamp, std::span<Detection> dets,
     if (d.track_id == 0) continue;
     for (std::size_t t = 0; t < count_; ++t) {
       if (tracks_[t].id != d.track_id) continue;
+      d.track_x_mm = static_cast<float>(tracks_[t].x_mm);
+      d.track_y_mm = static_cast<float>(tracks_[t].y_mm);
       d.vx_mm_s = static_cast<float>(tracks_[t].vx_mm_s);
       d.vy_mm_s = static_cast<float>(tracks_[t].vy_mm_s);
       d.track_age = tracks_[t].age;

@@ -131,6 +131,32 @@ TEST(CanProtocol, EveryMessageRoundTripsAndMatchesTheSignalTable) {
   EXPECT_EQ(signal(f, "DET_NEAR", "nearest_x"), 1500);
   EXPECT_EQ(signal(f, "DET_NEAR", "nearest_y"), -400);
   EXPECT_EQ(signal(f, "DET_NEAR", "width"), 320);
+
+  // version 2: the tracks; ENEMY_TRACK's velocities are 12-bit signed, every value round trips
+  for (const std::int16_t v : {-2048, -1, 0, 1, 777, 2047}) {
+    const kp_can_enemy_track t{-1200, 2999, v, static_cast<std::int16_t>(-v - 1), 200};
+    kp_can_encode_enemy_track(&t, kBase, &f);
+    EXPECT_EQ(signal(f, "ENEMY_TRACK", "x"), -1200);
+    EXPECT_EQ(signal(f, "ENEMY_TRACK", "y"), 2999);
+    EXPECT_EQ(signal(f, "ENEMY_TRACK", "vx"), v);
+    EXPECT_EQ(signal(f, "ENEMY_TRACK", "vy"), -v - 1);
+    EXPECT_EQ(signal(f, "ENEMY_TRACK", "track_id"), 200);
+    kp_can_enemy_track t2{};
+    ASSERT_EQ(kp_can_decode_enemy_track(&f, kBase, &t2), KP_CAN_OK);
+    EXPECT_EQ(t2.vx_mm_s, v);
+    EXPECT_EQ(t2.vy_mm_s, -v - 1);
+  }
+  const kp_can_det_track k{62, 3, 17, -1500, 32000, 45};
+  kp_can_encode_det_track(&k, kBase, &f);
+  EXPECT_EQ(signal(f, "DET_TRACK", "index"), 62);
+  EXPECT_EQ(signal(f, "DET_TRACK", "sequence"), 3);
+  EXPECT_EQ(signal(f, "DET_TRACK", "track_id"), 17);
+  EXPECT_EQ(signal(f, "DET_TRACK", "vx"), -1500);
+  EXPECT_EQ(signal(f, "DET_TRACK", "vy"), 32000);
+  EXPECT_EQ(signal(f, "DET_TRACK", "track_age"), 45);
+  kp_can_det_track k2{};
+  EXPECT_EQ(kp_can_decode_det_track(&f, kBase, &k2), KP_CAN_OK);
+  EXPECT_EQ(k2.vy_mm_s, 32000);
 }
 
 TEST(CanProtocol, MalformedFramesAreRejected) {
@@ -180,6 +206,17 @@ TEST(CanProtocol, MalformedFramesAreRejected) {
   kp_can_encode_command(&c, kBase, &f);
   kp_can_command c2{};
   EXPECT_EQ(kp_can_decode_command(&f, kBase, &c2), KP_CAN_ERR_VALUE);
+  const kp_can_det_track k{1, 0, 0, 0, 0, 0};  // track id 0 is no track
+  kp_can_encode_det_track(&k, kBase, &f);
+  kp_can_det_track k2{};
+  EXPECT_EQ(kp_can_decode_det_track(&f, kBase, &k2), KP_CAN_ERR_VALUE);
+  f.data[1] = 4;
+  f.dlc = 8;
+  EXPECT_EQ(kp_can_decode_det_track(&f, kBase, &k2), KP_CAN_ERR_DLC);
+  const kp_can_enemy_track et{0, 0, 0, 0, 0};  // none tracked: a valid message
+  kp_can_encode_enemy_track(&et, kBase, &f);
+  kp_can_enemy_track et2{};
+  EXPECT_EQ(kp_can_decode_enemy_track(&f, kBase, &et2), KP_CAN_OK);
 }
 
 TEST(CanProtocol, LimitsAndRounding) {
@@ -236,6 +273,12 @@ TEST(CanEncoder, FramesInPriorityOrderWithEnemyAndTruncation) {
   robot.nearest_x_mm = 1400.0f;
   robot.nearest_y_mm = -500.0f;
   robot.width_mm = 330.0f;
+  robot.track_id = 7;
+  robot.track_x_mm = 2100.4f;
+  robot.track_y_mm = 480.6f;
+  robot.vx_mm_s = -2500.0f;  // beyond ENEMY_TRACK's 12 bits: saturated there, not in DET_TRACK
+  robot.vy_mm_s = 310.4f;
+  robot.track_age = 300;
   const FrameResult r = result_with({pawn, robot, pawn}, true);
   CanConfig cc;
   cc.max_detections = 2;
@@ -244,29 +287,48 @@ TEST(CanEncoder, FramesInPriorityOrderWithEnemyAndTruncation) {
   CanFrameInfo info;
   info.sequence = 6;
   const std::size_t n = enc.encode_frame(r, info, out);
-  ASSERT_EQ(n, 2u + 2u + 3u);  // ENEMY, FRAME, pawn (2), robot (3); the third detection is cut
+  // ENEMY, ENEMY_TRACK, FRAME, pawn (2), robot (4: with DET_NEAR and DET_TRACK); the third is cut
+  ASSERT_EQ(n, 3u + 2u + 4u);
   EXPECT_EQ(out[0].id, kBase + KP_CAN_ENEMY);
-  EXPECT_EQ(out[1].id, kBase + KP_CAN_FRAME);
+  EXPECT_EQ(out[1].id, kBase + KP_CAN_ENEMY_TRACK);
+  EXPECT_EQ(out[2].id, kBase + KP_CAN_FRAME);
   kp_can_frame_header h{};
-  ASSERT_EQ(kp_can_decode_frame_header(&out[1], kBase, &h), KP_CAN_OK);
+  ASSERT_EQ(kp_can_decode_frame_header(&out[2], kBase, &h), KP_CAN_OK);
   EXPECT_EQ(h.count, 2);
   EXPECT_EQ(h.flags, KP_CAN_FLAG_POSE | KP_CAN_FLAG_FLOOR | KP_CAN_FLAG_TRUNCATED | KP_CAN_FLAG_ENABLED);
   kp_can_det_pos d{};
-  ASSERT_EQ(kp_can_decode_det_pos(&out[2], kBase, &d), KP_CAN_OK);
+  ASSERT_EQ(kp_can_decode_det_pos(&out[3], kBase, &d), KP_CAN_OK);
   EXPECT_EQ(d.sequence, 2);  // 6 mod 4
   EXPECT_EQ(d.x_mm, 1540);
   EXPECT_EQ(d.y_mm, 1050);
   EXPECT_EQ(d.height_mm, 51);
   kp_can_det_rel q{};
-  ASSERT_EQ(kp_can_decode_det_rel(&out[3], kBase, &q), KP_CAN_OK);
+  ASSERT_EQ(kp_can_decode_det_rel(&out[4], kBase, &q), KP_CAN_OK);
   EXPECT_EQ(q.bearing_cdeg, -255);
   EXPECT_EQ(q.radius_mm, 100);
   EXPECT_EQ(q.fit_rms_quarter_mm, 3);
   EXPECT_EQ(q.pixels_64, 83);
   kp_can_det_near m{};
-  ASSERT_EQ(kp_can_decode_det_near(&out[6], kBase, &m), KP_CAN_OK);
+  ASSERT_EQ(kp_can_decode_det_near(&out[7], kBase, &m), KP_CAN_OK);
   EXPECT_EQ(m.index, 1);
   EXPECT_EQ(m.width_mm, 330);
+  kp_can_det_track t{};
+  ASSERT_EQ(kp_can_decode_det_track(&out[8], kBase, &t), KP_CAN_OK);
+  EXPECT_EQ(t.index, 1);
+  EXPECT_EQ(t.sequence, 2);
+  EXPECT_EQ(t.track_id, 7);
+  EXPECT_EQ(t.vx_mm_s, -2500);
+  EXPECT_EQ(t.vy_mm_s, 310);
+  EXPECT_EQ(t.track_age, 255);  // saturated
+  kp_can_enemy_track et{};
+  ASSERT_EQ(kp_can_decode_enemy_track(&out[1], kBase, &et), KP_CAN_OK);
+  EXPECT_EQ(et.x_mm, 2100);
+  EXPECT_EQ(et.y_mm, 481);
+  EXPECT_EQ(et.vx_mm_s, -2048);
+  EXPECT_EQ(et.vy_mm_s, 310);
+  EXPECT_EQ(et.track_id, 7);
+  EXPECT_EQ(signal(out[1], "ENEMY_TRACK", "vx"), -2048);  // the DBC reads the same
+  EXPECT_EQ(signal(out[1], "ENEMY_TRACK", "vy"), 310);
   kp_can_enemy e{};
   ASSERT_EQ(kp_can_decode_enemy(&out[0], kBase, &e), KP_CAN_OK);
   EXPECT_EQ(e.nearest_x_mm, 1400);
@@ -282,16 +344,19 @@ TEST(CanEncoder, NoEnemyNoPoseAndDisabled) {
   const FrameResult r = result_with({pawn}, false);
   const CanEncoder enc{CanConfig{}};
   std::vector<kp_can_frame> out(kMaxCanFramesPerFrame);
-  ASSERT_EQ(enc.encode_frame(r, CanFrameInfo{}, out), 4u);
+  ASSERT_EQ(enc.encode_frame(r, CanFrameInfo{}, out), 5u);
   kp_can_enemy e{};
   ASSERT_EQ(kp_can_decode_enemy(&out[0], kBase, &e), KP_CAN_OK);
   EXPECT_EQ(e.range_mm, 0xFFFF);
+  kp_can_enemy_track et{};
+  ASSERT_EQ(kp_can_decode_enemy_track(&out[1], kBase, &et), KP_CAN_OK);
+  EXPECT_EQ(et.track_id, 0);  // no tracked robot
   kp_can_det_pos d{};
-  ASSERT_EQ(kp_can_decode_det_pos(&out[2], kBase, &d), KP_CAN_OK);
+  ASSERT_EQ(kp_can_decode_det_pos(&out[3], kBase, &d), KP_CAN_OK);
   EXPECT_EQ(d.x_mm, 700);  // robot frame without a pose
   CanFrameInfo off;
   off.enabled = false;
-  EXPECT_EQ(enc.encode_frame(r, off, out), 2u);
+  EXPECT_EQ(enc.encode_frame(r, off, out), 3u);
 }
 
 // The version 1 DBC, kept as released: every message and signal line of it is in the current DBC unchanged,

@@ -48,7 +48,7 @@ struct MatchInputs {
 kp_can_match match_message(const MatchInputs& in);
 
 /// Frames one processed frame needs, at most.
-inline constexpr std::size_t kMaxCanFramesPerFrame = 2 + 3 * KP_CAN_MAX_DETECTIONS;
+inline constexpr std::size_t kMaxCanFramesPerFrame = 3 + 4 * KP_CAN_MAX_DETECTIONS;
 
 /// Saturating round-to-nearest conversion of a physical value in the given units.
 std::int16_t can_i16(double v);
@@ -60,12 +60,15 @@ class CanEncoder {
  public:
   explicit CanEncoder(const CanConfig& cfg);
 
-  /// ENEMY, FRAME, then DET_POS + DET_REL (+ DET_NEAR for a robot) per detection, nearest first.
+  /// ENEMY, ENEMY_TRACK, FRAME, then DET_POS + DET_REL (+ DET_NEAR for a robot, + DET_TRACK for a tracked
+  /// one) per detection, nearest first.
   /// Returns the number of frames written (out must hold kMaxCanFramesPerFrame).
   std::size_t encode_frame(const FrameResult& r, const CanFrameInfo& info, std::span<kp_can_frame> out) const;
 
   /// The nearest enemy robot of a frame (range 0xFFFF when there is none).
   kp_can_enemy enemy(const FrameResult& r) const;
+  /// The nearest tracked enemy robot of a frame (track id 0 when there is none).
+  kp_can_enemy_track enemy_track(const FrameResult& r) const;
 
   kp_can_frame encode_status(const kp_can_status& s) const;
   kp_can_frame encode_match(const kp_can_match& m) const;

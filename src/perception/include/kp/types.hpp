@@ -104,9 +104,11 @@ struct Detection {
   float nearest_y_mm = 0.0f;     ///< nearest cluster point to the robot, robot frame (mm)
   float width_mm = 0.0f;         ///< footprint bounding box extent across the line of sight (mm)
   std::uint8_t track_id = 0;     ///< a robot's track (1-255; 0: not tracked)
-  std::uint32_t track_age = 0;   ///< frames since its track began (frames)
-  float vx_mm_s = 0.0f;          ///< its velocity, in the frame of x_mm / y_mm (field with a pose) (mm/s)
-  float vy_mm_s = 0.0f;          ///< (mm/s)
+  float track_x_mm = 0.0f;  ///< its track's filtered centre, in the frame of x_mm (field with a pose) (mm)
+  float track_y_mm = 0.0f;  ///< (mm)
+  std::uint32_t track_age = 0;  ///< frames since its track began (frames)
+  float vx_mm_s = 0.0f;         ///< its velocity, in the frame of x_mm / y_mm (field with a pose) (mm/s)
+  float vy_mm_s = 0.0f;         ///< (mm/s)
 };
 
 /// Why a frame's heights come from the configured mount instead of a fitted floor.
