@@ -110,6 +110,20 @@ class Cli : public ::testing::Test {
   fs::path dir_;
 };
 
+// On a terminal (script(1) gives the replay a pseudo-terminal) the replay draws its progress line; through a
+// pipe it does not.
+TEST_F(Cli, AReplayShowsItsProgressOnATerminalOnly) {
+  if (!std::string(KP_EMULATOR).empty()) GTEST_SKIP() << "script(1) runs the host's binaries only";
+  const std::string replay = std::string(KP_BINARY) + " replay " + (dir_ / "demo").string() + " --out " +
+                             (dir_ / "p.jsonl").string();
+  const Result tty = run_binary("", "script -qec '" + replay + "' /dev/null", "");
+  ASSERT_EQ(tty.status, 0) << tty.output;
+  EXPECT_NE(tty.output.find("replay 4/4 frames (100 %)"), std::string::npos) << tty.output;
+  const Result pipe = run("replay " + (dir_ / "demo").string() + " --out " + (dir_ / "q.jsonl").string());
+  ASSERT_EQ(pipe.status, 0) << pipe.output;
+  EXPECT_EQ(pipe.output.find("frames/s"), std::string::npos) << pipe.output;
+}
+
 TEST_F(Cli, ReplayWritesOneJsonLinePerFrameWithTheDemoElements) {
   const fs::path out = dir_ / "out.jsonl";
   const Result r = run("replay " + (dir_ / "demo").string() + " --pose 1500,150,90 --out " + out.string());

@@ -21,6 +21,7 @@
 #include "kp/dump_reader.hpp"
 #include "kp/field_filter.hpp"
 #include "kp/pipeline.hpp"
+#include "kp/progress.hpp"
 #include "kp/scoring.hpp"
 #include "kp/truth.hpp"
 
@@ -439,8 +440,12 @@ int run_bench(const BenchOptions& o) {
     return 2;
   }
   std::map<std::string, SetScore> sets;
-  for (const fs::path& dir : dirs)
+  Progress progress("bench", "constellations", dirs.size());  // (on a terminal only)
+  for (const fs::path& dir : dirs) {
     if (!bench_constellation(dir, cfg, o, sets)) return 1;
+    progress.step();
+  }
+  progress.finish();
   Json json = {{"sets", Json::array()}};
   for (const auto& [name, s] : sets) {
     print_constellations(name, s);

@@ -18,6 +18,7 @@
 #include "kp/dump_reader.hpp"
 #include "kp/pipeline.hpp"
 #include "kp/pose_log.hpp"
+#include "kp/progress.hpp"
 #include "kp/publisher.hpp"
 #include "kp/simd.hpp"
 
@@ -197,9 +198,13 @@ int run_replay(const ReplayArgs& a) {
   TimestampUnwrapper unwrap;
   ReplayCounters c;
   bool write_failed = false;
+  std::uint64_t depth_frames = 0;
+  for (const DumpEntry& e : dump.entries()) depth_frames += e.kind == DumpEntry::Kind::kDepth ? 1 : 0;
+  Progress progress("replay", "frames", depth_frames);  // (on a terminal only)
   for (std::size_t k = 0; k < dump.entries().size(); ++k) {
     const DumpEntry& e = dump.entries()[k];
     if (e.kind != DumpEntry::Kind::kDepth) continue;  // accelerometer files go with their frame; RGB: unused
+    progress.step();
     const std::int64_t t = unwrap.unwrap(e.device_timestamp);
     bool ok = true;
     if (!DumpReader::read_depth(e, raw.data(), err)) {
@@ -222,6 +227,7 @@ int run_replay(const ReplayArgs& a) {
     write_failed = write_failed || !ok;
     ++c.frames;
   }
+  progress.finish();
   const bool closed = outputs.close();
   spdlog::info("replayed {} depth frames from {} ({} unreadable, {} on the configured floor; {} kernels)",
                c.frames, a.dump_dir, c.failed, c.fallbacks, simd::active_kernels());
