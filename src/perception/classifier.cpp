@@ -63,6 +63,28 @@ void silhouette_extent(std::span<const Point2f> pts, double bx, double by, float
   }
 }
 
+// Counts the rows of a slice whose outer edges are cut, each edge sorted into left or right by its pixels'
+// position across the line of sight to (bx, by) (the image may be mirrored); a side is cut on a quarter of
+// the rows with slice points, two at least.
+struct CutRows {
+  const float* px;
+  const float* py;
+  double bx, by;
+  int rows = 0, left = 0, right = 0;
+  // One row with slice points: its first pixel b and last pixel e (image indices), and which are cut.
+  void add(int b, int e, bool cut_b, bool cut_e) {
+    ++rows;
+    if (!cut_b && !cut_e) return;
+    const bool b_left = -by * px[b] + bx * py[b] >= -by * px[e] + bx * py[e];
+    left += (b_left ? cut_b : cut_e) ? 1 : 0;
+    right += (b_left ? cut_e : cut_b) ? 1 : 0;
+  }
+  Cut cut() const {
+    const auto side = [&](int n) { return n >= 2 && 4 * n >= rows; };
+    return static_cast<Cut>((side(left) ? 1 : 0) | (side(right) ? 2 : 0));
+  }
+};
+
 }  // namespace
 
 std::string_view verdict_name(Verdict v) {
@@ -201,10 +223,7 @@ std::size_t Classifier::gather_cluster(const FrameView& f, const Cluster& cl, st
                                        Band band, Cut& cut) {
   const std::span<const Run> runs = f.runs;
   const VertexImage& vertices = f.vertices;
-  const double bx = cl.mean_x(), by = cl.mean_y();
-  const float* px = vertices.x_mm();
-  const float* py = vertices.y_mm();
-  int rows = 0, cut_left = 0, cut_right = 0;
+  CutRows cuts{vertices.x_mm(), vertices.y_mm(), cl.mean_x(), cl.mean_y()};
   for (std::uint32_t k = offset_[c], last = k; k < offset_[c + 1]; k = last + 1) {
     const Run& first = runs[run_order_[k]];
     last = k;
@@ -222,19 +241,9 @@ std::size_t Classifier::gather_cluster(const FrameView& f, const Cluster& cl, st
       if (rb < re) ns = gather_run({run.row, rb, re}, vertices, ns, band);
       if (recording_) run_end_[j] = static_cast<std::uint32_t>(ns);
     }
-    if (ns == before) continue;
-    ++rows;
-    if (cut_b || cut_e) {
-      // which edge is the left one: the run's first or last pixel (the image may be mirrored)
-      const double lat_b = -by * px[row0 + b] + bx * py[row0 + b];
-      const double lat_e = -by * px[row0 + e - 1] + bx * py[row0 + e - 1];
-      const bool b_left = lat_b >= lat_e;
-      cut_left += (b_left ? cut_b : cut_e) ? 1 : 0;
-      cut_right += (b_left ? cut_e : cut_b) ? 1 : 0;
-    }
+    if (ns != before) cuts.add(row0 + b, row0 + e - 1, cut_b, cut_e);
   }
-  const auto side = [&](int n) { return n >= 2 && 4 * n >= rows; };
-  cut = static_cast<Cut>((side(cut_left) ? 1 : 0) | (side(cut_right) ? 2 : 0));
+  cut = cuts.cut();
   return ns;
 }
 
@@ -538,9 +547,7 @@ void Classifier::join_slice_parts(const FrameView& f, std::size_t count) {
 // runs of each of its rows, on a quarter of its rows at least. (Its edges beside the rest of its own cluster
 // are not cut: that lies behind.)
 Cut Classifier::part_cut(const FrameView& f, std::size_t count, std::uint32_t root, double bx, double by) {
-  const float* px = f.vertices.x_mm();
-  const float* py = f.vertices.y_mm();
-  int rows = 0, cut_left = 0, cut_right = 0;
+  CutRows cuts{f.vertices.x_mm(), f.vertices.y_mm(), bx, by};
   for (std::size_t a = root; a < count;) {
     const int row = f.runs[slice_runs_[a].run].row;
     std::size_t first = count, last = count;
@@ -550,17 +557,11 @@ Cut Classifier::part_cut(const FrameView& f, std::size_t count, std::uint32_t ro
       last = a;
     }
     if (first == count) continue;
-    ++rows;
     const std::uint32_t rb = slice_runs_[first].run, re = slice_runs_[last].run;
-    const bool cut_b = cut_beside(f.runs, f.vertices, rb, -1), cut_e = cut_beside(f.runs, f.vertices, re, +1);
-    if (!cut_b && !cut_e) continue;
-    const int b = row * kWidth + f.runs[rb].begin, e = row * kWidth + f.runs[re].end - 1;
-    const bool b_left = -by * px[b] + bx * py[b] >= -by * px[e] + bx * py[e];
-    cut_left += (b_left ? cut_b : cut_e) ? 1 : 0;
-    cut_right += (b_left ? cut_e : cut_b) ? 1 : 0;
+    cuts.add(row * kWidth + f.runs[rb].begin, row * kWidth + f.runs[re].end - 1,
+             cut_beside(f.runs, f.vertices, rb, -1), cut_beside(f.runs, f.vertices, re, +1));
   }
-  const auto side = [&](int n) { return n >= 2 && 4 * n >= rows; };
-  return static_cast<Cut>((side(cut_left) ? 1 : 0) | (side(cut_right) ? 2 : 0));
+  return cuts.cut();
 }
 
 // A split-off element's top: the highest point of cluster c within its radius less the inset around the
@@ -636,11 +637,9 @@ void Classifier::split_touching(const FrameView& f, std::size_t c, std::span<Det
       for (std::uint32_t k = slice_runs_[i].begin; k < slice_runs_[i].end; ++k) sorted_[ns++] = sorted_[k];
     }
     PartOf po{c, Cut::kNone, gathered, ns};
-    if (cfg_.occlusion) {
-      const Cluster pc = points_cluster(po);
-      po.cut = part_cut(f, count, best, pc.mean_x(), pc.mean_y());
-    }
-    judge_part(f, po, out, n);
+    const Cluster pc = points_cluster(po);
+    if (cfg_.occlusion) po.cut = part_cut(f, count, best, pc.mean_x(), pc.mean_y());
+    judge_part(f, po, pc, out, n);
   }
 }
 
@@ -703,10 +702,10 @@ bool splittable(Verdict v) {  // the slice is not one element's: it may hold one
 
 }  // namespace
 
-// One part of a split cluster's slice tested as a pawn on its own points; it is recorded after the
-// cluster's own verdict whether it passes or not.
-void Classifier::judge_part(const FrameView& f, PartOf part, std::span<Detection> out, std::size_t& n) {
-  const Cluster pc = points_cluster(part);
+// One part of a split cluster's slice (pc: its points as a cluster) tested as a pawn on its own points; it is
+// recorded after the cluster's own verdict whether it passes or not.
+void Classifier::judge_part(const FrameView& f, const PartOf& part, const Cluster& pc,
+                            std::span<Detection> out, std::size_t& n) {
   ClusterVerdict cv = verdict_of(pc, part.cluster);
   cv.fit_points = pc.pixels;
   cv.cut = part.cut;

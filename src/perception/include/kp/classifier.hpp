@@ -213,7 +213,8 @@ class Classifier {
     std::size_t begin = 0, end = 0;
   };
   Cluster points_cluster(const PartOf& part) const;
-  void judge_part(const FrameView& f, PartOf part, std::span<Detection> out, std::size_t& n);
+  void judge_part(const FrameView& f, const PartOf& part, const Cluster& pc, std::span<Detection> out,
+                  std::size_t& n);
   void accept_part(const FrameView& f, std::size_t c, ClusterVerdict& cv, Detection& d,
                    std::span<Detection> out, std::size_t& n);
 
