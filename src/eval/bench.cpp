@@ -23,6 +23,7 @@
 #include "kp/pipeline.hpp"
 #include "kp/progress.hpp"
 #include "kp/scoring.hpp"
+#include "kp/track_score.hpp"
 #include "kp/truth.hpp"
 
 namespace kp {
@@ -57,6 +58,7 @@ struct SetScore {
   std::vector<float> latency_us;              ///< raw frame in -> CAN frames built, per frame (us)
   int calibration_tried = 0, calibrated = 0;  ///< constellations (with --calibrate)
   std::vector<float> calibration_before_mm, calibration_after_mm;  ///< depth RMS of the calibration fits
+  TrackScore track;  ///< the moving robots' tracks (sets with moving objects)
 };
 
 // One frame's detections and truth, both in the robot frame of the true pose.
@@ -64,6 +66,7 @@ struct FrameMatch {
   std::vector<Detection> detections;
   std::vector<TrueObject> truth;   ///< game elements and robots
   std::vector<TrueObject> debris;  ///< debris (scored apart)
+  std::vector<int> truth_index;    ///< per truth, its index in the truth file's objects
   FrameScore score;
 };
 
@@ -120,7 +123,9 @@ Config constellation_config(const fs::path& dir, const Config& cfg, const BenchO
 
 // Matches a frame's detections to the truth in the robot frame of the true pose; robots within their size.
 FrameMatch match_frame(const FrameResult& r, const std::vector<TrueObject>& truth, const Pose2D& true_pose) {
-  FrameMatch m{{r.view().begin(), r.view().end()}, truth, {}, {}};
+  FrameMatch m{{r.view().begin(), r.view().end()}, truth, {}, {}, {}};
+  for (std::size_t i = 0; i < truth.size(); ++i)
+    if (truth[i].debris == Debris::kNone) m.truth_index.push_back(static_cast<int>(i));
   const PoseTransform tf(true_pose);
   for (TrueObject& t : m.truth) tf.to_robot(t.x_mm, t.y_mm, t.x_mm, t.y_mm);
   for (Detection& d : m.detections) {
@@ -239,6 +244,40 @@ void tally_frame(SetScore& score, Constellation& con, const FrameMatch& m, const
   ++con.frames;
 }
 
+// The true objects of a frame: those that move where they are in it.
+std::vector<TrueObject> frame_objects(const Truth& tr, std::size_t frame) {
+  std::vector<TrueObject> out = tr.objects;
+  if (frame >= tr.frames.size()) return out;
+  for (const MovingTruth& mv : tr.frames[frame].objects) {
+    TrueObject& t = out[static_cast<std::size_t>(mv.index)];
+    t.x_mm = mv.x_mm;
+    t.y_mm = mv.y_mm;
+    t.visible = mv.visible;
+  }
+  return out;
+}
+
+// Each moving robot's frame: its true velocity and the robot detection matched to it (by its index).
+void observe_tracks(const FrameMatch& m, const FrameState& st,
+                    std::map<int, std::vector<TrackObservation>>& tracks) {
+  for (const MovingTruth& mv : st.objects) {
+    TrackObservation o{mv.vx_mm_s, mv.vy_mm_s, mv.visible >= 0.5f};
+    const auto at = std::find(m.truth_index.begin(), m.truth_index.end(), mv.index);
+    const int k = at == m.truth_index.end()
+                      ? -1
+                      : m.score.match_of_truth[static_cast<std::size_t>(at - m.truth_index.begin())];
+    if (k >= 0 && m.detections[static_cast<std::size_t>(k)].cls == ElementClass::kRobot) {
+      const Detection& d = m.detections[static_cast<std::size_t>(k)];
+      o.matched = true;
+      o.track_id = d.track_id;
+      o.track_age = d.track_age;
+      o.vx_mm_s = d.vx_mm_s;
+      o.vy_mm_s = d.vy_mm_s;
+    }
+    tracks[mv.index].push_back(o);
+  }
+}
+
 // Replays and scores one constellation's dump; false after a message if it cannot be read.
 bool bench_constellation(const fs::path& dir, const Config& cfg, const BenchOptions& o,
                          std::map<std::string, SetScore>& sets) {
@@ -259,6 +298,7 @@ bool bench_constellation(const fs::path& dir, const Config& cfg, const BenchOpti
   for (const TrueObject& t : tr.objects)
     con.elements += t.cls == ElementClass::kRobot ? 0 : 1;  // (not debris)
   std::size_t frame = 0;
+  std::map<int, std::vector<TrackObservation>> tracks;  // per moving robot, its frames
   for (std::size_t k = 0; k < dump.entries().size(); ++k) {
     const DumpEntry& e = dump.entries()[k];
     if (e.kind != DumpEntry::Kind::kDepth) continue;
@@ -276,9 +316,12 @@ bool bench_constellation(const fs::path& dir, const Config& cfg, const BenchOpti
     encoder.encode_frame(r, CanFrameInfo{}, can_out);
     score.latency_us.push_back(
         std::chrono::duration<float, std::micro>(std::chrono::steady_clock::now() - t0).count());
-    tally_frame(score, con, match_frame(r, tr.objects, true_pose), {dir.string(), frame, o.misses});
+    const FrameMatch m = match_frame(r, frame_objects(tr, frame), true_pose);
+    tally_frame(score, con, m, {dir.string(), frame, o.misses});
+    if (moving) observe_tracks(m, tr.frames[frame], tracks);
     ++frame;
   }
+  for (const auto& [index, frames] : tracks) score_track(frames, TrackScoreConfig{}, score.track);
   score.constellations.push_back(con);
   return true;
 }
@@ -367,6 +410,73 @@ void print_errors(const SetScore& s) {
              percentile(s.latency_us, 0.5), percentile(s.latency_us, 0.99));
 }
 
+// All velocity errors of a tracking score, every speed together.
+std::vector<float> all_velocity_errors(const TrackScore& t) {
+  std::vector<float> all;
+  for (const auto& bin : t.velocity_error_mm_s) all.insert(all.end(), bin.begin(), bin.end());
+  return all;
+}
+
+double per_100_frames(long n, long frames) {
+  return frames ? 100.0 * static_cast<double>(n) / frames : 0.0;
+}
+
+// The moving robots' tracks: velocity error by speed, continuity, latency after a start (tracking sets).
+void print_tracking(const TrackScore& t) {
+  if (!t.robot_frames) return;
+  fmt::print(
+      "  tracks: {} of {} robot frames tracked; {:.2f} id switches and {:.2f} fragmentations per 100\n",
+      t.tracked_frames, t.robot_frames, per_100_frames(t.id_switches, t.robot_frames),
+      per_100_frames(t.fragmentations, t.robot_frames));
+  double low = 0.0;
+  for (std::size_t b = 0; b < t.velocity_error_mm_s.size(); ++b) {
+    const double top = kSpeedBinTopsMmS[b];
+    fmt::print("  velocity error at {}: median {:.0f} mm/s, p90 {:.0f} mm/s ({} frames)\n",
+               top > 1e8 ? fmt::format("{:.2f} m/s and more", low / 1000)
+                         : fmt::format("{:.2f}-{:.2f} m/s", low / 1000, top / 1000),
+               percentile(t.velocity_error_mm_s[b], 0.5), percentile(t.velocity_error_mm_s[b], 0.9),
+               t.velocity_error_mm_s[b].size());
+    low = top;
+  }
+  const std::vector<float> all = all_velocity_errors(t);
+  fmt::print("  velocity error, all speeds: median {:.0f} mm/s, p90 {:.0f} mm/s\n", percentile(all, 0.5),
+             percentile(all, 0.9));
+  fmt::print(
+      "  starts of motion: {}, right within 5 frames and after: {}; frames to right: median {:.0f}, "
+      "p90 {:.0f} ({} never)\n",
+      t.motion_starts, t.starts_within_target, percentile(t.start_latency_frames, 0.5),
+      percentile(t.start_latency_frames, 0.9),
+      t.motion_starts - static_cast<long>(t.start_latency_frames.size()));
+}
+
+// The tracking score as JSON (null without moving robots).
+Json tracking_json(const TrackScore& t) {
+  if (!t.robot_frames) return nullptr;
+  Json bins = Json::array();
+  double low = 0.0;
+  for (std::size_t b = 0; b < t.velocity_error_mm_s.size(); ++b) {
+    const auto& v = t.velocity_error_mm_s[b];
+    bins.push_back({{"from_mm_s", low},
+                    {"to_mm_s", kSpeedBinTopsMmS[b] > 1e8 ? Json(nullptr) : Json(kSpeedBinTopsMmS[b])},
+                    {"median_mm_s", percentile(v, 0.5)},
+                    {"p90_mm_s", percentile(v, 0.9)},
+                    {"n", v.size()}});
+    low = kSpeedBinTopsMmS[b];
+  }
+  const std::vector<float> all = all_velocity_errors(t);
+  return {{"robot_frames", t.robot_frames},
+          {"tracked_frames", t.tracked_frames},
+          {"id_switches_per_100", per_100_frames(t.id_switches, t.robot_frames)},
+          {"fragmentations_per_100", per_100_frames(t.fragmentations, t.robot_frames)},
+          {"velocity_error", {{"median_mm_s", percentile(all, 0.5)}, {"p90_mm_s", percentile(all, 0.9)}}},
+          {"velocity_error_by_speed", bins},
+          {"motion_starts", t.motion_starts},
+          {"starts_within_5_frames", t.starts_within_target},
+          {"start_latency_frames",
+           {{"median", percentile(t.start_latency_frames, 0.5)},
+            {"p90", percentile(t.start_latency_frames, 0.9)}}}};
+}
+
 // Per debris kind: frames seen, reported as a game element, as an obstacle.
 Json debris_json(const SetScore& s) {
   Json out = Json::object();
@@ -422,7 +532,8 @@ Json set_json(const std::string& name, const SetScore& s) {
       {"recall_by_class", by_class},
       {"position_error_by_range", by_range},
       {"position_error", {{"median_mm", percentile(all, 0.5)}, {"p90_mm", percentile(all, 0.9)}}},
-      {"latency_us", {{"median", percentile(s.latency_us, 0.5)}, {"p99", percentile(s.latency_us, 0.99)}}}};
+      {"latency_us", {{"median", percentile(s.latency_us, 0.5)}, {"p99", percentile(s.latency_us, 0.99)}}},
+      {"tracking", tracking_json(s.track)}};
 }
 
 }  // namespace
@@ -451,6 +562,7 @@ int run_bench(const BenchOptions& o) {
     print_constellations(name, s);
     print_classes(s);
     print_errors(s);
+    print_tracking(s.track);
     json["sets"].push_back(set_json(name, s));
   }
   if (o.json.empty()) return 0;

@@ -53,10 +53,11 @@ bool read_objects(const toml::table& t, const std::string& path, Truth& out, std
   return true;
 }
 
-// The [[frame]] tables of a moving robot.
-void read_frames(const toml::table& t, Truth& out) {
+// The [[frame]] tables of a moving robot and of the objects that move; false with a message when one names
+// an object that is not there.
+bool read_frames(const toml::table& t, const std::string& path, Truth& out, std::string& error) {
   const toml::array* arr = t["frame"].as_array();
-  if (!arr) return;
+  if (!arr) return true;
   for (const toml::node& n : *arr) {
     const toml::table* f = n.as_table();
     if (!f) continue;
@@ -66,8 +67,22 @@ void read_frames(const toml::table& t, Truth& out) {
     st.reported_pose = {(*f)["reported_x_mm"].value_or(0.0f), (*f)["reported_y_mm"].value_or(0.0f),
                         (*f)["reported_heading_deg"].value_or(0.0f) * kDeg};
     st.pitch_deg = (*f)["pitch_deg"].value_or(0.0);
+    if (const toml::array* moving = (*f)["object"].as_array())
+      for (const toml::node& m : *moving)
+        if (const toml::table* o = m.as_table())
+          st.objects.push_back({(*o)["index"].value_or(0), (*o)["x_mm"].value_or(0.0f),
+                                (*o)["y_mm"].value_or(0.0f), (*o)["heading_deg"].value_or(0.0f) * kDeg,
+                                (*o)["vx_mm_s"].value_or(0.0f), (*o)["vy_mm_s"].value_or(0.0f),
+                                (*o)["visible"].value_or(1.0f)});
+    for (const MovingTruth& m : st.objects) {
+      if (m.index >= 0 && static_cast<std::size_t>(m.index) < out.objects.size()) continue;
+      error = fmt::format("{}: frame {} moves object {}, but there are {} objects", path, out.frames.size(),
+                          m.index, out.objects.size());
+      return false;
+    }
     out.frames.push_back(st);
   }
+  return true;
 }
 
 }  // namespace
@@ -102,9 +117,7 @@ bool read_truth(const std::string& path, Truth& out, std::string& error) {
   };
   out.true_pose = pose("true_pose");
   out.reported_pose = pose("reported_pose");
-  if (!read_objects(t, path, out, error)) return false;
-  read_frames(t, out);
-  return true;
+  return read_objects(t, path, out, error) && read_frames(t, path, out, error);
 }
 
 }  // namespace kp

@@ -132,6 +132,25 @@ void add_robot(Scene& s, const RobotBody& body) {
   s.truth.push_back({ElementClass::kRobot, x, y, h + 80.0f});
 }
 
+void move_object(Scene& s, int index, float dx_mm, float dy_mm, float dyaw_rad) {
+  TrueObject& t = s.truth[static_cast<std::size_t>(index)];
+  const float c = std::cos(dyaw_rad), sn = std::sin(dyaw_rad);
+  auto place = [&](float& x, float& y) {
+    const float rx = x - t.x_mm, ry = y - t.y_mm;
+    x = t.x_mm + dx_mm + c * rx - sn * ry;
+    y = t.y_mm + dy_mm + sn * rx + c * ry;
+  };
+  for (SceneCylinder& cy : s.cylinders)
+    if (cy.truth == index) place(cy.x_mm, cy.y_mm);
+  for (SceneBox& b : s.boxes) {
+    if (b.truth != index) continue;
+    place(b.x_mm, b.y_mm);
+    b.yaw_rad += dyaw_rad;
+  }
+  t.x_mm += dx_mm;
+  t.y_mm += dy_mm;
+}
+
 void add_border_walls(Scene& s, float L, float W) {
   const float t = 22.0f, h = 70.0f;
   s.boxes.push_back({L / 2, -t / 2, L / 2 + t, t / 2, 0, h, 0});

@@ -13,14 +13,15 @@
 #include <sstream>
 
 #include "kp/field_filter.hpp"
+#include "kp/tracking_set.hpp"
 
 namespace kp {
 
 namespace {
 constexpr float kDeg = static_cast<float>(std::numbers::pi / 180.0);
 
-const char* const kSets[] = {"paper-pawns", "paper-kings", "paper-stacks", "far",     "walls", "enemy",
-                             "occlusion",   "moving",      "clutter",      "turning", "debris"};
+const char* const kSets[] = {"paper-pawns", "paper-kings", "paper-stacks", "far",     "walls",  "enemy",
+                             "occlusion",   "moving",      "clutter",      "turning", "debris", "tracking"};
 
 std::vector<ElementClass> repeat(ElementClass c, int n) {
   return std::vector<ElementClass>(static_cast<std::size_t>(n), c);
@@ -35,24 +36,36 @@ struct RobotSpot {
 // the spot's x and a y where it stands clear of every element already placed (none if 50 tries find no
 // room).
 void add_random_robot(Scene& sc, const RobotSpot& at, int k, std::mt19937& rng) {
-  const float x = at.x;
-  std::uniform_real_distribution<float> size(220.0f, 350.0f), high(250.0f, 350.0f), ys(at.y0, at.y1);
+  RobotBody body = random_robot_body(k, rng);
+  body.x_mm = at.x;
+  body.yaw_rad = at.yaw;
+  std::uniform_real_distribution<float> ys(at.y0, at.y1);
+  const float reach = robot_reach_mm(body);
+  for (int attempt = 0; attempt < 50; ++attempt) {
+    body.y_mm = ys(rng);
+    bool clear = true;
+    for (const TrueObject& t : sc.truth)
+      clear = clear && std::hypot(t.x_mm - body.x_mm, t.y_mm - body.y_mm) > reach + 130.0f;
+    if (!clear) continue;
+    add_robot(sc, body);
+    return;
+  }
+}
+}  // namespace
+
+RobotBody random_robot_body(int k, std::mt19937& rng) {
+  std::uniform_real_distribution<float> size(220.0f, 350.0f), high(250.0f, 350.0f);
   const auto shape = static_cast<RobotShape>(k % kRobotShapeCount);
   float sx = size(rng);
   const float sy = size(rng), h = high(rng);
   // a cylinder robot is at least 300 mm across: narrower, it would be a king on a pawn to this method
   if (shape == RobotShape::kCylinder) sx = std::max(sx, 300.0f);
-  const float reach = shape == RobotShape::kCylinder ? sx / 2 : std::hypot(sx, sy) / 2;
-  for (int attempt = 0; attempt < 50; ++attempt) {
-    const float y = ys(rng);
-    bool clear = true;
-    for (const TrueObject& t : sc.truth) clear = clear && std::hypot(t.x_mm - x, t.y_mm - y) > reach + 130.0f;
-    if (!clear) continue;
-    add_robot(sc, {x, y, at.yaw, sx, sy, h, shape});
-    return;
-  }
+  return {0.0f, 0.0f, 0.0f, sx, sy, h, shape};
 }
-}  // namespace
+
+float robot_reach_mm(const RobotBody& b) {
+  return b.shape == RobotShape::kCylinder ? b.size_x_mm / 2 : std::hypot(b.size_x_mm, b.size_y_mm) / 2;
+}
 
 namespace {
 
@@ -332,6 +345,12 @@ std::optional<Scene> set_scene(const std::string& name, unsigned s, int k, std::
   }
   if (name == "clutter") return clutter_scene(s, rng);
   if (name == "debris") return debris_scene(s);
+  if (name == "tracking") {  // the robots and their paths come with the frames (add_tracking_frames)
+    Scene sc;
+    sc.pose = {150.0f, 1050.0f, 0.0f};
+    add_border_walls(sc);
+    return sc;
+  }
   if (name == "moving" || name == "turning") {
     auto c = repeat(C::kPawn, 6);
     c.push_back(C::kKing);
@@ -446,6 +465,7 @@ bool make_scene_set(const std::string& name, unsigned seed, int constellations, 
     sim.accel_noise_counts = 8.0 * L.jitter;
     if (name == "moving") add_moving_frames(sim, L, r.rng);
     if (name == "turning") add_turning_frames(sim);
+    if (name == "tracking") add_tracking_frames(sim, k % 2 == 0 ? 2 : 1, L, r.rng);
     out.push_back(sim);
   }
   return true;
@@ -541,6 +561,17 @@ toml::array frame_tables(const std::vector<FrameState>& frames) {
                               {"reported_y_mm", decimals(st.reported_pose.y_mm, 1)},
                               {"reported_heading_deg", decimals(st.reported_pose.heading_rad / kDeg, 3)},
                               {"pitch_deg", decimals(st.pitch_deg, 3)}});
+    if (st.objects.empty()) continue;
+    toml::array moving;
+    for (const MovingTruth& m : st.objects)
+      moving.push_back(toml::table{{"index", m.index},
+                                   {"x_mm", decimals(m.x_mm, 1)},
+                                   {"y_mm", decimals(m.y_mm, 1)},
+                                   {"heading_deg", decimals(m.yaw_rad / kDeg, 3)},
+                                   {"vx_mm_s", decimals(m.vx_mm_s, 1)},
+                                   {"vy_mm_s", decimals(m.vy_mm_s, 1)},
+                                   {"visible", decimals(m.visible, 3)}});
+    out.back().as_table()->insert("object", std::move(moving));
   }
   return out;
 }

@@ -23,6 +23,7 @@
 #include "kp/log.hpp"
 #include "kp/scene_render.hpp"
 #include "kp/scene_sets.hpp"
+#include "kp/tracking_set.hpp"
 
 namespace {
 
@@ -80,13 +81,9 @@ bool write_constellation(const std::string& dir, kp::SimScene& sim, int max_fram
   sim.frames.resize(sim.frames.empty() ? 0 : static_cast<std::size_t>(frames));
   std::normal_distribution<double> accel_noise(0.0, 1.0);  // x sim.accel_noise_counts (819 per g)
   for (int f = 0; f < frames; ++f) {
-    kp::Scene sc = sim.scene;
-    double bounce_g = 0.0;
-    if (!sim.frames.empty()) {  // a moving, bouncing robot: this frame's pose and pitch
-      sc.pose = sim.frames[static_cast<std::size_t>(f)].true_pose;
-      sc.mount.pitch_deg = sim.frames[static_cast<std::size_t>(f)].pitch_deg;
-      bounce_g = sim.frames[static_cast<std::size_t>(f)].bounce_g;
-    }
+    // a moving, bouncing robot: this frame's pose and pitch, and where the moving objects are
+    const kp::Scene sc = kp::scene_at_frame(sim, static_cast<std::size_t>(f));
+    const double bounce_g = sim.frames.empty() ? 0.0 : sim.frames[static_cast<std::size_t>(f)].bounce_g;
     kp::render_depth(sc, raw.data(), rng);
     const double host = 1700000000.0 + f / 30.0 + sim.arrival_lag_s;  // (the recorder stamps the arrival)
     const auto ts = 2000000u * static_cast<unsigned>(f + 1);

@@ -31,12 +31,24 @@ struct TrueObject {
   float reach_mm = 0.0f;          ///< debris: centre to its farthest point on the floor (mm)
 };
 
+/// Where a moving object (an enemy robot) is in one frame, and how fast it goes.
+struct MovingTruth {
+  int index = 0;         ///< its TrueObject (Truth::objects / Scene::truth)
+  float x_mm = 0.0f;     ///< centre, field frame (mm)
+  float y_mm = 0.0f;     ///< centre, field frame (mm)
+  float yaw_rad = 0.0f;  ///< heading, counter-clockwise from field +x (rad)
+  float vx_mm_s = 0.0f;  ///< velocity, field frame (mm/s)
+  float vy_mm_s = 0.0f;  ///< velocity, field frame (mm/s)
+  float visible = 1.0f;  ///< share of its pixels in view in this frame, against it alone on the field
+};
+
 /// The robot's state in one frame of a moving constellation.
 struct FrameState {
-  Pose2D true_pose;       ///< where the robot is
-  Pose2D reported_pose;   ///< what odometry says
-  double pitch_deg;       ///< the sensor's true pitch in this frame (bouncing)
-  double bounce_g = 0.0;  ///< the bounce's own vertical acceleration (g)
+  Pose2D true_pose;                  ///< where the robot is
+  Pose2D reported_pose;              ///< what odometry says
+  double pitch_deg;                  ///< the sensor's true pitch in this frame (bouncing)
+  double bounce_g = 0.0;             ///< the bounce's own vertical acceleration (g)
+  std::vector<MovingTruth> objects;  ///< the objects that move, where they are in this frame
 };
 
 /// A ground-truth file as read back.

@@ -93,6 +93,9 @@ struct RobotBody {
 
 /// Adds an enemy robot with a beacon mast on top.
 void add_robot(Scene& s, const RobotBody& r);
+/// Moves every primitive of true object `index`: turned by dyaw_rad about its centre, then shifted by
+/// (dx_mm, dy_mm); its truth centre moves with it.
+void move_object(Scene& s, int index, float dx_mm, float dy_mm, float dyaw_rad);
 /// Adds the 70 mm high, 22 mm thick border walls around a 3000 x 2100 field.
 void add_border_walls(Scene& s, float length_mm = 3000.0f, float width_mm = 2100.0f);
 

@@ -51,6 +51,12 @@ struct EffectLevels {
                         ///< per frame and 1 % scale while moving
 };
 
+/// An enemy robot of the k-th shape (cycling through them) and a random size: 220-350 mm across (a cylinder
+/// at least 300), body 250-350 mm high; at the origin, yaw 0.
+RobotBody random_robot_body(int k, std::mt19937& rng);
+/// How far a robot body reaches from its centre on the floor (mm).
+float robot_reach_mm(const RobotBody& b);
+
 /// Parses "noise=1,device=0.5,..." (any subset, or "off" for all 0); false with a message on a bad list.
 bool parse_effect_levels(const std::string& text, EffectLevels& out, std::string& error);
 
