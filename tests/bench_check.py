@@ -24,6 +24,13 @@ OCCLUSION_MIN_RECALL = 0.96
 # touching elements)
 DEBRIS_MIN_ELEMENT_PRECISION = 0.95
 DEBRIS_MIN_RECALL = 0.92
+# the tracking set (tuning seed 1, 2 constellations x 60 frames, three robots driving): the tracks' velocity
+# error median and p90 (measured 28 and 72 mm/s; 88 and 315 with the nearest point plus half the width as the
+# centre), id switches per 100 robot frames (measured 0) and the starts of motion right within 5 frames
+# (measured 3 of 3)
+TRACKING_MAX_VELOCITY_ERROR = (50.0, 120.0)
+TRACKING_MAX_ID_SWITCHES = 1.0
+TRACKING_MIN_STARTS_WITHIN = 2
 # calibrated: median position error (mm) at most
 MAX_MEDIAN_CALIBRATED = {"paper-pawns": 10.0, "paper-kings": 10.0, "paper-stacks": 10.0}
 
@@ -48,6 +55,10 @@ def main():
                          ["--json", cal_out], check=True, capture_output=True, text=True).stdout)
     calibrated = {s["set"]: s for s in json.load(open(cal_out))["sets"]}
     bad = occlusion_check(run, work) + debris_check(run, work)
+    if sys.argv[3:]:  # (90 renders of 640 x 480 per constellation: too slow under the emulator)
+        print("skip tracking: not run under an emulator")
+    else:
+        bad += tracking_check(run, work)
     for name, limit in MAX_MEDIAN_CALIBRATED.items():
         s = calibrated.get(name)
         ok = s is not None and s["calibrated"] > 0 and s["position_error"]["median_mm"] <= limit
@@ -113,6 +124,35 @@ def debris_check(run, work):
     print("%s debris seed 1: recall %.3f (>= %.2f; %.3f without the split of touching elements)" %
           ("ok  " if ok_recall else "FAIL", on["recall"], DEBRIS_MIN_RECALL, no_split["recall"]))
     return 0 if ok and ok_recall else 1
+
+
+def tracking_check(run, work):
+    """Robots driving paths while we drive: the tracks' velocity error, id switches and starts of motion, with
+    the default centre (the shifted centroid) and, for comparison, the nearest point plus half the width."""
+    dump = os.path.join(work, "tracking-seed1")
+    subprocess.run(run + ["simulate", "--scene-set", "tracking", "--seed", "1", "--constellations", "2", "--frames",
+                          "60", "--out", dump], check=True, stderr=subprocess.DEVNULL)
+    nearest = os.path.join(work, "tracking-nearest.toml")
+    with open(nearest, "w") as f:
+        f.write('[track]\ncentre = "nearest_plus_half_width"\n')
+    scores = []
+    for extra in ([], ["--config", nearest]):
+        out = os.path.join(work, "tracking-seed1.json")
+        subprocess.run(run + ["bench", dump, "--json", out] + extra, check=True, capture_output=True)
+        scores.append(json.load(open(out))["sets"][0]["tracking"])
+    t, n = scores
+    v = t["velocity_error"]
+    ok = (v["median_mm_s"] <= TRACKING_MAX_VELOCITY_ERROR[0] and v["p90_mm_s"] <= TRACKING_MAX_VELOCITY_ERROR[1] and
+          t["id_switches_per_100"] <= TRACKING_MAX_ID_SWITCHES and
+          t["starts_within_5_frames"] >= TRACKING_MIN_STARTS_WITHIN and
+          n["velocity_error"]["median_mm_s"] > v["median_mm_s"])
+    print("%s tracking seed 1: velocity error median %.0f mm/s (<= %.0f; %.0f with the nearest point), p90 %.0f "
+          "(<= %.0f), %.2f id switches per 100 frames (<= %.1f), %d of %d starts right within 5 frames (>= %d)" %
+          ("ok  " if ok else "FAIL", v["median_mm_s"], TRACKING_MAX_VELOCITY_ERROR[0],
+           n["velocity_error"]["median_mm_s"], v["p90_mm_s"], TRACKING_MAX_VELOCITY_ERROR[1],
+           t["id_switches_per_100"], TRACKING_MAX_ID_SWITCHES, t["starts_within_5_frames"], t["motion_starts"],
+           TRACKING_MIN_STARTS_WITHIN))
+    return 0 if ok else 1
 
 
 if __name__ == "__main__":

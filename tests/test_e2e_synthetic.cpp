@@ -439,5 +439,45 @@ TEST(E2ESynthetic, EveryRobotShapeIsOneRobotDetection) {
   }
 }
 
+// A robot's centres in the top view, for the tracker (docs/tracking.md): the centroid of what the sensor sees
+// lies on the near side of its middle, the median and the inter-quartile mean near it, and the middle of its
+// top (the beacon mast) within 40 mm of the true centre when the mast is part of the detection, for every
+// shape at 1.2 and 2.6 m.
+TEST(E2ESynthetic, ARobotsCentresLieWhereItsVisibleSideSaysTheyShould) {
+  Config cfg;
+  cfg.track.centre = TrackCentre::kTop;  // (the point centres are computed for a tracker that uses one)
+  Pipeline p{cfg};
+  std::vector<std::uint16_t> raw(kPixels);
+  std::mt19937 rng(13);
+  int with_mast = 0;
+  for (int k = 0; k < kRobotShapeCount; ++k) {
+    for (const float range : {1200.0f, 2600.0f}) {
+      const Scene s = robot_and_pawn(k, 300.0f, range);
+      render_depth(s, raw.data(), rng);
+      const FrameResult& r = p.process(raw.data(), 0, s.pose);
+      const std::string what = "shape " + std::to_string(k) + " at " + std::to_string(range);
+      const auto robot = std::find_if(r.view().begin(), r.view().end(),
+                                      [](const Detection& d) { return d.cls == ElementClass::kRobot; });
+      ASSERT_NE(robot, r.view().end()) << what;
+      // the true centre in the robot frame (heading 0)
+      const float tx = s.truth[0].x_mm - s.pose.x_mm, ty = s.truth[0].y_mm - s.pose.y_mm;
+      EXPECT_LT(robot->robot_x_mm, tx - 20.0f) << what;  // the visible side is nearer
+      // the mast belongs to the cluster when the detection is as high as it (a square box seen close up
+      // hides its top face, and the mast 150 mm behind its front is a cluster of its own)
+      if (robot->height_mm > 340.0f) {
+        ++with_mast;
+        EXPECT_LT(std::hypot(robot->top_x_mm - tx, robot->top_y_mm - ty), 40.0f) << what;
+      }
+      EXPECT_LT(std::hypot(robot->median_x_mm - robot->robot_x_mm, robot->median_y_mm - robot->robot_y_mm),
+                150.0f)
+          << what;
+      EXPECT_LT(std::hypot(robot->trimmed_x_mm - robot->robot_x_mm, robot->trimmed_y_mm - robot->robot_y_mm),
+                150.0f)
+          << what;
+    }
+  }
+  EXPECT_GE(with_mast, 7);  // (measured: all but the square box at 1.2 m)
+}
+
 }  // namespace
 }  // namespace kp

@@ -17,7 +17,8 @@ using K = ParamSpec::Kind;
 
 // The names of the choice keys' values, in the order of their enums.
 constexpr std::string_view kFitMethods[] = {"algebraic", "geometric", "known_radius"};
-constexpr std::string_view kTrackCentres[] = {"centroid", "nearest_plus_half_width"};
+constexpr std::string_view kTrackCentres[] = {"centroid",     "nearest_plus_half_width", "median",
+                                              "trimmed_mean", "shifted_centroid",        "top"};
 constexpr std::string_view kAttitudeModes[] = {"fused", "floor", "accel", "fixed"};
 
 constexpr const char* kBoxKeys[6] = {"x_min_mm", "x_max_mm", "y_min_mm", "y_max_mm", "z_min_mm", "z_max_mm"};
@@ -604,10 +605,16 @@ void track_specs(Config& c, std::vector<ParamSpec>& out) {
   out.insert(out.end(), {
                             {"track.enabled", K::kBool, &t.enabled, 0, 1, "-",
                              "track robot detections over frames: an id, a velocity and an age each"},
-                            {"track.centre", K::kChoice, &t.centre, 0, 1, "-",
-                             "a robot's measured centre: \"centroid\" (of its visible face) or "
-                             "\"nearest_plus_half_width\" (its nearest point, half its width further)",
+                            {"track.centre", K::kChoice, &t.centre, 0, kTrackCentreCount - 1, "-",
+                             "a robot's measured centre: \"centroid\" (of its visible face), "
+                             "\"nearest_plus_half_width\" (its nearest point, half its width further), "
+                             "\"median\" or \"trimmed_mean\" (inter-quartile) of its points, "
+                             "\"shifted_centroid\" (the centroid plus the track's smoothed offset to the "
+                             "nearest point plus half the width) or \"top\" (the middle of its top: the "
+                             "beacon support)",
                              kTrackCentres},
+                            {"track.offset_smoothing", K::kDouble, &t.offset_smoothing, 0, 1, "-",
+                             "shifted_centroid: the share of each frame's offset taken into the track's"},
                             {"track.accel_sigma_mm_s2", K::kDouble, &t.accel_sigma_mm_s2, 1, 100000, "mm/s^2",
                              "the filter's process noise: a white acceleration"},
                             {"track.measurement_sigma_mm", K::kDouble, &t.measurement_sigma_mm, 1, 1000, "mm",

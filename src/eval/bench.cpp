@@ -273,6 +273,7 @@ void observe_tracks(const FrameMatch& m, const FrameState& st,
       o.track_age = d.track_age;
       o.vx_mm_s = d.vx_mm_s;
       o.vy_mm_s = d.vy_mm_s;
+      o.position_error_mm = std::hypot(d.track_x_mm - mv.x_mm, d.track_y_mm - mv.y_mm);
     }
     tracks[mv.index].push_back(o);
   }
@@ -441,6 +442,8 @@ void print_tracking(const TrackScore& t) {
   const std::vector<float> all = all_velocity_errors(t);
   fmt::print("  velocity error, all speeds: median {:.0f} mm/s, p90 {:.0f} mm/s\n", percentile(all, 0.5),
              percentile(all, 0.9));
+  fmt::print("  track centre error: median {:.0f} mm, p90 {:.0f} mm\n", percentile(t.position_error_mm, 0.5),
+             percentile(t.position_error_mm, 0.9));
   fmt::print(
       "  starts of motion: {}, right within 5 frames and after: {}; frames to right: median {:.0f}, "
       "p90 {:.0f} ({} never)\n",
@@ -470,6 +473,9 @@ Json tracking_json(const TrackScore& t) {
           {"fragmentations_per_100", per_100_frames(t.fragmentations, t.robot_frames)},
           {"velocity_error", {{"median_mm_s", percentile(all, 0.5)}, {"p90_mm_s", percentile(all, 0.9)}}},
           {"velocity_error_by_speed", bins},
+          {"position_error",
+           {{"median_mm", percentile(t.position_error_mm, 0.5)},
+            {"p90_mm", percentile(t.position_error_mm, 0.9)}}},
           {"motion_starts", t.motion_starts},
           {"starts_within_5_frames", t.starts_within_target},
           {"start_latency_frames",

@@ -45,6 +45,7 @@ void score_continuity(const std::vector<TrackObservation>& frames, const TrackSc
     std::size_t bin = 0;
     while (speed(o) > kSpeedBinTopsMmS[bin]) ++bin;
     out.velocity_error_mm_s[bin].push_back(static_cast<float>(velocity_error(o)));
+    out.position_error_mm.push_back(o.position_error_mm);
   }
 }
 

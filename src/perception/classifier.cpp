@@ -15,8 +15,13 @@ namespace kp {
 
 namespace {
 
-constexpr std::size_t kMaxSplitRuns = 4096;  // a cluster with more runs in its socket slice is not split
-constexpr std::size_t kMaxParts = 4;         // parts of one cluster tested as elements, the largest first
+constexpr std::size_t kMaxSplitRuns = 4096;    // a cluster with more runs in its socket slice is not split
+constexpr std::uint32_t kRobotSamples = 4096;  // a robot's points sampled for its median and quartiles
+// A robot's top: its points this close to its highest (the beacon support), whose visible face is this far
+// in front of its middle (a 40 mm radius mast: pi/4 of it) (mm).
+constexpr float kRobotTopBandMm = 60.0f;
+constexpr double kRobotTopDepthMm = 31.0;
+constexpr std::size_t kMaxParts = 4;  // parts of one cluster tested as elements, the largest first
 
 // For each 8-bit mask, the indices of its set lanes in order, then zeros: a shuffle by it packs those lanes
 // to the front. Made at compile time (no static initialiser: the AVX2 copy of this file must run no code
@@ -159,7 +164,9 @@ Classifier::Classifier(const ClassifyConfig& cfg, double depth_scale_cm, int max
       det_verdict_(static_cast<std::size_t>(std::max(1, max_clusters))),
       thinned_(static_cast<std::size_t>(std::max(3, cfg.max_fit_points))),
       run_end_(kPixels),
-      slice_runs_(kMaxSplitRuns) {
+      slice_runs_(kMaxSplitRuns),
+      robot_points_(kRobotSamples),
+      robot_sorted_(kRobotSamples) {
   verdicts_.reserve(static_cast<std::size_t>(std::max(1, max_clusters)));
 }
 
@@ -490,6 +497,68 @@ bool Classifier::as_robot(const Cluster& cl, ClusterVerdict& cv, Detection& d) c
   return true;
 }
 
+// A robot's centre in the top view three more ways: the median of x and of y and the mean of the points
+// inside both inter-quartile ranges, from an even sample of its points, and the middle of its top (the
+// beacon support every robot carries: it turns with the robot without moving). The tracker compares them
+// with the centroid and the nearest point (tracking.md). Unless asked for (set_robot_centres), or without
+// its runs (a cluster not fitted), all are the centroid.
+void Classifier::robot_centres(const FrameView& f, std::size_t c, const Cluster& cl, Detection& d) {
+  d.median_x_mm = d.trimmed_x_mm = d.top_x_mm = cl.mean_x();
+  d.median_y_mm = d.trimmed_y_mm = d.top_y_mm = cl.mean_y();
+  if (!robot_centres_ || !fitted_[c]) return;
+  const std::uint32_t step = cl.pixels / kRobotSamples + 1;
+  const float* px = f.vertices.x_mm();
+  const float* py = f.vertices.y_mm();
+  const float* ph = f.vertices.h_mm();
+  const float top = cl.max_h_mm - kRobotTopBandMm;
+  std::size_t n = 0;
+  std::uint32_t skip = 0, top_n = 0;
+  double top_x = 0.0, top_y = 0.0;
+  for (std::uint32_t k = offset_[c]; k < offset_[c + 1]; ++k) {
+    const Run& run = f.runs[run_order_[k]];
+    for (int i = run.row * kWidth + run.begin; i < run.row * kWidth + run.end; ++i) {
+      if (ph[i] >= top) {
+        top_x += px[i];
+        top_y += py[i];
+        ++top_n;
+      }
+      if (++skip < step || n == kRobotSamples) continue;
+      skip = 0;
+      robot_points_[n++] = {px[i], py[i]};
+    }
+  }
+  if (top_n > 0) {  // the top's visible face, pushed back to its middle
+    const double tx = top_x / top_n, ty = top_y / top_n, r = std::max(1.0, std::hypot(tx, ty));
+    d.top_x_mm = static_cast<float>(tx + kRobotTopDepthMm * tx / r);
+    d.top_y_mm = static_cast<float>(ty + kRobotTopDepthMm * ty / r);
+  }
+  if (n < 4) return;
+  // the quartiles of one coordinate: lower, median, upper
+  const auto quartiles = [&](float Point2f::*axis) {
+    float* v = robot_sorted_.data();
+    for (std::size_t i = 0; i < n; ++i) v[i] = robot_points_[i].*axis;
+    std::nth_element(v, v + n / 2, v + n);
+    std::nth_element(v, v + n / 4, v + n / 2);
+    std::nth_element(v + n / 2, v + 3 * n / 4, v + n);
+    return std::array<float, 3>{v[n / 4], v[n / 2], v[3 * n / 4]};
+  };
+  const std::array<float, 3> qx = quartiles(&Point2f::x), qy = quartiles(&Point2f::y);
+  d.median_x_mm = qx[1];
+  d.median_y_mm = qy[1];
+  double sx = 0.0, sy = 0.0;
+  std::size_t inside = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Point2f& p = robot_points_[i];
+    if (p.x < qx[0] || p.x > qx[2] || p.y < qy[0] || p.y > qy[2]) continue;
+    sx += p.x;
+    sy += p.y;
+    ++inside;
+  }
+  if (inside == 0) return;
+  d.trimmed_x_mm = static_cast<float>(sx / static_cast<double>(inside));
+  d.trimmed_y_mm = static_cast<float>(sy / static_cast<double>(inside));
+}
+
 // The runs of cluster c with socket-slice points and where gather_slices put them; returns how many, 0 if
 // there are more than kMaxSplitRuns.
 std::size_t Classifier::split_slice_runs(std::size_t c) {
@@ -805,6 +874,7 @@ std::size_t Classifier::KP_AVX2_ENTRY(classify)(std::span<const Run> runs, std::
       ++stats.rejected;
     } else if (n < out.size()) {
       complete(cl, tf, d);
+      if (d.cls == ElementClass::kRobot) robot_centres({runs, vertices}, c, cl, d);
       det_verdict_[n] = static_cast<std::uint32_t>(verdicts_.size() - 1);
       out[n++] = d;
     } else {

@@ -29,7 +29,9 @@ Pipeline::Pipeline(const PipelineConfig& cfg)
       classifier_(cfg.classify, cfg.device.depth_scale_cm, cfg.label.max_clusters),
       tracker_(cfg.track),
       mask_(kPixels),
-      bits_(kHeight) {}
+      bits_(kHeight) {
+  classifier_.set_robot_centres(cfg.track.enabled && centre_needs_points(cfg.track.centre));
+}
 
 const std::uint8_t* Pipeline::mask() const {
   if (!mask_current_) mask_bytes_from_bits(bits_.data(), mask_.data());

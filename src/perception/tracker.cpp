@@ -18,6 +18,14 @@ std::string_view track_centre_name(TrackCentre c) {
       return "centroid";
     case TrackCentre::kNearestPlusHalfWidth:
       return "nearest_plus_half_width";
+    case TrackCentre::kMedian:
+      return "median";
+    case TrackCentre::kTrimmedMean:
+      return "trimmed_mean";
+    case TrackCentre::kShiftedCentroid:
+      return "shifted_centroid";
+    case TrackCentre::kTop:
+      return "top";
   }
   return "unknown";
 }
@@ -28,19 +36,47 @@ void Tracker::reset() {
 }
 
 // The robot's centre as measured in this frame, in the tracked frame (field with a pose).
-std::pair<double, double> Tracker::measured_centre(const Detection& d,
-                                                   const std::optional<Pose2D>& pose) const {
-  float rx = d.robot_x_mm, ry = d.robot_y_mm;
-  if (cfg_.centre == TrackCentre::kNearestPlusHalfWidth) {
-    // seen from one side, the centre lies behind the visible face: half the width behind the nearest point
-    const float n = std::max(1.0f, std::hypot(d.nearest_x_mm, d.nearest_y_mm));
-    rx = d.nearest_x_mm + 0.5f * d.width_mm * d.nearest_x_mm / n;
-    ry = d.nearest_y_mm + 0.5f * d.width_mm * d.nearest_y_mm / n;
+Tracker::Measured Tracker::measured_centre(const Detection& d, const std::optional<Pose2D>& pose) const {
+  float rx = d.robot_x_mm, ry = d.robot_y_mm;  // the centroid
+  const float bx = rx, by = ry;
+  switch (cfg_.centre) {
+    case TrackCentre::kCentroid:
+      break;
+    case TrackCentre::kNearestPlusHalfWidth:
+    case TrackCentre::kShiftedCentroid: {
+      // seen from one side, the centre lies behind the visible face: half the width behind the nearest point
+      const float n = std::max(1.0f, std::hypot(d.nearest_x_mm, d.nearest_y_mm));
+      rx = d.nearest_x_mm + 0.5f * d.width_mm * d.nearest_x_mm / n;
+      ry = d.nearest_y_mm + 0.5f * d.width_mm * d.nearest_y_mm / n;
+      break;
+    }
+    case TrackCentre::kMedian:
+      rx = d.median_x_mm;
+      ry = d.median_y_mm;
+      break;
+    case TrackCentre::kTrimmedMean:
+      rx = d.trimmed_x_mm;
+      ry = d.trimmed_y_mm;
+      break;
+    case TrackCentre::kTop:
+      rx = d.top_x_mm;
+      ry = d.top_y_mm;
+      break;
   }
-  if (!pose) return {rx, ry};
+  const bool shifted = cfg_.centre == TrackCentre::kShiftedCentroid;
+  if (!pose) return {rx, ry, shifted ? bx : rx, shifted ? by : ry};
+  Measured m;
+  const PoseTransform tf(*pose);
   float fx = 0.0f, fy = 0.0f;
-  PoseTransform(*pose).to_field(rx, ry, fx, fy);
-  return {fx, fy};
+  tf.to_field(rx, ry, fx, fy);
+  m.x = m.base_x = fx;
+  m.y = m.base_y = fy;
+  if (shifted) {
+    tf.to_field(bx, by, fx, fy);
+    m.base_x = fx;
+    m.base_y = fy;
+  }
+  return m;
 }
 
 // x' = x + v dt, v' = v; P' = F P F^T + Q with white acceleration a: Q = a^2 [dt^4/4, dt^3/2; dt^3/2, dt^2].
@@ -61,8 +97,13 @@ void Tracker::predict(double dt_s) {
   }
 }
 
-// The measurement z of the position: gain K = P H^T / (H P H^T + R) per axis.
-void Tracker::correct(Track& t, double zx, double zy) const {
+// The measurement z of the position: gain K = P H^T / (H P H^T + R) per axis. A shifted centroid first
+// moves the track's offset a share of the way to this frame's, and measures the centroid plus the offset.
+void Tracker::correct(Track& t, const Measured& m) const {
+  const double a = std::clamp(cfg_.offset_smoothing, 0.0, 1.0);
+  t.offset_x_mm += a * (m.x - m.base_x - t.offset_x_mm);
+  t.offset_y_mm += a * (m.y - m.base_y - t.offset_y_mm);
+  const double zx = m.base_x + t.offset_x_mm, zy = m.base_y + t.offset_y_mm;
   const double r = cfg_.measurement_sigma_mm * cfg_.measurement_sigma_mm;
   const auto axis = [&](double& p, double& v, std::array<double, 3>& c, double z) {
     const double s = c[0] + r, kp = c[0] / s, kv = c[1] / s, e = z - p;
@@ -75,12 +116,12 @@ void Tracker::correct(Track& t, double zx, double zy) const {
   t.missed = 0;
 }
 
-void Tracker::start(double zx, double zy, Detection& d) {
+void Tracker::start(const Measured& z, Detection& d) {
   if (count_ == kMaxTracks) return;  // (more robots than tracks: the rest go untracked)
   Track& t = tracks_[count_++];
   const double r = cfg_.measurement_sigma_mm * cfg_.measurement_sigma_mm;
   const double vv = cfg_.initial_speed_sigma_mm_s * cfg_.initial_speed_sigma_mm_s;
-  t = Track{next_id_, zx, 0.0, zy, 0.0, {r, 0.0, vv}, {r, 0.0, vv}, 0, 0};
+  t = Track{next_id_, z.x, 0.0, z.y, 0.0, z.x - z.base_x, z.y - z.base_y, {r, 0.0, vv}, {r, 0.0, vv}, 0, 0};
   next_id_ = static_cast<std::uint8_t>(next_id_ == 255 ? 1 : next_id_ + 1);
   d.track_id = t.id;
   d.track_age = 0;
@@ -108,7 +149,7 @@ void Tracker::update(std::uint32_t device_timestamp, std::span<Detection> dets,
   }
   // nearest pairs first: each detection and each track once
   std::array<bool, Tracker::kMaxTracks> taken{};
-  std::array<std::pair<double, double>, kMaxDetections> z{};
+  std::array<Measured, kMaxDetections> z{};
   std::array<bool, kMaxDetections> matched{};
   for (std::size_t d = 0; d < dets.size(); ++d)
     if (dets[d].cls == ElementClass::kRobot) z[d] = measured_centre(dets[d], pose);
@@ -120,7 +161,7 @@ void Tracker::update(std::uint32_t device_timestamp, std::span<Detection> dets,
       for (std::size_t t = 0; t < count_; ++t) {
         if (taken[t]) continue;
         const Track& tr = tracks_[t];
-        const double dist = std::hypot(z[d].first - tr.x_mm, z[d].second - tr.y_mm);
+        const double dist = std::hypot(z[d].x - tr.x_mm, z[d].y - tr.y_mm);
         const double sigma =
             std::sqrt(std::max(tr.px[0], tr.py[0]) + cfg_.measurement_sigma_mm * cfg_.measurement_sigma_mm);
         if (dist > std::max(cfg_.gate_mm, cfg_.gate_sigmas * sigma) || dist >= best) continue;
@@ -131,12 +172,12 @@ void Tracker::update(std::uint32_t device_timestamp, std::span<Detection> dets,
     }
     if (bd == dets.size()) break;
     matched[bd] = taken[bt] = true;
-    correct(tracks_[bt], z[bd].first, z[bd].second);
+    correct(tracks_[bt], z[bd]);
     dets[bd].track_id = tracks_[bt].id;
   }
   drop_lost();
   for (std::size_t d = 0; d < dets.size(); ++d)
-    if (dets[d].cls == ElementClass::kRobot && !matched[d]) start(z[d].first, z[d].second, dets[d]);
+    if (dets[d].cls == ElementClass::kRobot && !matched[d]) start(z[d], dets[d]);
   for (Detection& d : dets) {  // each tracked detection's velocity and age
     if (d.track_id == 0) continue;
     for (std::size_t t = 0; t < count_; ++t) {

@@ -30,27 +30,41 @@ TrackConfig centroid() {
   return c;
 }
 
-// 1 m/s along +y with 30 mm of measurement noise: one id all along; from the 16th frame on, the velocity's
-// error is at most 60 mm/s in the median and 150 mm/s at the 90th percentile (a model of the filter at the
-// default noise values gives 25 and 61).
-TEST(Tracker, AStraightDriveGivesOneIdAndItsVelocity) {
-  Tracker t(centroid());
+// 1 m/s along +y with `noise_mm` of independent measurement noise, tracked with cfg; returns the velocity
+// errors from the 16th frame on (mm/s), after checking one id and its age all along.
+std::vector<float> straight_drive_errors(const TrackConfig& cfg, float noise_mm) {
+  Tracker t(cfg);
   std::mt19937 rng(4);
-  std::normal_distribution<float> noise(0.0f, 30.0f);
+  std::normal_distribution<float> noise(0.0f, noise_mm);
   std::uint8_t id = 0;
   std::vector<float> errors;
   for (int k = 0; k < 90; ++k) {
     std::vector<Detection> d{robot_at(2000.0f + noise(rng), -500.0f + 1000.0f * k / 30.0f + noise(rng))};
     t.update(1000u + kFrameTicks * static_cast<std::uint32_t>(k), d, std::nullopt);
-    ASSERT_NE(d[0].track_id, 0) << k;
+    EXPECT_NE(d[0].track_id, 0) << k;
     if (k == 0) id = d[0].track_id;
     EXPECT_EQ(d[0].track_id, id) << k;
     EXPECT_EQ(d[0].track_age, static_cast<std::uint32_t>(k));
     if (k >= 15) errors.push_back(std::hypot(d[0].vx_mm_s, d[0].vy_mm_s - 1000.0f));
   }
   std::sort(errors.begin(), errors.end());
-  EXPECT_LE(errors[errors.size() / 2], 60.0f);
-  EXPECT_LE(errors[errors.size() * 9 / 10], 150.0f);
+  return errors;
+}
+
+// At the default noise values (chosen on the tracking bench, whose centroids move 1.6 mm from frame to
+// frame besides the robot's motion) and 3 mm of noise: velocity error at most 75 mm/s in the median and 150
+// mm/s at the 90th percentile (measured: 56 and 106). With 30 mm of noise, a measurement sigma of 30 mm and
+// a process noise of 1000 mm/s^2: at most 75 and 150 (measured: 54 and 97).
+TEST(Tracker, AStraightDriveGivesOneIdAndItsVelocity) {
+  const std::vector<float> e = straight_drive_errors(centroid(), 3.0f);
+  EXPECT_LE(e[e.size() / 2], 75.0f);
+  EXPECT_LE(e[e.size() * 9 / 10], 150.0f);
+  TrackConfig noisy = centroid();
+  noisy.measurement_sigma_mm = 30.0;
+  noisy.accel_sigma_mm_s2 = 1000.0;
+  const std::vector<float> n = straight_drive_errors(noisy, 30.0f);
+  EXPECT_LE(n[n.size() / 2], 75.0f);
+  EXPECT_LE(n[n.size() * 9 / 10], 150.0f);
 }
 
 // A robot that stops: its velocity falls to zero within a second.
@@ -138,6 +152,47 @@ TEST(Tracker, TheCentreElementsAndGaps) {
   d = {r};
   t.update(kFrameTicks + 60'000'000u, d, std::nullopt);  // 1 s later
   EXPECT_NE(d[0].track_id, id);
+}
+
+// The shifted centroid: the track's centre is the centroid moved by the smoothed offset to the nearest point
+// plus half the width, so a steady centroid keeps the velocity steady while the nearest point jumps by up to
+// 40 mm from frame to frame, and the centre comes to where the nearest point says on average.
+TEST(Tracker, TheShiftedCentroidTakesItsPlaceFromTheNearestPointAndItsMotionFromTheCentroid) {
+  Tracker t{TrackConfig{}};
+  ASSERT_EQ(TrackConfig{}.centre, TrackCentre::kShiftedCentroid);  // (the default)
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<float> jump(-40.0f, 40.0f);
+  std::vector<float> errors;
+  Detection last;
+  for (int k = 0; k < 240; ++k) {
+    const float x = 1500.0f + 500.0f * k / 30.0f;  // 0.5 m/s away from us
+    Detection r = robot_at(x, 0.0f);               // the centroid, 100 mm in front of the middle
+    r.width_mm = 300.0f;
+    r.nearest_x_mm = x - 50.0f + jump(rng);  // the nearest point plus half the width: the middle +- 40
+    std::vector<Detection> d{r};
+    t.update(kFrameTicks * static_cast<std::uint32_t>(k + 1), d, std::nullopt);
+    if (k >= 15) errors.push_back(std::hypot(d[0].vx_mm_s - 500.0f, d[0].vy_mm_s));
+    last = d[0];
+  }
+  std::sort(errors.begin(), errors.end());
+  EXPECT_LE(errors[errors.size() * 9 / 10], 30.0f);
+  EXPECT_NEAR(last.track_x_mm, 1500.0f + 500.0f * 239 / 30.0f + 100.0f, 20.0f);
+  // each other centre reads its own fields
+  for (const auto& [centre, x] : {std::pair{TrackCentre::kMedian, 1910.0f},
+                                  {TrackCentre::kTrimmedMean, 1920.0f},
+                                  {TrackCentre::kTop, 1990.0f},
+                                  {TrackCentre::kCentroid, 1900.0f}}) {
+    TrackConfig c;
+    c.centre = centre;
+    Tracker one(c);
+    Detection r = robot_at(1900.0f, 0.0f);
+    r.median_x_mm = 1910.0f;
+    r.trimmed_x_mm = 1920.0f;
+    r.top_x_mm = 1990.0f;
+    std::vector<Detection> d{r};
+    one.update(kFrameTicks, d, std::nullopt);
+    EXPECT_NEAR(one.tracks()[0].x_mm, x, 1e-3) << track_centre_name(centre);
+  }
 }
 
 }  // namespace

@@ -16,6 +16,7 @@ struct TrackObservation {
   std::uint8_t track_id = 0;                       ///< that detection's track (0: none)
   std::uint32_t track_age = 0;                     ///< frames since its track began (frames)
   float vx_mm_s = 0.0f, vy_mm_s = 0.0f;            ///< that detection's velocity, field frame (mm/s)
+  float position_error_mm = 0.0f;                  ///< its track's centre from the true centre (mm)
 };
 
 /// What the scoring looks for.
@@ -32,6 +33,7 @@ inline constexpr std::array<double, 4> kSpeedBinTopsMmS = {250.0, 500.0, 750.0, 
 /// Tracking results over robots and constellations.
 struct TrackScore {
   std::array<std::vector<float>, 4> velocity_error_mm_s;  ///< per speed bin, tracked frames (mm/s)
+  std::vector<float> position_error_mm;                   ///< the tracks' centres, same frames (mm)
   long robot_frames = 0;                    ///< frames with a robot at least half visible (frames)
   long tracked_frames = 0;                  ///< ... matched by a tracked robot detection (frames)
   long id_switches = 0;                     ///< a robot's track id changed from one tracked frame to its next

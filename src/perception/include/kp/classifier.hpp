@@ -154,6 +154,10 @@ class Classifier {
                             const VertexImage& vertices, const std::optional<Pose2D>& pose,
                             std::span<Detection> out, ClassifyStats& stats);
 
+  /// Whether each robot detection gets its median, inter-quartile mean and top (the tracker's centres that
+  /// need its points: a pass over them); off, they are its centroid.
+  void set_robot_centres(bool on) { robot_centres_ = on; }
+
   /// What happened to each cluster of at least min_pixels in the last frame.
   std::span<const ClusterVerdict> verdicts() const { return {verdicts_.data(), verdicts_.size()}; }
 
@@ -185,6 +189,7 @@ class Classifier {
   void judge_upper_slice(const FrameView& f, const Cluster& cl, ElementClass hc, std::size_t c,
                          ClusterVerdict& cv, Detection& d);
   bool as_robot(const Cluster& cl, ClusterVerdict& cv, Detection& d) const;
+  void robot_centres(const FrameView& f, std::size_t c, const Cluster& cl, Detection& d);
   void raise_split_tops(std::span<Detection> dets);
   std::size_t merge_split_elements(std::span<Detection> dets) const;
   bool figure_inside(const Cluster& cl, std::span<const Point2f> pts, Cut cut) const;
@@ -234,6 +239,9 @@ class Classifier {
   bool recording_ = false;              ///< gather_cluster is filling run_end_ (the socket slices)
   std::vector<SliceRun> slice_runs_;    ///< the runs of the cluster being split that have slice points
   std::vector<ClusterVerdict> verdicts_;
+  std::vector<Point2f> robot_points_;  ///< an even sample of a robot's points, top view (mm)
+  std::vector<float> robot_sorted_;    ///< (their x or y, partly sorted for the quartiles)
+  bool robot_centres_ = false;         ///< robot_centres() reads the robots' points
 };
 
 }  // namespace kp
