@@ -110,6 +110,14 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64)$" AND NOT CMAKE_CROSSCOMPILIN
   set_tests_properties(Replay.TheDefaultBuildRunsOnAnX86CpuWithoutAvx PROPERTIES LABELS e2e TIMEOUT 900)
 endif()
 
+# The sweep and the soak show a progress line on a terminal only (script(1) runs the host's binaries, and
+# the soak's run starts threads, which the arm64 build cannot under qemu-user).
+if(NOT CMAKE_CROSSCOMPILING)
+  add_test(NAME Scripts.TheSweepAndTheSoakShowProgressOnATerminalOnly
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/progress_check.sh ${CMAKE_BINARY_DIR} ${CMAKE_CURRENT_BINARY_DIR}/progress)
+  set_tests_properties(Scripts.TheSweepAndTheSoakShowProgressOnATerminalOnly PROPERTIES LABELS e2e TIMEOUT 300)
+endif()
+
 # The robot's executable links no simulator or bench code.
 add_test(NAME RobotBinary.HoldsNoSimulatorOrBenchCode
   COMMAND ${PROJECT_SOURCE_DIR}/tests/robot_symbols_check.sh ${CMAKE_NM} $<TARGET_FILE:kinect-perception>
