@@ -746,4 +746,53 @@ TEST(CliConfig, PrintsTheDocumentedDefaults) {
   EXPECT_NE(r.output.find("[classify]"), std::string::npos);
 }
 
+// station calibrate on the simulated station (exact landmark pixels): the pose within 5 mm and 0.2 degree
+// of the truth and a residual per landmark; too few landmarks, a pixel outside the image and a missing file
+// are refused with a message.
+TEST_F(Cli, StationCalibrateGivesThePoseAndEachLandmarksResidual) {
+  const fs::path st = dir_ / "station";
+  ASSERT_EQ(run_dev("simulate --scene-set station --frames 3 --out " + st.string()).status, 0);
+  const std::string marks = (st / "landmarks.toml").string();
+  const Result r = run("station calibrate " + st.string() + " --landmarks " + marks + " --json");
+  ASSERT_EQ(r.status, 0) << r.output;
+  const nlohmann::json j = nlohmann::json::parse(r.output.substr(r.output.find('{')));
+  EXPECT_NEAR(j["x_mm"].get<double>(), -200.0, 5.0);
+  EXPECT_NEAR(j["y_mm"].get<double>(), -200.0, 5.0);
+  EXPECT_NEAR(j["height_mm"].get<double>(), 1500.0, 5.0);
+  EXPECT_NEAR(j["pitch_deg"].get<double>(), 30.0, 0.2);
+  EXPECT_NEAR(j["roll_deg"].get<double>(), 0.0, 0.2);
+  EXPECT_NEAR(j["yaw_deg"].get<double>(), 36.0, 0.2);
+  EXPECT_TRUE(j["floor_refined"].get<bool>());
+  ASSERT_GE(j["landmarks"].size(), 8u);
+  for (const auto& l : j["landmarks"]) {
+    EXPECT_LT(l["residual_mm"].get<double>(), 40.0);
+    EXPECT_FALSE(l["rejected"].get<bool>());
+  }
+  const Result text = run("station calibrate " + st.string() + " --landmarks " + marks);
+  ASSERT_EQ(text.status, 0) << text.output;
+  const std::size_t yaw = text.output.find("\nyaw_deg = ");
+  ASSERT_NE(yaw, std::string::npos) << text.output;
+  EXPECT_NEAR(std::stod(text.output.substr(yaw + 11)), 36.0, 0.2) << text.output;
+  EXPECT_EQ(count(text.output, ")  ("), j["landmarks"].size()) << text.output;  // a line per landmark
+  // three landmarks are too few; a pixel outside the image; no file
+  std::string three = slurp(marks);
+  std::size_t at = 0;
+  for (int k = 0; k < 4; ++k) at = three.find("[[landmark]]", at + 1);
+  three.resize(at);
+  std::ofstream(dir_ / "three.toml") << three;
+  const Result few =
+      run("station calibrate " + st.string() + " --landmarks " + (dir_ / "three.toml").string());
+  EXPECT_EQ(few.status, 1) << few.output;
+  EXPECT_NE(few.output.find("at least 4 landmarks"), std::string::npos) << few.output;
+  std::ofstream(dir_ / "outside.toml") << "[[landmark]]\nu_px = 700\nv_px = 10\nx_mm = 0\ny_mm = 0\n";
+  const Result outside =
+      run("station calibrate " + st.string() + " --landmarks " + (dir_ / "outside.toml").string());
+  EXPECT_EQ(outside.status, 2) << outside.output;
+  EXPECT_NE(outside.output.find("landmark 1: pixel (700, 10) outside the 640 x 480 image"), std::string::npos)
+      << outside.output;
+  const Result none =
+      run("station calibrate " + st.string() + " --landmarks " + (dir_ / "none.toml").string());
+  EXPECT_EQ(none.status, 2) << none.output;
+}
+
 }  // namespace

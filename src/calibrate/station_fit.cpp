@@ -1,10 +1,15 @@
 // Station extrinsics: a weighted SVD rigid transform on the landmarks, refined by the floor plane.
 #include "kp/station_fit.hpp"
 
+#include <fmt/format.h>
+#include <toml++/toml.h>
+
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <numbers>
+
+#include "kp/dump_reader.hpp"
 
 namespace kp {
 
@@ -211,6 +216,84 @@ StationFit fit_station(std::span<const Landmark> landmarks, std::span<const Eige
   describe(f);
   f.ok = true;
   return f;
+}
+
+bool read_landmarks(const std::string& path, std::vector<Landmark>& out, std::string& error) {
+  toml::table t;
+  try {
+    t = toml::parse_file(path);
+  } catch (const toml::parse_error& e) {
+    error = fmt::format("{}:{}: {}", path, e.source().begin.line, e.description());
+    return false;
+  }
+  out.clear();
+  const toml::array* arr = t["landmark"].as_array();
+  if (!arr) {
+    error = fmt::format("{}: no [[landmark]] tables", path);
+    return false;
+  }
+  for (const toml::node& n : *arr) {
+    const toml::table* l = n.as_table();
+    const auto num = [&](const char* key) { return l ? (*l)[key].value<double>() : std::nullopt; };
+    const auto u = num("u_px"), v = num("v_px"), x = num("x_mm"), y = num("y_mm");
+    const double z = num("z_mm").value_or(0.0);
+    const std::size_t k = out.size() + 1;
+    if (!u || !v || !x || !y) {
+      error = fmt::format("{}: landmark {} needs u_px, v_px, x_mm and y_mm (numbers)", path, k);
+      return false;
+    }
+    if (!(*u >= 0.0 && *u <= kWidth - 1 && *v >= 0.0 && *v <= kHeight - 1) || !std::isfinite(*x) ||
+        !std::isfinite(*y) || !std::isfinite(z)) {
+      error = fmt::format(
+          "{}: landmark {}: pixel ({}, {}) outside the 640 x 480 image, or a position not "
+          "finite",
+          path, k, *u, *v);
+      return false;
+    }
+    out.push_back({*u, *v, *x, *y, z});
+  }
+  return true;
+}
+
+bool calibrate_station_from_dump(const std::string& dir, std::span<const Landmark> landmarks,
+                                 const DeviceConstants& device, const MountFitConfig& floor_cfg,
+                                 StationFit& out, std::string& error) {
+  DumpReader dump;
+  if (!dump.open(dir, error)) return false;
+  const DepthModel model(device);
+  std::vector<std::uint16_t> raw(kPixels);
+  std::vector<Vec3f> floor;
+  std::vector<std::vector<Eigen::Vector3d>> seen(landmarks.size());
+  const std::size_t stride = std::max<std::size_t>(
+      1, (dump.depth_count() + floor_cfg.max_frames - 1) / std::max(floor_cfg.max_frames, 1));
+  std::size_t depth_index = 0;
+  for (const DumpEntry& e : dump.entries()) {
+    if (e.kind != DumpEntry::Kind::kDepth || depth_index++ % stride != 0) continue;
+    if (!DumpReader::read_depth(e, raw.data(), error)) return false;
+    sample_camera_points(raw.data(), model, floor_cfg, floor);
+    for (std::size_t i = 0; i < landmarks.size(); ++i) {
+      Eigen::Vector3d p;
+      if (landmark_camera_point(raw.data(), model, landmarks[i], p)) seen[i].push_back(p);
+    }
+  }
+  std::vector<Eigen::Vector3d> cam;
+  for (std::size_t i = 0; i < landmarks.size(); ++i) {
+    if (seen[i].empty()) {
+      error = fmt::format("landmark {} at pixel ({:.1f}, {:.1f}) has no depth in any frame of {}", i + 1,
+                          landmarks[i].u_px, landmarks[i].v_px, dir);
+      return false;
+    }
+    Eigen::Vector3d m;  // the median of each coordinate over the frames
+    for (int a = 0; a < 3; ++a) {
+      std::vector<double> v;
+      for (const Eigen::Vector3d& p : seen[i]) v.push_back(p[a]);
+      std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+      m[a] = v[v.size() / 2];
+    }
+    cam.push_back(m);
+  }
+  out = fit_station(landmarks, cam, floor, device, floor_cfg);
+  return true;
 }
 
 }  // namespace kp

@@ -1,4 +1,4 @@
-// kinect-perception, the robot's executable: run, replay, calibrate, config and can-dbc.
+// kinect-perception, the robot's executable: run, replay, calibrate, station, config and can-dbc.
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
@@ -18,6 +18,7 @@
 #include "kp/run_loop.hpp"
 #include "kp/truth.hpp"
 #include "replay.hpp"
+#include "station.hpp"
 
 namespace {
 
@@ -233,6 +234,23 @@ CLI::App* add_calibrate(CLI::App& app, CalibrateArgs& ca) {
   return calibrate;
 }
 
+CLI::App* add_station(CLI::App& app, kp::StationArgs& sa) {
+  CLI::App* station = app.add_subcommand("station", "A Kinect beside the field (the ground-truth station)");
+  station->require_subcommand(1);
+  CLI::App* calibrate = station->add_subcommand(
+      "calibrate", "The station's pose on the field from landmarks and the floor; each landmark's residual");
+  calibrate->add_option("DUMP_DIR", sa.dump_dir, "fakenect dump recorded by the station")->required();
+  calibrate
+      ->add_option("--landmarks", sa.landmarks,
+                   "TOML file of [[landmark]] u_px, v_px (its pixel), x_mm, y_mm, z_mm (its field position; "
+                   "z 0 on the floor): at least 4")
+      ->required();
+  calibrate->add_option("--config", sa.config, "TOML configuration file (the device constants)");
+  calibrate->add_flag("--json", sa.json, "print one JSON object instead of the report");
+  calibrate->add_option("--out", sa.out, "write the result here (default: standard output)");
+  return station;
+}
+
 CLI::App* add_config(CLI::App& app, std::string& check) {
   CLI::App* config =
       app.add_subcommand("config", "Print the documented default configuration, or check a file");
@@ -262,6 +280,8 @@ int run_main(int argc, char** argv) {
   CLI::App* replay = add_replay(app, ra);
   CLI::App* run = add_run(app, ro);
   CLI::App* calibrate = add_calibrate(app, ca);
+  kp::StationArgs sa;
+  CLI::App* station = add_station(app, sa);
   CLI::App* config = add_config(app, check);
   CLI::App* dbc =
       app.add_subcommand("can-dbc", "Print the DBC description of the CAN protocol (default base id)");
@@ -279,6 +299,7 @@ int run_main(int argc, char** argv) {
   if (*replay) return kp::run_replay(ra);
   if (*run) return kp::run_live(ro);
   if (*calibrate) return run_calibrate(ca);
+  if (*station) return kp::run_station_calibrate(sa);
   if (*config) return run_config(check);
   if (*dbc) {
     fmt::print("{}", kp::can_dbc_text());

@@ -23,6 +23,7 @@
 #include "kp/log.hpp"
 #include "kp/scene_render.hpp"
 #include "kp/scene_sets.hpp"
+#include "kp/station_scene.hpp"
 #include "kp/tracking_set.hpp"
 
 namespace {
@@ -125,7 +126,7 @@ int simulate_set(const SimulateArgs& a) {
     return kExitArgs;
   }
   if (!kp::make_scene_set(a.scene_set, a.seed, a.constellations, scenes, levels)) {
-    std::string names = "demo";
+    std::string names = "demo, station";
     for (const std::string& n : kp::scene_set_names()) names += ", " + n;
     spdlog::error("unknown scene set '{}' (available: {})", a.scene_set, names);
     return kExitArgs;
@@ -150,7 +151,54 @@ int simulate_set(const SimulateArgs& a) {
   return kExitOk;
 }
 
+// The station: a Kinect on a tripod outside a field corner (kp::station_scene), its frames, the truth, and
+// landmarks.toml: the square corners it sees at their exact pixels, for station calibrate.
+int simulate_station(const SimulateArgs& a) {
+  kp::DumpWriter w;
+  std::string err;
+  if (!w.open(a.out, err)) {
+    spdlog::error("{}", err);
+    return kExitArgs;
+  }
+  std::mt19937 rng(a.seed);
+  const kp::Scene scene = kp::station_scene();
+  std::vector<std::uint16_t> raw(kp::kPixels);
+  for (int k = 0; k < a.frames; ++k) {
+    kp::render_depth(scene, raw.data(), rng);
+    if (!w.write_depth(raw.data(), 1700000000.0 + k / 30.0, 2000000u * static_cast<unsigned>(k + 1), err)) {
+      spdlog::error("{}", err);
+      return kExitDump;
+    }
+  }
+  std::string marks =
+      "# The landmarks of the simulated station (kp-dev simulate --scene-set station): the "
+      "field's square\n# corners in view, at their exact pixels.\n";
+  for (const kp::SimLandmark& l : kp::station_landmarks(scene))
+    marks += fmt::format(
+        "[[landmark]]\nu_px = {:.2f}\nv_px = {:.2f}\nx_mm = {:.1f}\ny_mm = {:.1f}\nz_mm = {:.1f}\n", l.u_px,
+        l.v_px, l.x_mm, l.y_mm, l.z_mm);
+  Eigen::Matrix3d r;
+  Eigen::Vector3d t;
+  kp::scene_camera_to_field(scene, r, t);
+  const std::string truth = fmt::format(
+      "# The simulated station's true pose (field frame): the camera's optical centre and its mount\n"
+      "x_mm = {:.1f}\ny_mm = {:.1f}\nheight_mm = {:.1f}\npitch_deg = {:.2f}\nroll_deg = {:.2f}\n"
+      "yaw_deg = {:.2f}\n",
+      t.x(), t.y(), t.z(), scene.mount.pitch_deg, scene.mount.roll_deg,
+      scene.pose.heading_rad * 180.0 / std::numbers::pi);
+  std::ofstream lf(a.out + "/landmarks.toml"), tf(a.out + "/station-truth.toml");
+  lf << marks;
+  tf << truth;
+  if (!w.close(err) || !lf.flush() || !tf.flush()) {
+    spdlog::error("cannot write {}: {}", a.out, err);
+    return kExitDump;
+  }
+  spdlog::info("wrote {} frames of the station to {}", a.frames, a.out);
+  return kExitOk;
+}
+
 int run_simulate(const SimulateArgs& a) {
+  if (a.scene_set == "station") return simulate_station(a);
   if (a.scene_set != "demo") return simulate_set(a);
   kp::DumpWriter w;
   std::string err;
@@ -207,8 +255,8 @@ int run_main(int argc, char** argv) {
   CLI::App* simulate = app.add_subcommand("simulate", "Render a synthetic scene set into a fakenect dump");
   simulate->add_option(
       "--scene-set", sa.scene_set,
-      "scene set: demo, paper-pawns, paper-kings, paper-stacks, far, walls, enemy, occlusion, debris, "
-      "moving, clutter");
+      "scene set: demo, station, paper-pawns, paper-kings, paper-stacks, far, walls, enemy, occlusion, "
+      "debris, moving, clutter, turning, tracking");
   simulate->add_option("--seed", sa.seed, "random seed");
   simulate->add_option("--frames", sa.frames, "frames to render")->check(CLI::Range(1, 10000));
   simulate->add_option("--effects", sa.effects,

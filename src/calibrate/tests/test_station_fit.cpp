@@ -9,14 +9,12 @@
 #include <random>
 #include <vector>
 
-#include "kp/mount.hpp"
 #include "kp/scene_render.hpp"
 #include "kp/station_fit.hpp"
+#include "kp/station_scene.hpp"
 
 namespace kp {
 namespace {
-
-constexpr double kDeg = std::numbers::pi / 180.0;
 
 TEST(StationFit, TheWeightedSvdTransformIsRecoveredExactly) {
   const Eigen::Matrix3d r =
@@ -42,53 +40,17 @@ TEST(StationFit, TheWeightedSvdTransformIsRecoveredExactly) {
   EXPECT_LT((flat.rotation - r).norm(), 1e-9);
 }
 
-// A Kinect on a 1.5 m tripod outside a field corner, looking across the field at 30 degrees down, two robots
-// on the field, the border walls.
-Scene station_scene() {
-  Scene s;
-  s.pose = {-200.0f, -200.0f, static_cast<float>(36.0 * kDeg)};
-  s.mount.pitch_deg = 30.0;
-  s.mount.height_mm = 1500.0;
-  s.noise_sigma_raw = kKinectV1SigmaRaw;
-  s.effects = kinect_v1_effects();
-  add_robot(s, {1300.0f, 1200.0f, 0.3f, 300.0f, 250.0f, 320.0f});
-  add_robot(s, {2000.0f, 600.0f, 2.0f, 280.0f, 280.0f, 300.0f, RobotShape::kCylinder});
-  add_border_walls(s);
-  return s;
-}
-
-// The true camera -> field transform of a scene: the mount on the robot, the robot on the field.
+// The true camera -> field transform of a scene.
 RigidTransform true_transform(const Scene& s) {
-  const Eigen::Matrix3d heading =
-      Eigen::AngleAxisd(s.pose.heading_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-  return {heading * mount_rotation(s.mount),
-          heading * mount_translation(s.mount) + Eigen::Vector3d(s.pose.x_mm, s.pose.y_mm, 0.0)};
+  RigidTransform t;
+  scene_camera_to_field(s, t.rotation, t.translation);
+  return t;
 }
 
-// The corners of the field's squares (350 mm) in view, off the robots and not hidden by them (the noise-free
-// frame reads their depth within 1 %): the landmarks, at their exact pixels.
-std::vector<Landmark> landmarks_in_view(const Scene& s, const DeviceConstants& d) {
-  const RigidTransform t = true_transform(s);
-  Scene clean = s;
-  clean.effects = SensorEffects{};
-  clean.noise_sigma_raw = 0.0;
-  std::vector<std::uint16_t> raw(kPixels);
-  std::mt19937 rng(1);
-  render_depth(clean, raw.data(), rng);
-  const DepthModel model(d);
+// The simulated station's landmarks as the calibration takes them.
+std::vector<Landmark> landmarks_in_view(const Scene& s) {
   std::vector<Landmark> out;
-  for (const double x : {800.0, 1150.0, 1500.0, 1850.0, 2200.0})
-    for (const double y : {350.0, 700.0, 1050.0, 1400.0, 1750.0}) {
-      bool clear = true;
-      for (const TrueObject& o : s.truth) clear = clear && std::hypot(o.x_mm - x, o.y_mm - y) > 350.0;
-      const Eigen::Vector3d p = t.rotation.transpose() * (Eigen::Vector3d(x, y, 0.0) - t.translation);
-      const double depth = -p.z(), u = d.cx_px + d.focal_px * p.x() / depth,
-                   v = d.cy_px - d.focal_px * p.y() / depth;
-      if (!clear || depth > 3500.0 || u < 20 || u > 600 || v < 20 || v > 460) continue;
-      const double seen = model.depth_mm(
-          raw[static_cast<std::size_t>(std::lround(v)) * kWidth + static_cast<std::size_t>(std::lround(u))]);
-      if (std::fabs(seen - depth) < 0.01 * depth) out.push_back({u, v, x, y, 0.0});
-    }
+  for (const SimLandmark& l : station_landmarks(s)) out.push_back({l.u_px, l.v_px, l.x_mm, l.y_mm, l.z_mm});
   return out;
 }
 
@@ -114,12 +76,9 @@ StationFit calibrate_on(const Scene& s, const std::vector<Landmark>& lm, std::mt
 // within tenths of a degree and 10-20 mm, and each lies near the true one.
 TEST(StationFit, TenRecordingsAgreeWithinTenthsOfADegreeAndTwentyMillimetres) {
   const Scene s = station_scene();
-  const DeviceConstants dev;
-  const DepthModel model(dev);
-  const std::vector<Landmark> exact = landmarks_in_view(s, dev);
+  const std::vector<Landmark> exact = landmarks_in_view(s);
   ASSERT_GE(exact.size(), 8u);
   const RigidTransform truth = true_transform(s);
-  std::vector<std::uint16_t> raw(kPixels);
   std::vector<double> pitch, roll, yaw, x, y, h;
   double worst_rms = 0.0;
   for (std::uint32_t k = 0; k < 10; ++k) {
@@ -172,8 +131,7 @@ TEST(StationFit, TenRecordingsAgreeWithinTenthsOfADegreeAndTwentyMillimetres) {
 TEST(StationFit, AWrongLandmarkIsRejectedAndTooFewAreRefused) {
   const Scene s = station_scene();
   const DeviceConstants dev;
-  const DepthModel model(dev);
-  std::vector<Landmark> lm = landmarks_in_view(s, dev);
+  std::vector<Landmark> lm = landmarks_in_view(s);
   ASSERT_GE(lm.size(), 8u);
   lm[3].x_mm += 350.0;
   std::mt19937 rng(7);

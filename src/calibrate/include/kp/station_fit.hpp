@@ -69,4 +69,15 @@ StationFit fit_station(std::span<const Landmark> landmarks, std::span<const Eige
                        const std::vector<Vec3f>& floor_points, const DeviceConstants& device,
                        const MountFitConfig& floor_cfg, double reject_min_mm = 50.0);
 
+/// Reads a landmarks file: [[landmark]] tables with u_px, v_px (inside the 640 x 480 image), x_mm, y_mm
+/// and z_mm (optional, 0); false with a message naming the file and the landmark.
+bool read_landmarks(const std::string& path, std::vector<Landmark>& out, std::string& error);
+
+/// The station calibrated on a dump: each landmark's camera point the median over the frames (at most
+/// floor_cfg.max_frames, spread over the dump) of its window's, the floor sampled in the same frames. False
+/// with a message if the dump cannot be read or a landmark has a depth in no frame.
+bool calibrate_station_from_dump(const std::string& dir, std::span<const Landmark> landmarks,
+                                 const DeviceConstants& device, const MountFitConfig& floor_cfg,
+                                 StationFit& out, std::string& error);
+
 }  // namespace kp
