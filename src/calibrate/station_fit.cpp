@@ -15,16 +15,17 @@ namespace kp {
 
 namespace {
 
-constexpr double kDeg = std::numbers::pi / 180.0;
+constexpr double kDegPerRad = 180.0 / std::numbers::pi;
 
 // Pitch, roll, yaw and position of the camera a transform describes.
 void describe(StationFit& f) {
   const Eigen::Matrix3d& r = f.camera_to_field.rotation;
   const Eigen::Vector3d axis = r * Eigen::Vector3d(0.0, 0.0, -1.0);  // the camera looks along -Z
   const Eigen::Vector3d right = r * Eigen::Vector3d::UnitX();
-  f.pitch_deg = std::asin(std::clamp(-axis.z(), -1.0, 1.0)) / kDeg;
-  f.yaw_deg = std::atan2(axis.y(), axis.x()) / kDeg;
-  f.roll_deg = std::asin(std::clamp(-right.z(), -1.0, 1.0)) / kDeg;  // the right side down: left side up
+  f.pitch_deg = std::asin(std::clamp(-axis.z(), -1.0, 1.0)) * kDegPerRad;
+  f.yaw_deg = std::atan2(axis.y(), axis.x()) * kDegPerRad;
+  f.roll_deg =
+      std::asin(std::clamp(-right.z(), -1.0, 1.0)) * kDegPerRad;  // the right side down: left side up
   f.x_mm = f.camera_to_field.translation.x();
   f.y_mm = f.camera_to_field.translation.y();
   f.height_mm = f.camera_to_field.translation.z();
