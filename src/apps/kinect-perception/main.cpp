@@ -299,7 +299,11 @@ int run_main(int argc, char** argv) {
   if (*replay) return kp::run_replay(ra);
   if (*run) return kp::run_live(ro);
   if (*calibrate) return run_calibrate(ca);
-  if (*station) return kp::run_station_calibrate(sa);
+  if (*station) {
+    std::string text;
+    const int status = kp::station_calibrate(sa, text);
+    return status == kExitOk ? write_text(text, sa.out) : status;
+  }
   if (*config) return run_config(check);
   if (*dbc) {
     fmt::print("{}", kp::can_dbc_text());

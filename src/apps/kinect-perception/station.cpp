@@ -4,7 +4,6 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
-#include <cstdio>
 #include <vector>
 
 #include "kp/config.hpp"
@@ -49,7 +48,7 @@ std::string report_json(std::span<const Landmark> lm, const StationFit& f) {
 
 }  // namespace
 
-int run_station_calibrate(const StationArgs& a) {
+int station_calibrate(const StationArgs& a, std::string& text) {
   Config cfg;
   std::string err;
   if (!a.config.empty() && !load_config_file(a.config, cfg, err)) {
@@ -70,17 +69,7 @@ int run_station_calibrate(const StationArgs& a) {
     spdlog::error("station calibrate: {} (the file has {})", f.error, lm.size());
     return kExitDump;
   }
-  const std::string text = a.json ? report_json(lm, f) : report_text(a, lm, f);
-  if (a.out.empty()) {
-    std::fputs(text.c_str(), stdout);
-    return kExitOk;
-  }
-  std::FILE* out = std::fopen(a.out.c_str(), "w");
-  const bool ok = out && std::fputs(text.c_str(), out) >= 0;
-  if ((out && std::fclose(out) != 0) || !ok) {
-    spdlog::error("cannot write {}", a.out);
-    return kExitArgs;
-  }
+  text = a.json ? report_json(lm, f) : report_text(a, lm, f);
   return kExitOk;
 }
 

@@ -14,8 +14,8 @@ struct StationArgs {
   bool json = false;      ///< one JSON object instead of the text report
 };
 
-/// Calibrates and prints the pose and each landmark's residual; returns the exit status (1: the dump, too
-/// few landmarks with a depth; 2: arguments, config or landmarks file).
-int run_station_calibrate(const StationArgs& a);
+/// Calibrates and fills text with the pose and each landmark's residual (or the JSON object); returns the
+/// exit status (1: the dump, too few landmarks with a depth; 2: arguments, config or landmarks file).
+int station_calibrate(const StationArgs& a, std::string& text);
 
 }  // namespace kp
