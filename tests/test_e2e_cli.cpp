@@ -795,4 +795,88 @@ TEST_F(Cli, StationCalibrateGivesThePoseAndEachLandmarksResidual) {
   EXPECT_EQ(none.status, 2) << none.output;
 }
 
+// A simulated station (kp::station_scene: a box robot at (1300, 1200), a cylinder at (2000, 600)), 6 frames,
+// calibrated from its landmarks by `station calibrate --out` into dir/station.toml; false on a failure.
+bool make_station(const fs::path& dir, fs::path& dump, fs::path& cfg) {
+  dump = dir / "station";
+  cfg = dir / "station.toml";
+  return run_dev("simulate --scene-set station --frames 6 --out " + dump.string()).status == 0 &&
+         run("station calibrate " + dump.string() + " --landmarks " + (dump / "landmarks.toml").string() +
+             " --out " + cfg.string())
+                 .status == 0;
+}
+
+// The robots of a station's JSON Lines, each frame's nearest to the truth: every frame has both, within 50
+// mm.
+void expect_station_robots(const std::string& jsonl, int frames) {
+  const std::vector<std::pair<double, double>> truth = {{1300.0, 1200.0}, {2000.0, 600.0}};
+  std::istringstream lines(jsonl);
+  int n = 0;
+  for (std::string line; std::getline(lines, line); ++n) {
+    const nlohmann::json j = nlohmann::json::parse(line);
+    ASSERT_EQ(j["robots"].size(), 2u) << line;
+    for (const auto& robot : j["robots"]) {
+      double best = 1e9;
+      for (const auto& [x, y] : truth)
+        best = std::min(best, std::hypot(robot["x_mm"].get<double>() - x, robot["y_mm"].get<double>() - y));
+      EXPECT_LT(best, 50.0) << line;  // measured: 6-25 mm
+      EXPECT_GE(robot["track_id"].get<int>(), 1);
+    }
+  }
+  EXPECT_EQ(n, frames);
+}
+
+// The station's replay: the [station] section that `station calibrate --out` writes puts the robots where
+// they are, as JSON Lines and as CSV.
+TEST_F(Cli, TheStationReplayFindsTheRobotsWhereTheyAreAndWritesJsonLinesAndCsv) {
+  fs::path st, cfg;
+  ASSERT_TRUE(make_station(dir_, st, cfg));
+  ASSERT_EQ(run("config --check " + cfg.string()).status, 0) << slurp(cfg);
+  const fs::path jl = dir_ / "robots.jsonl", csv = dir_ / "robots.csv";
+  const Result r = run("replay --station " + st.string() + " --config " + cfg.string() + " --out " +
+                       jl.string() + " --csv " + csv.string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  expect_station_robots(slurp(jl), 6);
+  const std::string c = slurp(csv);
+  EXPECT_EQ(c.rfind("device_timestamp,track_id,x_mm,y_mm,vx,vy,time_s\n", 0), 0u) << c;
+  EXPECT_EQ(count(c, "\n"), 1u + 6u * 2u) << c;
+  // --csv belongs to the station mode; the station's place excludes a pose
+  EXPECT_EQ(run("replay " + st.string() + " --csv " + csv.string()).status, 2);
+  EXPECT_EQ(run("replay --station " + st.string() + " --pose 0,0,0").status, 2);
+}
+
+// The station live, through libfreenect's fakenect: the same robots as the replay.
+TEST_F(Cli, RunAsTheStationUnderFakenectGivesTheSameRobots) {
+  fs::path st, cfg;
+  ASSERT_TRUE(make_station(dir_, st, cfg));
+  const fs::path live = dir_ / "live.jsonl", live_csv = dir_ / "live.csv";
+  const std::string env = "FAKENECT_PATH=" + st.string() + " LD_LIBRARY_PATH=" KP_FAKENECT_DIR;
+  const Result l = run(
+      "station --config " + cfg.string() + " --out " + live.string() + " --csv " + live_csv.string(), env);
+  ASSERT_EQ(l.status, 0) << l.output;
+  EXPECT_NE(l.output.find("station at ("), std::string::npos) << l.output;
+  expect_station_robots(slurp(live), 6);
+  EXPECT_EQ(count(slurp(live_csv), "\n"), 1u + 6u * 2u);
+}
+
+// The station bench: robots driving among people, each station calibrated from its own landmarks (pixels off
+// by up to 2 px). Seed 4 is none of the sets the station was tuned or measured on (1, 2; 3 held out).
+TEST_F(Cli, TheStationBenchFindsEveryRobotAndNoPerson) {
+  const fs::path set = dir_ / "station-robots";
+  ASSERT_EQ(run_dev("simulate --scene-set station-robots --seed 4 --constellations 1 --frames 30 --out " +
+                    set.string())
+                .status,
+            0);
+  const fs::path json = dir_ / "station.json";
+  const Result b = run_dev("bench " + set.string() + " --json " + json.string());
+  ASSERT_EQ(b.status, 0) << b.output;
+  const nlohmann::json s = nlohmann::json::parse(slurp(json))["sets"][0];
+  ASSERT_FALSE(s["station"].is_null()) << b.output;
+  EXPECT_EQ(s["station"]["calibrated"], 1) << b.output;
+  EXPECT_GE(s["station"]["all_found_share"].get<double>(), 0.95) << b.output;  // measured: 100 %
+  EXPECT_LE(s["tracking"]["position_error"]["median_mm"].get<double>(), 40.0) << b.output;
+  EXPECT_EQ(s["debris"]["person"]["as_obstacle"], 0) << b.output;  // no person reported as a robot
+  EXPECT_EQ(s["false_positives"], 0) << b.output;
+}
+
 }  // namespace

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <numbers>
 #include <sstream>
 
 namespace kp {
@@ -313,6 +314,8 @@ void classify_specs(Config& c, std::vector<ParamSpec>& out) {
            "\"algebraic\" (paper), \"geometric\" or \"known_radius\"", kFitMethods},
           {"classify.robot_min_height_mm", K::kDouble, &c.classify.robot_min_height_mm, 0, 2000, "mm",
            "a cluster that is no element and at least this tall is the enemy robot; lower ones are dropped"},
+          {"classify.robot_max_height_mm", K::kDouble, &c.classify.robot_max_height_mm, 100, 3000, "mm",
+           "... and one reaching higher is a person, dropped (field.max_height_mm cuts lower on a robot)"},
           {"classify.king_max_upper_width_mm", K::kDouble, &c.classify.king_max_upper_width_mm, 0, 2000, "mm",
            "a king (by height and socket) wider than this across the line of sight above 150 mm is a robot"},
           {"classify.robot_min_width_mm", K::kDouble, &c.classify.robot_min_width_mm, 0, 2000, "mm",
@@ -632,6 +635,51 @@ void track_specs(Config& c, std::vector<ParamSpec>& out) {
                         });
 }
 
+// The [station] keys: a Kinect beside the field (docs/station.md).
+void station_specs(Config& c, std::vector<ParamSpec>& out) {
+  StationConfig& s = c.station;
+  out.insert(out.end(),
+             {
+                 {"station.x_mm", K::kDouble, &s.x_mm, -10000, 10000, "mm",
+                  "station mode: the optical centre on the field, field x (station calibrate)"},
+                 {"station.y_mm", K::kDouble, &s.y_mm, -10000, 10000, "mm", "... field y"},
+                 {"station.height_mm", K::kDouble, &s.height_mm, 100, 3000, "mm",
+                  "... above the floor (a tripod or a beacon mast)"},
+                 {"station.pitch_deg", K::kDouble, &s.pitch_deg, 0, 90, "deg",
+                  "tilt of the optical axis below horizontal"},
+                 {"station.roll_deg", K::kDouble, &s.roll_deg, -30, 30, "deg",
+                  "roll about the optical axis, left side up"},
+                 {"station.yaw_deg", K::kDouble, &s.yaw_deg, -180, 180, "deg",
+                  "the optical axis counter-clockwise from field +x"},
+                 {"station.floor_margin_mm", K::kDouble, &s.floor_margin_mm, 0, 300, "mm",
+                  "points must be this far above the floor (seen from above its noise is higher)"},
+                 {"station.max_height_mm", K::kDouble, &s.max_height_mm, 50, 3000, "mm",
+                  "points up to this high are kept (people are seen whole)"},
+                 {"station.robot_max_height_mm", K::kDouble, &s.robot_max_height_mm, 100, 3000, "mm",
+                  "a cluster reaching higher is a person, not a robot"},
+                 {"station.track_centre", K::kChoice, &s.track_centre, 0, kTrackCentreCount - 1, "-",
+                  "a robot's measured centre, as track.centre (from above, its top shows)", kTrackCentres},
+             });
+}
+
+Config station_pipeline_config(const Config& cfg) {
+  Config c = cfg;
+  c.mount = MountConfig{};
+  c.mount.pitch_deg = cfg.station.pitch_deg;
+  c.mount.roll_deg = cfg.station.roll_deg;
+  c.mount.height_mm = cfg.station.height_mm;
+  c.field.floor_margin_mm = cfg.station.floor_margin_mm;
+  c.field.max_height_mm = cfg.station.max_height_mm;
+  c.classify.robot_max_height_mm = cfg.station.robot_max_height_mm;
+  c.track.centre = cfg.station.track_centre;
+  return c;
+}
+
+Pose2D station_pose(const StationConfig& s) {
+  return {static_cast<float>(s.x_mm), static_cast<float>(s.y_mm),
+          static_cast<float>(s.yaw_deg * std::numbers::pi / 180.0)};
+}
+
 std::vector<ParamSpec> param_specs(Config& c) {
   std::vector<ParamSpec> out;
   device_specs(c, out);
@@ -646,6 +694,7 @@ std::vector<ParamSpec> param_specs(Config& c) {
   can_specs(c, out);
   run_specs(c, out);
   gpio_specs(c, out);
+  station_specs(c, out);
   return out;
 }
 
@@ -678,6 +727,15 @@ bool validate_config(const Config& c, std::string& error) {
   }
   if (2.0 * c.field.margin_mm >= std::min(c.field.field_length_mm, c.field.field_width_mm)) {
     error = "config: field.margin_mm must be below half of field.length_mm and field.width_mm";
+    return false;
+  }
+  if (c.station.floor_margin_mm >= c.station.robot_max_height_mm) {
+    error = "config: station.floor_margin_mm must be below station.robot_max_height_mm";
+    return false;
+  }
+  if (c.station.robot_max_height_mm >= c.station.max_height_mm) {
+    error =
+        "config: station.robot_max_height_mm must be below station.max_height_mm (a person is seen whole)";
     return false;
   }
   if (c.floor.final_band_mm > c.floor.search_band_mm) {

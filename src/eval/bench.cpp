@@ -23,6 +23,7 @@
 #include "kp/pipeline.hpp"
 #include "kp/progress.hpp"
 #include "kp/scoring.hpp"
+#include "kp/station_score.hpp"
 #include "kp/track_score.hpp"
 #include "kp/truth.hpp"
 
@@ -53,12 +54,13 @@ struct SetScore {
   long detections = 0, false_positives = 0, matched = 0, class_correct = 0;
   long hidden_missed = 0;                           ///< mostly hidden elements not detected (allowed)
   long element_detections = 0, false_elements = 0;  ///< game-element detections, those matching no element
-  std::array<long, 4> debris{}, debris_as_element{}, debris_as_obstacle{};  ///< per Debris kind
+  std::array<long, kDebrisKinds> debris{}, debris_as_element{}, debris_as_obstacle{};  ///< per Debris kind
   std::array<std::vector<float>, 3> errors;
   std::vector<float> latency_us;              ///< raw frame in -> CAN frames built, per frame (us)
   int calibration_tried = 0, calibrated = 0;  ///< constellations (with --calibrate)
   std::vector<float> calibration_before_mm, calibration_after_mm;  ///< depth RMS of the calibration fits
-  TrackScore track;  ///< the moving robots' tracks (sets with moving objects)
+  TrackScore track;      ///< the moving robots' tracks (sets with moving objects)
+  StationScore station;  ///< the station's calibration and robots found (station sets)
 };
 
 // One frame's detections and truth, both in the robot frame of the true pose.
@@ -217,10 +219,10 @@ long tally_unmatched(SetScore& score, const FrameMatch& m, const Place& at) {
     const bool element = det.cls != ElementClass::kRobot;
     score.false_elements += element ? 1 : 0;
     const TrueObject* t = debris_under(m, det);
-    if (t) {
+    if (t) {  // (a person is no obstacle: reported as a robot, it is a false robot)
       auto& count = element ? score.debris_as_element : score.debris_as_obstacle;
       ++count[static_cast<std::size_t>(t->debris)];
-      obstacles += element ? 0 : 1;
+      obstacles += element || t->debris == Debris::kPerson ? 0 : 1;
     }
     if (at.print && (element || !t))
       fmt::print("  {} frame {}: false {} at ({:.0f}, {:.0f}) mm{}\n", at.dir, at.frame, class_name(det.cls),
@@ -279,6 +281,40 @@ void observe_tracks(const FrameMatch& m, const FrameState& st,
   }
 }
 
+// Whether a station frame has a robot at least half visible, and whether every such robot was detected as a
+// robot.
+void tally_station_frame(StationScore& s, const FrameMatch& m, const FrameState& st) {
+  bool any = false, all = true;
+  for (const MovingTruth& mv : st.objects) {
+    if (mv.visible < 0.5f) continue;
+    any = true;
+    const auto at = std::find(m.truth_index.begin(), m.truth_index.end(), mv.index);
+    const int k = at == m.truth_index.end()
+                      ? -1
+                      : m.score.match_of_truth[static_cast<std::size_t>(at - m.truth_index.begin())];
+    all = all && k >= 0 && m.detections[static_cast<std::size_t>(k)].cls == ElementClass::kRobot;
+  }
+  s.robot_frames += any ? 1 : 0;
+  s.all_found_frames += any && all ? 1 : 0;
+}
+
+// The pipeline's config of a constellation, and for a station (landmarks.toml beside its dump) its place
+// from its own calibration; false after a message if a station cannot be calibrated.
+bool pipeline_config(const fs::path& dir, const Config& cfg, const BenchOptions& o, SetScore& score,
+                     Config& out, std::optional<Pose2D>& station) {
+  out = constellation_config(dir, cfg, o, score);
+  if (!fs::exists(dir / "landmarks.toml")) return true;
+  Config calibrated;
+  std::string err;
+  if (!calibrate_bench_station(dir.string(), out, calibrated, score.station, err)) {
+    spdlog::error("{}", err);
+    return false;
+  }
+  out = station_pipeline_config(calibrated);
+  station = station_pose(calibrated.station);
+  return true;
+}
+
 // Replays and scores one constellation's dump; false after a message if it cannot be read.
 bool bench_constellation(const fs::path& dir, const Config& cfg, const BenchOptions& o,
                          std::map<std::string, SetScore>& sets) {
@@ -290,7 +326,10 @@ bool bench_constellation(const fs::path& dir, const Config& cfg, const BenchOpti
     return false;
   }
   SetScore& score = sets[tr.set];
-  Pipeline pipeline(constellation_config(dir, cfg, o, score));
+  Config con_cfg;
+  std::optional<Pose2D> station;
+  if (!pipeline_config(dir, cfg, o, score, con_cfg, station)) return false;
+  Pipeline pipeline(con_cfg);
   const CanEncoder encoder(cfg.can);
   std::array<kp_can_frame, kMaxCanFramesPerFrame> can_out{};
   std::vector<std::uint16_t> raw(kPixels);
@@ -310,7 +349,7 @@ bool bench_constellation(const fs::path& dir, const Config& cfg, const BenchOpti
     }
     // this frame's poses (a moving robot has one per frame)
     const bool moving = frame < tr.frames.size();
-    const Pose2D reported = moving ? tr.frames[frame].reported_pose : tr.reported_pose;
+    const Pose2D reported = station ? *station : moving ? tr.frames[frame].reported_pose : tr.reported_pose;
     const Pose2D true_pose = moving ? tr.frames[frame].true_pose : tr.true_pose;
     const auto t0 = std::chrono::steady_clock::now();
     const FrameResult& r = pipeline.process(raw.data(), e.device_timestamp, reported, accel);
@@ -320,6 +359,7 @@ bool bench_constellation(const fs::path& dir, const Config& cfg, const BenchOpti
     const FrameMatch m = match_frame(r, frame_objects(tr, frame), true_pose);
     tally_frame(score, con, m, {dir.string(), frame, o.misses});
     if (moving) observe_tracks(m, tr.frames[frame], tracks);
+    if (moving && station) tally_station_frame(score.station, m, tr.frames[frame]);
     ++frame;
   }
   for (const auto& [index, frames] : tracks) score_track(frames, TrackScoreConfig{}, score.track);
@@ -368,7 +408,7 @@ void print_debris(const SetScore& s) {
   if (!any) return;
   fmt::print("  game-element precision {:.1f} % ({} false of {} element detections)\n",
              100 * element_precision(s), s.false_elements, s.element_detections);
-  for (const Debris d : {Debris::kBox, Debris::kBag, Debris::kFigure}) {
+  for (const Debris d : {Debris::kBox, Debris::kBag, Debris::kFigure, Debris::kPerson}) {
     const auto k = static_cast<std::size_t>(d);
     if (s.debris[k])
       fmt::print("  debris {:<13} {:>5} seen, {} reported as a game element, {} as an obstacle (robot)\n",
@@ -452,6 +492,21 @@ void print_tracking(const TrackScore& t) {
       t.motion_starts - static_cast<long>(t.start_latency_frames.size()));
 }
 
+// The station's figures as JSON (null for a set without landmarks).
+Json station_json(const StationScore& s) {
+  if (!s.tried) return nullptr;
+  return {
+      {"calibrated", s.calibrated},
+      {"tried", s.tried},
+      {"yaw_error_deg",
+       {{"median", percentile(s.yaw_error_deg, 0.5)}, {"max", percentile(s.yaw_error_deg, 1.0)}}},
+      {"place_error_mm",
+       {{"median", percentile(s.place_error_mm, 0.5)}, {"max", percentile(s.place_error_mm, 1.0)}}},
+      {"robot_frames", s.robot_frames},
+      {"all_found_frames", s.all_found_frames},
+      {"all_found_share", s.robot_frames ? static_cast<double>(s.all_found_frames) / s.robot_frames : 0.0}};
+}
+
 // The tracking score as JSON (null without moving robots).
 Json tracking_json(const TrackScore& t) {
   if (!t.robot_frames) return nullptr;
@@ -486,7 +541,7 @@ Json tracking_json(const TrackScore& t) {
 // Per debris kind: frames seen, reported as a game element, as an obstacle.
 Json debris_json(const SetScore& s) {
   Json out = Json::object();
-  for (const Debris d : {Debris::kBox, Debris::kBag, Debris::kFigure}) {
+  for (const Debris d : {Debris::kBox, Debris::kBag, Debris::kFigure, Debris::kPerson}) {
     const auto k = static_cast<std::size_t>(d);
     if (s.debris[k])
       out[std::string(debris_name(d))] = {{"seen", s.debris[k]},
@@ -539,7 +594,8 @@ Json set_json(const std::string& name, const SetScore& s) {
       {"position_error_by_range", by_range},
       {"position_error", {{"median_mm", percentile(all, 0.5)}, {"p90_mm", percentile(all, 0.9)}}},
       {"latency_us", {{"median", percentile(s.latency_us, 0.5)}, {"p99", percentile(s.latency_us, 0.99)}}},
-      {"tracking", tracking_json(s.track)}};
+      {"tracking", tracking_json(s.track)},
+      {"station", station_json(s.station)}};
 }
 
 }  // namespace
@@ -569,6 +625,7 @@ int run_bench(const BenchOptions& o) {
     print_classes(s);
     print_errors(s);
     print_tracking(s.track);
+    print_station(s.station);
     json["sets"].push_back(set_json(name, s));
   }
   if (o.json.empty()) return 0;

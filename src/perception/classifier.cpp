@@ -485,11 +485,16 @@ std::size_t Classifier::merge_split_elements(std::span<Detection> dets) const {
 }
 
 // A cluster that is no element: the enemy robot if it is tall enough and, above a king's base stack, wide
-// enough (a king whose base is hidden shows only its narrow figure); false if it is dropped.
+// enough (a king whose base is hidden shows only its narrow figure), but not taller than a robot (a person
+// beside a station's field); false if it is dropped.
 bool Classifier::as_robot(const Cluster& cl, ClusterVerdict& cv, Detection& d) const {
   const bool narrow_and_tall =
       cl.max_h_mm >= cfg_.two_pawns_max_mm && cl.upper_extent_mm() < cfg_.robot_min_width_mm;
   if (cl.max_h_mm < cfg_.robot_min_height_mm || narrow_and_tall) return false;
+  if (cl.max_h_mm > cfg_.robot_max_height_mm) {
+    cv.person = true;
+    return false;
+  }
   cv.robot = true;
   d.cls = ElementClass::kRobot;
   d.robot_x_mm = cl.mean_x();
@@ -872,6 +877,7 @@ std::size_t Classifier::KP_AVX2_ENTRY(classify)(std::span<const Run> runs, std::
     verdicts_.push_back(cv);
     if (!kept) {
       ++stats.rejected;
+      stats.people += cv.person ? 1 : 0;
     } else if (n < out.size()) {
       complete(cl, tf, d);
       if (d.cls == ElementClass::kRobot) robot_centres({runs, vertices}, c, cl, d);

@@ -114,15 +114,16 @@ void append_verdicts_json(fmt::memory_buffer& out, std::span<const ClusterVerdic
     const ClusterVerdict& v = verdicts[i];
     fmt::format_to(
         it,
-        "{}{{\"verdict\": \"{}\", \"robot\": {}, \"robot_x_mm\": {:.1f}, \"robot_y_mm\": {:.1f}, "
+        "{}{{\"verdict\": \"{}\", \"robot\": {}, \"person\": {}, \"robot_x_mm\": {:.1f}, \"robot_y_mm\": "
+        "{:.1f}, "
         "\"height_mm\": {:.1f}, \"min_height_mm\": {:.1f}, \"extent_x_mm\": {:.1f}, \"extent_y_mm\": {:.1f}, "
         "\"pixels\": {}, \"fit_points\": {}, \"radius_mm\": {:.1f}, "
         "\"rms_mm\": {:.2f}, \"max_rms_mm\": {:.2f}, \"faces_rms_mm\": {:.2f}, \"cut\": \"{}\", "
         "\"upper_slice\": {}, \"touching\": {}}}",
-        i ? ", " : "", verdict_name(v.verdict), v.robot ? "true" : "false", jn(v.x_mm), jn(v.y_mm),
-        jn(v.max_h_mm), jn(v.min_h_mm), jn(v.extent_x_mm), jn(v.extent_y_mm), v.pixels, v.fit_points,
-        jn(v.radius_mm), jn(v.rms_mm), jn(v.max_rms_mm), jn(v.faces_rms_mm), cut_name(v.cut),
-        v.upper_slice ? "true" : "false", v.touching ? "true" : "false");
+        i ? ", " : "", verdict_name(v.verdict), v.robot ? "true" : "false", v.person ? "true" : "false",
+        jn(v.x_mm), jn(v.y_mm), jn(v.max_h_mm), jn(v.min_h_mm), jn(v.extent_x_mm), jn(v.extent_y_mm),
+        v.pixels, v.fit_points, jn(v.radius_mm), jn(v.rms_mm), jn(v.max_rms_mm), jn(v.faces_rms_mm),
+        cut_name(v.cut), v.upper_slice ? "true" : "false", v.touching ? "true" : "false");
   }
   out.push_back(']');
 }

@@ -22,7 +22,7 @@ std::optional<ElementClass> class_of(const std::string& name) {
 
 // The debris kind of a name; none for "" or an unknown name (reported by the caller).
 std::optional<Debris> debris_of(const std::string& name) {
-  for (const Debris d : {Debris::kNone, Debris::kBox, Debris::kBag, Debris::kFigure})
+  for (const Debris d : {Debris::kNone, Debris::kBox, Debris::kBag, Debris::kFigure, Debris::kPerson})
     if (debris_name(d) == name) return d;
   return std::nullopt;
 }
@@ -97,6 +97,8 @@ std::string_view debris_name(Debris d) {
       return "bag";
     case Debris::kFigure:
       return "lying_figure";
+    case Debris::kPerson:
+      return "person";
   }
   return "";
 }

@@ -19,6 +19,7 @@
 #include "kp/live_loop.hpp"
 #include "kp/pose_log.hpp"
 #include "kp/simd.hpp"
+#include "kp/station_output.hpp"
 
 namespace kp {
 
@@ -39,7 +40,13 @@ void apply_mlock(const RunOptions& o) {
 bool resolve_options(const RunOptions& cli, const Config& cfg, RunOptions& o, std::optional<Pose2D>& pose,
                      std::string& error) {
   o = cli;
-  if (o.can.empty()) o.can = cfg.run.can_interface;
+  if (o.station) {  // the station sends nothing on a bus: its place is fixed, its output the files
+    pose = station_pose(cfg.station);
+    o.can.clear();
+    o.can_log.clear();
+  } else if (o.can.empty()) {
+    o.can = cfg.run.can_interface;
+  }
   if (o.rate_hz <= 0.0) o.rate_hz = cfg.run.rate_hz;
   if (o.fifo_priority < 0) o.fifo_priority = cfg.run.fifo_priority;
   o.mlock = o.mlock || cfg.run.mlock;
@@ -50,19 +57,21 @@ bool resolve_options(const RunOptions& cli, const Config& cfg, RunOptions& o, st
     return false;
   }
   Pose2D p;
-  if (!o.pose.empty() && !parse_pose_arg(o.pose, p, error)) return false;
-  if (!o.pose.empty()) pose = p;
+  if (!o.station && !o.pose.empty() && !parse_pose_arg(o.pose, p, error)) return false;
+  if (!o.station && !o.pose.empty()) pose = p;
   return true;
 }
 
 // The loop's outputs: JSON Lines, the CAN bus (SocketCAN or a candump log) behind the paced queue, a summary.
 // The files are written by a thread each, behind a bounded queue: the loop never waits on a disk.
 struct LiveOutputs {
-  LineFile out_file, can_file;
-  std::optional<AsyncLines> out_q, can_q;
+  LineFile out_file, can_file, csv_file;
+  std::optional<AsyncLines> out_q, can_q, csv_q;
   std::unique_ptr<CanTransport> transport;
   std::optional<TxQueue> tx;
   std::optional<JsonLinesSink> json;
+  std::optional<StationJsonSink> station;
+  std::optional<StationCsvSink> csv;
   std::optional<CanBusSink> bus;
   std::optional<SummarySink> summary;
 
@@ -77,8 +86,12 @@ struct LiveOutputs {
       can_q.emplace(can_file).start();
       transport = std::make_unique<LogCanTransport>(*can_q, "can0");
     }
-    if (!o.out.empty()) pub.add(json.emplace(out_q.emplace(out_file), o.out));
+    if (!o.csv.empty() && !csv_file.open(o.csv, error)) return false;
+    if (!o.out.empty() && o.station) pub.add(station.emplace(out_q.emplace(out_file), o.out));
+    if (!o.out.empty() && !o.station) pub.add(json.emplace(out_q.emplace(out_file), o.out));
     if (out_q) out_q->start();
+    if (!o.csv.empty()) pub.add(csv.emplace(csv_q.emplace(csv_file), o.csv));
+    if (csv_q) csv_q->start();
     if (transport)
       pub.add(bus.emplace(tx.emplace(*transport, o.tx_burst, pub.base() + KP_CAN_FRAME),
                           o.can.empty() ? o.can_log : o.can));
@@ -90,7 +103,8 @@ struct LiveOutputs {
   // write or a close failed. Lines the full queues dropped are counted in the log.
   bool close() {
     bool ok = true;
-    for (auto [q, f] : {std::pair{&out_q, &out_file}, std::pair{&can_q, &can_file}}) {
+    for (auto [q, f] :
+         {std::pair{&out_q, &out_file}, std::pair{&can_q, &can_file}, std::pair{&csv_q, &csv_file}}) {
       if (!*q) continue;
       (*q)->finish();
       if ((*q)->dropped() > 0)
@@ -116,6 +130,12 @@ int run_live(const RunOptions& cli) {
       !resolve_options(cli, cfg, o, pose, err)) {
     spdlog::error("{}", err);
     return 2;
+  }
+  if (o.station) {
+    cfg = station_pipeline_config(cfg);
+    cfg.gpio = GpioConfig{};  // no start cord or team switch beside the field
+    spdlog::info("station at ({:.0f}, {:.0f}) mm, {:.0f} mm up, pitch {:.1f} deg, yaw {:.1f} deg", pose->x_mm,
+                 pose->y_mm, cfg.mount.height_mm, cfg.mount.pitch_deg, cfg.station.yaw_deg);
   }
   set_log_level(cli.log_level.value_or(cfg.run.log_level));
   spdlog::debug("vector kernels: {}", simd::active_kernels());

@@ -354,7 +354,7 @@ void render_depth(const Scene& s, std::uint16_t* out, std::mt19937& rng, std::ve
   }
 }
 
-void compute_visibility(Scene& s) {
+void compute_visibility(Scene& s, const std::vector<int>& only) {
   Scene clean = s;  // geometry, and the IR shadows if the scene has them (a shadowed part is not seen)
   clean.effects = SensorEffects{};
   clean.effects.shadows = s.effects.shadows;
@@ -369,6 +369,7 @@ void compute_visibility(Scene& s) {
     if (id >= 0) ++seen[static_cast<std::size_t>(id)];
   clean.effects.shadows = false;  // alone, an element does not shadow what the sensor sees of it
   for (std::size_t k = 0; k < s.truth.size(); ++k) {
+    if (!only.empty() && std::find(only.begin(), only.end(), static_cast<int>(k)) == only.end()) continue;
     Scene alone = clean;
     alone.cylinders.clear();
     alone.boxes.clear();

@@ -13,6 +13,7 @@
 #include <sstream>
 
 #include "kp/field_filter.hpp"
+#include "kp/station_set.hpp"
 #include "kp/tracking_set.hpp"
 
 namespace kp {
@@ -20,8 +21,9 @@ namespace kp {
 namespace {
 constexpr float kDeg = static_cast<float>(std::numbers::pi / 180.0);
 
-const char* const kSets[] = {"paper-pawns", "paper-kings", "paper-stacks", "far",     "walls",  "enemy",
-                             "occlusion",   "moving",      "clutter",      "turning", "debris", "tracking"};
+const char* const kSets[] = {"paper-pawns", "paper-kings", "paper-stacks",  "far",     "walls",
+                             "enemy",       "occlusion",   "moving",        "clutter", "turning",
+                             "debris",      "tracking",    "station-robots"};
 
 std::vector<ElementClass> repeat(ElementClass c, int n) {
   return std::vector<ElementClass>(static_cast<std::size_t>(n), c);
@@ -351,6 +353,7 @@ std::optional<Scene> set_scene(const std::string& name, unsigned s, int k, std::
     add_border_walls(sc);
     return sc;
   }
+  if (name == "station-robots") return station_robots_scene(k, rng);
   if (name == "moving" || name == "turning") {
     auto c = repeat(C::kPawn, 6);
     c.push_back(C::kKing);
@@ -466,6 +469,7 @@ bool make_scene_set(const std::string& name, unsigned seed, int constellations, 
     if (name == "moving") add_moving_frames(sim, L, r.rng);
     if (name == "turning") add_turning_frames(sim);
     if (name == "tracking") add_tracking_frames(sim, k % 2 == 0 ? 2 : 1, L, r.rng);
+    if (name == "station-robots") add_station_frames(sim, 2 + k % 3, r.rng);
     out.push_back(sim);
   }
   return true;

@@ -180,6 +180,11 @@ CLI::App* add_replay(CLI::App& app, kp::ReplayArgs& ra) {
   replay->add_option("--out", ra.out, "output file (default: standard output)");
   replay->add_option("--can-log", ra.can_log,
                      "also write the CAN frames the robot would send, as a candump -L log");
+  CLI::Option* station = replay->add_flag(
+      "--station", ra.station,
+      "the station mode: the Kinect stands where the config's [station] says; the robots out, tracked");
+  station->excludes(pose)->excludes(plog)->excludes(cin);
+  replay->add_option("--csv", ra.csv, "with --station: also write the robots as CSV")->needs(station);
   replay->add_flag("--summary", ra.summary, "print one line per frame with its detections on standard error");
   replay->add_flag("--debug", ra.debug,
                    "add every cluster of at least classify.min_pixels with why it was kept or dropped");
@@ -234,9 +239,18 @@ CLI::App* add_calibrate(CLI::App& app, CalibrateArgs& ca) {
   return calibrate;
 }
 
-CLI::App* add_station(CLI::App& app, kp::StationArgs& sa) {
-  CLI::App* station = app.add_subcommand("station", "A Kinect beside the field (the ground-truth station)");
-  station->require_subcommand(1);
+CLI::App* add_station(CLI::App& app, kp::StationArgs& sa, kp::RunOptions& so) {
+  CLI::App* station = app.add_subcommand(
+      "station",
+      "A Kinect beside the field (the ground-truth station): the robots on the field, tracked, as JSON "
+      "Lines and CSV; libfreenect (or fakenect with FAKENECT_PATH)");
+  station->require_subcommand(0, 1);
+  station->add_option("--config", so.config, "TOML configuration file with the [station] section");
+  station->add_option("--out", so.out, "write the robots of every frame as JSON Lines");
+  station->add_option("--csv", so.csv, "write the robots as CSV (device_timestamp,track_id,x_mm,y_mm,vx,vy)");
+  station->add_option("--max-frames", so.max_frames, "stop after this many frames")
+      ->check(CLI::NonNegativeNumber);
+  station->add_flag("--summary", so.summary, "print one line per frame on standard error");
   CLI::App* calibrate = station->add_subcommand(
       "calibrate", "The station's pose on the field from landmarks and the floor; each landmark's residual");
   calibrate->add_option("DUMP_DIR", sa.dump_dir, "fakenect dump recorded by the station")->required();
@@ -281,7 +295,9 @@ int run_main(int argc, char** argv) {
   CLI::App* run = add_run(app, ro);
   CLI::App* calibrate = add_calibrate(app, ca);
   kp::StationArgs sa;
-  CLI::App* station = add_station(app, sa);
+  kp::RunOptions so;
+  so.station = true;
+  CLI::App* station = add_station(app, sa, so);
   CLI::App* config = add_config(app, check);
   CLI::App* dbc =
       app.add_subcommand("can-dbc", "Print the DBC description of the CAN protocol (default base id)");
@@ -291,14 +307,16 @@ int run_main(int argc, char** argv) {
     return app.exit(e) == 0 ? kExitOk : kExitArgs;
   }
   // run logs through a queue (its loop never waits on a write); the others write as they go, without threads
-  ra.log_level = ro.log_level = kp::parse_log_level(level);
+  ra.log_level = ro.log_level = so.log_level = kp::parse_log_level(level);
+  const bool station_live = *station && station->get_subcommands().empty();
   kp::LogOptions log;
   log.level = ra.log_level.value_or(kp::LogLevel::kInfo);
-  log.mode = *run ? kp::LogMode::kAsync : kp::LogMode::kSync;
+  log.mode = *run || station_live ? kp::LogMode::kAsync : kp::LogMode::kSync;
   kp::init_logging(log);
   if (*replay) return kp::run_replay(ra);
   if (*run) return kp::run_live(ro);
   if (*calibrate) return run_calibrate(ca);
+  if (station_live) return kp::run_live(so);
   if (*station) {
     std::string text;
     const int status = kp::station_calibrate(sa, text);

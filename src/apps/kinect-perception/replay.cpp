@@ -21,6 +21,7 @@
 #include "kp/progress.hpp"
 #include "kp/publisher.hpp"
 #include "kp/simd.hpp"
+#include "kp/station_output.hpp"
 
 namespace kp {
 
@@ -60,6 +61,7 @@ class ReplayPoses {
     Pose2D p;
     if (!a.pose.empty() && !parse_pose_arg(a.pose, p, error)) return false;
     if (!a.pose.empty()) fixed_ = p;
+    if (a.station) fixed_ = station_pose(cfg.station);
     use_log_ = !a.pose_log.empty();
     if (use_log_ && !log_.load(a.pose_log, error)) return false;
     use_can_ = !a.can_in.empty();
@@ -93,10 +95,13 @@ class ReplayPoses {
   bool use_log_ = false, use_can_ = false;
 };
 
-// The output files and their sinks, wired into a publisher (replay writes as it goes, on one thread).
+// The output files and their sinks, wired into a publisher (replay writes as it goes, on one thread). The
+// station mode writes its robots (JSON Lines and a CSV) instead of the detections.
 struct ReplayOutputs {
-  LineFile out, can_file;
+  LineFile out, can_file, csv_file;
   std::optional<JsonLinesSink> json;
+  std::optional<StationJsonSink> station;
+  std::optional<StationCsvSink> csv;
   std::optional<CandumpSink> candump;
   std::optional<SummarySink> summary;
 
@@ -107,19 +112,27 @@ struct ReplayOutputs {
       return false;
     }
     if (!a.can_log.empty() && !can_file.open(a.can_log, error)) return false;
-    json.emplace(out, out.name());
-    pub.add(*json);
+    if (!a.csv.empty() && !csv_file.open(a.csv, error)) return false;
+    if (a.station)
+      pub.add(station.emplace(out, out.name()));
+    else
+      pub.add(json.emplace(out, out.name()));
+    if (!a.csv.empty()) pub.add(csv.emplace(csv_file, a.csv));
     if (!a.can_log.empty()) pub.add(candump.emplace(can_file, a.can_log));
     if (a.summary) pub.add(summary.emplace());
     return true;
   }
   // Closes the files; false (each error logged) if a write or a close failed.
   bool close() {
-    std::string e1, e2;
-    const bool ok1 = out.close(e1), ok2 = can_file.name().empty() || can_file.close(e2);
-    if (!ok1) spdlog::error("{}", e1);
-    if (!ok2) spdlog::error("{}", e2);
-    return ok1 && ok2;
+    bool ok = true;
+    for (LineFile* f : {&out, &can_file, &csv_file}) {
+      std::string e;
+      if ((f == &out || !f->name().empty()) && !f->close(e)) {
+        spdlog::error("{}", e);
+        ok = false;
+      }
+    }
+    return ok;
   }
 };
 
@@ -181,6 +194,7 @@ int run_replay(const ReplayArgs& a) {
     spdlog::error("{}", err);
     return kExitArgs;
   }
+  if (a.station) cfg = station_pipeline_config(cfg);
   set_log_level(a.log_level.value_or(cfg.run.log_level));
   DumpReader dump;
   if (!dump.open(a.dump_dir, err)) {

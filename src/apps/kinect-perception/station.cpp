@@ -18,7 +18,8 @@ namespace {
 std::string report_text(const StationArgs& a, std::span<const Landmark> lm, const StationFit& f) {
   std::string s = fmt::format(
       "# The station seen from {} landmarks (kinect-perception station calibrate {}); field frame, mm and "
-      "degrees\nx_mm = {:.1f}\ny_mm = {:.1f}\nheight_mm = {:.1f}\npitch_deg = {:.2f}\nroll_deg = {:.2f}\n"
+      "degrees.\n# Put it in the station's config: kinect-perception station --config FILE.\n[station]\n"
+      "x_mm = {:.1f}\ny_mm = {:.1f}\nheight_mm = {:.1f}\npitch_deg = {:.2f}\nroll_deg = {:.2f}\n"
       "yaw_deg = {:.2f}\n# landmark residual RMS {:.1f} mm; {}\n",
       lm.size(), a.dump_dir, f.x_mm, f.y_mm, f.height_mm, f.pitch_deg, f.roll_deg, f.yaw_deg, f.rms_mm,
       f.floor_refined ? fmt::format("tilt and height from the floor (RMS {:.1f} mm)", f.floor.rms_mm)

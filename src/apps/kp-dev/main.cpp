@@ -115,6 +115,37 @@ bool write_constellation(const std::string& dir, kp::SimScene& sim, int max_fram
   return true;
 }
 
+// A station's landmarks.toml (the square corners it sees, each pixel off by up to perturb_px as a person
+// picking them gives) and station-truth.toml (its true pose) in dir; false if they cannot be written.
+bool write_station_files(const std::string& dir, const kp::Scene& scene, double perturb_px,
+                         std::mt19937& rng) {
+  std::uniform_real_distribution<double> off(-perturb_px, perturb_px);
+  std::string marks = fmt::format(
+      "# The landmarks of a simulated station: the field's square corners in view, at their pixels (off by "
+      "up "
+      "to {} px).\n",
+      perturb_px);
+  for (const kp::SimLandmark& l : kp::station_landmarks(scene)) {
+    const double du = perturb_px > 0 ? off(rng) : 0.0, dv = perturb_px > 0 ? off(rng) : 0.0;
+    marks += fmt::format(
+        "[[landmark]]\nu_px = {:.2f}\nv_px = {:.2f}\nx_mm = {:.1f}\ny_mm = {:.1f}\nz_mm = {:.1f}\n",
+        l.u_px + du, l.v_px + dv, l.x_mm, l.y_mm, l.z_mm);
+  }
+  Eigen::Matrix3d r;
+  Eigen::Vector3d t;
+  kp::scene_camera_to_field(scene, r, t);
+  const std::string truth = fmt::format(
+      "# The simulated station's true pose (field frame): the camera's optical centre and its mount\n"
+      "x_mm = {:.1f}\ny_mm = {:.1f}\nheight_mm = {:.1f}\npitch_deg = {:.2f}\nroll_deg = {:.2f}\n"
+      "yaw_deg = {:.2f}\n",
+      t.x(), t.y(), t.z(), scene.mount.pitch_deg, scene.mount.roll_deg,
+      std::remainder(scene.pose.heading_rad * 180.0 / std::numbers::pi, 360.0));
+  std::ofstream lf(dir + "/landmarks.toml"), tf(dir + "/station-truth.toml");
+  lf << marks;
+  tf << truth;
+  return static_cast<bool>(lf.flush()) && static_cast<bool>(tf.flush());
+}
+
 // A named bench set: OUT/c0, OUT/c1, ... each a dump of the constellation plus its truth.toml, and in
 // OUT/cK/calibration the same sensor on pawns at known spots.
 int simulate_set(const SimulateArgs& a) {
@@ -139,6 +170,11 @@ int simulate_set(const SimulateArgs& a) {
     kp::SimScene& sim = scenes[k];
     const std::string dir = fmt::format("{}/c{}", a.out, k);
     if (!write_constellation(dir, sim, a.frames, a.scene_set, rng, raw)) return kExitDump;
+    if (a.scene_set == "station-robots") {  // its landmarks and true pose instead of a robot's calibration
+      std::mt19937 mark_rng(a.seed * 137u + static_cast<unsigned>(k));
+      if (!write_station_files(dir, sim.scene, 2.0, mark_rng)) return kExitDump;
+      continue;
+    }
     // the same sensor seen on pawns at known spots: what a team records to calibrate its Kinect
     std::mt19937 calib_rng(a.seed * 131u + static_cast<unsigned>(k));
     kp::SimScene calib = kp::calibration_scene(sim, a.seed * 100u + static_cast<unsigned>(k));
@@ -151,8 +187,8 @@ int simulate_set(const SimulateArgs& a) {
   return kExitOk;
 }
 
-// The station: a Kinect on a tripod outside a field corner (kp::station_scene), its frames, the truth, and
-// landmarks.toml: the square corners it sees at their exact pixels, for station calibrate.
+// The station: a Kinect on a tripod outside a field corner (kp::station_scene), its frames, and its
+// landmarks at their exact pixels and its true pose, for station calibrate.
 int simulate_station(const SimulateArgs& a) {
   kp::DumpWriter w;
   std::string err;
@@ -170,26 +206,7 @@ int simulate_station(const SimulateArgs& a) {
       return kExitDump;
     }
   }
-  std::string marks =
-      "# The landmarks of the simulated station (kp-dev simulate --scene-set station): the "
-      "field's square\n# corners in view, at their exact pixels.\n";
-  for (const kp::SimLandmark& l : kp::station_landmarks(scene))
-    marks += fmt::format(
-        "[[landmark]]\nu_px = {:.2f}\nv_px = {:.2f}\nx_mm = {:.1f}\ny_mm = {:.1f}\nz_mm = {:.1f}\n", l.u_px,
-        l.v_px, l.x_mm, l.y_mm, l.z_mm);
-  Eigen::Matrix3d r;
-  Eigen::Vector3d t;
-  kp::scene_camera_to_field(scene, r, t);
-  const std::string truth = fmt::format(
-      "# The simulated station's true pose (field frame): the camera's optical centre and its mount\n"
-      "x_mm = {:.1f}\ny_mm = {:.1f}\nheight_mm = {:.1f}\npitch_deg = {:.2f}\nroll_deg = {:.2f}\n"
-      "yaw_deg = {:.2f}\n",
-      t.x(), t.y(), t.z(), scene.mount.pitch_deg, scene.mount.roll_deg,
-      scene.pose.heading_rad * 180.0 / std::numbers::pi);
-  std::ofstream lf(a.out + "/landmarks.toml"), tf(a.out + "/station-truth.toml");
-  lf << marks;
-  tf << truth;
-  if (!w.close(err) || !lf.flush() || !tf.flush()) {
+  if (!w.close(err) || !write_station_files(a.out, scene, 0.0, rng)) {
     spdlog::error("cannot write {}: {}", a.out, err);
     return kExitDump;
   }
@@ -256,7 +273,7 @@ int run_main(int argc, char** argv) {
   simulate->add_option(
       "--scene-set", sa.scene_set,
       "scene set: demo, station, paper-pawns, paper-kings, paper-stacks, far, walls, enemy, occlusion, "
-      "debris, moving, clutter, turning, tracking");
+      "debris, moving, clutter, turning, tracking, station-robots");
   simulate->add_option("--seed", sa.seed, "random seed");
   simulate->add_option("--frames", sa.frames, "frames to render")->check(CLI::Range(1, 10000));
   simulate->add_option("--effects", sa.effects,

@@ -3,6 +3,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <numbers>
 #include <random>
 #include <sstream>
 
@@ -104,6 +105,36 @@ TEST(Config, ErrorsNameTheKeyAndTheRange) {
   EXPECT_NE(err.find("static_map[0].x_min_mm"), std::string::npos);
   // a failed load leaves the config untouched
   EXPECT_EQ(c.mount.pitch_deg, 14.5);
+}
+
+// The station's section: its place becomes the pose and the mount (a height beyond the robot's 2000 mm), its
+// heights the field filter's and the classifier's; a person must be seen taller than a robot may be.
+TEST(Config, TheStationSectionBecomesThePoseTheMountAndThePersonHeight) {
+  Config c;
+  std::string err;
+  ASSERT_TRUE(
+      load("[station]\nx_mm = -300\ny_mm = 1050\nheight_mm = 2400\npitch_deg = 40\nroll_deg = 1.5\n"
+           "yaw_deg = -10\nrobot_max_height_mm = 700\ntrack_centre = \"median\"\n[mount]\nyaw_deg = 30\n",
+           c, err))
+      << err;
+  const Config p = station_pipeline_config(c);
+  EXPECT_EQ(p.mount.height_mm, 2400.0);
+  EXPECT_EQ(p.mount.pitch_deg, 40.0);
+  EXPECT_EQ(p.mount.roll_deg, 1.5);
+  EXPECT_EQ(p.mount.yaw_deg, 0.0);  // the yaw is the pose's, not the robot's mount
+  EXPECT_EQ(p.field.floor_margin_mm, 50.0);
+  EXPECT_EQ(p.field.max_height_mm, 2000.0);
+  EXPECT_EQ(p.classify.robot_max_height_mm, 700.0);
+  EXPECT_EQ(p.track.centre, TrackCentre::kMedian);
+  const Pose2D pose = station_pose(c.station);
+  EXPECT_FLOAT_EQ(pose.x_mm, -300.0f);
+  EXPECT_FLOAT_EQ(pose.y_mm, 1050.0f);
+  EXPECT_NEAR(pose.heading_rad, -10.0 * std::numbers::pi / 180.0, 1e-6);
+  EXPECT_EQ(Config{}.classify.robot_max_height_mm, 2000.0);  // on the robot the rule never applies
+  EXPECT_FALSE(load("[station]\nheight_mm = 3500\n", c, err));
+  EXPECT_EQ(err, "config: station.height_mm = 3500 out of range [100, 3000] (mm)");
+  EXPECT_FALSE(load("[station]\nrobot_max_height_mm = 2500\n", c, err));
+  EXPECT_NE(err.find("station.robot_max_height_mm must be below station.max_height_mm"), std::string::npos);
 }
 
 // Mutated files: every outcome is a loaded config or a message, never a crash or a half-applied config.

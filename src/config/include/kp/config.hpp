@@ -53,14 +53,40 @@ struct MatchConfig {
   double length_s = 90.0;  ///< from the pull of the cord to the end of the match (2011 rules: 90 s)
 };
 
-/// Every parameter of the firmware: the stages' (PipelineConfig), the CAN output, the loop, the GPIO lines
-/// and the match.
+/// A Kinect beside the field instead of on a robot (`kinect-perception station`, docs/station.md): where it
+/// stands and looks, as `station calibrate` finds it, and what on the field is a robot. The robot's pose
+/// becomes the station's place and the mount its tilt and height.
+struct StationConfig {
+  double x_mm = -200.0;           ///< the optical centre on the field, field x (mm)
+  double y_mm = -200.0;           ///< ... field y (mm)
+  double height_mm = 1500.0;      ///< ... above the floor (mm; up to 3000: a tripod or a beacon mast)
+  double pitch_deg = 30.0;        ///< tilt of the optical axis below horizontal (degrees)
+  double roll_deg = 0.0;          ///< roll about the optical axis, left side up (degrees)
+  double yaw_deg = 36.0;          ///< the optical axis counter-clockwise from field +x (degrees)
+  double floor_margin_mm = 50.0;  ///< points must be this far above the floor (mm; seen from above, the
+                                  ///< floor's noise reaches higher than on a robot, and elements are no
+                                  ///< concern)
+  double max_height_mm = 2000.0;  ///< points up to this high are kept, so that people are seen whole (mm)
+  double robot_max_height_mm = 600.0;            ///< a cluster reaching higher is a person, not a robot (mm)
+  TrackCentre track_centre = TrackCentre::kTop;  ///< a robot's measured centre (from above its top shows)
+};
+
+/// Every parameter of the firmware: the stages' (PipelineConfig), the CAN output, the loop, the GPIO lines,
+/// the match and the station mode.
 struct Config : PipelineConfig {
   CanConfig can;
   RunConfig run;
   GpioConfig gpio;
   MatchConfig match;
+  StationConfig station;
 };
+
+/// The pipeline's config for the station mode: the mount is the station's tilt and height (no yaw or offset:
+/// the yaw is the pose's), points are kept from station.floor_margin_mm up to station.max_height_mm and
+/// taller clusters are people; robots are tracked by station.track_centre.
+Config station_pipeline_config(const Config& cfg);
+/// The station's place on the field as the pipeline's pose (heading = the station's yaw).
+Pose2D station_pose(const StationConfig& s);
 
 /// One documented scalar parameter of the config file.
 struct ParamSpec {

@@ -44,6 +44,8 @@ struct ClassifyConfig {
       3.0;  ///< ... plus this many raw depth steps at its range (noise spreads it)
   FitMethod fit_method = FitMethod::kKnownRadius;
   double robot_min_height_mm = 120.0;      ///< a non-element cluster this tall is the enemy robot (mm)
+  double robot_max_height_mm = 2000.0;     ///< ... and one reaching higher is a person, dropped (mm; on the
+                                           ///< robot field.max_height_mm cuts lower; the station lowers it)
   double king_max_upper_width_mm = 190.0;  ///< a king's figure is at most this wide across the line of sight
                                            ///< above 150 mm (mm; a 120 mm block turned 45 degrees: 170)
   double robot_min_width_mm = 160.0;   ///< ... and, if taller than two_pawns_max, this wide above 150 mm (mm)
@@ -91,6 +93,7 @@ struct ClassifyStats {
   std::uint32_t too_small = 0;  ///< dismissed below min_pixels
   std::uint32_t too_low = 0;    ///< dismissed below min_element_height
   std::uint32_t rejected = 0;   ///< neither element nor robot (wall strips, clutter)
+  std::uint32_t people = 0;     ///< ... of them taller than robot_max_height: people
   std::uint32_t truncated = 0;  ///< detections beyond kMaxDetections
 };
 
@@ -117,6 +120,7 @@ struct ClusterVerdict {
   std::uint32_t cluster = 0;            ///< index into the labeler's clusters
   Verdict verdict = Verdict::kElement;  ///< the element test's outcome
   bool robot = false;                   ///< not an element, but tall enough: reported as the enemy robot
+  bool person = false;                  ///< not an element, and taller than a robot: a person, dropped
   float x_mm = 0, y_mm = 0;             ///< footprint centroid, robot frame (mm)
   float max_h_mm = 0;                   ///< highest point (mm)
   float min_h_mm = 0;                   ///< lowest point (mm)

@@ -16,7 +16,9 @@ enum class Debris : std::uint8_t {
   kBox = 1,     ///< a box, 100-400 mm across, 40-200 mm high
   kBag = 2,     ///< an irregular low heap
   kFigure = 3,  ///< a king's figure lying on its side
+  kPerson = 4,  ///< a person beside the field (the station's scenes): never a robot
 };
+inline constexpr int kDebrisKinds = 5;
 
 /// The truth file's name of a kind ("box", ...; "" for none).
 std::string_view debris_name(Debris d);

@@ -24,9 +24,12 @@ struct RunOptions {
   bool mlock = false;      ///< lock all memory (or run.mlock)
   int cpu = -2;            ///< pin the loop to this CPU (-1 = any; -2 = run.cpu)
   std::optional<LogLevel> log_level;  ///< --log-level (none: run.log_level)
+  bool station = false;  ///< `station`: the config's [station] place, the robots out (no CAN, no GPIO)
+  std::string csv;       ///< station: CSV of the robots ("" = none)
 };
 
-/// Runs until SIGINT/SIGTERM, max_frames, or the end of a fakenect dump. Returns the exit status.
+/// Runs until SIGINT/SIGTERM, max_frames, or the end of a fakenect dump (on the robot, or as the station).
+/// Returns the exit status.
 int run_live(const RunOptions& o);
 
 }  // namespace kp

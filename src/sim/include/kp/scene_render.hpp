@@ -104,8 +104,9 @@ void add_border_walls(Scene& s, float length_mm = 3000.0f, float width_mm = 2100
 void render_depth(const Scene& s, std::uint16_t* out, std::mt19937& rng, std::vector<int>* ids = nullptr);
 
 /// Sets every TrueObject's visible share: its pixels in the scene (hidden by nothing, and out of the IR
-/// projector's shadow if the scene has shadows) over its pixels with nothing else there.
-void compute_visibility(Scene& s);
+/// projector's shadow if the scene has shadows) over its pixels with nothing else there; with only, just
+/// those objects' (by truth index).
+void compute_visibility(Scene& s, const std::vector<int>& only = {});
 
 /// The demo scene set: a paper-like constellation seen from the robot's start side.
 Scene demo_scene(int variant);
