@@ -879,4 +879,59 @@ TEST_F(Cli, TheStationBenchFindsEveryRobotAndNoPerson) {
   EXPECT_EQ(s["false_positives"], 0) << b.output;
 }
 
+// The names in a dump's INDEX.txt that start with prefix ("d-", "a-").
+std::vector<std::string> index_files(const fs::path& dump, const std::string& prefix) {
+  std::vector<std::string> out;
+  std::istringstream in(slurp(dump / "INDEX.txt"));
+  for (std::string l; std::getline(in, l);)
+    if (l.rfind(prefix, 0) == 0) out.push_back(l);
+  return out;
+}
+
+// record through libfreenect's fakenect: the dump it writes holds exactly the depth frames and accelerometer
+// samples fakenect delivered, in order, and replays.
+TEST_F(Cli, RecordUnderFakenectWritesTheFramesItWasGiven) {
+  const fs::path rec = dir_ / "rec";
+  const std::string env = "FAKENECT_PATH=" + (dir_ / "demo").string() + " LD_LIBRARY_PATH=" KP_FAKENECT_DIR;
+  const Result r = run("record " + rec.string(), env);
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("recorded 4 frames to"), std::string::npos) << r.output;
+  const std::vector<std::string> src = index_files(dir_ / "demo", "d-"), got = index_files(rec, "d-");
+  ASSERT_EQ(got.size(), src.size());
+  for (std::size_t k = 0; k < src.size(); ++k) {
+    EXPECT_EQ(slurp(rec / got[k]), slurp(dir_ / "demo" / src[k])) << got[k];  // header and pixels
+    // the device timestamp is the file name's last field
+    EXPECT_EQ(got[k].substr(got[k].rfind('-')), src[k].substr(src[k].rfind('-')));
+  }
+  const std::vector<std::string> src_a = index_files(dir_ / "demo", "a-"), got_a = index_files(rec, "a-");
+  ASSERT_EQ(got_a.size(), src_a.size());
+  for (std::size_t k = 0; k < src_a.size(); ++k)  // the three axes (the motor's tilt is not recorded)
+    EXPECT_EQ(slurp(rec / got_a[k]).substr(0, 6), slurp(dir_ / "demo" / src_a[k]).substr(0, 6)) << got_a[k];
+  EXPECT_EQ(run("replay " + rec.string() + " --out " + (dir_ / "rec.jsonl").string()).status, 0);
+  // --frames stops early; a used directory is refused before anything is opened
+  const Result two = run("record " + (dir_ / "two").string() + " --frames 2", env);
+  ASSERT_EQ(two.status, 0) << two.output;
+  EXPECT_EQ(index_files(dir_ / "two", "d-").size(), 2u);
+  const Result used = run("record " + rec.string(), env);
+  EXPECT_EQ(used.status, 2) << used.output;
+  EXPECT_NE(used.output.find("exists and is not an empty directory"), std::string::npos) << used.output;
+}
+
+// SIGTERM in the middle of a recording: the recorder writes what it holds and the dump is valid.
+TEST_F(Cli, RecordStoppedBySigtermLeavesAValidDump) {
+  const fs::path src = dir_ / "long", rec = dir_ / "rec";
+  ASSERT_EQ(run_dev("simulate --scene-set demo --frames 60 --out " + src.string()).status, 0);
+  const std::string env = "FAKENECT_PATH=" + src.string() + " LD_LIBRARY_PATH=" KP_FAKENECT_DIR +
+                          " timeout --preserve-status -s TERM 1";
+  const Result r = run("record " + rec.string(), env);
+  ASSERT_EQ(r.status, 0) << r.output;  // fakenect plays at 30 Hz: about 30 of the 60 frames in 1 s
+  const std::size_t frames = index_files(rec, "d-").size();
+  EXPECT_GE(frames, 5u) << r.output;
+  EXPECT_LT(frames, 60u) << r.output;
+  EXPECT_NE(r.output.find("recorded " + std::to_string(frames) + " frames"), std::string::npos) << r.output;
+  const Result replay = run("replay " + rec.string() + " --out " + (dir_ / "rec.jsonl").string());
+  ASSERT_EQ(replay.status, 0) << replay.output;
+  EXPECT_EQ(count(slurp(dir_ / "rec.jsonl"), "\n"), frames);
+}
+
 }  // namespace

@@ -13,6 +13,7 @@ kp_component(kp_robot
     realtime.cpp
     live_loop.cpp
     run_loop.cpp
+    record_loop.cpp
   DEPS kp_output PkgConfig::FREENECT PkgConfig::LIBUSB GPIOD_STATIC Threads::Threads ${CMAKE_DL_LIBS})
 kp_component_tests(kp_robot_tests SOURCES tests/test_can_protocol.cpp tests/test_kinect_usb.cpp
   tests/test_stall_watch.cpp tests/test_status_counters.cpp DEPS kp_robot)

@@ -1,4 +1,4 @@
-// kinect-perception, the robot's executable: run, replay, calibrate, station, config and can-dbc.
+// kinect-perception, the robot's executable: run, replay, record, calibrate, station, config and can-dbc.
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
@@ -15,6 +15,7 @@
 #include "kp/log.hpp"
 #include "kp/mount_fit.hpp"
 #include "kp/pose_log.hpp"
+#include "kp/record_loop.hpp"
 #include "kp/run_loop.hpp"
 #include "kp/truth.hpp"
 #include "replay.hpp"
@@ -216,6 +217,21 @@ CLI::App* add_run(CLI::App& app, kp::RunOptions& ro) {
   return run;
 }
 
+CLI::App* add_record(CLI::App& app, kp::RecordOptions& ro) {
+  CLI::App* record = app.add_subcommand(
+      "record",
+      "Record the Kinect (or fakenect with FAKENECT_PATH) into a fakenect dump: depth and accelerometer, "
+      "behind a bounded queue; valid after Ctrl-C, SIGTERM or a full disk");
+  record->add_option("OUT_DIR", ro.out_dir, "a new or empty directory")->required();
+  CLI::Option* frames =
+      record->add_option("--frames", ro.frames, "stop after this many frames")->check(CLI::PositiveNumber);
+  record->add_option("--seconds", ro.seconds, "stop after this long (s)")
+      ->check(kFinite & CLI::Range(0.001, 86400.0))
+      ->excludes(frames);
+  record->add_option("--config", ro.config, "TOML configuration file (the capture's [run] settings)");
+  return record;
+}
+
 CLI::App* add_calibrate(CLI::App& app, CalibrateArgs& ca) {
   CLI::App* calibrate = app.add_subcommand(
       "calibrate",
@@ -294,6 +310,8 @@ int run_main(int argc, char** argv) {
   CLI::App* replay = add_replay(app, ra);
   CLI::App* run = add_run(app, ro);
   CLI::App* calibrate = add_calibrate(app, ca);
+  kp::RecordOptions rec;
+  CLI::App* record = add_record(app, rec);
   kp::StationArgs sa;
   kp::RunOptions so;
   so.station = true;
@@ -307,15 +325,16 @@ int run_main(int argc, char** argv) {
     return app.exit(e) == 0 ? kExitOk : kExitArgs;
   }
   // run logs through a queue (its loop never waits on a write); the others write as they go, without threads
-  ra.log_level = ro.log_level = so.log_level = kp::parse_log_level(level);
+  ra.log_level = ro.log_level = so.log_level = rec.log_level = kp::parse_log_level(level);
   const bool station_live = *station && station->get_subcommands().empty();
   kp::LogOptions log;
   log.level = ra.log_level.value_or(kp::LogLevel::kInfo);
-  log.mode = *run || station_live ? kp::LogMode::kAsync : kp::LogMode::kSync;
+  log.mode = *run || station_live || *record ? kp::LogMode::kAsync : kp::LogMode::kSync;
   kp::init_logging(log);
   if (*replay) return kp::run_replay(ra);
   if (*run) return kp::run_live(ro);
   if (*calibrate) return run_calibrate(ca);
+  if (*record) return kp::run_record(rec);
   if (station_live) return kp::run_live(so);
   if (*station) {
     std::string text;
