@@ -934,4 +934,27 @@ TEST_F(Cli, RecordStoppedBySigtermLeavesAValidDump) {
   EXPECT_EQ(count(slurp(dir_ / "rec.jsonl"), "\n"), frames);
 }
 
+// run --record: the match recorded while the firmware works. The dump holds the frames the loop processed,
+// byte for byte, and its replay finds what the run found.
+TEST_F(Cli, RunWithRecordSavesTheFramesItProcessedAndTheirReplayAgrees) {
+  const fs::path rec = dir_ / "match", out = dir_ / "run.jsonl", again = dir_ / "replay.jsonl";
+  const std::string env = "FAKENECT_PATH=" + (dir_ / "demo").string() + " LD_LIBRARY_PATH=" KP_FAKENECT_DIR;
+  const Result r = run("run --pose 1500,150,90 --out " + out.string() + " --record " + rec.string(), env);
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("--record: 4 frames recorded (0 dropped"), std::string::npos) << r.output;
+  const std::vector<std::string> src = index_files(dir_ / "demo", "d-"), got = index_files(rec, "d-");
+  ASSERT_EQ(got.size(), src.size());
+  for (std::size_t k = 0; k < src.size(); ++k) EXPECT_EQ(slurp(rec / got[k]), slurp(dir_ / "demo" / src[k]));
+  EXPECT_TRUE(fs::exists(rec / "can-in.log"));  // empty: no bus in this run
+  ASSERT_EQ(run("replay " + rec.string() + " --pose 1500,150,90 --out " + again.string()).status, 0);
+  std::istringstream a(slurp(out)), b(slurp(again));
+  std::string la, lb;
+  int n = 0;
+  for (; std::getline(a, la) && std::getline(b, lb); ++n)
+    EXPECT_EQ(nlohmann::json::parse(la)["detections"], nlohmann::json::parse(lb)["detections"]) << n;
+  EXPECT_EQ(n, 4);
+  const Result used = run("run --pose 1500,150,90 --record " + rec.string(), env);
+  EXPECT_EQ(used.status, 2) << used.output;
+}
+
 }  // namespace

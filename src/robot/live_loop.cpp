@@ -6,6 +6,7 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <chrono>
 
 #include "kp/can_encoder.hpp"
 #include "kp/realtime.hpp"
@@ -25,6 +26,10 @@ LiveLoop::LiveLoop(const Config& cfg, const RunOptions& o, std::optional<Pose2D>
       capture_clock_(static_cast<std::int64_t>(cfg.run.exposure_to_arrival_ms * 1000.0)) {
   if (io_.gpio && (io_.gpio->has_cord() || io_.gpio->has_team()))
     match_.emplace(cfg.match.length_s, static_cast<std::int64_t>(cfg.gpio.debounce_ms * 1000.0));
+  if (io_.bus_log) bus_log_.emplace(*io_.bus_log, "can0");
+  using namespace std::chrono;
+  wall_offset_us_ =
+      duration_cast<microseconds>(system_clock::now().time_since_epoch()).count() - io_.clock.now_us();
 }
 
 // The board's inputs and LED, once per status cycle: the match clock and the team's boxes of the static map
@@ -48,7 +53,10 @@ void LiveLoop::receive() {
   if (!io_.bus) return;
   kp_can_frame in;
   std::int64_t t_in = 0;
-  while (io_.bus->receive(in, t_in)) can_in_.feed(in, t_in);
+  while (io_.bus->receive(in, t_in)) {
+    can_in_.feed(in, t_in);
+    if (bus_log_) bus_log_->write(in, wall_s(t_in));  // (behind a bounded queue: never waits)
+  }
   if (can_in_.take_reset_request())
     counters_.reset(raw_counters(io_.source.stats(), misses_, io_.bus->stats()));
   io_.source.identify_until(can_in_.identify_until_us());
@@ -80,6 +88,9 @@ bool LiveLoop::process(const SourceFrame& f) {
   if (match_ && io_.gpio->has_cord()) info.match_time_s = std::max(match_->time_s(exposure), 0.0);
   pub_.frame(r, info, static_cast<double>(done) * 1e-6, latency);
   if (io_.tx) next_pump_ = io_.clock.now_us() + o_.tx_tick_us;
+  if (io_.recorder)  // after the messages: a copy into a free buffer, or a frame counted as dropped
+    io_.recorder->push(f.raw, wall_s(f.arrival_us), f.device_timestamp,
+                       f.accel ? std::optional<AccelSample>(AccelSample::from_g(*f.accel)) : std::nullopt);
   ++processed_;
   return o_.max_frames <= 0 || processed_ < static_cast<std::uint64_t>(o_.max_frames);
 }

@@ -24,16 +24,6 @@ void on_record_signal(int) {
 
 constexpr std::uint64_t kUnlimitedCheckFrames = 300;  // without a limit, at least 10 s must fit
 
-// The accelerometer sample in the dump's counts (819 per g).
-AccelSample to_counts(const AccelG& g) {
-  auto c = [](float v) { return static_cast<std::int16_t>(std::lround(v * 819.0f)); };
-  AccelSample a;
-  a.accel_x = c(g.x_g);
-  a.accel_y = c(g.y_g);
-  a.accel_z = c(g.z_g);
-  return a;
-}
-
 // The host (system) time of a frame that arrived at arrival_us on the steady clock (s): what fakenect-record
 // names the files by.
 double host_time_s(std::int64_t arrival_us) {
@@ -80,7 +70,7 @@ int run_record(const RecordOptions& o) {
     if (first_us < 0) first_us = f.arrival_us;
     if (o.seconds > 0 && static_cast<double>(f.arrival_us - first_us) * 1e-6 >= o.seconds) break;
     const std::optional<AccelSample> accel =
-        f.accel ? std::optional<AccelSample>(to_counts(*f.accel)) : std::nullopt;
+        f.accel ? std::optional<AccelSample>(AccelSample::from_g(*f.accel)) : std::nullopt;
     rec.push(f.raw, host_time_s(f.arrival_us), f.device_timestamp, accel);  // (full: dropped, counted)
     ++taken;
     progress.step();

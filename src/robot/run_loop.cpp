@@ -15,6 +15,7 @@
 #include <optional>
 
 #include "kp/can_bus_sink.hpp"
+#include "kp/dump_recorder.hpp"
 #include "kp/line_output.hpp"
 #include "kp/live_loop.hpp"
 #include "kp/pose_log.hpp"
@@ -65,8 +66,9 @@ bool resolve_options(const RunOptions& cli, const Config& cfg, RunOptions& o, st
 // The loop's outputs: JSON Lines, the CAN bus (SocketCAN or a candump log) behind the paced queue, a summary.
 // The files are written by a thread each, behind a bounded queue: the loop never waits on a disk.
 struct LiveOutputs {
-  LineFile out_file, can_file, csv_file;
-  std::optional<AsyncLines> out_q, can_q, csv_q;
+  LineFile out_file, can_file, csv_file, bus_file;
+  std::optional<AsyncLines> out_q, can_q, csv_q, bus_q;
+  std::optional<DumpRecorder> recorder;  ///< --record: the frames, and bus_q the CAN input beside them
   std::unique_ptr<CanTransport> transport;
   std::optional<TxQueue> tx;
   std::optional<JsonLinesSink> json;
@@ -76,6 +78,7 @@ struct LiveOutputs {
   std::optional<SummarySink> summary;
 
   bool open(const RunOptions& o, FramePublisher& pub, std::string& error) {
+    if (!o.record.empty() && !open_record(o.record, error)) return false;
     if (!o.out.empty() && !out_file.open(o.out, error)) return false;
     if (!o.can_log.empty() && !can_file.open(o.can_log, error)) return false;
     if (!o.can.empty()) {
@@ -99,12 +102,32 @@ struct LiveOutputs {
     return true;
   }
 
+  // The recording of the match: at least 10 s must fit (a full card later stops it, not the loop).
+  bool open_record(const std::string& dir, std::string& error) {
+    constexpr std::uint64_t kAtLeastFrames = 300;
+    if (!check_record_target(dir, kAtLeastFrames, error) || !recorder.emplace(32).open(dir, error))
+      return false;
+    if (!bus_file.open(dir + "/can-in.log", error)) return false;
+    bus_q.emplace(bus_file).start();
+    return true;
+  }
+
   // Writes what the queues hold, stops their threads and closes the files; false (each error logged) if a
   // write or a close failed. Lines the full queues dropped are counted in the log.
   bool close() {
     bool ok = true;
-    for (auto [q, f] :
-         {std::pair{&out_q, &out_file}, std::pair{&can_q, &can_file}, std::pair{&csv_q, &csv_file}}) {
+    if (recorder) {
+      std::string e;
+      const bool written = recorder->finish(e);
+      const RecorderStats s = recorder->stats();
+      spdlog::info(
+          "--record: {} frames recorded ({} dropped: the disk did not keep up; {} lost to a disk error)",
+          s.written, s.dropped, s.lost);
+      if (!written) spdlog::error("--record: {}; the dump holds what was written", e);
+      ok = written;
+    }
+    for (auto [q, f] : {std::pair{&out_q, &out_file}, std::pair{&can_q, &can_file},
+                        std::pair{&csv_q, &csv_file}, std::pair{&bus_q, &bus_file}}) {
       if (!*q) continue;
       (*q)->finish();
       if ((*q)->dropped() > 0)
@@ -155,9 +178,9 @@ int run_live(const RunOptions& cli) {
     spdlog::error("{}", err);
     return 2;
   }
-  LiveLoop loop(
-      cfg, o, pose, pub,
-      {source, steady_clock(), outs.transport.get(), outs.tx ? &*outs.tx : nullptr, gpio.get(), &g_stop});
+  LiveLoop loop(cfg, o, pose, pub,
+                {source, steady_clock(), outs.transport.get(), outs.tx ? &*outs.tx : nullptr, gpio.get(),
+                 &g_stop, outs.recorder ? &*outs.recorder : nullptr, outs.bus_q ? &*outs.bus_q : nullptr});
   apply_mlock(o);
   loop.run();
   if (!loop.finish()) {

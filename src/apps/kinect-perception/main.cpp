@@ -206,6 +206,9 @@ CLI::App* add_run(CLI::App& app, kp::RunOptions& ro) {
   run->add_option("--tx-burst", ro.tx_burst, "CAN frames per pacing tick (controller queue)")
       ->check(CLI::Range(1, 64));
   run->add_flag("--summary", ro.summary, "print one line per frame on standard error");
+  run->add_option("--record", ro.record,
+                  "also record every frame into this new directory (a fakenect dump) and the CAN frames "
+                  "received beside it (can-in.log, for replay --can-in)");
   run->add_option("--max-frames", ro.max_frames, "stop after this many frames")
       ->check(CLI::NonNegativeNumber);
   run->add_option("--rate", ro.rate_hz, "loop and status rate (Hz; default run.rate_hz)")
@@ -267,6 +270,7 @@ CLI::App* add_station(CLI::App& app, kp::StationArgs& sa, kp::RunOptions& so) {
   station->add_option("--max-frames", so.max_frames, "stop after this many frames")
       ->check(CLI::NonNegativeNumber);
   station->add_flag("--summary", so.summary, "print one line per frame on standard error");
+  station->add_option("--record", so.record, "also record every frame into this new directory");
   CLI::App* calibrate = station->add_subcommand(
       "calibrate", "The station's pose on the field from landmarks and the floor; each landmark's residual");
   calibrate->add_option("DUMP_DIR", sa.dump_dir, "fakenect dump recorded by the station")->required();

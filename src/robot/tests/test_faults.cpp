@@ -3,16 +3,22 @@
 // counters, on the STATUS messages sent and on the virtual clock, never on wall time.
 #include <gtest/gtest.h>
 #include <libusb.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
+#include <fstream>
 #include <random>
+#include <string>
 #include <utility>
 #include <vector>
 
 #include "kinect_perception_can.h"
 #include "kp/can_bus_sink.hpp"
+#include "kp/dump_reader.hpp"
+#include "kp/dump_recorder.hpp"
 #include "kp/live_loop.hpp"
 #include "kp/scene_render.hpp"
 
@@ -181,6 +187,7 @@ class ScriptedBus final : public CanTransport {
   Window down;                   // the interface is down (sends fail and are dropped, as SocketCAN's)
   std::int64_t bus_off_at = -1;  // a bus-off error frame is received
   std::vector<std::pair<std::int64_t, kp_can_frame>> sent;
+  std::vector<std::pair<std::int64_t, kp_can_frame>> incoming;  // received at these times (us after kT0)
 
   SendResult send(const kp_can_frame& f) override {
     if (down.has(c_.t)) {
@@ -199,18 +206,23 @@ class ScriptedBus final : public CanTransport {
     sent.emplace_back(c_.t, f);
     return SendResult::kSent;
   }
-  bool receive(kp_can_frame&, std::int64_t&) override {
+  bool receive(kp_can_frame& f, std::int64_t& t) override {
     if (bus_off_at >= 0 && c_.t >= kT0 + bus_off_at) {
       ++stats_.error_frames;
       ++stats_.bus_off;
       bus_off_at = -1;
     }
-    return false;
+    if (next_in_ >= incoming.size() || kT0 + incoming[next_in_].first > c_.t) return false;
+    t = kT0 + incoming[next_in_].first;
+    f = incoming[next_in_++].second;
+    ++stats_.received;
+    return true;
   }
 
  private:
   VirtualClock& c_;
   bool lost_ = false;
+  std::size_t next_in_ = 0;
 };
 
 // The board's lines: the inputs as functions of the virtual time, the LED's writes recorded.
@@ -268,7 +280,9 @@ struct Rig {
   VirtualClock clock;
   ScriptedKinect kinect{clock, scene_frame()};
   ScriptedBus bus{clock};
-  GpioLines* gpio = nullptr;  // none, or a ScriptedGpio
+  GpioLines* gpio = nullptr;         // none, or a ScriptedGpio
+  DumpRecorder* recorder = nullptr;  // run --record: the frames ...
+  LineSink* bus_log = nullptr;       // ... and the CAN input
   Config cfg;
   RunOptions o;
   LoopTotals totals;
@@ -294,7 +308,7 @@ struct Rig {
     TxQueue tx(bus, o.tx_burst, pub.base() + KP_CAN_FRAME, clock);
     CanBusSink sink(tx, "scripted");
     pub.add(sink);
-    LiveLoop loop(cfg, o, scene().pose, pub, {src, clock, &bus, &tx, gpio, nullptr});
+    LiveLoop loop(cfg, o, scene().pose, pub, {src, clock, &bus, &tx, gpio, nullptr, recorder, bus_log});
     loop.run(kT0 + duration_us);
     ASSERT_TRUE(loop.finish());
     totals = loop.totals();
@@ -586,6 +600,57 @@ TEST(Faults, AnInterfaceDownAndUpDropsCountsAndRecovers) {
   ASSERT_NE(back, r.frames_with_detections.end());
   EXPECT_LE(*back - (kS + 500'000), 30 * kPeriod);  // within 30 STATUS cycles
   EXPECT_TRUE(r.all(0, 3 * kS, KP_CAN_SENSOR_OK));
+}
+
+// run --record on the virtual clock: the rate is kept, every processed frame is in the dump, and every CAN
+// frame received is in the candump log, on the dump's clock (what replay --can-in needs).
+TEST(Faults, RecordingInsideTheLoopKeepsTheRateAndSavesTheFramesAndTheBusInput) {
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("kp_faults_record_" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  Rig r;
+  for (int k = 0; k < 200; ++k) {  // the controller's POSE at 100 Hz
+    kp_can_pose p{static_cast<std::int16_t>(100 + k), 1050, 0, static_cast<std::uint16_t>(10 * k)};
+    kp_can_frame f;
+    kp_can_encode_pose(&p, KP_CAN_DEFAULT_BASE_ID, &f);
+    r.bus.incoming.emplace_back(10000 * k, f);
+  }
+  DumpRecorder rec(128);  // more buffers than frames: the virtual clock outruns any disk
+  std::string err;
+  ASSERT_TRUE(rec.open(dir.string(), err)) << err;
+  LineFile log;
+  ASSERT_TRUE(log.open((dir / "can-in.log").string(), err)) << err;
+  r.recorder = &rec;
+  r.bus_log = &log;
+  r.run(2 * kS);
+  r.expect_rate_kept(2 * kS);
+  ASSERT_TRUE(rec.finish(err)) << err;
+  ASSERT_TRUE(log.close(err)) << err;
+  EXPECT_EQ(rec.stats().written, r.totals.processed);
+  DumpReader dump;
+  ASSERT_TRUE(dump.open(dir.string(), err)) << err;
+  std::vector<double> frame_times;
+  for (const DumpEntry& e : dump.entries())
+    if (e.kind == DumpEntry::Kind::kDepth) frame_times.push_back(e.host_time_s);
+  EXPECT_EQ(frame_times.size(), r.totals.processed);
+  std::ifstream in(dir / "can-in.log");
+  std::vector<CanLogEntry> lines;
+  for (std::string l; std::getline(in, l);) {
+    CanLogEntry e;
+    ASSERT_TRUE(parse_can_log_line(l, e, err)) << l << ": " << err;
+    lines.push_back(e);
+  }
+  ASSERT_EQ(lines.size(), 200u);  // 2 s of POSE at 100 Hz
+  for (std::size_t k = 0; k < lines.size(); ++k) {
+    EXPECT_EQ(std::memcmp(lines[k].frame.data, r.bus.incoming[k].second.data, 8), 0) << k;
+    if (k > 0) {
+      EXPECT_NEAR(lines[k].time_s - lines[k - 1].time_s, 0.010, 1e-5) << k;
+    }
+  }
+  // one clock: the poses span the frames' host times
+  EXPECT_LE(lines.front().time_s, frame_times.front());
+  EXPECT_GE(lines.back().time_s + 0.05, frame_times.back());
+  std::filesystem::remove_all(dir);
 }
 
 // The share of the LED's writes in [from, to) (us after kT0) that lit it.

@@ -1,6 +1,7 @@
 // Reader of fakenect-layout dumps (INDEX.txt + d-*.pgm + a-*.dump), strict and bounded, for firmware.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -39,6 +40,11 @@ struct AccelSample {
   AccelG in_g() const {
     constexpr float kCountsPerG = 819.0f;
     return {accel_x / kCountsPerG, accel_y / kCountsPerG, accel_z / kCountsPerG};
+  }
+  /// A sample in g as the counts a recording stores (the motor's tilt not known: 0).
+  static AccelSample from_g(const AccelG& g) {
+    auto c = [](float v) { return static_cast<std::int16_t>(std::lround(v * 819.0f)); };
+    return {c(g.x_g), c(g.y_g), c(g.z_g), 0, 0};
   }
 };
 

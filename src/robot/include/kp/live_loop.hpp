@@ -8,10 +8,12 @@
 #include <optional>
 
 #include "kp/can_input.hpp"
+#include "kp/can_log.hpp"
 #include "kp/can_transport.hpp"
 #include "kp/capture_clock.hpp"
 #include "kp/clock.hpp"
 #include "kp/config.hpp"
+#include "kp/dump_recorder.hpp"
 #include "kp/freenect_source.hpp"
 #include "kp/gpio_lines.hpp"
 #include "kp/match_clock.hpp"
@@ -31,6 +33,8 @@ struct LoopIo {
   TxQueue* tx = nullptr;        ///< the bus's paced queue (pumped between frames)
   GpioLines* gpio = nullptr;    ///< start cord, team switch, status LED (none: no MATCH, no LED)
   const volatile std::sig_atomic_t* stop = nullptr;  ///< set by a signal: the loop ends
+  DumpRecorder* recorder = nullptr;  ///< `run --record`: every processed frame also goes to this dump
+  LineSink* bus_log = nullptr;       ///< ... and every CAN frame received to this candump -L log
 };
 
 /// The loop's totals.
@@ -63,6 +67,8 @@ class LiveLoop {
   void drain();
   void board_tick(std::int64_t now, const StatusInputs& si);
   bool stopping() const { return io_.stop && *io_.stop; }
+  /// A time of the loop's clock on the system clock, as recordings stamp files and frames (s).
+  double wall_s(std::int64_t t_us) const { return static_cast<double>(t_us + wall_offset_us_) * 1e-6; }
 
   const Config& cfg_;
   const RunOptions& o_;
@@ -72,6 +78,8 @@ class LiveLoop {
   Pipeline pipeline_;
   CanInput can_in_;
   CaptureClock capture_clock_;
+  std::optional<CanLogWriter> bus_log_;  ///< io.bus_log's writer
+  std::int64_t wall_offset_us_ = 0;      ///< the system clock less the loop's: a recording's host times (us)
   SdNotifier notify_;
   std::int64_t period_us_ = 0, t_start_ = 0, next_status_ = 0, next_pump_ = 0, last_rate_t_ = 0;
   std::uint64_t processed_ = 0, misses_ = 0, last_processed_ = 0, statuses_ = 0;

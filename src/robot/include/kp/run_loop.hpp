@@ -26,6 +26,8 @@ struct RunOptions {
   std::optional<LogLevel> log_level;  ///< --log-level (none: run.log_level)
   bool station = false;  ///< `station`: the config's [station] place, the robots out (no CAN, no GPIO)
   std::string csv;       ///< station: CSV of the robots ("" = none)
+  std::string record;    ///< a new or empty directory: every frame recorded as a dump, the CAN input beside
+                         ///< it as can-in.log ("" = none)
 };
 
 /// Runs until SIGINT/SIGTERM, max_frames, or the end of a fakenect dump (on the robot, or as the station).
