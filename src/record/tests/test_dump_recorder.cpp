@@ -121,7 +121,12 @@ TEST(DumpRecorder, AFullDiskLeavesAValidDumpOfTheCompleteFrames) {
   if (::geteuid() != 0) GTEST_SKIP() << "mounting a tmpfs needs root (CI runs as root)";
   const fs::path mnt = temp_dir("full");
   fs::create_directories(mnt);
-  ASSERT_EQ(::mount("tmpfs", mnt.c_str(), "tmpfs", 0, "size=3m"), 0) << std::strerror(errno);
+  if (::mount("tmpfs", mnt.c_str(), "tmpfs", 0, "size=3m") != 0) {
+    const int e = errno;
+    fs::remove_all(mnt);
+    if (e == EPERM) GTEST_SKIP() << "no mount here (a container without CAP_SYS_ADMIN)";
+    FAIL() << "mount tmpfs: " << std::strerror(e);
+  }
   const fs::path d = mnt / "dump";
   {
     DumpRecorder rec(16);
