@@ -124,6 +124,20 @@ TEST_F(Cli, AReplayShowsItsProgressOnATerminalOnly) {
   EXPECT_EQ(pipe.output.find("frames/s"), std::string::npos) << pipe.output;
 }
 
+// record's progress: on a terminal the count of the frames asked for, through a pipe nothing.
+TEST_F(Cli, RecordShowsItsProgressOnATerminalOnly) {
+  if (!std::string(KP_EMULATOR).empty()) GTEST_SKIP() << "script(1) runs the host's binaries only";
+  const std::string env = "FAKENECT_PATH=" + (dir_ / "demo").string() + " LD_LIBRARY_PATH=" KP_FAKENECT_DIR;
+  const std::string record =
+      env + " " + std::string(KP_BINARY) + " record " + (dir_ / "tty").string() + " --frames 3";
+  const Result tty = run_binary("", "script -qec '" + record + "' /dev/null", "");
+  ASSERT_EQ(tty.status, 0) << tty.output;
+  EXPECT_NE(tty.output.find("record 3/3 frames (100 %)"), std::string::npos) << tty.output;
+  const Result pipe = run("record " + (dir_ / "pipe").string() + " --frames 3", env);
+  ASSERT_EQ(pipe.status, 0) << pipe.output;
+  EXPECT_EQ(pipe.output.find("frames/s"), std::string::npos) << pipe.output;
+}
+
 TEST_F(Cli, ReplayWritesOneJsonLinePerFrameWithTheDemoElements) {
   const fs::path out = dir_ / "out.jsonl";
   const Result r = run("replay " + (dir_ / "demo").string() + " --pose 1500,150,90 --out " + out.string());

@@ -42,7 +42,7 @@ std::vector<SimLandmark> station_landmarks(const Scene& s) {
   const DepthModel model(s.device);
   const DeviceConstants& d = s.device;
   std::vector<SimLandmark> out;
-  for (const double x : {800.0, 1150.0, 1500.0, 1850.0, 2200.0})
+  for (const double x : {450.0, 800.0, 1150.0, 1500.0, 1850.0, 2200.0, 2550.0})
     for (const double y : {350.0, 700.0, 1050.0, 1400.0, 1750.0}) {
       bool clear = true;
       for (const TrueObject& o : s.truth) clear = clear && std::hypot(o.x_mm - x, o.y_mm - y) > 350.0;

@@ -107,15 +107,16 @@ TEST(StationFit, TenRecordingsAgreeWithinTenthsOfADegreeAndTwentyMillimetres) {
   };
   std::printf("spread: pitch %.3f roll %.3f yaw %.3f deg, x %.1f y %.1f h %.1f mm; worst rms %.1f mm\n",
               spread(pitch), spread(roll), spread(yaw), spread(x), spread(y), spread(h), worst_rms);
-  // measured here: pitch 0.13, roll 0.11, yaw 0.43 degree; x 10.8, y 12.6, height 3.1 mm. Over ten such
-  // groups of ten (other seeds) at most 0.28, 0.22 and 0.50 degree, 13.3, 15.4 and 6.5 mm: the issue's
-  // target (0.2 degree, 10 mm) holds for the height only (docs/tracking.md)
+  // measured here: pitch 0.15, roll 0.09, yaw 0.24 degree; x 10.7, y 9.1, height 3.6 mm. Over ten such
+  // groups of ten (seeds 1000 g + 100 + k) at most 0.26, 0.16 and 0.51 degree, 16.2, 17.0 and 7.0 mm: the
+  // issue's target (0.2 degree, 10 mm) holds for the height only, in most groups for the tilt
+  // (docs/station.md)
   EXPECT_LE(spread(pitch), 0.35);
   EXPECT_LE(spread(roll), 0.3);
   EXPECT_LE(spread(yaw), 0.6);
   for (const auto* v : {&x, &y}) EXPECT_LE(spread(*v), 20.0);
   EXPECT_LE(spread(h), 10.0);
-  EXPECT_LE(worst_rms, 30.0);  // (measured 19.6 mm: the landmarks' depth noise, up to 3.4 m away)
+  EXPECT_LE(worst_rms, 30.0);  // (measured 17.6 mm: the landmarks' depth noise, up to 3.4 m away)
   for (std::size_t k = 0; k < pitch.size(); ++k) {  // and near the truth
     EXPECT_NEAR(pitch[k], 30.0, 0.3);
     EXPECT_NEAR(roll[k], 0.0, 0.3);
