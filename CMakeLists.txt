@@ -66,6 +66,14 @@ add_library(GPIOD_STATIC STATIC IMPORTED)
 set_target_properties(GPIOD_STATIC PROPERTIES IMPORTED_LOCATION "${GPIOD_LIBDIR}/libgpiod.a"
   INTERFACE_INCLUDE_DIRECTORIES "${GPIOD_INCLUDEDIR}")
 
+# libpng linked statically too: Debian 13 renamed its package (libpng16-16t64), so a package built on 12
+# that depended on libpng16-16 would not install there; zlib (zlib1g in both) stays shared
+pkg_check_modules(PNG16 REQUIRED libpng16)
+pkg_check_modules(ZLIB REQUIRED IMPORTED_TARGET zlib)
+add_library(PNG_STATIC STATIC IMPORTED)
+set_target_properties(PNG_STATIC PROPERTIES IMPORTED_LOCATION "${PNG16_LIBDIR}/libpng16.a"
+  INTERFACE_INCLUDE_DIRECTORIES "${PNG16_INCLUDEDIR}" INTERFACE_LINK_LIBRARIES "PkgConfig::ZLIB;m")
+
 set(KP_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wcast-align -Wunused -Woverloaded-virtual
                 -Wnull-dereference -Wformat=2 -Wimplicit-fallthrough)
 if(KP_WERROR)
@@ -114,6 +122,7 @@ add_subdirectory(src/record)     # dumps, pose logs, truth files, JSON Lines, ca
 add_subdirectory(src/output)     # CAN frames of a processed frame, poses and commands received
 add_subdirectory(src/calibrate)  # the Kinect's constants from a dump of known pawns
 add_subdirectory(src/robot)      # capture, SocketCAN, sd_notify, the fixed-rate loop
+add_subdirectory(src/report)     # replay --report: PNG pictures and an HTML page
 add_subdirectory(src/apps/kinect-perception)
 add_subdirectory(board)          # the package: unit, udev rules, config, board files (CPack DEB)
 if(NOT KP_ROBOT_ONLY)

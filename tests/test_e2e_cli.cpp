@@ -971,4 +971,34 @@ TEST_F(Cli, RunWithRecordSavesTheFramesItProcessedAndTheirReplayAgrees) {
   EXPECT_EQ(used.status, 2) << used.output;
 }
 
+// replay --report: five pictures per pictured frame, and an index.html that shows every one of them and
+// needs nothing from outside (no script, no outside address).
+TEST_F(Cli, ReplayReportWritesThePicturesAndAnOfflinePage) {
+  const fs::path rep = dir_ / "report";
+  const Result r = run("replay " + (dir_ / "demo").string() + " --pose 1500,150,90 --out " +
+                       (dir_ / "r.jsonl").string() + " --report " + rep.string() + " --report-every 2");
+  ASSERT_EQ(r.status, 0) << r.output;
+  const std::string page = slurp(rep / "index.html");
+  EXPECT_EQ(page.find("<script"), std::string::npos);
+  EXPECT_EQ(page.find("http"), std::string::npos);
+  std::size_t images = 0;
+  for (std::size_t at = page.find("<img src=\""); at != std::string::npos;
+       at = page.find("<img src=\"", at + 1)) {
+    const std::size_t from = at + 10, to = page.find('"', from);
+    const std::string name = page.substr(from, to - from);
+    EXPECT_TRUE(fs::exists(rep / name)) << name;
+    EXPECT_EQ(slurp(rep / name).substr(1, 3), "PNG") << name;
+    ++images;
+  }
+  EXPECT_EQ(images, 2u * 5u);  // frames 0 and 2 of 4
+  std::size_t files = 0;
+  for (const auto& e : fs::directory_iterator(rep)) files += e.path().extension() == ".png" ? 1 : 0;
+  EXPECT_EQ(files, images);
+  EXPECT_NE(page.find("<td>king_on_pawn</td>"), std::string::npos);  // the detections' table
+  // an unwritable report directory is an argument error
+  std::ofstream(dir_ / "file") << "x";
+  EXPECT_EQ(
+      run("replay " + (dir_ / "demo").string() + " --report " + (dir_ / "file" / "sub").string()).status, 2);
+}
+
 }  // namespace

@@ -186,6 +186,11 @@ CLI::App* add_replay(CLI::App& app, kp::ReplayArgs& ra) {
       "the station mode: the Kinect stands where the config's [station] says; the robots out, tracked");
   station->excludes(pose)->excludes(plog)->excludes(cin);
   replay->add_option("--csv", ra.csv, "with --station: also write the robots as CSV")->needs(station);
+  replay->add_option("--report", ra.report,
+                     "write pictures of the frames (depth, mask, clusters, detections, the field map) and an "
+                     "index.html into this directory");
+  replay->add_option("--report-every", ra.report_every, "picture every Nth frame only")
+      ->check(CLI::Range(1, 100000));
   replay->add_flag("--summary", ra.summary, "print one line per frame with its detections on standard error");
   replay->add_flag("--debug", ra.debug,
                    "add every cluster of at least classify.min_pixels with why it was kept or dropped");

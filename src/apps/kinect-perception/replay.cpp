@@ -20,6 +20,7 @@
 #include "kp/pose_log.hpp"
 #include "kp/progress.hpp"
 #include "kp/publisher.hpp"
+#include "kp/report_writer.hpp"
 #include "kp/simd.hpp"
 #include "kp/station_output.hpp"
 
@@ -208,6 +209,11 @@ int run_replay(const ReplayArgs& a) {
     return kExitArgs;
   }
   Pipeline pipeline(cfg);
+  ReportWriter report;
+  if (!a.report.empty() && !report.open(a.report, a.report_every, err)) {
+    spdlog::error("{}", err);
+    return kExitArgs;
+  }
   std::vector<std::uint16_t> raw(kPixels);
   TimestampUnwrapper unwrap;
   ReplayCounters c;
@@ -235,6 +241,10 @@ int run_replay(const ReplayArgs& a) {
       std::optional<std::span<const ClusterVerdict>> verdicts;
       if (a.debug) verdicts = pipeline.classifier().verdicts();
       ok = publish(pub, r, {e, t, pose.has_value(), verdicts}, c, cfg);
+      if (!a.report.empty() && !report.frame(c.frames, raw.data(), pipeline, r, err)) {
+        spdlog::error("{}", err);
+        write_failed = true;
+      }
     }
     if (!ok && !write_failed)
       spdlog::error("cannot write {}: the replay goes on, the exit status will be 1", pub.failed());
@@ -242,6 +252,10 @@ int run_replay(const ReplayArgs& a) {
     ++c.frames;
   }
   progress.finish();
+  if (!a.report.empty() && !report.close("kinect-perception replay " + a.dump_dir, err)) {
+    spdlog::error("{}", err);
+    write_failed = true;
+  }
   const bool closed = outputs.close();
   spdlog::info("replayed {} depth frames from {} ({} unreadable, {} on the configured floor; {} kernels)",
                c.frames, a.dump_dir, c.failed, c.fallbacks, simd::active_kernels());

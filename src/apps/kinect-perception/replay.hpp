@@ -19,6 +19,8 @@ struct ReplayArgs {
   std::string can_log;                ///< candump -L log of what the robot would send ("" = none)
   std::string csv;                    ///< --station: CSV of the robots ("" = none)
   bool station = false;               ///< the station mode: the config's [station] place, robots out
+  std::string report;                 ///< pictures of the frames and index.html here ("" = none)
+  int report_every = 1;               ///< ... of every Nth frame
   bool debug = false;                 ///< every cluster's verdict in the JSON
   bool summary = false;               ///< a line per frame on standard error
   std::optional<LogLevel> log_level;  ///< --log-level (none: the config's run.log_level)
