@@ -66,13 +66,9 @@ add_library(GPIOD_STATIC STATIC IMPORTED)
 set_target_properties(GPIOD_STATIC PROPERTIES IMPORTED_LOCATION "${GPIOD_LIBDIR}/libgpiod.a"
   INTERFACE_INCLUDE_DIRECTORIES "${GPIOD_INCLUDEDIR}")
 
-# libpng linked statically too: Debian 13 renamed its package (libpng16-16t64), so a package built on 12
-# that depended on libpng16-16 would not install there; zlib (zlib1g in both) stays shared
+# libpng's header only: src/report opens the library when it first writes a picture (dlopen), so the package
+# needs none to run and installs on Debian 12 and 13 alike (libpng16-16 there is libpng16-16t64 here, one soname)
 pkg_check_modules(PNG16 REQUIRED libpng16)
-pkg_check_modules(ZLIB REQUIRED IMPORTED_TARGET zlib)
-add_library(PNG_STATIC STATIC IMPORTED)
-set_target_properties(PNG_STATIC PROPERTIES IMPORTED_LOCATION "${PNG16_LIBDIR}/libpng16.a"
-  INTERFACE_INCLUDE_DIRECTORIES "${PNG16_INCLUDEDIR}" INTERFACE_LINK_LIBRARIES "PkgConfig::ZLIB;m")
 
 set(KP_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wcast-align -Wunused -Woverloaded-virtual
                 -Wnull-dereference -Wformat=2 -Wimplicit-fallthrough)

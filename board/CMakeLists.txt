@@ -45,7 +45,7 @@ adapters.")
 # the libraries by dpkg-shlibdeps; adduser for the group; every name is in Debian 12 and in Debian 13
 set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
 set(CPACK_DEBIAN_PACKAGE_DEPENDS "adduser, init-system-helpers (>= 1.52)")
-set(CPACK_DEBIAN_PACKAGE_RECOMMENDS "can-utils")
+set(CPACK_DEBIAN_PACKAGE_RECOMMENDS "can-utils, libpng16-16 | libpng16-16t64")  # replay --report
 set(CPACK_DEBIAN_PACKAGE_CONTROL_EXTRA ${CMAKE_CURRENT_SOURCE_DIR}/debian/postinst
   ${CMAKE_CURRENT_SOURCE_DIR}/debian/prerm ${CMAKE_CURRENT_SOURCE_DIR}/debian/postrm
   ${CMAKE_CURRENT_SOURCE_DIR}/debian/conffiles)

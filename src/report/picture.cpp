@@ -1,6 +1,7 @@
 // The drawing primitives, the 5 x 7 font and libpng's simplified API.
 #include "kp/picture.hpp"
 
+#include <dlfcn.h>
 #include <png.h>
 
 #include <algorithm>
@@ -150,14 +151,50 @@ void draw_text(RgbImage& im, int x, int y, std::string_view text, Rgb c, int sca
   }
 }
 
+// libpng, opened when a picture is first written (dlopen): the robot's package needs no libpng to run, and
+// one built on Debian 12 installs on 13, where the library's package has another name (libpng16-16t64)
+// but the same soname.
+struct PngApi {
+  decltype(&png_image_write_to_file) write = nullptr;
+  decltype(&png_image_begin_read_from_file) begin_read = nullptr;
+  decltype(&png_image_finish_read) finish_read = nullptr;
+  decltype(&png_image_free) free = nullptr;
+  std::string error;
+};
+
+const PngApi& png_api() {
+  static const PngApi api = [] {
+    PngApi a;
+    void* lib = ::dlopen("libpng16.so.16", RTLD_NOW | RTLD_LOCAL);
+    if (!lib) {
+      a.error = std::string("pictures need libpng (libpng16.so.16: the package libpng16-16): ") + ::dlerror();
+      return a;
+    }
+    // (dlsym gives a data pointer; POSIX guarantees it converts to the function's)
+    a.write = reinterpret_cast<decltype(a.write)>(::dlsym(lib, "png_image_write_to_file"));
+    a.begin_read = reinterpret_cast<decltype(a.begin_read)>(::dlsym(lib, "png_image_begin_read_from_file"));
+    a.finish_read = reinterpret_cast<decltype(a.finish_read)>(::dlsym(lib, "png_image_finish_read"));
+    a.free = reinterpret_cast<decltype(a.free)>(::dlsym(lib, "png_image_free"));
+    if (!a.write || !a.begin_read || !a.finish_read || !a.free)
+      a.error = "libpng16.so.16 lacks the simplified API";
+    return a;
+  }();
+  return api;
+}
+
 bool write_png(const std::string& path, const RgbImage& im, std::string& error) {
+  const PngApi& png = png_api();
+  if (!png.error.empty()) {
+    error = png.error;
+    return false;
+  }
   png_image p;
   std::memset(&p, 0, sizeof p);
   p.version = PNG_IMAGE_VERSION;
   p.width = static_cast<png_uint_32>(im.width);
   p.height = static_cast<png_uint_32>(im.height);
   p.format = PNG_FORMAT_RGB;
-  if (!png_image_write_to_file(&p, path.c_str(), 0, im.rgb.data(), 0, nullptr)) {
+  if (!png.write(&p, path.c_str(), 0, im.rgb.data(), 0, nullptr)) {
     error = "cannot write " + path + ": " + p.message;
     return false;
   }
@@ -165,18 +202,23 @@ bool write_png(const std::string& path, const RgbImage& im, std::string& error) 
 }
 
 bool read_png(const std::string& path, RgbImage& out, std::string& error) {
+  const PngApi& png = png_api();
+  if (!png.error.empty()) {
+    error = png.error;
+    return false;
+  }
   png_image p;
   std::memset(&p, 0, sizeof p);
   p.version = PNG_IMAGE_VERSION;
-  if (!png_image_begin_read_from_file(&p, path.c_str())) {
+  if (!png.begin_read(&p, path.c_str())) {
     error = "cannot read " + path + ": " + p.message;
     return false;
   }
   p.format = PNG_FORMAT_RGB;
   out = RgbImage(static_cast<int>(p.width), static_cast<int>(p.height));
-  if (!png_image_finish_read(&p, nullptr, out.rgb.data(), 0, nullptr)) {
+  if (!png.finish_read(&p, nullptr, out.rgb.data(), 0, nullptr)) {
     error = "cannot read " + path + ": " + p.message;
-    png_image_free(&p);
+    png.free(&p);
     return false;
   }
   return true;
