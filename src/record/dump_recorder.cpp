@@ -45,16 +45,24 @@ DumpRecorder::~DumpRecorder() {
   finish(ignored);
 }
 
-bool DumpRecorder::open(const std::string& dir, std::string& error) {
+bool DumpRecorder::open(const std::string& dir, std::string& error, bool start_writer) {
   if (!writer_.open(dir, error, true)) return false;
-  thread_ = std::thread([this] { run(); });
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    open_ = true;
+  }
+  if (start_writer) start();
   return true;
+}
+
+void DumpRecorder::start() {
+  if (!thread_.joinable()) thread_ = std::thread([this] { run(); });
 }
 
 bool DumpRecorder::push(const std::uint16_t* raw, double host_time_s, std::uint32_t device_timestamp,
                         const std::optional<AccelSample>& accel) {
   std::lock_guard<std::mutex> lock(mu_);
-  if (failed_.load() || stop_ || !thread_.joinable()) return false;
+  if (failed_.load() || stop_ || !open_) return false;
   if (count_ == slots_.size()) {
     ++stats_.dropped;
     return false;
@@ -97,11 +105,16 @@ void DumpRecorder::run() {
 bool DumpRecorder::finish(std::string& error) {
   {
     std::lock_guard<std::mutex> lock(mu_);
-    if (!thread_.joinable()) {
+    if (!open_) {
       error = error_;
       return error_.empty();
     }
+  }
+  start();  // (a writer never started writes what the buffers hold now)
+  {
+    std::lock_guard<std::mutex> lock(mu_);
     stop_ = true;
+    open_ = false;
   }
   cv_.notify_one();
   thread_.join();

@@ -80,24 +80,27 @@ TEST(DumpRecorder, WhatIsPushedReadsBackWithItsAccelerometerSample) {
   fs::remove_all(d);
 }
 
+// The writer held back (opened without it): two buffers take two frames, the other 58 are dropped and
+// counted, and once it runs the dump holds the two.
 TEST(DumpRecorder, AFullQueueDropsAndCountsAndTheDumpStaysValid) {
   const fs::path d = temp_dir("drop");
   DumpRecorder rec(2);
   std::string err;
-  ASSERT_TRUE(rec.open(d.string(), err)) << err;
+  ASSERT_TRUE(rec.open(d.string(), err, false)) << err;
   int accepted = 0;
   for (int k = 0; k < 60; ++k) {
     const std::vector<std::uint16_t> raw = frame(k);
     accepted +=
         rec.push(raw.data(), 1700000000.0 + k / 30.0, 2000000u * static_cast<unsigned>(k + 1), {}) ? 1 : 0;
   }
+  EXPECT_EQ(accepted, 2);
+  rec.start();
   ASSERT_TRUE(rec.finish(err)) << err;
   const RecorderStats s = rec.stats();
-  EXPECT_EQ(s.queued, static_cast<std::uint64_t>(accepted));
-  EXPECT_EQ(s.queued + s.dropped, 60u);
-  EXPECT_GT(s.dropped, 0u);  // 60 pushes of 614 kB without a pause outrun two slots
-  EXPECT_EQ(s.written, s.queued);
-  expect_valid_dump(d, s.written);
+  EXPECT_EQ(s.queued, 2u);
+  EXPECT_EQ(s.dropped, 58u);
+  EXPECT_EQ(s.written, 2u);
+  expect_valid_dump(d, 2);
   fs::remove_all(d);
 }
 

@@ -39,8 +39,11 @@ class DumpRecorder {
   DumpRecorder(const DumpRecorder&) = delete;
   DumpRecorder& operator=(const DumpRecorder&) = delete;
 
-  /// Creates the dump (INDEX.txt written as it goes) and starts the writer; false with a message.
-  bool open(const std::string& dir, std::string& error);
+  /// Creates the dump (INDEX.txt written as it goes) and starts the writer (with start; else start() does,
+  /// and until then push() only fills the buffers); false with a message.
+  bool open(const std::string& dir, std::string& error, bool start = true);
+  /// Starts the writer of a dump opened without it.
+  void start();
   /// Copies one frame into a free slot and returns at once; false if none was free (dropped) or the writer
   /// has stopped on an error (failed()).
   bool push(const std::uint16_t* raw, double host_time_s, std::uint32_t device_timestamp,
@@ -66,6 +69,7 @@ class DumpRecorder {
   mutable std::mutex mu_;
   std::condition_variable cv_;
   bool stop_ = false;
+  bool open_ = false;  ///< between open() and finish()
   std::atomic<bool> failed_{false};
   std::string error_;
   RecorderStats stats_;
