@@ -931,14 +931,20 @@ TEST_F(Cli, RecordUnderFakenectWritesTheFramesItWasGiven) {
   EXPECT_NE(used.output.find("exists and is not an empty directory"), std::string::npos) << used.output;
 }
 
-// SIGTERM in the middle of a recording: the recorder writes what it holds and the dump is valid.
+// SIGTERM in the middle of a recording (sent once five frames are on the disk, however fast the build runs):
+// the recorder writes what it holds and the dump is valid.
 TEST_F(Cli, RecordStoppedBySigtermLeavesAValidDump) {
   const fs::path src = dir_ / "long", rec = dir_ / "rec";
   ASSERT_EQ(run_dev("simulate --scene-set demo --frames 60 --out " + src.string()).status, 0);
-  const std::string env = "FAKENECT_PATH=" + src.string() + " LD_LIBRARY_PATH=" KP_FAKENECT_DIR +
-                          " timeout --preserve-status -s TERM 1";
-  const Result r = run("record " + rec.string(), env);
-  ASSERT_EQ(r.status, 0) << r.output;  // fakenect plays at 30 Hz: about 30 of the 60 frames in 1 s
+  const std::string record = "FAKENECT_PATH=" + src.string() + " LD_LIBRARY_PATH=" KP_FAKENECT_DIR " " +
+                             std::string(KP_BINARY) + " record " + rec.string();
+  const std::string index = (rec / "INDEX.txt").string();
+  const std::string script =
+      "( " + record + " & p=$!; for i in $(seq 400); do n=$(grep -c \"^d-\" " + index +
+      " 2>/dev/null || true); [ \"${n:-0}\" -ge 5 ] && break; sleep 0.05; done; kill -TERM $p; "
+      "wait $p )";
+  const Result r = run_binary("", "bash -c '" + script + "'", "");
+  ASSERT_EQ(r.status, 0) << r.output;  // fakenect plays at 30 Hz: the stop comes long before its 60 frames
   const std::size_t frames = index_files(rec, "d-").size();
   EXPECT_GE(frames, 5u) << r.output;
   EXPECT_LT(frames, 60u) << r.output;
