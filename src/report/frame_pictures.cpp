@@ -32,12 +32,14 @@ Rgb cluster_colour(std::uint32_t k) {
           static_cast<std::uint8_t>(80 + (h >> 24) % 176)};
 }
 
-// The depth of a raw value (mm), or 0 for a hole.
-double depth_or_hole(const DepthModel& model, std::uint16_t raw) {
-  if (raw >= 2047) return 0.0;
+// How near a raw value's depth is within the model's range (1 at min_depth_mm, 0 at max_depth_mm); none for a
+// hole (2047, or outside the range).
+std::optional<double> nearness(const DepthModel& model, std::uint16_t raw) {
+  if (raw >= 2047) return std::nullopt;
   const double d = model.depth_mm(raw);
   const DeviceConstants& c = model.constants();
-  return d >= c.min_depth_mm && d <= c.max_depth_mm ? d : 0.0;
+  if (d < c.min_depth_mm || d > c.max_depth_mm) return std::nullopt;
+  return 1.0 - (d - c.min_depth_mm) / (c.max_depth_mm - c.min_depth_mm);
 }
 
 void map_line(RgbImage& im, double x0, double y0, double x1, double y1, Rgb c) {
@@ -118,19 +120,16 @@ std::string_view class_label(ElementClass c) {
 }
 
 void draw_depth(const std::uint16_t* raw, const DepthModel& model, RgbImage& out) {
-  out = RgbImage(kWidth, kHeight);
-  const DeviceConstants& c = model.constants();
+  out.reset(kWidth, kHeight);
   for (int y = 0; y < kHeight; ++y)
     for (int x = 0; x < kWidth; ++x) {
-      const double d =
-          depth_or_hole(model, raw[static_cast<std::size_t>(y) * kWidth + static_cast<std::size_t>(x)]);
-      out.set(x, y,
-              d > 0 ? ramp(1.0 - (d - c.min_depth_mm) / (c.max_depth_mm - c.min_depth_mm)) : kHoleColour);
+      const auto n = nearness(model, raw[static_cast<std::size_t>(y) * kWidth + static_cast<std::size_t>(x)]);
+      out.set(x, y, n ? ramp(*n) : kHoleColour);
     }
 }
 
 void draw_mask(const Pipeline& p, RgbImage& out) {
-  out = RgbImage(kWidth, kHeight);
+  out.reset(kWidth, kHeight);
   const std::uint8_t* m = p.mask();
   for (int y = 0; y < kHeight; ++y)
     for (int x = 0; x < kWidth; ++x)
@@ -139,7 +138,7 @@ void draw_mask(const Pipeline& p, RgbImage& out) {
 }
 
 void draw_clusters(const Pipeline& p, RgbImage& out) {
-  out = RgbImage(kWidth, kHeight);
+  out.reset(kWidth, kHeight);
   const auto clusters = p.labeler().clusters().size();
   for (const Run& run : p.labeler().runs()) {
     const Rgb c = run.label < clusters ? cluster_colour(run.label) : Rgb{90, 90, 90};
@@ -163,15 +162,12 @@ std::optional<Eigen::Vector2d> project_to_image(const Pipeline& p, const FrameRe
 }
 
 void draw_detections(const std::uint16_t* raw, const Pipeline& p, const FrameResult& r, RgbImage& out) {
-  out = RgbImage(kWidth, kHeight);
-  const DepthModel& model = p.model();
-  const DeviceConstants& c = model.constants();
+  out.reset(kWidth, kHeight);
   for (int y = 0; y < kHeight; ++y)
     for (int x = 0; x < kWidth; ++x) {
-      const double d =
-          depth_or_hole(model, raw[static_cast<std::size_t>(y) * kWidth + static_cast<std::size_t>(x)]);
-      const auto g = static_cast<std::uint8_t>(
-          d > 0 ? 40 + 150 * (1.0 - (d - c.min_depth_mm) / (c.max_depth_mm - c.min_depth_mm)) : 0);
+      const auto n =
+          nearness(p.model(), raw[static_cast<std::size_t>(y) * kWidth + static_cast<std::size_t>(x)]);
+      const auto g = static_cast<std::uint8_t>(n ? 40 + 150 * *n : 0);
       out.set(x, y, {g, g, g});
     }
   for (const Detection& det : r.view()) {
@@ -200,8 +196,8 @@ void field_to_map(double x_mm, double y_mm, double& px, double& py) {
 }
 
 void draw_field_map(const Pipeline& p, const FrameResult& r, RgbImage& out) {
-  out = RgbImage(static_cast<int>((kFieldLengthMm + 2 * kMapMarginMm) / kMapMmPerPx),
-                 static_cast<int>((kFieldWidthMm + 2 * kMapMarginMm) / kMapMmPerPx));
+  out.reset(static_cast<int>((kFieldLengthMm + 2 * kMapMarginMm) / kMapMmPerPx),
+            static_cast<int>((kFieldWidthMm + 2 * kMapMarginMm) / kMapMmPerPx));
   draw_board(out);
   const Pose2D pose = r.pose.value_or(Pose2D{0.0f, 1050.0f, 0.0f});
   const PoseTransform tf(pose);

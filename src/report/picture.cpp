@@ -72,8 +72,14 @@ const std::array<std::uint8_t, 7>& glyph(char c) {
 
 }  // namespace
 
-RgbImage::RgbImage(int w, int h, Rgb c)
-    : width(w), height(h), rgb(static_cast<std::size_t>(w) * static_cast<std::size_t>(h) * 3) {
+RgbImage::RgbImage(int w, int h, Rgb c) {
+  reset(w, h, c);
+}
+
+void RgbImage::reset(int w, int h, Rgb c) {
+  width = w;
+  height = h;
+  rgb.resize(static_cast<std::size_t>(w) * static_cast<std::size_t>(h) * 3);
   fill(c);
 }
 
@@ -182,19 +188,30 @@ const PngApi& png_api() {
   return api;
 }
 
-bool write_png(const std::string& path, const RgbImage& im, std::string& error) {
+// libpng's functions, or none with the reason in error.
+const PngApi* loaded_png(std::string& error) {
   const PngApi& png = png_api();
-  if (!png.error.empty()) {
-    error = png.error;
-    return false;
-  }
+  if (png.error.empty()) return &png;
+  error = png.error;
+  return nullptr;
+}
+
+// A png_image as libpng's simplified API wants it before a read or a write.
+png_image blank_png_image() {
   png_image p;
   std::memset(&p, 0, sizeof p);
   p.version = PNG_IMAGE_VERSION;
+  return p;
+}
+
+bool write_png(const std::string& path, const RgbImage& im, std::string& error) {
+  const PngApi* png = loaded_png(error);
+  if (!png) return false;
+  png_image p = blank_png_image();
   p.width = static_cast<png_uint_32>(im.width);
   p.height = static_cast<png_uint_32>(im.height);
   p.format = PNG_FORMAT_RGB;
-  if (!png.write(&p, path.c_str(), 0, im.rgb.data(), 0, nullptr)) {
+  if (!png->write(&p, path.c_str(), 0, im.rgb.data(), 0, nullptr)) {
     error = "cannot write " + path + ": " + p.message;
     return false;
   }
@@ -202,23 +219,18 @@ bool write_png(const std::string& path, const RgbImage& im, std::string& error) 
 }
 
 bool read_png(const std::string& path, RgbImage& out, std::string& error) {
-  const PngApi& png = png_api();
-  if (!png.error.empty()) {
-    error = png.error;
-    return false;
-  }
-  png_image p;
-  std::memset(&p, 0, sizeof p);
-  p.version = PNG_IMAGE_VERSION;
-  if (!png.begin_read(&p, path.c_str())) {
+  const PngApi* png = loaded_png(error);
+  if (!png) return false;
+  png_image p = blank_png_image();
+  if (!png->begin_read(&p, path.c_str())) {
     error = "cannot read " + path + ": " + p.message;
     return false;
   }
   p.format = PNG_FORMAT_RGB;
-  out = RgbImage(static_cast<int>(p.width), static_cast<int>(p.height));
-  if (!png.finish_read(&p, nullptr, out.rgb.data(), 0, nullptr)) {
+  out.reset(static_cast<int>(p.width), static_cast<int>(p.height));
+  if (!png->finish_read(&p, nullptr, out.rgb.data(), 0, nullptr)) {
     error = "cannot read " + path + ": " + p.message;
-    png.free(&p);
+    png->free(&p);
     return false;
   }
   return true;

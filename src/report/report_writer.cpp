@@ -5,6 +5,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 
 #include "kp/frame_pictures.hpp"
 
@@ -56,17 +57,27 @@ bool ReportWriter::frame(std::uint32_t index, const std::uint16_t* raw, const Pi
                          const FrameResult& r, std::string& error) {
   if (index % static_cast<std::uint32_t>(every_) != 0) return true;
   std::string imgs;
-  for (const char* kind : kKinds) {
-    const std::string kind_s(kind);
-    if (kind_s == "depth") draw_depth(raw, p.model(), image_);
-    if (kind_s == "mask") draw_mask(p, image_);
-    if (kind_s == "clusters") draw_clusters(p, image_);
-    if (kind_s == "detections") draw_detections(raw, p, r, image_);
-    if (kind_s == "map") draw_field_map(p, r, image_);
-    const std::string name = fmt::format("frame-{:05}-{}.png", index, kind);
+  for (std::size_t k = 0; k < std::size(kKinds); ++k) {
+    switch (k) {  // (in the order of kKinds)
+      case 0:
+        draw_depth(raw, p.model(), image_);
+        break;
+      case 1:
+        draw_mask(p, image_);
+        break;
+      case 2:
+        draw_clusters(p, image_);
+        break;
+      case 3:
+        draw_detections(raw, p, r, image_);
+        break;
+      default:
+        draw_field_map(p, r, image_);
+    }
+    const std::string name = fmt::format("frame-{:05}-{}.png", index, kKinds[k]);
     if (!write_png(dir_ + "/" + name, image_, error)) return false;
     imgs += fmt::format("<a href=\"{0}\"><img src=\"{0}\" alt=\"{1}\" title=\"{1}\" width=\"256\"></a>\n",
-                        name, kind);
+                        name, kKinds[k]);
   }
   rows_ += fmt::format("<h2 id=\"f{0}\">frame {0} (device time {1})</h2>\n<div>{2}</div>\n{3}\n", index,
                        r.device_timestamp, imgs, detection_table(r));

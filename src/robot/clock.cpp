@@ -22,4 +22,9 @@ SteadyClock& steady_clock() {
   return clock;
 }
 
+std::int64_t system_offset_us(Clock& c) {
+  using namespace std::chrono;
+  return duration_cast<microseconds>(system_clock::now().time_since_epoch()).count() - c.now_us();
+}
+
 }  // namespace kp

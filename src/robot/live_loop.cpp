@@ -6,7 +6,6 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
-#include <chrono>
 
 #include "kp/can_encoder.hpp"
 #include "kp/realtime.hpp"
@@ -27,9 +26,7 @@ LiveLoop::LiveLoop(const Config& cfg, const RunOptions& o, std::optional<Pose2D>
   if (io_.gpio && (io_.gpio->has_cord() || io_.gpio->has_team()))
     match_.emplace(cfg.match.length_s, static_cast<std::int64_t>(cfg.gpio.debounce_ms * 1000.0));
   if (io_.bus_log) bus_log_.emplace(*io_.bus_log, "can0");
-  using namespace std::chrono;
-  wall_offset_us_ =
-      duration_cast<microseconds>(system_clock::now().time_since_epoch()).count() - io_.clock.now_us();
+  wall_offset_us_ = system_offset_us(io_.clock);
 }
 
 // The board's inputs and LED, once per status cycle: the match clock and the team's boxes of the static map

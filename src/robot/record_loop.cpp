@@ -4,7 +4,6 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
-#include <chrono>
 #include <cmath>
 #include <csignal>
 
@@ -23,15 +22,6 @@ void on_record_signal(int) {
 }
 
 constexpr std::uint64_t kUnlimitedCheckFrames = 300;  // without a limit, at least 10 s must fit
-
-// The host (system) time of a frame that arrived at arrival_us on the steady clock (s): what fakenect-record
-// names the files by.
-double host_time_s(std::int64_t arrival_us) {
-  using namespace std::chrono;
-  const auto wall = duration_cast<microseconds>(system_clock::now().time_since_epoch()).count();
-  const auto steady = duration_cast<microseconds>(steady_clock::now().time_since_epoch()).count();
-  return static_cast<double>(wall - (steady - arrival_us)) * 1e-6;
-}
 
 }  // namespace
 
@@ -61,6 +51,7 @@ int run_record(const RecordOptions& o) {
   std::uint64_t taken = 0;
   std::int64_t first_us = -1;
   Clock& clock = steady_clock();
+  const std::int64_t system_us = system_offset_us(clock);  // (the capture's arrivals are on the steady clock)
   while (!g_record_stop && (!limit || taken < limit) && !rec.failed()) {
     SourceFrame f;
     if (!source.take(f, clock.now_us() + 100000)) {
@@ -71,7 +62,8 @@ int run_record(const RecordOptions& o) {
     if (o.seconds > 0 && static_cast<double>(f.arrival_us - first_us) * 1e-6 >= o.seconds) break;
     const std::optional<AccelSample> accel =
         f.accel ? std::optional<AccelSample>(AccelSample::from_g(*f.accel)) : std::nullopt;
-    rec.push(f.raw, host_time_s(f.arrival_us), f.device_timestamp, accel);  // (full: dropped, counted)
+    rec.push(f.raw, static_cast<double>(f.arrival_us + system_us) * 1e-6, f.device_timestamp,
+             accel);  // (full: dropped, counted)
     ++taken;
     progress.step();
   }

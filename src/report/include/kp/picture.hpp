@@ -22,6 +22,8 @@ struct RgbImage {
 
   RgbImage() = default;
   RgbImage(int w, int h, Rgb fill = {});
+  /// Resizes to w x h (keeping the buffer when it is large enough) and fills it.
+  void reset(int w, int h, Rgb c = {});
   void fill(Rgb c);
   void set(int x, int y, Rgb c);
   Rgb at(int x, int y) const;

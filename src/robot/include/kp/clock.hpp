@@ -26,4 +26,8 @@ class SteadyClock final : public Clock {
 /// The process's steady clock.
 SteadyClock& steady_clock();
 
+/// The system clock less c, now (us): added to a time of c it gives the system time recordings are stamped
+/// with (fakenect's file names, a candump log).
+std::int64_t system_offset_us(Clock& c);
+
 }  // namespace kp
